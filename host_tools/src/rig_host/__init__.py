@@ -1,0 +1,1 @@
+"""Host tools of the adaptive-rotor HIL rig."""

@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# Installs everything the build and the tests need; safe to run again.
+#   1. Debian packages (as root: apt-get install; otherwise: print the sudo line, stop).
+#   2. The Python venv in .venv from the pinned requirements.txt plus host_tools (editable).
+#   3. The VM kernel for HIL tests on kernels without CAN (scripts/vm/fetch_kernel.sh).
+# Fast when everything is present: one dpkg-query call and two stamp checks.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+deb_packages=(
+    gcc make libc6-dev cmake python3 python3-venv
+    libcmocka-dev clang-format cppcheck valgrind
+    can-utils iproute2
+    qemu-system-x86 busybox-static cpio
+    gcc-arm-none-eabi libnewlib-arm-none-eabi
+    gcc-powerpc-linux-gnu libc6-dev-powerpc-cross qemu-user
+    dpkg-dev
+)
+
+missing_packages() {
+    local status
+    status=$(dpkg-query -W -f='${Package} ${db:Status-Status}\n' "${deb_packages[@]}" 2>/dev/null || true)
+    for pkg in "${deb_packages[@]}"; do
+        grep -q "^${pkg} installed$" <<<"$status" || echo "$pkg"
+    done
+}
+
+mapfile -t missing < <(missing_packages)
+if ((${#missing[@]} > 0)); then
+    if [[ $(id -u) -eq 0 ]]; then
+        echo "bootstrap: installing Debian packages: ${missing[*]}"
+        apt-get update -q
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends "${missing[@]}"
+    else
+        echo "bootstrap: missing Debian packages. Run:" >&2
+        echo "  sudo apt-get install -y --no-install-recommends ${missing[*]}" >&2
+        exit 1
+    fi
+fi
+
+venv_stamp=.venv/.bootstrap-stamp
+if [[ ! -f $venv_stamp || requirements.txt -nt $venv_stamp || host_tools/pyproject.toml -nt $venv_stamp ]]; then
+    echo "bootstrap: creating .venv from requirements.txt"
+    [[ -x .venv/bin/python ]] || python3 -m venv .venv
+    .venv/bin/python -m pip install -q --disable-pip-version-check -r requirements.txt
+    if [[ -f host_tools/pyproject.toml ]]; then
+        .venv/bin/python -m pip install -q --disable-pip-version-check --no-deps -e host_tools
+    fi
+    touch "$venv_stamp"
+fi
+
+if [[ -x scripts/vm/fetch_kernel.sh ]]; then
+    scripts/vm/fetch_kernel.sh
+fi

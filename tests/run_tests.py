@@ -1,0 +1,195 @@
+#!/usr/bin/env python3
+"""Run every test suite of the project and print one summary line.
+
+Suites, in order:
+  c        cmocka executables of the normal build (one result per cmocka test case)
+  c-asan   the same executables built with ASan+UBSan
+  c-ppc    cmocka executables cross-built for big-endian PowerPC, run under qemu-ppc
+  format   clang-format --dry-run -Werror over all C sources
+  ruff     ruff check over the Python sources
+  pytest   tests/ (Python unit tests, integration and HIL tests)
+
+The last line is "N passed, N failed"; the exit status is non-zero on any failure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+C_TEST_TIMEOUT_S = 600
+CMOCKA_PASSED = re.compile(r"^\[  PASSED  \] (\d+) test", re.MULTILINE)
+CMOCKA_FAILED = re.compile(r"^\[  FAILED  \] (\d+) test", re.MULTILINE)
+CMOCKA_FAILED_NAME = re.compile(r"^\[  (?:FAILED|ERROR)  \] (\w+)$", re.MULTILINE)
+
+
+@dataclass
+class SuiteResult:
+    name: str
+    passed: int = 0
+    failed: int = 0
+    failures: list[str] = field(default_factory=list)
+    seconds: float = 0.0
+
+    def fail(self, what: str) -> None:
+        self.failed += 1
+        self.failures.append(what)
+
+
+def run_cmocka(binary: Path, suite: SuiteResult, wrapper: list[str]) -> None:
+    """Run one cmocka executable and add its test-case counts to the suite."""
+    if not binary.exists():
+        suite.fail(f"{binary}: not built")
+        return
+    env = dict(os.environ, CMOCKA_MESSAGE_OUTPUT="stdout")
+    env.setdefault("UBSAN_OPTIONS", "print_stacktrace=1:halt_on_error=1")
+    try:
+        proc = subprocess.run(
+            [*wrapper, str(binary)],
+            cwd=ROOT,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=C_TEST_TIMEOUT_S,
+        )
+    except subprocess.TimeoutExpired:
+        suite.fail(f"{binary}: timed out after {C_TEST_TIMEOUT_S} s")
+        return
+    out = proc.stdout + proc.stderr
+    passed = sum(int(n) for n in CMOCKA_PASSED.findall(out))
+    failed = sum(int(n) for n in CMOCKA_FAILED.findall(out))
+    suite.passed += passed
+    suite.failed += failed
+    for name in CMOCKA_FAILED_NAME.findall(out):
+        suite.failures.append(f"{binary.name}: {name}")
+    if proc.returncode != 0 and failed == 0:
+        suite.fail(f"{binary}: exit status {proc.returncode} without a cmocka failure")
+    if proc.returncode != 0 or failed:
+        sys.stdout.write(out[-4000:])
+
+
+def run_check(name: str, cmd: list[str], suite: SuiteResult) -> None:
+    """A whole-tree check (formatter, linter) counts as one test."""
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    if proc.returncode == 0:
+        suite.passed += 1
+    else:
+        suite.fail(name)
+        sys.stdout.write((proc.stdout + proc.stderr)[-6000:])
+
+
+def run_pytest(args: list[str], junit: Path, suite: SuiteResult) -> None:
+    junit.parent.mkdir(parents=True, exist_ok=True)
+    junit.unlink(missing_ok=True)
+    cmd = [sys.executable, "-m", "pytest", "-q", "-rfE", f"--junitxml={junit}", *args]
+    proc = subprocess.run(cmd, cwd=ROOT)
+    if not junit.exists():
+        suite.fail(f"pytest exited {proc.returncode} without a report")
+        return
+    root = ET.parse(junit).getroot()
+    for case in root.iter("testcase"):
+        name = f"{case.get('classname')}::{case.get('name')}"
+        if case.find("failure") is not None or case.find("error") is not None:
+            suite.fail(name)
+        elif case.find("skipped") is None:
+            suite.passed += 1
+    if proc.returncode not in (0, 1, 5) and suite.failed == 0:
+        suite.fail(f"pytest exit status {proc.returncode}")
+
+
+def c_sources() -> list[str]:
+    files: list[str] = []
+    for top in ("firmware", "hil_plant", "tests"):
+        for path in sorted((ROOT / top).rglob("*.[ch]")):
+            files.append(str(path.relative_to(ROOT)))
+    return files
+
+
+def python_sources() -> list[str]:
+    return [d for d in ("host_tools", "tests", "scripts") if (ROOT / d).exists()]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--build", default="build", help="normal build folder")
+    parser.add_argument("--asan-build", default="build/asan", help="sanitizer build folder")
+    parser.add_argument("--c-tests", default="", help="space-separated cmocka executables")
+    parser.add_argument("--ppc-tests", default="", help="space-separated PowerPC executables")
+    parser.add_argument("--only", default="", help="comma-separated suites to run (default all)")
+    parser.add_argument("pytest_args", nargs="*", help="extra arguments for pytest")
+    args = parser.parse_args()
+    only = set(filter(None, args.only.split(",")))
+
+    def wanted(name: str) -> bool:
+        return not only or name in only
+
+    build = Path(args.build)
+    c_tests = [Path(t) for t in args.c_tests.split()]
+    results: list[SuiteResult] = []
+
+    def suite(name: str) -> SuiteResult:
+        result = SuiteResult(name)
+        results.append(result)
+        print(f"== {name}", flush=True)
+        return result
+
+    if wanted("c"):
+        s = suite("c")
+        t0 = time.monotonic()
+        for test in c_tests:
+            run_cmocka(test, s, [])
+        s.seconds = time.monotonic() - t0
+    if wanted("c-asan"):
+        s = suite("c-asan")
+        t0 = time.monotonic()
+        for test in c_tests:
+            run_cmocka(Path(args.asan_build) / test.relative_to(build), s, [])
+        s.seconds = time.monotonic() - t0
+    if wanted("c-ppc") and args.ppc_tests.split():
+        s = suite("c-ppc")
+        t0 = time.monotonic()
+        qemu = shutil.which("qemu-ppc") or shutil.which("qemu-ppc-static") or "qemu-ppc"
+        for test in args.ppc_tests.split():
+            run_cmocka(Path(test), s, [qemu])
+        s.seconds = time.monotonic() - t0
+    if wanted("format"):
+        s = suite("format")
+        t0 = time.monotonic()
+        run_check("clang-format", ["clang-format", "--dry-run", "-Werror", *c_sources()], s)
+        s.seconds = time.monotonic() - t0
+    if wanted("ruff"):
+        s = suite("ruff")
+        t0 = time.monotonic()
+        run_check("ruff check", [sys.executable, "-m", "ruff", "check", *python_sources()], s)
+        s.seconds = time.monotonic() - t0
+    if wanted("pytest"):
+        s = suite("pytest")
+        t0 = time.monotonic()
+        run_pytest(args.pytest_args or ["tests"], build / "pytest-junit.xml", s)
+        s.seconds = time.monotonic() - t0
+
+    print()
+    for r in results:
+        print(f"{r.name:8s} {r.passed:5d} passed {r.failed:4d} failed  {r.seconds:7.1f} s")
+        for what in r.failures:
+            print(f"         FAILED {what}")
+    passed = sum(r.passed for r in results)
+    failed = sum(r.failed for r in results)
+    if passed == 0 and failed == 0:
+        print("no test ran")
+        failed = 1
+    print(f"{passed} passed, {failed} failed")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
