@@ -33,6 +33,7 @@ C_TESTS :=
 PY_TEST_DIRS :=
 include $(wildcard */module.mk)
 
+all: | $(BOOTSTRAP_STAMP)
 all: $(BINS) $(LIBS) $(C_TESTS) $(B)/compile_commands.json
 
 ## bootstrap: Debian packages, .venv, VM kernel (idempotent; called by the targets below)
