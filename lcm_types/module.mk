@@ -1,0 +1,73 @@
+# lcm_types: LCM message definitions, generated at build time (never committed) with the
+# lcm-gen of the pinned `lcm` wheel in .venv, so C and Python use one LCM version.
+#
+#   $(B)/gen/lcm/rig_<type>.c            generated C, compiled into $(B)/liblcm_types.a
+#   $(B)/gen/lcm/lcm_types/rig_<type>.h  its headers: #include "lcm_types/rig_plant_truth_t.h"
+#   $(B)/gen/python/rig/                 generated Python package `rig` (rig_host loads it)
+#
+# For other components (this file is included after firmware/ and hil_plant/, so use the
+# variables only where make expands late -- recipes and pattern-specific variables -- or
+# write the literal paths, which are stable):
+#   LCM_CFLAGS         -I for the generated headers and liblcm's headers (-isystem: liblcm's
+#                      own headers do not pass -Wconversion)
+#   LCM_LDFLAGS        -L and -rpath for liblcm.so; LCM_LDLIBS = -llcm
+#   LCM_TYPES_LIB      $(B)/liblcm_types.a
+#   LCM_TYPES_STAMP    $(B)/gen/lcm/.stamp -- make your objects that include the headers
+#                      depend on it (order-only is enough: | $(B)/gen/lcm/.stamp)
+# Example (hil_plant/module.mk):
+#   $(B)/hil_plant/%.o: INCLUDES += $(LCM_CFLAGS)
+#   $(B)/hil_plant/hil_node.o: | $(B)/gen/lcm/.stamp
+#   $(B)/hil_plant: ... $(B)/liblcm_types.a
+#   $(B)/hil_plant: EXTRA_LDFLAGS += $(LCM_LDFLAGS)
+#   LDLIBS_hil_plant := -llcm
+
+LCM_PREFIX := $(patsubst %/include/lcm/lcm.h,%,$(firstword \
+    $(wildcard $(CURDIR)/.venv/lib/python3*/site-packages/include/lcm/lcm.h)))
+ifeq ($(LCM_PREFIX),)
+# Not bootstrapped yet: the path the pinned wheel installs to on Debian bookworm.
+LCM_PREFIX := $(CURDIR)/.venv/lib/python3.11/site-packages
+endif
+LCM_GEN := .venv/bin/lcm-gen
+
+LCM_CFLAGS      = -I$(B)/gen/lcm -isystem $(LCM_PREFIX)/include
+LCM_LDFLAGS     = -L$(LCM_PREFIX)/lib -Wl,-rpath,$(LCM_PREFIX)/lib
+LCM_LDLIBS      = -llcm
+LCM_TYPES_LIB   = $(B)/liblcm_types.a
+LCM_TYPES_STAMP = $(B)/gen/lcm/.stamp
+
+LCM_TYPES_SRC  := $(sort $(wildcard lcm_types/*.lcm))
+LCM_TYPES_NAMES := $(patsubst lcm_types/%.lcm,rig_%,$(LCM_TYPES_SRC))
+LCM_TYPES_C    := $(patsubst %,$(B)/gen/lcm/%.c,$(LCM_TYPES_NAMES))
+LCM_TYPES_H    := $(patsubst %,$(B)/gen/lcm/lcm_types/%.h,$(LCM_TYPES_NAMES))
+LCM_TYPES_O    := $(LCM_TYPES_C:.c=.o)
+LCM_PY_STAMP   := $(B)/gen/python/rig/__init__.py
+
+# Regenerate everything when any .lcm changes; the stamp is written first so the generated
+# files are newer than it and the empty rule below never fires again.
+$(B)/gen/lcm/.stamp: $(LCM_TYPES_SRC) | $(BOOTSTRAP_STAMP)
+	@rm -rf $(B)/gen/lcm.tmp && mkdir -p $(B)/gen/lcm.tmp/lcm_types
+	$(LCM_GEN) --c --c-cpath $(B)/gen/lcm.tmp --c-hpath $(B)/gen/lcm.tmp/lcm_types \
+	    --cinclude lcm_types $(LCM_TYPES_SRC)
+	@rm -rf $(B)/gen/lcm && mv $(B)/gen/lcm.tmp $(B)/gen/lcm
+	@touch $@ && touch $(LCM_TYPES_C) $(LCM_TYPES_H)
+
+$(LCM_TYPES_C) $(LCM_TYPES_H): $(B)/gen/lcm/.stamp
+	@:
+
+$(B)/gen/lcm/%.o: INCLUDES += -I$(B)/gen/lcm -isystem $(LCM_PREFIX)/include
+
+$(B)/liblcm_types.a: $(LCM_TYPES_O)
+	$(archive)
+
+$(LCM_PY_STAMP): $(LCM_TYPES_SRC) | $(BOOTSTRAP_STAMP)
+	@rm -rf $(B)/gen/python.tmp && mkdir -p $(B)/gen/python.tmp
+	$(LCM_GEN) --python --ppath $(B)/gen/python.tmp $(LCM_TYPES_SRC)
+	@mkdir -p $(B)/gen/python && rm -rf $(B)/gen/python/rig
+	@mv $(B)/gen/python.tmp/rig $(B)/gen/python/rig && rm -rf $(B)/gen/python.tmp
+
+.PHONY: lcm-types
+## lcm-types: generate C (and its library) and Python from lcm_types/*.lcm
+lcm-types: $(B)/liblcm_types.a $(LCM_PY_STAMP)
+
+LIBS += $(B)/liblcm_types.a
+TEST_EXTRA_TARGETS += $(LCM_PY_STAMP)
