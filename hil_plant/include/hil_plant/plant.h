@@ -1,0 +1,360 @@
+/*
+ * hil_plant — fixed-step model of the adaptive rotor rig (the "plant").
+ *
+ * Physics: S. Enemark, I. F. Santos, "Rotor-bearing system integrated with shape memory alloy
+ * springs for ensuring adaptable dynamics and damping enhancement - Theory and experiment",
+ * J. Sound Vib. 369 (2016) 29-49, doi:10.1016/j.jsv.2016.01.023 ("the paper"; eq. N are its
+ * equation numbers). Everything the paper does not give is an [assumption] and is a named
+ * parameter below; hil_plant/README.md lists them all.
+ *
+ * Contract
+ *  - Caller-owned state: plant_t is a plain struct, no allocation anywhere in the library.
+ *  - Time is advanced only by plant_step_1ms(): actuators are held for 1 ms (zero-order hold),
+ *    physics runs in sub-steps of params.physics_dt_s (default 100 us, classic RK4), sensors
+ *    are sampled once at the end of the period (1 kHz).
+ *  - Determinism: the same params, seed and inputs give bit-identical outputs.
+ *  - Errors: fallible calls return 0 or a negative PLANT_E* code. A NaN/Inf in the state is
+ *    sticky: every later step returns PLANT_ENONFINITE and plant_last_error() names the
+ *    quantity and the simulated time.
+ *
+ * Coordinates (paper section 2): q = {alpha, beta, x, y}. alpha, beta are rotor tilts about
+ * Y and -X [rad] (alpha > 0 moves the shaft tip to +X, beta > 0 to +Y); x, y the upper-housing
+ * displacement [m]; the lower housing moves with (x, 0). theta is the shaft angle [rad].
+ */
+#ifndef HIL_PLANT_PLANT_H
+#define HIL_PLANT_PLANT_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---- return codes ------------------------------------------------------------------------ */
+#define PLANT_OK           0
+#define PLANT_EINVAL       (-22) /* bad argument or parameter value (message in err/last_error) */
+#define PLANT_ENOENT       (-2)  /* unknown builtin name / unknown parameter field */
+#define PLANT_EIO          (-5)  /* config file cannot be read */
+#define PLANT_EPARSE       (-74) /* config file syntax error */
+#define PLANT_ENONFINITE   (-33) /* NaN or Inf in the state (sticky) */
+#define PLANT_ERR_MSG_SIZE 192
+
+/* ---- spring laws ------------------------------------------------------------------------- */
+#define PLANT_SPRING_STEEL  0.0 /* N = Ft0 + Kt u (u >= 0), closed-coil steel */
+#define PLANT_SPRING_SMA    1.0 /* reduced hysteretic NiTi law (hil_plant/sma.h) */
+#define PLANT_SPRING_LINEAR 2.0 /* lumped small-motion stiffness (eq. 18), conservative */
+
+/* Spring index: the housing face the spring is attached to (paper Fig. 1). */
+enum {
+    PLANT_SPRING_NEG_X = 0, /* chamber B */
+    PLANT_SPRING_POS_X = 1, /* chamber A */
+    PLANT_SPRING_NEG_Y = 2, /* chamber B */
+    PLANT_SPRING_POS_Y = 3, /* chamber A */
+    PLANT_N_SPRINGS = 4
+};
+enum { PLANT_CHAMBER_A = 0, PLANT_CHAMBER_B = 1, PLANT_N_CHAMBERS = 2 };
+
+/* Capacity of the heater transport-delay line in 1 ms samples (limits heater_delay_s). */
+#define PLANT_HEATER_DELAY_MAX 2000
+
+/*
+ * Every parameter, one double each, SI units in the name. The field list is also the
+ * config-file key list (see plant_params_load_file). [A] = assumption (not in the paper).
+ */
+typedef struct {
+    /* -- Table 2 of the paper: rotor, bearings, forcing -- */
+    double g_m_s2;      /* gravity [m/s^2] */
+    double mr_kg;       /* rotor mass [kg] */
+    double m1_kg;       /* lower housing mass (moves in x) [kg] */
+    double m2_kg;       /* upper housing mass (moves in x, y) [kg] */
+    double It_kg_m2;    /* rotor transverse inertia about the pivot [kg m^2] */
+    double Ip_kg_m2;    /* rotor polar inertia [kg m^2] */
+    double kc_N_m_rad;  /* coupling angular stiffness [N m/rad] */
+    double lg_m;        /* pivot to rotor centre of mass [m] */
+    double l1_m;        /* pivot to lower PMB [m] */
+    double l2_m;        /* pivot to upper PMB [m] */
+    double fz1_N;       /* lower PMB axial force [N] */
+    double fz2_N;       /* upper PMB axial force at 25 degC magnets [N] */
+    double kb1_N_m;     /* lower housing beam stiffness (x) [N/m] */
+    double kb2_N_m;     /* upper housing beam stiffness (y) [N/m] */
+    double k1_N_m;      /* lower PMB linear radial stiffness [N/m] */
+    double k2_N_m;      /* upper PMB linear radial stiffness at 25 degC [N/m] */
+    double kappa1_N_m3; /* lower PMB cubic stiffness [N/m^3] */
+    double kappa2_N_m3; /* upper PMB cubic stiffness at 25 degC [N/m^3] */
+    double cm_1_s;      /* mass-proportional damping [1/s] */
+    double ck_s;        /* stiffness-proportional damping [s] (erratum: 0.16e-3, not 16e-3) */
+    double ck_Kst_N_m;  /* lateral spring stiffness added to K in C, eq. 18 steel [N/m] */
+    double u_imb_kg_m2; /* imbalance moment [kg m^2] */
+    double phi_u_rad;   /* imbalance phase [rad] */
+    double e1_m;        /* lower PMB magnet eccentricity [m] */
+    double phi1_rad;    /* lower eccentricity phase [rad] */
+    double e2_m;        /* upper PMB magnet eccentricity [m] */
+    double phi2_rad;    /* upper eccentricity phase [rad] */
+
+    /* -- magnet temperature (upper bearing) -- */
+    double mag_remanence_coef_1_K; /* remanence drop per K; force ~ square [1/K] */
+    double mag_ref_degc;           /* temperature of the Table-2 values [degC] */
+    double mag_tau_s;              /* lag of magnet temperature to mean air temp [s] [A] */
+
+    /* -- springs: geometry and laws (paper section 2.2, eqs. 16-18) -- */
+    double spring_model;      /* PLANT_SPRING_STEEL / _SMA / _LINEAR (0/1/2) [-] */
+    double spring_hp_m;       /* length at equilibrium (pre-tensioned) [m] */
+    double spring_h0_m;       /* free (unloaded) length [m] */
+    double spring_r_m;        /* mean coil radius r0, eq. 16 [m] */
+    double spring_wire_c_m;   /* wire radius c (heat transfer, eq. 4) [m] */
+    double steel_Kt_N_m;      /* steel axial stiffness [N/m] */
+    double steel_Ft0_N;       /* steel initial tension [N] */
+    double spring_Ksolid_N_m; /* axial stiffness for u < 0 (coils closed) [N/m] [A] */
+    double linear_K_N_m; /* PLANT_SPRING_LINEAR: lateral stiffness per axis (2 springs) [N/m] */
+
+    /* -- reduced SMA law (hil_plant/sma.h): N = Nb(u,T) + z, quadratic backbone through
+     *    (0,0) with value F0(T) and slope kb(T) at u = sma_u0_m, plus a Bouc-Wen hysteretic
+     *    force z (initial stiffness kh(T), saturation zs(T), exponent n). The (T) values are
+     *    quadratic interpolations through three nodes, clamped to [T_lo - 20, T_hi + 20]. -- */
+    double sma_u0_m;      /* deflection where F0 and kb are given (= hp - h0) [m] */
+    double sma_T_lo_degc; /* node temperatures [degC] */
+    double sma_T_mid_degc;
+    double sma_T_hi_degc;
+    double sma_F0_lo_N; /* backbone force at u0 at each node [N] */
+    double sma_F0_mid_N;
+    double sma_F0_hi_N;
+    double sma_kb_lo_N_m; /* backbone slope at u0 at each node [N/m] */
+    double sma_kb_mid_N_m;
+    double sma_kb_hi_N_m;
+    double sma_kh_lo_N_m; /* hysteretic element initial stiffness at each node [N/m] */
+    double sma_kh_mid_N_m;
+    double sma_kh_hi_N_m;
+    double sma_zs_lo_N; /* hysteretic element saturation force at each node [N] */
+    double sma_zs_mid_N;
+    double sma_zs_hi_N;
+    double sma_bw_n;         /* Bouc-Wen exponent [-] */
+    double spring_rho_kg_m3; /* wire density (eq. 4) [kg/m^3] */
+    double spring_cp_J_kgK;  /* wire specific heat (eq. 4) [J/(kg K)] */
+    double spring_h_W_m2K;   /* convection coefficient h^ (eq. 4), gives tau ~ 1.7 s [W/(m^2 K)] */
+
+    /* -- DC motor + H-bridge, average model [A] -- */
+    double motor_R_ohm;          /* armature resistance [ohm] */
+    double motor_L_H;            /* armature inductance [H] */
+    double motor_kt_N_m_A;       /* torque constant [N m/A] */
+    double motor_ke_V_s_rad;     /* back-emf constant [V s/rad] */
+    double motor_J_extra_kg_m2;  /* inertia added to Ip (motor, coupling) [kg m^2] */
+    double motor_b_N_m_s;        /* viscous friction [N m s/rad] */
+    double motor_Tc_N_m;         /* Coulomb friction [N m] */
+    double motor_Tc_omega_rad_s; /* Coulomb smoothing speed, tanh(w/w0) [rad/s] */
+    double motor_supply_V;       /* bridge supply, |V| limit [V] */
+    double motor_ilim_A;         /* drive current limit [A] */
+    double motor_ilim_tau_s;     /* current-limit loop time constant [s] */
+
+    /* -- heat chambers (each) [A] -- */
+    double chamber_tau_s;  /* C_ch / G [s] */
+    double chamber_G_W_K;  /* loss conductance to ambient [W/K] */
+    double heater_max_W;   /* heater power at duty 1 [W] */
+    double heater_delay_s; /* transport delay heater -> chamber air [s] */
+    double ambient_degc;   /* ambient temperature (plant_set_ambient changes it) [degC] */
+
+    /* -- sensors [A] -- */
+    double tc_tau_s;           /* thermocouple lag [s] */
+    double tc_noise_degc;      /* thermocouple white noise sigma [degC] */
+    double tc_resolution_degc; /* thermocouple quantisation step [degC] */
+    double encoder_counts_rev; /* counts per revolution (quadrature) [-] */
+    double probe_height_m;     /* probe height above the pivot [m] */
+    double probe_sens_V_m;     /* probe sensitivity (8 mV/um), for boards [V/m] */
+    double probe_range_m;      /* probe range, +/- [m] */
+    double probe_noise_m;      /* probe white noise sigma [m] */
+    double accel_range_m_s2;   /* accelerometer range, +/- [m/s^2] */
+    double accel_noise_m_s2;   /* accelerometer white noise sigma [m/s^2] */
+
+    /* -- rotor-bearing contact (penalty) [A] -- */
+    double contact_clearance_m; /* radial clearance at both bearings [m] */
+    double contact_k_N_m;       /* penalty stiffness [N/m] */
+    double contact_c_N_s_m;     /* penalty damping (only while penetrating) [N s/m] */
+    double contact_mu;          /* Coulomb friction coefficient [-] */
+    double contact_v_eps_m_s;   /* friction smoothing speed, tanh(v/v0) [m/s] */
+    double shaft_radius_m;      /* shaft radius (surface speed, friction torque) [m] */
+
+    /* -- numerics -- */
+    double physics_dt_s; /* physics sub-step; 1 ms must be an integer multiple (<= 100) [s] */
+} plant_params_t;
+
+/* Number of fields of plant_params_t (all doubles). */
+#define PLANT_N_PARAMS (sizeof(plant_params_t) / sizeof(double))
+
+/* Fill *p with a builtin configuration: "steel" or "sma". Returns 0 or PLANT_ENOENT. */
+int plant_params_builtin(plant_params_t *p, const char *name);
+
+/* Set one field by name (the struct field name, e.g. "kappa1_N_m3"). Returns 0,
+ * PLANT_ENOENT (unknown field) or PLANT_EINVAL (non-finite value). */
+int plant_params_set(plant_params_t *p, const char *field, double value);
+
+/* Read one field by name into *value. Returns 0 or PLANT_ENOENT. */
+int plant_params_get(const plant_params_t *p, const char *field, double *value);
+
+/* Name, unit and doc string of field i (0 <= i < PLANT_N_PARAMS); NULL if out of range. */
+const char *plant_param_name(size_t i);
+const char *plant_param_unit(size_t i);
+const char *plant_param_doc(size_t i);
+
+/*
+ * Apply a config file on top of *p. Format: UTF-8 text, one `field = value` per line, value a
+ * C floating-point literal; '#' starts a comment; blank lines are ignored; the special line
+ * `base = steel|sma` (first non-comment line only) resets *p to that builtin first.
+ * Errors (PLANT_EIO, PLANT_EPARSE, PLANT_ENOENT, PLANT_EINVAL) write "path:line: field: why"
+ * into err (err_size bytes, may be NULL/0). On error *p may hold the lines before the bad one.
+ */
+int plant_params_load_file(plant_params_t *p, const char *path, char *err, size_t err_size);
+
+/* Check ranges and consistency (positive masses, dt divides 1 ms, delay fits the buffer, ...).
+ * Returns 0 or PLANT_EINVAL with a message naming the field. */
+int plant_params_validate(const plant_params_t *p, char *err, size_t err_size);
+
+/* ---- inputs and outputs ------------------------------------------------------------------ */
+
+/* Actuator commands, held for one 1 ms period. */
+typedef struct {
+    double motor_voltage_V; /* H-bridge command, clamped to +/- supply [V] */
+    double heater_duty_a;   /* chamber A heater duty, clamped to [0, 1] [-] */
+    double heater_duty_b;   /* chamber B heater duty, clamped to [0, 1] [-] */
+} plant_actuators_t;
+
+/* Sensor readings at the end of a 1 ms period (what the real boards would see). */
+typedef struct {
+    uint32_t encoder_count; /* quadrature count, wraps modulo 2^32 [counts] */
+    double probe_x_m;       /* shaft displacement at the probes, x, noisy, clipped [m] */
+    double probe_y_m;       /* shaft displacement at the probes, y, noisy, clipped [m] */
+    double accel_x_m_s2;    /* upper housing acceleration x, noisy, clipped [m/s^2] */
+    double accel_y_m_s2;    /* upper housing acceleration y, noisy, clipped [m/s^2] */
+    double tc_a_degc;       /* chamber A air thermocouple, lagged, noisy, quantised [degC] */
+    double tc_b_degc;       /* chamber B air thermocouple [degC] */
+    bool probe_saturated;   /* a probe reading hit its range this sample */
+    bool accel_saturated;   /* an accelerometer reading hit its range this sample */
+    bool contact;           /* rotor touched a bearing during this 1 ms period */
+} plant_sensors_t;
+
+/* Ground truth (noise-free), refreshed at the end of every plant_step_1ms(). */
+typedef struct {
+    double t_s;              /* simulated time [s] */
+    double theta_rad;        /* shaft angle, unwrapped [rad] */
+    double omega_rad_s;      /* shaft speed [rad/s] */
+    double omega_dot_rad_s2; /* shaft acceleration [rad/s^2] */
+    double q[4];             /* alpha [rad], beta [rad], x [m], y [m] */
+    double qd[4];            /* their rates [rad/s, rad/s, m/s, m/s] */
+    double qdd[4];           /* their accelerations [rad/s^2, rad/s^2, m/s^2, m/s^2] */
+    double motor_current_A;  /* armature current [A] */
+    double motor_voltage_V;  /* voltage the bridge actually applies (after limits) [V] */
+    double spring_tension_N[PLANT_N_SPRINGS];  /* axial tension N of each spring [N] */
+    double spring_fx_N[PLANT_N_SPRINGS];       /* force of each spring on the housing, x [N] */
+    double spring_fy_N[PLANT_N_SPRINGS];       /* force of each spring on the housing, y [N] */
+    double spring_defl_m[PLANT_N_SPRINGS];     /* axial deflection u = h - h0 [m] */
+    double spring_temp_degc[PLANT_N_SPRINGS];  /* spring wire temperature [degC] */
+    double sma_z_N[PLANT_N_SPRINGS];           /* SMA hysteretic internal force z [N] */
+    double chamber_air_degc[PLANT_N_CHAMBERS]; /* chamber air temperature A, B [degC] */
+    double heater_power_W[PLANT_N_CHAMBERS];   /* power reaching the air (after delay) [W] */
+    double magnet_temp_degc;                   /* upper-bearing magnet temperature [degC] */
+    double magnet_scale;                       /* s(T_mag) applied to k2, kappa2, fz2 [-] */
+    double ambient_degc;                       /* ambient temperature now [degC] */
+    double rel_a_m[2];          /* shaft-bearing relative displacement at bearing a (xa, ya) [m] */
+    double rel_b_m[2];          /* same at bearing b (xb, yb) [m] */
+    bool contact;               /* in contact at the end of the period */
+    double contact_force_N[2];  /* radial contact force at bearing a, b (>= 0) [N] */
+    double contact_max_force_N; /* largest radial contact force during the period [N] */
+    uint64_t contact_steps;     /* physics sub-steps spent in contact since init (grows) [-] */
+} plant_truth_t;
+
+/* ---- the plant --------------------------------------------------------------------------- */
+
+/* Integrated state vector layout (private, documented for tests and debugging). */
+enum {
+    PLANT_X_Q = 0,        /* q[4] */
+    PLANT_X_QD = 4,       /* qd[4] */
+    PLANT_X_THETA = 8,    /* shaft angle */
+    PLANT_X_OMEGA = 9,    /* shaft speed */
+    PLANT_X_CURRENT = 10, /* motor current */
+    PLANT_X_AIR = 11,     /* chamber air temperature A, B */
+    PLANT_X_TSPRING = 13, /* spring temperatures [4] */
+    PLANT_X_TMAG = 17,    /* magnet temperature */
+    PLANT_X_Z = 18,       /* SMA hysteretic forces [4] */
+    PLANT_X_TC = 22,      /* thermocouple lag states A, B */
+    PLANT_NX = 24
+};
+
+typedef struct {
+    /* public, read-only for callers */
+    plant_params_t p; /* copy of the parameters given to plant_init */
+    plant_truth_t truth;
+    /* private */
+    double x[PLANT_NX];
+    int substeps;                /* physics sub-steps per 1 ms */
+    double dt_s;                 /* physics step [s] */
+    bool speed_prescribed;       /* open-loop speed drive active */
+    double omega_dot_cmd_rad_s2; /* prescribed acceleration */
+    bool air_prescribed[PLANT_N_CHAMBERS];
+    double ambient_degc;
+    double heater_line_W[PLANT_N_CHAMBERS][PLANT_HEATER_DELAY_MAX];
+    int heater_line_len; /* delay in 1 ms samples */
+    int heater_line_pos;
+    double heater_now_W[PLANT_N_CHAMBERS]; /* delayed power held during the period */
+    double motor_v_cmd_V;
+    double C[4][4];  /* damping matrix (25 degC magnets) */
+    uint64_t rng[4]; /* xoshiro256** state */
+    bool gauss_have;
+    double gauss_next;
+    bool contact_in_period;
+    double contact_max_in_period_N;
+    uint64_t steps; /* physics sub-steps since init */
+    int error;      /* sticky error code, 0 = fine */
+    char error_msg[PLANT_ERR_MSG_SIZE];
+} plant_t;
+
+/*
+ * Initialise *pl with a copy of *p (which must pass plant_params_validate; on failure the
+ * plant is put into the sticky error state and plant_last_error() says why). The air,
+ * springs, magnets and thermocouples start at initial_temp_degc; the rotor starts at rest at
+ * the static equilibrium of the linearised model; SMA hysteretic forces start at 0; the motor
+ * is driven by the actuators (plant_prescribe_speed switches to an open-loop speed drive).
+ * seed selects the noise sequence.
+ */
+void plant_init(plant_t *pl, const plant_params_t *p, double initial_temp_degc, uint64_t seed);
+
+/*
+ * Advance by 1 ms with actuators *u held (u may be NULL in fully prescribed runs: 0 V, 0 duty),
+ * then sample the sensors into *y (may be NULL). Returns 0, or PLANT_ENONFINITE (sticky) /
+ * PLANT_EINVAL (plant not initialised correctly).
+ */
+int plant_step_1ms(plant_t *pl, const plant_actuators_t *u, plant_sensors_t *y);
+
+/* Message for the sticky error ("" if none), e.g. "non-finite beta_dot at t = 1.2345 s". */
+const char *plant_last_error(const plant_t *pl);
+
+/* Ground truth of the last step. */
+const plant_truth_t *plant_truth(const plant_t *pl);
+
+/* Open-loop speed drive (the paper's simulations): from now on the shaft speed is omega_rad_s
+ * and changes at omega_dot_rad_s2 (constant until the next call; the omega_dot terms of the
+ * forcing use it). The motor electrical state is frozen. plant_release_speed() hands the
+ * shaft back to the motor model at its current speed. */
+void plant_prescribe_speed(plant_t *pl, double omega_rad_s, double omega_dot_rad_s2);
+void plant_release_speed(plant_t *pl);
+
+/* Open-loop air temperature: chamber `chamber` (PLANT_CHAMBER_A/B) air is held at temp_degc
+ * (heaters ignored); pass NAN to hand it back to the heater/chamber model. */
+void plant_prescribe_air(plant_t *pl, int chamber, double temp_degc);
+
+/* Ambient temperature for the chamber losses from now on (drift scenarios) [degC]. */
+void plant_set_ambient(plant_t *pl, double temp_degc);
+
+/* Overwrite the mechanical state (release tests): q = {alpha, beta, x, y}, qd their rates.
+ * Either pointer may be NULL (leaves that part). */
+void plant_set_mech_state(plant_t *pl, const double q[4], const double qd[4]);
+
+/* Mechanical energy [J] for tests: kinetic + linear K + cubic PMB (eccentricities ignored)
+ * + PLANT_SPRING_LINEAR springs. Exact for a conservative config (no damping, forcing,
+ * contact, constant speed, linear springs). */
+double plant_mech_energy_J(const plant_t *pl);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* HIL_PLANT_PLANT_H */
