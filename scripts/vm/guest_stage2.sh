@@ -1,0 +1,54 @@
+#!/bin/sh
+# Stage 2 of the HIL VM, PID 1 on the host's root file system (read-only 9p).
+# Sets up the rig's network (vcan0, multicast on lo, large socket buffers), runs the job the
+# harness wrote into <project>/<hil_job>/cmd.sh with the project root as working directory,
+# writes its exit status to <hil_job>/rc and powers off. Uses only busybox and iproute2:
+# the guest has no kmod and no sysctl.
+root=""
+job=""
+for arg in $(cat /proc/cmdline); do
+    case "$arg" in
+        hil_root=*) root="${arg#hil_root=}" ;;
+        hil_job=*) job="${arg#hil_job=}" ;;
+    esac
+done
+jobdir="$root/$job"
+
+bye() {
+    sync
+    /bin/busybox poweroff -f
+}
+status() {
+    echo "$1" >"$jobdir/rc.tmp" && mv "$jobdir/rc.tmp" "$jobdir/rc"
+}
+note() {
+    echo "hil-vm: $*" >/dev/console
+}
+
+mount -t tmpfs -o mode=1777 tmpfs /tmp
+mount -t tmpfs tmpfs /run
+mkdir -p /dev/shm /dev/pts
+mount -t tmpfs -o mode=1777 tmpfs /dev/shm
+mount -t devpts devpts /dev/pts
+
+ip link set lo up || { note "lo up failed"; status 201; bye; }
+ip route add 224.0.0.0/4 dev lo || { note "multicast route failed"; status 202; bye; }
+ip link add dev vcan0 type vcan && ip link set vcan0 up || {
+    note "vcan0 failed"; status 203; bye;
+}
+# 16 MiB socket buffers: bursts of 1000 CAN frames or LCM messages must not be dropped.
+echo 16777216 >/proc/sys/net/core/rmem_max
+echo 16777216 >/proc/sys/net/core/wmem_max
+echo 1 >"$jobdir/booted"
+
+export HOME=/tmp
+export PATH="$root/.venv/bin:/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin"
+export HIL_INSIDE=vm
+export HIL_ROOT="$root"
+export LANG=C.UTF-8
+export PYTHONDONTWRITEBYTECODE=1
+[ -f "$jobdir/env.sh" ] && . "$jobdir/env.sh"
+cd "$root" || { status 204; bye; }
+sh "$jobdir/cmd.sh" </dev/null >/dev/console 2>&1
+status $?
+bye
