@@ -36,7 +36,7 @@ class Envelope:
         return 0.5 * (self.upper - self.lower)
 
 
-def window_starts(t: np.ndarray, theta: np.ndarray, max_window_s: float = 0.25) -> np.ndarray:
+def window_starts(t: np.ndarray, theta: np.ndarray, max_window_s: float = 1.0) -> np.ndarray:
     """Start indices of windows of one shaft revolution each; a revolution longer than
     `max_window_s` (slow or stopped shaft) is cut into pieces of at most that length."""
     n = len(t)
@@ -67,7 +67,7 @@ def revolution_envelope(
     theta: np.ndarray,
     x: np.ndarray,
     speed_hz: np.ndarray | None = None,
-    max_window_s: float = 0.25,
+    max_window_s: float = 1.0,
 ) -> Envelope:
     """Max and min of `x` over each shaft revolution (see `window_starts`)."""
     t = np.asarray(t, dtype=float)
@@ -258,9 +258,11 @@ def extrema(
     if state != 0:
         lobes.append((state, start, len(x0)))
     out: list[tuple[float, float]] = []
-    # A lobe that runs to the end of the record may not contain its extremum: drop it.
+    # A lobe cut by the start or end of the record may not contain its extremum: drop it.
     if lobes and lobes[-1][2] == len(x0):
         lobes = lobes[:-1]
+    if lobes and lobes[0][1] == 0:
+        lobes = lobes[1:]
     for sign, a, b in lobes:
         seg = sign * x0[a:b]
         k = a + int(np.argmax(seg))
@@ -370,22 +372,31 @@ def harmonic_vs_speed(
         f0 = (theta[mid] - theta[a]) / max(t[mid] - t[a], 1e-12) / TWO_PI
         f1 = (theta[b - 1] - theta[mid]) / max(t[b - 1] - t[mid], 1e-12) / TWO_PI
         raw.append((float(0.5 * (t[a] + t[b - 1])), f, f0, f1, amp, ph))
-    points: list[HarmonicPoint] = []
+    # Group runs of windows at one speed (dwells); a single window right before or after a
+    # dwell straddles a speed step and is dropped, other single windows are sweep points.
+    groups: list[tuple[int, int]] = []
     i = 0
-    last_f: float | None = None
     while i < len(raw):
         j = i
         while j + 1 < len(raw) and abs(raw[j + 1][1] - raw[i][1]) < steady_tol_hz:
             j += 1
-        if j > i:  # a dwell: keep its last (most settled) window
+        groups.append((i, j))
+        i = j + 1
+    is_dwell = [j > i for i, j in groups]
+    points: list[HarmonicPoint] = []
+    last_f: float | None = None
+    for g, (i, j) in enumerate(groups):
+        if is_dwell[g]:  # keep its last (most settled) window
             tm, f, _, _, amp, ph = raw[j]
             direction = "" if last_f is None else ("up" if f > last_f else "down")
         else:
+            near_dwell = (g > 0 and is_dwell[g - 1]) or (g + 1 < len(groups) and is_dwell[g + 1])
+            if near_dwell:
+                continue
             tm, f, f0, f1, amp, ph = raw[i]
             direction = "up" if f1 > f0 else "down"
         points.append(HarmonicPoint(tm, f, amp, ph, direction))
         last_f = f
-        i = j + 1
     return points
 
 
