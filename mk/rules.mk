@@ -55,6 +55,7 @@ LDLIBS := -lm
 VARIANT_DIRS := $(B)/asan $(B)/ppc $(B)/cortex-m4f
 find_own = find $(B) \( $(foreach d,$(VARIANT_DIRS),-path $(d) -o) -false \) -prune -o -name '$(1)' -print
 $(B)/compile_commands.json: $(BINS) $(LIBS) $(C_TESTS)
+	@mkdir -p $(@D)
 	@(echo '['; cat $$($(call find_own,*.o.ccj) | sort) | sed '$$ s/,$$//'; echo ']') > $@
 
 -include $(shell find $(B) -name '*.d' 2>/dev/null)
