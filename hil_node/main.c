@@ -1,0 +1,620 @@
+/*
+ * hil_plant_node - the HIL plant on a SocketCAN bus.
+ *
+ * Runs the plant library (hil_plant/include/hil_plant/plant.h) in a 1 kHz I/O loop, sends its
+ * sensors as the DBC frames of firmware/rig.dbc, drives the motor and heaters from the
+ * controller's frames (logic in node.c) and publishes the full ground truth on LCM channel
+ * PLANT_TRUTH (lcm_types/plant_truth_t.lcm) every tick.
+ *
+ *   --mode realtime   absolute-time 1 kHz loop (CLOCK_MONOTONIC, TIMER_ABSTIME), 10 physics
+ *                     sub-steps per tick; overruns counted; wake-up latency histogram at exit
+ *   --mode lockstep   after sending tick n, wait for the controller's CTRL_MOTOR for tick n,
+ *                     then step; on timeout hold the last command and count a miss; after
+ *                     --lost-after misses in a row apply the safe state (0 V, heaters off)
+ *
+ * Exit status: 0 clean stop (duration reached or SIGINT/SIGTERM), 1 run-time error (CAN
+ * interface gone, plant non-finite), 2 bad arguments or setup. A summary goes to stderr and,
+ * with --stats FILE, as JSON to FILE.
+ */
+#define _GNU_SOURCE
+#include <errno.h>
+#include <lcm/lcm.h>
+#include <math.h>
+#include <sched.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/mman.h>
+#include <time.h>
+
+#include "can_linux.h"
+#include "hil_plant/plant.h"
+#include "lcm_types/rig_plant_truth_t.h"
+#include "node.h"
+#include "rigcan.h"
+
+#define PERIOD_NS   1000000LL
+#define HIST_MAX_US 20000 /* latency histogram: 1 us bins up to 20 ms, then one overflow bin */
+#define RCVBUF      (4 * 1024 * 1024)
+
+typedef struct {
+    const char *iface;
+    const char *config;
+    hil_node_mode_t mode;
+    double duration_s;
+    uint64_t seed;
+    double temp_degc;
+    double lockstep_timeout_ms;
+    long lost_after;
+    const char *lcm_url;
+    bool no_lcm;
+    long truth_every;
+    const char *stats_path;
+    bool rt;
+    double wait_controller_s;
+} options_t;
+
+typedef struct {
+    uint32_t bins[HIST_MAX_US + 1];
+    uint64_t n;
+    int64_t max_us;
+    double sum_us;
+} hist_t;
+
+static volatile sig_atomic_t g_stop = 0;
+static hist_t g_lat; /* real time: wake-up lateness; lockstep: sensor -> command round trip */
+static plant_t g_plant;
+
+static void on_signal(int sig)
+{
+    (void)sig;
+    g_stop = 1;
+}
+
+static int64_t mono_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
+}
+
+static int64_t wall_us(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    return (int64_t)ts.tv_sec * 1000000LL + ts.tv_nsec / 1000;
+}
+
+static uint32_t now_us32(void)
+{
+    return (uint32_t)((uint64_t)(mono_ns() / 1000) & 0xFFFFFFFFu);
+}
+
+static void hist_add(hist_t *h, int64_t us)
+{
+    if (us < 0) {
+        us = 0;
+    }
+    h->bins[us > HIST_MAX_US ? HIST_MAX_US : us]++;
+    h->n++;
+    h->sum_us += (double)us;
+    if (us > h->max_us) {
+        h->max_us = us;
+    }
+}
+
+static int64_t hist_pct(const hist_t *h, double p)
+{
+    if (h->n == 0) {
+        return 0;
+    }
+    uint64_t want = (uint64_t)ceil(p * (double)h->n);
+    uint64_t acc = 0;
+    for (int i = 0; i <= HIST_MAX_US; i++) {
+        acc += h->bins[i];
+        if (acc >= want && want > 0) {
+            return i == HIST_MAX_US ? h->max_us : i;
+        }
+    }
+    return h->max_us;
+}
+
+static void usage(FILE *f)
+{
+    fprintf(f,
+            "usage: hil_plant_node --can IFACE --config steel|sma|FILE --mode realtime|lockstep\n"
+            "         [--duration-s S] [--seed N] [--temp-degc T] [--lockstep-timeout-ms MS]\n"
+            "         [--lost-after N] [--lcm URL | --no-lcm] [--truth-every N]\n"
+            "         [--stats FILE] [--no-rt] [--wait-controller-s S]\n"
+            "  --duration-s S          simulated seconds to run, 0 = until SIGINT/SIGTERM (0)\n"
+            "  --temp-degc T           initial air/spring/magnet temperature [degC] (30)\n"
+            "  --lockstep-timeout-ms   wait for the controller's frame per tick (100)\n"
+            "  --lost-after N          misses in a row before the safe state (lockstep 3,\n"
+            "                          real time 20 = 20 ms)\n"
+            "  --truth-every N         publish PLANT_TRUTH every N ticks (1)\n"
+            "  --wait-controller-s S   lockstep: resend tick 0 until the controller answers,\n"
+            "                          give up after S s (0 = wait forever) (30)\n");
+}
+
+static int parse_double(const char *s, double *out)
+{
+    char *end = NULL;
+    errno = 0;
+    double v = strtod(s, &end);
+    if (errno != 0 || end == s || *end != '\0' || !isfinite(v)) {
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
+static int parse_args(int argc, char **argv, options_t *o)
+{
+    memset(o, 0, sizeof *o);
+    o->mode = HIL_NODE_LOCKSTEP;
+    o->seed = 1;
+    o->temp_degc = 30.0;
+    o->lockstep_timeout_ms = 100.0;
+    o->lost_after = -1;
+    o->truth_every = 1;
+    o->rt = true;
+    o->wait_controller_s = 30.0;
+    bool have_mode = false;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        const char *v = i + 1 < argc ? argv[i + 1] : NULL;
+        double d = 0.0;
+        if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
+            usage(stdout);
+            exit(0);
+        } else if (strcmp(a, "--no-lcm") == 0) {
+            o->no_lcm = true;
+            continue;
+        } else if (strcmp(a, "--no-rt") == 0) {
+            o->rt = false;
+            continue;
+        }
+        if (v == NULL) {
+            fprintf(stderr, "hil_plant_node: %s needs a value (or is unknown)\n", a);
+            return -1;
+        }
+        i++;
+        if (strcmp(a, "--can") == 0) {
+            o->iface = v;
+        } else if (strcmp(a, "--config") == 0) {
+            o->config = v;
+        } else if (strcmp(a, "--mode") == 0) {
+            have_mode = true;
+            if (strcmp(v, "realtime") == 0) {
+                o->mode = HIL_NODE_REALTIME;
+            } else if (strcmp(v, "lockstep") == 0) {
+                o->mode = HIL_NODE_LOCKSTEP;
+            } else {
+                fprintf(stderr, "hil_plant_node: --mode must be realtime or lockstep, not '%s'\n",
+                        v);
+                return -1;
+            }
+        } else if (strcmp(a, "--lcm") == 0) {
+            o->lcm_url = v;
+        } else if (strcmp(a, "--stats") == 0) {
+            o->stats_path = v;
+        } else if (parse_double(v, &d) != 0) {
+            fprintf(stderr, "hil_plant_node: %s: '%s' is not a number\n", a, v);
+            return -1;
+        } else if (strcmp(a, "--duration-s") == 0 && d >= 0.0) {
+            o->duration_s = d;
+        } else if (strcmp(a, "--seed") == 0 && d >= 0.0) {
+            o->seed = (uint64_t)d;
+        } else if (strcmp(a, "--temp-degc") == 0 && d > -50.0 && d < 200.0) {
+            o->temp_degc = d;
+        } else if (strcmp(a, "--lockstep-timeout-ms") == 0 && d > 0.0 && d <= 60000.0) {
+            o->lockstep_timeout_ms = d;
+        } else if (strcmp(a, "--lost-after") == 0 && d >= 1.0 && d <= 1e6) {
+            o->lost_after = (long)d;
+        } else if (strcmp(a, "--truth-every") == 0 && d >= 1.0 && d <= 1e6) {
+            o->truth_every = (long)d;
+        } else if (strcmp(a, "--wait-controller-s") == 0 && d >= 0.0) {
+            o->wait_controller_s = d;
+        } else {
+            fprintf(stderr, "hil_plant_node: unknown option or value out of range: %s %s\n", a, v);
+            return -1;
+        }
+    }
+    if (o->iface == NULL || o->config == NULL || !have_mode) {
+        fprintf(stderr, "hil_plant_node: --can, --config and --mode are required\n");
+        return -1;
+    }
+    if (o->lost_after < 0) {
+        o->lost_after = o->mode == HIL_NODE_LOCKSTEP ? 3 : 20;
+    }
+    return 0;
+}
+
+static int load_params(const char *config, plant_params_t *p)
+{
+    char err[256] = "";
+    int rc = plant_params_builtin(p, config);
+    if (rc == PLANT_ENOENT) {
+        if (plant_params_builtin(p, "sma") != 0) {
+            fprintf(stderr, "hil_plant_node: no builtin config\n");
+            return -1;
+        }
+        rc = plant_params_load_file(p, config, err, sizeof err);
+        if (rc != 0) {
+            fprintf(stderr, "hil_plant_node: --config %s: not steel|sma, and as a file: %s\n",
+                    config, err);
+            return -1;
+        }
+    }
+    if (plant_params_validate(p, err, sizeof err) != 0) {
+        fprintf(stderr, "hil_plant_node: config %s invalid: %s\n", config, err);
+        return -1;
+    }
+    return 0;
+}
+
+/* Map the plant's spring index (-X, +X, -Y, +Y) to LCM order (+X, +Y, -X, -Y). */
+static const int lcm_spring[4] = {PLANT_SPRING_POS_X, PLANT_SPRING_POS_Y, PLANT_SPRING_NEG_X,
+                                  PLANT_SPRING_NEG_Y};
+
+static void publish_truth(lcm_t *lcm, const hil_node_t *node, const plant_actuators_t *u)
+{
+    const plant_truth_t *t = plant_truth(&g_plant);
+    rig_plant_truth_t m;
+    memset(&m, 0, sizeof m);
+    m.utime_us = wall_us();
+    m.tick = (int64_t)node->tick;
+    m.t_s = t->t_s;
+    m.theta_rad = t->theta_rad;
+    m.omega_rad_s = t->omega_rad_s;
+    m.omega_dot_rad_s2 = t->omega_dot_rad_s2;
+    m.alpha_rad = t->q[0];
+    m.beta_rad = t->q[1];
+    m.x_m = t->q[2];
+    m.y_m = t->q[3];
+    m.alpha_dot_rad_s = t->qd[0];
+    m.beta_dot_rad_s = t->qd[1];
+    m.x_dot_m_s = t->qd[2];
+    m.y_dot_m_s = t->qd[3];
+    m.motor_voltage_V = t->motor_voltage_V;
+    m.motor_current_A = t->motor_current_A;
+    m.heater_duty_a = u->heater_duty_a;
+    m.heater_duty_b = u->heater_duty_b;
+    m.chamber_a_air_degc = t->chamber_air_degc[PLANT_CHAMBER_A];
+    m.chamber_b_air_degc = t->chamber_air_degc[PLANT_CHAMBER_B];
+    m.ambient_degc = t->ambient_degc;
+    for (int i = 0; i < 4; i++) {
+        m.spring_force_N[i] = t->spring_tension_N[lcm_spring[i]];
+        m.spring_temp_degc[i] = t->spring_temp_degc[lcm_spring[i]];
+    }
+    m.magnet_temp_degc = t->magnet_temp_degc;
+    m.contact = t->contact ? 1 : 0;
+    m.contact_force_N = t->contact_force_N[0] + t->contact_force_N[1];
+    m.lockstep_misses = (int64_t)node->cnt.misses;
+    m.rx_rejected = (int64_t)hil_node_rejected(&node->cnt);
+    (void)rig_plant_truth_t_publish(lcm, "PLANT_TRUTH", &m);
+}
+
+typedef struct {
+    can_linux_t can;
+    hil_node_t node;
+    lcm_t *lcm;
+    options_t opt;
+    plant_actuators_t u;
+    plant_sensors_t y;
+    uint64_t overruns;
+    uint64_t can_errors;
+    int exit_code;
+    bool was_lost;
+    int64_t t_start_ns;
+    int64_t first_answer_ns;
+} run_t;
+
+static int drain_rx(run_t *r)
+{
+    for (int guard = 0; guard < 100000; guard++) {
+        uint32_t id = 0;
+        uint8_t data[8];
+        uint8_t dlc = 0;
+        int got = can_linux_recv(&r->can, &id, data, &dlc);
+        if (got < 0) {
+            return got;
+        }
+        if (got == 0) {
+            return 0;
+        }
+        (void)hil_node_on_frame(&r->node, id & 0x7FFu, data, dlc, now_us32());
+    }
+    return 0;
+}
+
+static int send_tick(run_t *r)
+{
+    hil_node_frame_t frames[HIL_NODE_MAX_TX_FRAMES];
+    size_t n = hil_node_tx_frames(&r->node, &r->y, r->y.contact, frames, HIL_NODE_MAX_TX_FRAMES);
+    for (size_t i = 0; i < n; i++) {
+        int rc = can_linux_send(&r->can, frames[i].can_id, frames[i].data, 8u);
+        if (rc == -ENETDOWN || rc == -ENXIO || rc == -ENODEV) {
+            fprintf(stderr, "hil_plant_node: CAN interface %s went away: %s\n", r->opt.iface,
+                    strerror(-rc));
+            return rc;
+        }
+        if (rc < 0) {
+            r->can_errors++;
+        }
+    }
+    return 0;
+}
+
+static void report_lost_change(run_t *r)
+{
+    if (r->node.lost != r->was_lost) {
+        int64_t w = wall_us();
+        fprintf(stderr, "hil_plant_node: %s at tick %u (wall %lld.%06lld)%s\n",
+                r->node.lost ? "controller lost" : "controller back", r->node.tick,
+                (long long)(w / 1000000), (long long)(w % 1000000),
+                r->node.lost ? ": safe state, motor 0 V, heaters off" : "");
+        r->was_lost = r->node.lost;
+    }
+}
+
+/* Close the current tick, step the plant, send the next tick's frames. */
+static int advance(run_t *r)
+{
+    (void)hil_node_end_tick(&r->node, now_us32(), &r->u);
+    report_lost_change(r);
+    int rc = plant_step_1ms(&g_plant, &r->u, &r->y);
+    if (rc != 0) {
+        fprintf(stderr, "hil_plant_node: plant step failed at tick %u: %s\n", r->node.tick,
+                plant_last_error(&g_plant));
+        return rc;
+    }
+    rc = send_tick(r);
+    if (rc != 0) {
+        return rc;
+    }
+    if (r->lcm != NULL && (long)(r->node.tick % (uint32_t)r->opt.truth_every) == 0) {
+        publish_truth(r->lcm, &r->node, &r->u);
+    }
+    return 0;
+}
+
+static bool done(const run_t *r)
+{
+    if (g_stop) {
+        return true;
+    }
+    return r->opt.duration_s > 0.0 && (double)r->node.tick >= r->opt.duration_s * 1000.0;
+}
+
+static int loop_realtime(run_t *r)
+{
+    int64_t next = mono_ns() + PERIOD_NS;
+    while (!done(r)) {
+        struct timespec ts = {.tv_sec = (time_t)(next / 1000000000LL),
+                              .tv_nsec = (long)(next % 1000000000LL)};
+        while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR) {
+            if (g_stop) {
+                return 0;
+            }
+        }
+        int64_t wake = mono_ns();
+        hist_add(&g_lat, (wake - next) / 1000);
+        int rc = drain_rx(r);
+        if (rc < 0) {
+            fprintf(stderr, "hil_plant_node: CAN receive failed: %s\n", strerror(-rc));
+            return rc;
+        }
+        rc = advance(r);
+        if (rc != 0) {
+            return rc;
+        }
+        next += PERIOD_NS;
+        int64_t now = mono_ns();
+        if (now > next) {
+            /* Overrun: this period's work ended after the next deadline. Skip the missed
+             * deadlines instead of bursting to catch up; simulated time then lags. */
+            r->overruns++;
+            next += ((now - next) / PERIOD_NS + 1) * PERIOD_NS;
+        }
+    }
+    return 0;
+}
+
+static int loop_lockstep(run_t *r)
+{
+    const int64_t timeout_ns = (int64_t)(r->opt.lockstep_timeout_ms * 1e6);
+    while (!done(r)) {
+        int64_t sent = mono_ns();
+        int64_t deadline = sent + timeout_ns;
+        for (;;) {
+            int rc = drain_rx(r);
+            if (rc < 0) {
+                fprintf(stderr, "hil_plant_node: CAN receive failed: %s\n", strerror(-rc));
+                return rc;
+            }
+            if (r->node.motor_this_tick || g_stop) {
+                break;
+            }
+            int64_t now = mono_ns();
+            if (now >= deadline) {
+                break;
+            }
+            rc = can_linux_wait(&r->can, (deadline - now) / 1000);
+            if (rc < 0) {
+                fprintf(stderr, "hil_plant_node: CAN wait failed: %s\n", strerror(-rc));
+                return rc;
+            }
+        }
+        if (g_stop) {
+            break;
+        }
+        if (!r->node.heard_controller) {
+            /* The controller has not answered yet: send this tick again, count nothing. */
+            double waited_s = (double)(mono_ns() - r->t_start_ns) * 1e-9;
+            if (r->opt.wait_controller_s > 0.0 && waited_s > r->opt.wait_controller_s) {
+                fprintf(stderr, "hil_plant_node: no controller answered on %s within %.0f s\n",
+                        r->opt.iface, r->opt.wait_controller_s);
+                return -ETIMEDOUT;
+            }
+            int rc = send_tick(r);
+            if (rc != 0) {
+                return rc;
+            }
+            continue;
+        }
+        if (r->node.motor_this_tick) {
+            if (r->first_answer_ns == 0) {
+                r->first_answer_ns = mono_ns();
+            }
+            hist_add(&g_lat, (mono_ns() - sent) / 1000);
+        }
+        int rc = advance(r);
+        if (rc != 0) {
+            return rc;
+        }
+    }
+    return 0;
+}
+
+static void write_stats(const run_t *r, double wall_s)
+{
+    const hil_node_counters_t *c = &r->node.cnt;
+    double sim_s = (double)r->node.tick * 1e-3;
+    FILE *f = r->opt.stats_path != NULL ? fopen(r->opt.stats_path, "w") : NULL;
+    if (r->opt.stats_path != NULL && f == NULL) {
+        fprintf(stderr, "hil_plant_node: cannot write %s: %s\n", r->opt.stats_path,
+                strerror(errno));
+    }
+    FILE *outs[2] = {stderr, f};
+    for (int k = 0; k < 2; k++) {
+        FILE *o = outs[k];
+        if (o == NULL) {
+            continue;
+        }
+        fprintf(o,
+                "{\"mode\": \"%s\", \"ticks\": %u, \"sim_s\": %.3f, \"wall_s\": %.3f, "
+                "\"sim_per_wall\": %.4f,\n"
+                " \"latency_kind\": \"%s\", \"latency_us\": {\"n\": %llu, \"p50\": %lld, "
+                "\"p99\": %lld, \"max\": %lld, \"mean\": %.1f},\n"
+                " \"overruns\": %llu, \"misses\": %llu, \"lost_events\": %llu, "
+                "\"safe_ticks\": %llu,\n"
+                " \"rx_frames\": %llu, \"accepted_motor\": %llu, \"accepted_heater\": %llu, "
+                "\"accepted_status\": %llu,\n"
+                " \"rej_dlc\": %llu, \"rej_crc\": %llu, \"rej_repeat\": %llu, "
+                "\"rej_unknown\": %llu, \"rej_range\": %llu, \"rej_past\": %llu, "
+                "\"rej_future\": %llu, \"seq_skipped\": %llu,\n"
+                " \"rxq_drops\": %u, \"rcvbuf_bytes\": %d, \"tx_errors\": %llu, "
+                "\"exit_code\": %d}\n",
+                r->opt.mode == HIL_NODE_REALTIME ? "realtime" : "lockstep", r->node.tick, sim_s,
+                wall_s, wall_s > 0.0 ? sim_s / wall_s : 0.0,
+                r->opt.mode == HIL_NODE_REALTIME ? "wakeup_lateness" : "sensor_to_command",
+                (unsigned long long)g_lat.n, (long long)hist_pct(&g_lat, 0.5),
+                (long long)hist_pct(&g_lat, 0.99), (long long)g_lat.max_us,
+                g_lat.n ? g_lat.sum_us / (double)g_lat.n : 0.0, (unsigned long long)r->overruns,
+                (unsigned long long)c->misses, (unsigned long long)c->lost_events,
+                (unsigned long long)c->safe_ticks, (unsigned long long)c->rx_frames,
+                (unsigned long long)c->accepted_motor, (unsigned long long)c->accepted_heater,
+                (unsigned long long)c->accepted_status, (unsigned long long)c->rej_dlc,
+                (unsigned long long)c->rej_crc, (unsigned long long)c->rej_repeat,
+                (unsigned long long)c->rej_unknown, (unsigned long long)c->rej_range,
+                (unsigned long long)c->rej_past, (unsigned long long)c->rej_future,
+                (unsigned long long)c->seq_skipped, r->can.rxq_drops, r->can.rcvbuf_bytes,
+                (unsigned long long)(r->can.tx_errors + r->can_errors), r->exit_code);
+    }
+    if (f != NULL) {
+        fclose(f);
+    }
+}
+
+static void try_realtime(bool want)
+{
+    if (!want) {
+        return;
+    }
+    struct sched_param sp = {.sched_priority = 50};
+    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+        fprintf(stderr, "hil_plant_node: warning: SCHED_FIFO not permitted (%s)\n",
+                strerror(errno));
+    }
+    if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
+        fprintf(stderr, "hil_plant_node: warning: mlockall failed (%s)\n", strerror(errno));
+    }
+}
+
+int main(int argc, char **argv)
+{
+    static run_t r;
+    if (parse_args(argc, argv, &r.opt) != 0) {
+        usage(stderr);
+        return 2;
+    }
+    plant_params_t params;
+    if (load_params(r.opt.config, &params) != 0) {
+        return 2;
+    }
+    plant_init(&g_plant, &params, r.opt.temp_degc, r.opt.seed);
+    if (plant_last_error(&g_plant)[0] != '\0') {
+        fprintf(stderr, "hil_plant_node: plant init: %s\n", plant_last_error(&g_plant));
+        return 2;
+    }
+    hil_node_cfg_t cfg = {.mode = r.opt.mode, .lost_after_misses = (uint32_t)r.opt.lost_after};
+    if (hil_node_init(&r.node, &cfg) != 0) {
+        fprintf(stderr, "hil_plant_node: bad node configuration\n");
+        return 2;
+    }
+    const uint32_t ids[] = {RIGCAN_CTRL_MOTOR_FRAME_ID, RIGCAN_CTRL_HEATER_FRAME_ID,
+                            RIGCAN_CTRL_STATUS_FRAME_ID};
+    int rc = can_linux_open(&r.can, r.opt.iface, ids, sizeof ids / sizeof ids[0], RCVBUF);
+    if (rc != 0) {
+        fprintf(stderr, "hil_plant_node: cannot open CAN interface '%s': %s\n", r.opt.iface,
+                strerror(-rc));
+        return 2;
+    }
+    if (r.can.rcvbuf_bytes < RCVBUF) {
+        fprintf(stderr,
+                "hil_plant_node: warning: CAN receive buffer %d B < %d B asked "
+                "(raise net.core.rmem_max)\n",
+                r.can.rcvbuf_bytes, RCVBUF);
+    }
+    if (!r.opt.no_lcm) {
+        r.lcm = lcm_create(r.opt.lcm_url);
+        if (r.lcm == NULL) {
+            fprintf(stderr, "hil_plant_node: cannot create LCM (%s); --no-lcm to run without\n",
+                    r.opt.lcm_url != NULL ? r.opt.lcm_url : "default URL");
+            can_linux_close(&r.can);
+            return 2;
+        }
+    }
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+    try_realtime(r.opt.rt);
+
+    /* Tick 0: sample the initial state with zero actuators and send it. */
+    memset(&r.u, 0, sizeof r.u);
+    rc = plant_step_1ms(&g_plant, &r.u, &r.y);
+    if (rc == 0) {
+        rc = send_tick(&r);
+    }
+    if (rc == 0 && r.lcm != NULL) {
+        publish_truth(r.lcm, &r.node, &r.u);
+    }
+    r.t_start_ns = mono_ns();
+    if (rc == 0) {
+        rc = r.opt.mode == HIL_NODE_REALTIME ? loop_realtime(&r) : loop_lockstep(&r);
+    }
+    int64_t t_from = r.opt.mode == HIL_NODE_LOCKSTEP && r.first_answer_ns != 0 ? r.first_answer_ns
+                                                                               : r.t_start_ns;
+    double wall_s = (double)(mono_ns() - t_from) * 1e-9;
+    r.exit_code = rc == 0 ? 0 : 1;
+    write_stats(&r, wall_s);
+    if (r.lcm != NULL) {
+        lcm_destroy(r.lcm);
+    }
+    can_linux_close(&r.can);
+    return r.exit_code;
+}

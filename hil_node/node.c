@@ -1,0 +1,299 @@
+/* hil_node - protocol logic of the HIL plant node. Contract in node.h. */
+#include "node.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "rigcan.h"
+
+/* Receive table: order gives the channel index returned by rig_e2e_rx_accept. */
+enum { RX_MOTOR = 0, RX_HEATER = 1, RX_STATUS = 2, RX_N = 3 };
+static const rig_e2e_rx_spec_t rx_spec[RX_N] = {
+    {RIGCAN_CTRL_MOTOR_FRAME_ID, HIL_NODE_MOTOR_STALE_us},
+    {RIGCAN_CTRL_HEATER_FRAME_ID, HIL_NODE_HEATER_STALE_us},
+    {RIGCAN_CTRL_STATUS_FRAME_ID, HIL_NODE_STATUS_STALE_us},
+};
+
+enum { TX_THERMO = 0, TX_STATUS = 1, TX_ACCEL = 2, TX_ENC = 3 };
+
+int hil_node_init(hil_node_t *node, const hil_node_cfg_t *cfg)
+{
+    if (node == NULL || cfg == NULL || cfg->lost_after_misses < 1u ||
+        (cfg->mode != HIL_NODE_LOCKSTEP && cfg->mode != HIL_NODE_REALTIME)) {
+        return HIL_NODE_EINVAL;
+    }
+    memset(node, 0, sizeof *node);
+    node->cfg = *cfg;
+    node->last_motor_tick = -1;
+    node->last_heater_tick = -1;
+    if (rig_e2e_rx_init(&node->rx, rx_spec, RX_N) != 0) {
+        return HIL_NODE_EINVAL;
+    }
+    return HIL_NODE_OK;
+}
+
+uint64_t hil_node_rejected(const hil_node_counters_t *cnt)
+{
+    return cnt->rej_dlc + cnt->rej_crc + cnt->rej_repeat + cnt->rej_unknown + cnt->rej_range +
+           cnt->rej_past + cnt->rej_future;
+}
+
+/* Age of a command tick relative to the current tick: > 0 past, 0 now, < 0 future. */
+static int32_t tick_age(const hil_node_t *node, uint16_t wire_tick)
+{
+    return (int32_t)(int16_t)(uint16_t)(hil_node_wire_tick(node->tick) - wire_tick);
+}
+
+/* Tick acceptance for a command of one kind; last is the last accepted wire tick (-1). */
+static int check_tick(hil_node_t *node, uint16_t wire_tick, int32_t last)
+{
+    int32_t age = tick_age(node, wire_tick);
+    if (age < 0) {
+        node->cnt.rej_future++;
+        return HIL_NODE_REJ_FUTURE;
+    }
+    if (node->cfg.mode == HIL_NODE_LOCKSTEP) {
+        if (age != 0) {
+            node->cnt.rej_past++;
+            return HIL_NODE_REJ_PAST;
+        }
+        return HIL_NODE_OK;
+    }
+    if (age > HIL_NODE_REALTIME_AGE) {
+        node->cnt.rej_past++;
+        return HIL_NODE_REJ_PAST;
+    }
+    if (last >= 0) {
+        /* Older than the last accepted one: a replay or a reordered frame. */
+        int32_t rel = (int32_t)(int16_t)(uint16_t)(wire_tick - (uint16_t)last);
+        if (rel < 0) {
+            node->cnt.rej_past++;
+            return HIL_NODE_REJ_PAST;
+        }
+    }
+    return HIL_NODE_OK;
+}
+
+static int on_motor(hil_node_t *node, const uint8_t *data)
+{
+    struct rigcan_ctrl_motor_t m;
+    if (rigcan_ctrl_motor_unpack(&m, data, 8u) != 0) {
+        node->cnt.rej_range++;
+        return HIL_NODE_REJ_RANGE;
+    }
+    double volts = (double)rigcan_ctrl_motor_motor_voltage_decode(m.motor_voltage);
+    if (!isfinite(volts) || fabs(volts) > HIL_NODE_V_MAX_V || m.drive_enable > 1u) {
+        node->cnt.rej_range++;
+        return HIL_NODE_REJ_RANGE;
+    }
+    int rc = check_tick(node, m.tick, node->last_motor_tick);
+    if (rc != HIL_NODE_OK) {
+        return rc;
+    }
+    node->drive_enable = m.drive_enable != 0u;
+    node->cmd.motor_voltage_V = node->drive_enable ? volts : 0.0;
+    node->last_motor_tick = m.tick;
+    node->motor_this_tick = true;
+    node->heard_controller = true;
+    node->cnt.accepted_motor++;
+    return HIL_NODE_OK;
+}
+
+static int on_heater(hil_node_t *node, const uint8_t *data)
+{
+    struct rigcan_ctrl_heater_t h;
+    if (rigcan_ctrl_heater_unpack(&h, data, 8u) != 0) {
+        node->cnt.rej_range++;
+        return HIL_NODE_REJ_RANGE;
+    }
+    double a = (double)rigcan_ctrl_heater_duty_a_decode(h.duty_a);
+    double b = (double)rigcan_ctrl_heater_duty_b_decode(h.duty_b);
+    if (!(a >= 0.0 && a <= 100.0 && b >= 0.0 && b <= 100.0)) {
+        node->cnt.rej_range++;
+        return HIL_NODE_REJ_RANGE;
+    }
+    int rc = check_tick(node, h.tick, node->last_heater_tick);
+    if (rc != HIL_NODE_OK) {
+        return rc;
+    }
+    node->cmd.heater_duty_a = a / 100.0;
+    node->cmd.heater_duty_b = b / 100.0;
+    node->last_heater_tick = h.tick;
+    node->heard_controller = true;
+    node->cnt.accepted_heater++;
+    return HIL_NODE_OK;
+}
+
+static int on_status(hil_node_t *node, const uint8_t *data)
+{
+    struct rigcan_ctrl_status_t s;
+    if (rigcan_ctrl_status_unpack(&s, data, 8u) != 0 || s.state > 5u) {
+        node->cnt.rej_range++;
+        return HIL_NODE_REJ_RANGE;
+    }
+    node->ctrl_state = s.state;
+    node->ctrl_faults = s.faults;
+    node->heard_controller = true;
+    node->cnt.accepted_status++;
+    return HIL_NODE_OK;
+}
+
+int hil_node_on_frame(hil_node_t *node, uint32_t can_id, const uint8_t *data, size_t dlc,
+                      uint32_t now_us)
+{
+    if (node == NULL || (data == NULL && dlc > 0u)) {
+        return HIL_NODE_EINVAL;
+    }
+    static const uint8_t empty[8] = {0};
+    node->cnt.rx_frames++;
+    uint32_t skipped_before = node->rx.cnt.skipped;
+    int ch = rig_e2e_rx_accept(&node->rx, can_id, data != NULL ? data : empty, dlc, now_us);
+    switch (ch) {
+    case RIG_E2E_ERR_DLC:
+        node->cnt.rej_dlc++;
+        return HIL_NODE_REJ_DLC;
+    case RIG_E2E_ERR_UNKNOWN:
+        node->cnt.rej_unknown++;
+        return HIL_NODE_REJ_UNKNOWN;
+    case RIG_E2E_ERR_CRC:
+        node->cnt.rej_crc++;
+        return HIL_NODE_REJ_CRC;
+    case RIG_E2E_ERR_REPEAT:
+        node->cnt.rej_repeat++;
+        return HIL_NODE_REJ_REPEAT;
+    default:
+        break;
+    }
+    if (ch < 0) {
+        return HIL_NODE_EINVAL;
+    }
+    if (node->rx.cnt.skipped != skipped_before) {
+        node->cnt.seq_skipped++;
+    }
+    switch (ch) {
+    case RX_MOTOR:
+        return on_motor(node, data);
+    case RX_HEATER:
+        return on_heater(node, data);
+    default:
+        return on_status(node, data);
+    }
+}
+
+bool hil_node_end_tick(hil_node_t *node, uint32_t now_us, plant_actuators_t *u)
+{
+    bool miss = false;
+    (void)rig_e2e_rx_poll(&node->rx, now_us);
+    if (node->motor_this_tick) {
+        node->consecutive_miss = 0;
+        node->lost = false;
+    } else if (node->heard_controller) {
+        miss = true;
+        node->cnt.misses++;
+        if (node->consecutive_miss < UINT32_MAX) {
+            node->consecutive_miss++;
+        }
+        if (!node->lost && node->consecutive_miss >= node->cfg.lost_after_misses) {
+            node->lost = true;
+            node->cnt.lost_events++;
+        }
+    }
+    if (node->lost || !node->heard_controller) {
+        /* Safe state: bridge off, heaters off; the held command is forgotten too, so a
+         * returning controller starts from its own first command. */
+        node->cmd.motor_voltage_V = 0.0;
+        node->cmd.heater_duty_a = 0.0;
+        node->cmd.heater_duty_b = 0.0;
+        node->drive_enable = false;
+        if (node->lost) {
+            node->cnt.safe_ticks++;
+        }
+    }
+    *u = node->cmd;
+    node->motor_this_tick = false;
+    node->tick++;
+    return miss;
+}
+
+static double clampd(double v, double lo, double hi)
+{
+    if (!(v >= lo)) { /* also catches NaN */
+        return lo;
+    }
+    return v > hi ? hi : v;
+}
+
+static void protect(hil_node_t *node, hil_node_frame_t *f, int which)
+{
+    rig_e2e_protect(f->can_id, f->data, &node->tx_alive[which]);
+}
+
+static uint8_t sat8(uint64_t v)
+{
+    return v > 255u ? (uint8_t)255u : (uint8_t)v;
+}
+
+size_t hil_node_tx_frames(hil_node_t *node, const plant_sensors_t *y, bool contact,
+                          hil_node_frame_t *out, size_t cap)
+{
+    size_t n = 0;
+    uint16_t tick = hil_node_wire_tick(node->tick);
+    if (node->tick % 10u == 0u && n < cap) {
+        struct rigcan_plant_thermo_t t;
+        memset(&t, 0, sizeof t);
+        t.tick = tick;
+        t.tc_fault_a = isfinite(y->tc_a_degc) ? 0u : 1u;
+        t.tc_fault_b = isfinite(y->tc_b_degc) ? 0u : 1u;
+        double ta = clampd(y->tc_a_degc, -100.0, 555.35);
+        double tb = clampd(y->tc_b_degc, -100.0, 555.35);
+        t.temp_a = rigcan_plant_thermo_temp_a_encode((float)ta);
+        t.temp_b = rigcan_plant_thermo_temp_b_encode((float)tb);
+        out[n].can_id = RIGCAN_PLANT_THERMO_FRAME_ID;
+        (void)rigcan_plant_thermo_pack(out[n].data, &t, 8u);
+        protect(node, &out[n], TX_THERMO);
+        n++;
+    }
+    if (node->tick % 10u == 5u && n < cap) {
+        struct rigcan_plant_status_t s;
+        memset(&s, 0, sizeof s);
+        s.tick = tick;
+        s.contact = contact ? 1u : 0u;
+        s.rx_err_dlc = sat8(node->cnt.rej_dlc);
+        s.rx_err_crc = sat8(node->cnt.rej_crc);
+        s.rx_err_seq = sat8(node->cnt.rej_repeat + node->cnt.seq_skipped);
+        s.rx_err_other = sat8(node->cnt.rej_unknown + node->cnt.rej_range + node->cnt.rej_past +
+                              node->cnt.rej_future);
+        out[n].can_id = RIGCAN_PLANT_STATUS_FRAME_ID;
+        (void)rigcan_plant_status_pack(out[n].data, &s, 8u);
+        protect(node, &out[n], TX_STATUS);
+        n++;
+    }
+    if (n < cap) {
+        struct rigcan_plant_accel_t a;
+        memset(&a, 0, sizeof a);
+        a.tick = tick;
+        a.accel_x =
+            rigcan_plant_accel_accel_x_encode((float)clampd(y->accel_x_m_s2, -524.288, 524.284));
+        a.accel_y =
+            rigcan_plant_accel_accel_y_encode((float)clampd(y->accel_y_m_s2, -524.288, 524.284));
+        out[n].can_id = RIGCAN_PLANT_ACCEL_FRAME_ID;
+        (void)rigcan_plant_accel_pack(out[n].data, &a, 8u);
+        protect(node, &out[n], TX_ACCEL);
+        n++;
+    }
+    if (n < cap) {
+        struct rigcan_plant_enc_probe_t e;
+        memset(&e, 0, sizeof e);
+        e.tick = tick;
+        e.encoder_count = (uint16_t)(y->encoder_count & 0x0FFFu);
+        e.probe_x = rigcan_plant_enc_probe_probe_x_encode(
+            (float)clampd(y->probe_x_m * 1e6, -1024.0, 1023.5));
+        e.probe_y = rigcan_plant_enc_probe_probe_y_encode(
+            (float)clampd(y->probe_y_m * 1e6, -1024.0, 1023.5));
+        out[n].can_id = RIGCAN_PLANT_ENC_PROBE_FRAME_ID;
+        (void)rigcan_plant_enc_probe_pack(out[n].data, &e, 8u);
+        protect(node, &out[n], TX_ENC);
+        n++;
+    }
+    return n;
+}

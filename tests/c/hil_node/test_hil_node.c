@@ -1,0 +1,370 @@
+/* Unit tests of hil_node/node.c: the plant node's frame checks, tick logic and tx frames. */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "node.h"
+#include "rig_e2e.h"
+#include "rigcan.h"
+
+static uint8_t g_alive_motor;
+static uint8_t g_alive_heater;
+static uint8_t g_alive_status;
+
+static void motor_frame(uint8_t out[8], uint16_t tick, double volts, uint8_t enable)
+{
+    struct rigcan_ctrl_motor_t m;
+    memset(&m, 0, sizeof m);
+    m.tick = tick;
+    m.drive_enable = enable;
+    m.motor_voltage = (int16_t)lround(volts * 1000.0);
+    assert_int_equal(rigcan_ctrl_motor_pack(out, &m, 8u), 8);
+    rig_e2e_protect(RIGCAN_CTRL_MOTOR_FRAME_ID, out, &g_alive_motor);
+}
+
+static void heater_frame(uint8_t out[8], uint16_t tick, uint16_t raw_a, uint16_t raw_b)
+{
+    struct rigcan_ctrl_heater_t h;
+    memset(&h, 0, sizeof h);
+    h.tick = tick;
+    h.duty_a = raw_a;
+    h.duty_b = raw_b;
+    assert_int_equal(rigcan_ctrl_heater_pack(out, &h, 8u), 8);
+    rig_e2e_protect(RIGCAN_CTRL_HEATER_FRAME_ID, out, &g_alive_heater);
+}
+
+static void status_frame(uint8_t out[8], uint8_t state)
+{
+    struct rigcan_ctrl_status_t s;
+    memset(&s, 0, sizeof s);
+    s.state = state;
+    assert_int_equal(rigcan_ctrl_status_pack(out, &s, 8u), 8);
+    rig_e2e_protect(RIGCAN_CTRL_STATUS_FRAME_ID, out, &g_alive_status);
+}
+
+static hil_node_t g_node;
+
+static void setup_node(hil_node_mode_t mode, uint32_t lost_after)
+{
+    hil_node_cfg_t cfg = {.mode = mode, .lost_after_misses = lost_after};
+    assert_int_equal(hil_node_init(&g_node, &cfg), HIL_NODE_OK);
+    g_alive_motor = g_alive_heater = g_alive_status = 0;
+}
+
+static int send_motor(uint16_t tick, double volts, uint8_t enable, uint32_t now_us)
+{
+    uint8_t d[8];
+    motor_frame(d, tick, volts, enable);
+    return hil_node_on_frame(&g_node, RIGCAN_CTRL_MOTOR_FRAME_ID, d, 8u, now_us);
+}
+
+static void test_init_rejects_bad_config(void **state)
+{
+    (void)state;
+    hil_node_cfg_t cfg = {.mode = HIL_NODE_LOCKSTEP, .lost_after_misses = 0};
+    assert_int_equal(hil_node_init(&g_node, &cfg), HIL_NODE_EINVAL);
+    cfg.lost_after_misses = 1;
+    cfg.mode = (hil_node_mode_t)7;
+    assert_int_equal(hil_node_init(&g_node, &cfg), HIL_NODE_EINVAL);
+}
+
+static void test_lockstep_accepts_command_for_current_tick(void **state)
+{
+    (void)state;
+    setup_node(HIL_NODE_LOCKSTEP, 3);
+    assert_int_equal(send_motor(0, 12.5, 1, 100), HIL_NODE_OK);
+    assert_true(g_node.motor_this_tick);
+    uint8_t d[8];
+    heater_frame(d, 0, 2500, 10000);
+    assert_int_equal(hil_node_on_frame(&g_node, RIGCAN_CTRL_HEATER_FRAME_ID, d, 8u, 100),
+                     HIL_NODE_OK);
+    plant_actuators_t u;
+    assert_false(hil_node_end_tick(&g_node, 200, &u));
+    assert_float_equal(u.motor_voltage_V, 12.5, 1e-3);
+    assert_float_equal(u.heater_duty_a, 0.25, 1e-9);
+    assert_float_equal(u.heater_duty_b, 1.0, 1e-9);
+    assert_int_equal(g_node.tick, 1);
+}
+
+static void test_drive_disable_means_zero_volts(void **state)
+{
+    (void)state;
+    setup_node(HIL_NODE_LOCKSTEP, 3);
+    assert_int_equal(send_motor(0, 10.0, 0, 100), HIL_NODE_OK);
+    plant_actuators_t u;
+    hil_node_end_tick(&g_node, 200, &u);
+    assert_float_equal(u.motor_voltage_V, 0.0, 0.0);
+}
+
+static void test_e2e_rejections_are_counted(void **state)
+{
+    (void)state;
+    setup_node(HIL_NODE_LOCKSTEP, 3);
+    uint8_t d[8];
+    motor_frame(d, 0, 5.0, 1);
+    /* wrong DLC */
+    assert_int_equal(hil_node_on_frame(&g_node, RIGCAN_CTRL_MOTOR_FRAME_ID, d, 7u, 1),
+                     HIL_NODE_REJ_DLC);
+    /* bad CRC */
+    uint8_t bad[8];
+    memcpy(bad, d, 8);
+    bad[0] ^= 0x5Au;
+    assert_int_equal(hil_node_on_frame(&g_node, RIGCAN_CTRL_MOTOR_FRAME_ID, bad, 8u, 1),
+                     HIL_NODE_REJ_CRC);
+    /* unknown ID */
+    assert_int_equal(hil_node_on_frame(&g_node, 0x7FFu, d, 8u, 1), HIL_NODE_REJ_UNKNOWN);
+    /* the good one, then an exact replay: repeated counter */
+    assert_int_equal(hil_node_on_frame(&g_node, RIGCAN_CTRL_MOTOR_FRAME_ID, d, 8u, 2), HIL_NODE_OK);
+    assert_int_equal(hil_node_on_frame(&g_node, RIGCAN_CTRL_MOTOR_FRAME_ID, d, 8u, 3),
+                     HIL_NODE_REJ_REPEAT);
+    assert_int_equal(g_node.cnt.rej_dlc, 1);
+    assert_int_equal(g_node.cnt.rej_crc, 1);
+    assert_int_equal(g_node.cnt.rej_unknown, 1);
+    assert_int_equal(g_node.cnt.rej_repeat, 1);
+    assert_int_equal(g_node.cnt.accepted_motor, 1);
+    assert_int_equal(hil_node_rejected(&g_node.cnt), 4);
+    assert_int_equal(g_node.cnt.rx_frames, 5);
+}
+
+static void test_out_of_range_values_rejected_and_command_held(void **state)
+{
+    (void)state;
+    setup_node(HIL_NODE_LOCKSTEP, 3);
+    assert_int_equal(send_motor(0, 6.0, 1, 1), HIL_NODE_OK);
+    plant_actuators_t u;
+    hil_node_end_tick(&g_node, 2, &u);
+    /* 30 V fits the int16 wire field (+/-32.767 V) but not the +/-24 V range. */
+    assert_int_equal(send_motor(1, 30.0, 1, 3), HIL_NODE_REJ_RANGE);
+    assert_int_equal(send_motor(1, -32.768, 1, 4), HIL_NODE_REJ_RANGE);
+    uint8_t d[8];
+    heater_frame(d, 1, 10001, 0); /* 100.01 % */
+    assert_int_equal(hil_node_on_frame(&g_node, RIGCAN_CTRL_HEATER_FRAME_ID, d, 8u, 5),
+                     HIL_NODE_REJ_RANGE);
+    heater_frame(d, 1, 0, 65535); /* 655.35 % */
+    assert_int_equal(hil_node_on_frame(&g_node, RIGCAN_CTRL_HEATER_FRAME_ID, d, 8u, 6),
+                     HIL_NODE_REJ_RANGE);
+    assert_int_equal(g_node.cnt.rej_range, 4);
+    assert_false(g_node.motor_this_tick);
+    hil_node_end_tick(&g_node, 7, &u);
+    assert_float_equal(u.motor_voltage_V, 6.0, 1e-3); /* held */
+    assert_float_equal(u.heater_duty_a, 0.0, 0.0);
+}
+
+static void test_lockstep_past_and_future_ticks_rejected(void **state)
+{
+    (void)state;
+    setup_node(HIL_NODE_LOCKSTEP, 100);
+    plant_actuators_t u;
+    for (uint16_t t = 0; t < 5; t++) {
+        assert_int_equal(send_motor(t, 1.0, 1, t), HIL_NODE_OK);
+        hil_node_end_tick(&g_node, t, &u);
+    }
+    /* now at tick 5 */
+    assert_int_equal(send_motor(4, 2.0, 1, 10), HIL_NODE_REJ_PAST);
+    assert_int_equal(send_motor(0, 2.0, 1, 10), HIL_NODE_REJ_PAST);
+    assert_int_equal(send_motor(6, 2.0, 1, 10), HIL_NODE_REJ_FUTURE);
+    assert_int_equal(g_node.cnt.rej_past, 2);
+    assert_int_equal(g_node.cnt.rej_future, 1);
+    assert_int_equal(send_motor(5, 2.0, 1, 10), HIL_NODE_OK);
+}
+
+static void test_tick_wraps_at_16_bits(void **state)
+{
+    (void)state;
+    setup_node(HIL_NODE_LOCKSTEP, 100);
+    g_node.tick = 65535u;
+    assert_int_equal(send_motor(65535u, 1.0, 1, 1), HIL_NODE_OK);
+    plant_actuators_t u;
+    hil_node_end_tick(&g_node, 2, &u);
+    assert_int_equal(g_node.tick, 65536u);
+    assert_int_equal(send_motor(65535u, 1.0, 1, 3), HIL_NODE_REJ_PAST);
+    assert_int_equal(send_motor(0, 1.0, 1, 4), HIL_NODE_OK);
+}
+
+static void test_realtime_replay_rejected_same_tick_accepted(void **state)
+{
+    (void)state;
+    setup_node(HIL_NODE_REALTIME, 20);
+    plant_actuators_t u;
+    for (int i = 0; i < 10; i++) {
+        hil_node_end_tick(&g_node, (uint32_t)i, &u);
+    }
+    /* at tick 10; the controller answers tick 8 twice (it had no newer sensor frame) */
+    assert_int_equal(send_motor(8, 3.0, 1, 20), HIL_NODE_OK);
+    assert_int_equal(send_motor(8, 3.5, 1, 21), HIL_NODE_OK);
+    assert_int_equal(send_motor(7, 9.0, 1, 22), HIL_NODE_REJ_PAST); /* older: replay */
+    assert_int_equal(send_motor(11, 9.0, 1, 23), HIL_NODE_REJ_FUTURE);
+    hil_node_end_tick(&g_node, 24, &u);
+    assert_float_equal(u.motor_voltage_V, 3.5, 1e-3);
+    for (int i = 0; i < 300; i++) {
+        hil_node_end_tick(&g_node, 30, &u);
+    }
+    /* at tick 311: a command for tick 9 is too old (> HIL_NODE_REALTIME_AGE) */
+    assert_int_equal(send_motor(9, 1.0, 1, 40), HIL_NODE_REJ_PAST);
+}
+
+static void test_misses_hold_then_lost_then_safe_then_recover(void **state)
+{
+    (void)state;
+    setup_node(HIL_NODE_LOCKSTEP, 3);
+    plant_actuators_t u;
+    uint8_t d[8];
+    heater_frame(d, 0, 5000, 4000);
+    assert_int_equal(hil_node_on_frame(&g_node, RIGCAN_CTRL_HEATER_FRAME_ID, d, 8u, 1),
+                     HIL_NODE_OK);
+    assert_int_equal(send_motor(0, 8.0, 1, 1), HIL_NODE_OK);
+    assert_false(hil_node_end_tick(&g_node, 2, &u));
+    /* two misses: command held */
+    assert_true(hil_node_end_tick(&g_node, 3, &u));
+    assert_float_equal(u.motor_voltage_V, 8.0, 1e-3);
+    assert_true(hil_node_end_tick(&g_node, 4, &u));
+    assert_float_equal(u.heater_duty_a, 0.5, 1e-9);
+    assert_false(g_node.lost);
+    /* third miss: lost, safe state */
+    assert_true(hil_node_end_tick(&g_node, 5, &u));
+    assert_true(g_node.lost);
+    assert_float_equal(u.motor_voltage_V, 0.0, 0.0);
+    assert_float_equal(u.heater_duty_a, 0.0, 0.0);
+    assert_float_equal(u.heater_duty_b, 0.0, 0.0);
+    assert_int_equal(g_node.cnt.misses, 3);
+    assert_int_equal(g_node.cnt.lost_events, 1);
+    /* a heartbeat alone does not bring it back */
+    status_frame(d, 1);
+    assert_int_equal(hil_node_on_frame(&g_node, RIGCAN_CTRL_STATUS_FRAME_ID, d, 8u, 6),
+                     HIL_NODE_OK);
+    hil_node_end_tick(&g_node, 7, &u);
+    assert_true(g_node.lost);
+    /* a motor command does; the heaters stay off until the controller sends them again */
+    assert_int_equal(send_motor((uint16_t)g_node.tick, 4.0, 1, 8), HIL_NODE_OK);
+    hil_node_end_tick(&g_node, 9, &u);
+    assert_false(g_node.lost);
+    assert_float_equal(u.motor_voltage_V, 4.0, 1e-3);
+    assert_float_equal(u.heater_duty_a, 0.0, 0.0);
+    assert_int_equal(g_node.cnt.lost_events, 1);
+}
+
+static void test_no_misses_before_controller_heard(void **state)
+{
+    (void)state;
+    setup_node(HIL_NODE_REALTIME, 2);
+    plant_actuators_t u;
+    for (int i = 0; i < 50; i++) {
+        assert_false(hil_node_end_tick(&g_node, (uint32_t)i, &u));
+    }
+    assert_int_equal(g_node.cnt.misses, 0);
+    assert_false(g_node.lost);
+    assert_float_equal(u.motor_voltage_V, 0.0, 0.0);
+}
+
+static void test_tx_frames_order_content_and_crc(void **state)
+{
+    (void)state;
+    setup_node(HIL_NODE_LOCKSTEP, 3);
+    plant_sensors_t y;
+    memset(&y, 0, sizeof y);
+    y.encoder_count = 0x12345u;
+    y.probe_x_m = 250.5e-6;
+    y.probe_y_m = -5e-3; /* beyond the probe range: clamped */
+    y.accel_x_m_s2 = 1.5;
+    y.accel_y_m_s2 = -2.0;
+    y.tc_a_degc = 30.25;
+    y.tc_b_degc = NAN;
+    hil_node_frame_t f[HIL_NODE_MAX_TX_FRAMES];
+    size_t n = hil_node_tx_frames(&g_node, &y, false, f, HIL_NODE_MAX_TX_FRAMES);
+    assert_int_equal(n, 3); /* tick 0: THERMO, ACCEL, ENC_PROBE */
+    assert_int_equal(f[0].can_id, RIGCAN_PLANT_THERMO_FRAME_ID);
+    assert_int_equal(f[1].can_id, RIGCAN_PLANT_ACCEL_FRAME_ID);
+    assert_int_equal(f[2].can_id, RIGCAN_PLANT_ENC_PROBE_FRAME_ID);
+    for (size_t i = 0; i < n; i++) {
+        assert_int_equal(f[i].data[0], rig_e2e_frame_crc(f[i].can_id, f[i].data));
+    }
+    struct rigcan_plant_thermo_t t;
+    assert_int_equal(rigcan_plant_thermo_unpack(&t, f[0].data, 8u), 0);
+    assert_int_equal(t.tc_fault_a, 0);
+    assert_int_equal(t.tc_fault_b, 1);
+    assert_float_equal(rigcan_plant_thermo_temp_a_decode(t.temp_a), 30.25f, 0.006f);
+    struct rigcan_plant_enc_probe_t e;
+    assert_int_equal(rigcan_plant_enc_probe_unpack(&e, f[2].data, 8u), 0);
+    assert_int_equal(e.encoder_count, 0x345u);
+    assert_int_equal(e.tick, 0);
+    assert_float_equal(rigcan_plant_enc_probe_probe_x_decode(e.probe_x), 250.5f, 0.26f);
+    assert_float_equal(rigcan_plant_enc_probe_probe_y_decode(e.probe_y), -1024.0f, 0.01f);
+    struct rigcan_plant_accel_t a;
+    assert_int_equal(rigcan_plant_accel_unpack(&a, f[1].data, 8u), 0);
+    assert_float_equal(rigcan_plant_accel_accel_y_decode(a.accel_y), -2.0f, 0.003f);
+
+    /* tick 5: PLANT_STATUS with the rx error counters, then ACCEL, ENC_PROBE */
+    plant_actuators_t u;
+    for (int i = 0; i < 5; i++) {
+        hil_node_end_tick(&g_node, (uint32_t)i, &u);
+    }
+    uint8_t d[8] = {0};
+    (void)hil_node_on_frame(&g_node, RIGCAN_CTRL_MOTOR_FRAME_ID, d, 3u, 9); /* wrong DLC */
+    n = hil_node_tx_frames(&g_node, &y, true, f, HIL_NODE_MAX_TX_FRAMES);
+    assert_int_equal(n, 3);
+    assert_int_equal(f[0].can_id, RIGCAN_PLANT_STATUS_FRAME_ID);
+    struct rigcan_plant_status_t s;
+    assert_int_equal(rigcan_plant_status_unpack(&s, f[0].data, 8u), 0);
+    assert_int_equal(s.contact, 1);
+    assert_int_equal(s.tick, 5);
+    assert_int_equal(s.rx_err_dlc, 1);
+    /* alive counters advance per ID */
+    n = hil_node_tx_frames(&g_node, &y, true, f, HIL_NODE_MAX_TX_FRAMES);
+    assert_int_equal(rig_e2e_alive(f[2].data), 2);
+}
+
+static void test_random_traffic_never_breaks_the_node(void **state)
+{
+    (void)state;
+    setup_node(HIL_NODE_REALTIME, 20);
+    uint64_t x = 0x9E3779B97F4A7C15ull;
+    const uint32_t ids[] = {RIGCAN_CTRL_MOTOR_FRAME_ID, RIGCAN_CTRL_HEATER_FRAME_ID,
+                            RIGCAN_CTRL_STATUS_FRAME_ID, 0x123u};
+    plant_actuators_t u;
+    uint64_t accepted = 0;
+    for (int i = 0; i < 200000; i++) {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        uint8_t d[8];
+        memcpy(d, &x, 8);
+        size_t dlc = (size_t)((x >> 60) & 0xFu) > 8u ? 8u : (size_t)((x >> 60) & 0xFu);
+        int rc = hil_node_on_frame(&g_node, ids[(x >> 3) & 3u], d, dlc, (uint32_t)i);
+        assert_true(rc == HIL_NODE_OK || (rc <= HIL_NODE_REJ_DLC && rc >= HIL_NODE_REJ_FUTURE));
+        accepted += rc == HIL_NODE_OK;
+        if (i % 7 == 0) {
+            hil_node_end_tick(&g_node, (uint32_t)i, &u);
+            assert_true(isfinite(u.motor_voltage_V) && fabs(u.motor_voltage_V) <= 24.0);
+            assert_true(u.heater_duty_a >= 0.0 && u.heater_duty_a <= 1.0);
+            assert_true(u.heater_duty_b >= 0.0 && u.heater_duty_b <= 1.0);
+        }
+    }
+    const hil_node_counters_t *c = &g_node.cnt;
+    assert_int_equal(c->rx_frames, 200000);
+    assert_int_equal(accepted, c->accepted_motor + c->accepted_heater + c->accepted_status);
+    assert_int_equal(hil_node_rejected(c) + accepted, c->rx_frames);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_init_rejects_bad_config),
+        cmocka_unit_test(test_lockstep_accepts_command_for_current_tick),
+        cmocka_unit_test(test_drive_disable_means_zero_volts),
+        cmocka_unit_test(test_e2e_rejections_are_counted),
+        cmocka_unit_test(test_out_of_range_values_rejected_and_command_held),
+        cmocka_unit_test(test_lockstep_past_and_future_ticks_rejected),
+        cmocka_unit_test(test_tick_wraps_at_16_bits),
+        cmocka_unit_test(test_realtime_replay_rejected_same_tick_accepted),
+        cmocka_unit_test(test_misses_hold_then_lost_then_safe_then_recover),
+        cmocka_unit_test(test_no_misses_before_controller_heard),
+        cmocka_unit_test(test_tx_frames_order_content_and_crc),
+        cmocka_unit_test(test_random_traffic_never_breaks_the_node),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
