@@ -202,6 +202,7 @@ def continue_branch(
             h = max(step_min, h * 0.6)
         if direction * (y[-1] - lam_end) >= 0.0:
             stop = "reached lam_end"
+            _land_on_end(f, ys, signs, tl, lam_end, tol)
             break
         if direction * (y[-1] - lam0) < 0.0:
             stop = "turned back beyond the start"
@@ -216,6 +217,29 @@ def continue_branch(
             branch.folds.append(Fold(index=i, y=branch.y[i] if yf is None else yf))
     branch.residual_points = f.points
     return branch
+
+
+def _land_on_end(
+    f: _Counted, ys: list[np.ndarray], signs: list[int], tl: list[float], lam_end: float, tol: float
+) -> None:
+    """Replace the last point (past lam_end) by the solution exactly at lam_end, if the
+    branch is monotonic in lam over the last step (else keep the overshooting point)."""
+    y_a, y_b = ys[-2], ys[-1]
+    if tl[-1] * tl[-2] <= 0.0 or y_b[-1] == lam_end or y_b[-1] == y_a[-1]:
+        return
+    w = (lam_end - y_a[-1]) / (y_b[-1] - y_a[-1])
+    guess = y_a + w * (y_b - y_a)
+    guess[-1] = lam_end
+    try:
+        y_end, _ = newton_fixed_lam(f, guess, tol=tol)
+    except (ContinuationError, np.linalg.LinAlgError):
+        return
+    _, jac = jacobian(f, y_end)
+    seed = np.zeros_like(y_end)
+    seed[-1] = tl[-1]
+    ys[-1] = y_end
+    signs[-1] = _det_sign(jac)
+    tl[-1] = float(_tangent(jac, seed)[-1])
 
 
 def _refine_fold(

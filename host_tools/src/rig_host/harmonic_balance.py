@@ -298,6 +298,44 @@ class HBResult:
             "rel_b_max_mm": _ellipse_major(pb, qb) * 1e3,
         }
 
+    def points_outside_table(self) -> int:
+        """Branch points whose x or y amplitude, speed or temperature is beyond the table."""
+        mod = self.model.modulus
+        if mod is None or self.model.config != "sma":
+            return 0
+        z = self.z_physical()
+        ax = np.hypot(z[:, 2], z[:, 6])
+        ay = np.hypot(z[:, 3], z[:, 7])
+        t = self.model.temp_c
+        return int(np.count_nonzero(mod.outside(t, ax, self.f_hz) | mod.outside(t, ay, self.f_hz)))
+
+    def solutions_at(self, f_hz: float) -> list[dict[str, float]]:
+        """Every solution on the branch at speed f_hz (co-existing states inside a fold),
+        Newton-corrected from the branch, in branch order, with amplitudes and stability."""
+        f = self.f_hz
+        out: list[dict[str, float]] = []
+        for i in range(len(f) - 1):
+            if (f[i] - f_hz) * (f[i + 1] - f_hz) > 0.0 or f[i] == f[i + 1]:
+                continue
+            if i > 0 and f[i] == f_hz:
+                continue  # counted with the previous interval
+            w = (f_hz - f[i]) / (f[i + 1] - f[i])
+            guess = self.branch.y[i] + w * (self.branch.y[i + 1] - self.branch.y[i])
+            guess[8] = f_hz
+            y, _ = newton_fixed_lam(self.model.residual, guess)
+            z = y[:8] / SCALE
+            hill_max = float(np.max(self.model.hill_exponents(y).real))
+            out.append(
+                {
+                    "index": float(i),
+                    "alpha_deg": math.hypot(z[0], z[4]) * RAD2DEG,
+                    "beta_deg": math.hypot(z[1], z[5]) * RAD2DEG,
+                    "hill_max_real_1_s": hill_max,
+                    "stable": float(hill_max < HILL_UNSTABLE_1_S),
+                }
+            )
+        return out
+
     def sweep(self, direction: int) -> np.ndarray:
         """Branch indices a quasi-static up (+1) or down (-1) sweep visits (stable points)."""
         return sweep_indices(self.f_hz, direction, self.stable)
@@ -401,7 +439,8 @@ def result_to_json(result: HBResult) -> dict[str, object]:
         "temp_c": model.temp_c,
         "magnet_scale": model.params.magnet_scale(model.temp_c),
         "modulus_source": model.modulus.source if model.modulus is not None else "none (steel)",
-        "modulus_clamped_lookups": model.modulus.clamped_lookups if model.modulus else 0,
+        "modulus_lookups_clamped_in_solve": model.modulus.clamped_lookups if model.modulus else 0,
+        "modulus_branch_points_outside_table": result.points_outside_table(),
         "params": asdict(model.params),
         "linear_spring_n_m": base,
         "linear_modes_hz": [float(v) for v in modes],

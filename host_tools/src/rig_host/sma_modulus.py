@@ -166,6 +166,19 @@ class ModulusTable:
             source="fallback: centres of the MODEL spec bands (unit tests only)",
         )
 
+    def outside(self, t_degc: float, a_m: np.ndarray, f_hz: np.ndarray) -> np.ndarray:
+        """True where (t_degc, a_m, f_hz) lies beyond the grid (by more than 1e-5 of range)."""
+        a = np.asarray(a_m, dtype=float)
+        f = np.broadcast_to(np.asarray(f_hz, dtype=float), a.shape)
+        tol_t = 1e-5 * max(self.t_degc[-1] - self.t_degc[0], 1.0)
+        out_t = t_degc < self.t_degc[0] - tol_t or t_degc > self.t_degc[-1] + tol_t
+        return (
+            out_t
+            | (a > self.a_m[-1] * (1.0 + 1e-5))
+            | (f < self.f_hz[0] * (1.0 - 1e-5))
+            | (f > self.f_hz[-1] * (1.0 + 1e-5))
+        )
+
     # -- look-up ------------------------------------------------------------------------
     def lookup(
         self, t_degc: float, a_m: np.ndarray, f_hz: np.ndarray
@@ -173,17 +186,12 @@ class ModulusTable:
         """(Fs0 [N], ks [N/m], eta [-]) at temperature t_degc, amplitudes a_m, frequencies f_hz.
 
         Trilinear interpolation; values outside the grid are clamped to its edge (counted in
-        `clamped_lookups`; the amplitude axis is not counted below its first node, since the
-        modulus is flat at small amplitudes).
+        `clamped_lookups`, trial points of the solver included; the amplitude axis is not
+        counted below its first node, since the modulus is flat at small amplitudes).
         """
         a = np.asarray(a_m, dtype=float)
         f = np.broadcast_to(np.asarray(f_hz, dtype=float), a.shape)
-        tol_t = 1e-5 * (self.t_degc[-1] - self.t_degc[0])
-        tol_a = 1e-5 * self.a_m[-1]
-        tol_f = 1e-5 * self.f_hz[-1]
-        out_t = t_degc < self.t_degc[0] - tol_t or t_degc > self.t_degc[-1] + tol_t
-        out = (a > self.a_m[-1] + tol_a) | (f < self.f_hz[0] - tol_f) | (f > self.f_hz[-1] + tol_f)
-        self.clamped_lookups += int(np.count_nonzero(out)) + (a.size if out_t else 0)
+        self.clamped_lookups += int(np.count_nonzero(self.outside(t_degc, a, f)))
         wt, it = _weights(self.t_degc, np.asarray(t_degc, dtype=float))
         wa, ia = _weights(self.a_m, a)
         wf, jf = _weights(self.f_hz, f)
