@@ -32,6 +32,8 @@
 extern "C" {
 #endif
 
+#define PLANT_PI 3.14159265358979323846
+
 /* ---- return codes ------------------------------------------------------------------------ */
 #define PLANT_OK           0
 #define PLANT_EINVAL       (-22) /* bad argument or parameter value (message in err/last_error) */
@@ -109,27 +111,31 @@ typedef struct {
     double spring_Ksolid_N_m; /* axial stiffness for u < 0 (coils closed) [N/m] [A] */
     double linear_K_N_m; /* PLANT_SPRING_LINEAR: lateral stiffness per axis (2 springs) [N/m] */
 
-    /* -- reduced SMA law (hil_plant/sma.h): N = Nb(u,T) + z, quadratic backbone through
-     *    (0,0) with value F0(T) and slope kb(T) at u = sma_u0_m, plus a Bouc-Wen hysteretic
-     *    force z (initial stiffness kh(T), saturation zs(T), exponent n). The (T) values are
-     *    quadratic interpolations through three nodes, clamped to [T_lo - 20, T_hi + 20]. -- */
-    double sma_u0_m;      /* deflection where F0 and kb are given (= hp - h0) [m] */
-    double sma_T_lo_degc; /* node temperatures [degC] */
-    double sma_T_mid_degc;
-    double sma_T_hi_degc;
-    double sma_F0_lo_N; /* backbone force at u0 at each node [N] */
-    double sma_F0_mid_N;
-    double sma_F0_hi_N;
-    double sma_kb_lo_N_m; /* backbone slope at u0 at each node [N/m] */
-    double sma_kb_mid_N_m;
-    double sma_kb_hi_N_m;
-    double sma_kh_lo_N_m; /* hysteretic element initial stiffness at each node [N/m] */
-    double sma_kh_mid_N_m;
-    double sma_kh_hi_N_m;
-    double sma_zs_lo_N; /* hysteretic element saturation force at each node [N] */
-    double sma_zs_mid_N;
-    double sma_zs_hi_N;
-    double sma_bw_n;         /* Bouc-Wen exponent [-] */
+    /* -- reduced SMA law (hil_plant/spring.h), our design [A]: N = Nb(u,T) + z.
+     *    Backbone Nb = kinf u + D (1 - exp(-u / lambda)) for u >= 0 (linear below 0), with
+     *    kinf and D chosen so that Nb(u0) = F0(T) and Nb'(u0) = kb(T). z is a Bouc-Wen
+     *    hysteretic force, dz/du = kh(T) [1 - (|z|/zs(T))^n (beta sgn(z du) + 1 - beta)].
+     *    The (T) values interpolate linearly between three temperature nodes and are held
+     *    constant outside [T_lo, T_hi]. -- */
+    double sma_lambda_m;     /* backbone knee length lambda [m] */
+    double sma_u0_m;         /* deflection where F0 and kb are given (= hp - h0) [m] */
+    double sma_T_lo_degc;    /* low temperature node [degC] */
+    double sma_T_mid_degc;   /* middle temperature node [degC] */
+    double sma_T_hi_degc;    /* high temperature node [degC] */
+    double sma_F0_lo_N;      /* backbone force at u0, low node [N] */
+    double sma_F0_mid_N;     /* backbone force at u0, middle node [N] */
+    double sma_F0_hi_N;      /* backbone force at u0, high node [N] */
+    double sma_kb_lo_N_m;    /* backbone slope at u0, low node [N/m] */
+    double sma_kb_mid_N_m;   /* backbone slope at u0, middle node [N/m] */
+    double sma_kb_hi_N_m;    /* backbone slope at u0, high node [N/m] */
+    double sma_kh_lo_N_m;    /* hysteretic initial stiffness, low node [N/m] */
+    double sma_kh_mid_N_m;   /* hysteretic initial stiffness, middle node [N/m] */
+    double sma_kh_hi_N_m;    /* hysteretic initial stiffness, high node [N/m] */
+    double sma_zs_lo_N;      /* hysteretic saturation force, low node [N] */
+    double sma_zs_mid_N;     /* hysteretic saturation force, middle node [N] */
+    double sma_zs_hi_N;      /* hysteretic saturation force, high node [N] */
+    double sma_bw_n;         /* Bouc-Wen exponent n [-] */
+    double sma_bw_beta;      /* Bouc-Wen beta / (beta + gamma), in [0, 1] [-] */
     double spring_rho_kg_m3; /* wire density (eq. 4) [kg/m^3] */
     double spring_cp_J_kgK;  /* wire specific heat (eq. 4) [J/(kg K)] */
     double spring_h_W_m2K;   /* convection coefficient h^ (eq. 4), gives tau ~ 1.7 s [W/(m^2 K)] */
@@ -284,26 +290,34 @@ typedef struct {
     plant_params_t p; /* copy of the parameters given to plant_init */
     plant_truth_t truth;
     /* private */
-    double x[PLANT_NX];
+    double x[PLANT_NX];          /* integrated state, layout PLANT_X_* */
+    bool initialised;            /* plant_init succeeded */
     int substeps;                /* physics sub-steps per 1 ms */
     double dt_s;                 /* physics step [s] */
     bool speed_prescribed;       /* open-loop speed drive active */
-    double omega_dot_cmd_rad_s2; /* prescribed acceleration */
+    double omega_dot_cmd_rad_s2; /* prescribed acceleration [rad/s^2] */
     bool air_prescribed[PLANT_N_CHAMBERS];
-    double ambient_degc;
-    double heater_line_W[PLANT_N_CHAMBERS][PLANT_HEATER_DELAY_MAX];
-    int heater_line_len; /* delay in 1 ms samples */
-    int heater_line_pos;
-    double heater_now_W[PLANT_N_CHAMBERS]; /* delayed power held during the period */
-    double motor_v_cmd_V;
-    double C[4][4];  /* damping matrix (25 degC magnets) */
-    uint64_t rng[4]; /* xoshiro256** state */
-    bool gauss_have;
-    double gauss_next;
+    double ambient_degc;                                            /* ambient now [degC] */
+    double heater_line_W[PLANT_N_CHAMBERS][PLANT_HEATER_DELAY_MAX]; /* delay line [W] */
+    int heater_line_len;                                            /* delay in 1 ms samples */
+    int heater_line_pos;                                            /* ring position */
+    double heater_now_W[PLANT_N_CHAMBERS]; /* delayed power held during the period [W] */
+    double motor_v_cmd_V;                  /* held voltage command [V] */
+    double C[4][4];                        /* damping matrix (25 degC magnets) */
+    double Minv[4];                        /* inverse of diag(M) */
+    double cphi[3], sphi[3];               /* cos, sin of phi_u, phi1, phi2 */
+    double kK_const;                       /* kK without the upper-bearing terms [N m/rad] */
+    double J_kg_m2;                        /* shaft inertia for the motor model [kg m^2] */
+    double C_ch_J_K;                       /* chamber heat capacity [J/K] */
+    double tau_spring_s;                   /* spring thermal time constant [s] */
+    uint64_t rng[4];                       /* xoshiro256** state */
+    bool gauss_have;                       /* Box-Muller spare available */
+    double gauss_next;                     /* Box-Muller spare */
     bool contact_in_period;
     double contact_max_in_period_N;
-    uint64_t steps; /* physics sub-steps since init */
-    int error;      /* sticky error code, 0 = fine */
+    uint64_t contact_steps; /* sub-steps in contact since init */
+    uint64_t steps;         /* physics sub-steps since init */
+    int error;              /* sticky error code, 0 = fine */
     char error_msg[PLANT_ERR_MSG_SIZE];
 } plant_t;
 

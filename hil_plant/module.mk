@@ -1,0 +1,50 @@
+# hil_plant: the fixed-step C model of the rig (library), its offline runner and tools.
+#
+#   $(B)/libhil_plant.a          the plant library: #include "hil_plant/plant.h" with
+#                                INCLUDES += $(HIL_PLANT_INCLUDES); link it and -lm
+#   $(B)/hil_plant_sim           offline open-loop runner (prescribed speed / air), CSV out
+#   $(B)/hil_plant_sma_modulus   complex modulus of the SMA law on a (T, A, f) grid
+#   make bench-plant             speed benchmark (steps/s, real-time factor, RSS, vs NumPy)
+
+HIL_PLANT_INCLUDES := -Ihil_plant/include
+HIL_PLANT_SRC := $(wildcard hil_plant/src/*.c)
+HIL_PLANT_OBJ := $(HIL_PLANT_SRC:%.c=$(B)/%.o)
+
+$(B)/hil_plant/%.o: INCLUDES += $(HIL_PLANT_INCLUDES)
+$(B)/hil_plant/%.o: EXTRA_CFLAGS += -Wshadow
+
+$(B)/libhil_plant.a: $(HIL_PLANT_OBJ)
+	$(archive)
+
+$(B)/hil_plant_sim: $(B)/hil_plant/tools/hil_plant_sim.o $(B)/libhil_plant.a
+	$(link_c)
+
+$(B)/hil_plant_sma_modulus: $(B)/hil_plant/tools/hil_plant_sma_modulus.o $(B)/libhil_plant.a
+	$(link_c)
+
+LIBS += $(B)/libhil_plant.a
+BINS += $(B)/hil_plant_sim $(B)/hil_plant_sma_modulus
+
+# ---- unit tests (cmocka): tests/c/plant/test_plant_<module>.c -> $(B)/tests/plant/... ----
+HIL_PLANT_TEST_SRC := $(wildcard tests/c/plant/test_plant_*.c)
+HIL_PLANT_TESTS    := $(patsubst tests/c/plant/%.c,$(B)/tests/plant/%,$(HIL_PLANT_TEST_SRC))
+$(B)/tests/c/plant/%.o: INCLUDES += $(HIL_PLANT_INCLUDES)
+
+$(B)/tests/plant/%: $(B)/tests/c/plant/%.o $(B)/libhil_plant.a
+	@mkdir -p $(@D)
+	$(CC) $(BASE_LDFLAGS) $(EXTRA_LDFLAGS) -o $@ $(filter %.o %.a,$^) -lcmocka $(LDLIBS)
+
+C_TESTS += $(HIL_PLANT_TESTS)
+# the pytest validation (tests/python/plant) drives the runner of the normal build
+TEST_EXTRA_TARGETS += build/hil_plant_sim build/hil_plant_sma_modulus
+
+.PHONY: hil_plant bench-plant
+## hil_plant: every hil_plant target of this build
+hil_plant: $(B)/libhil_plant.a $(B)/hil_plant_sim $(B)/hil_plant_sma_modulus $(HIL_PLANT_TESTS)
+
+## bench-plant: speed of the plant (C vs NumPy), not a test
+bench-plant: $(B)/hil_plant_sim $(B)/hil_plant/bench/bench_plant | $(BOOTSTRAP_STAMP)
+	@$(PYTHON) hil_plant/bench/bench_plant.py --build $(B)
+
+$(B)/hil_plant/bench/bench_plant: $(B)/hil_plant/bench/bench_plant.o $(B)/libhil_plant.a
+	$(link_c)

@@ -1,0 +1,670 @@
+/* The plant: 4-DOF rotor/housing dynamics (eq. 21), springs, motor, chambers, sensors.
+ * One state vector, one derivative function, classic RK4 at physics_dt_s. */
+#include "hil_plant/plant.h"
+#include "hil_plant/rng.h"
+#include "hil_plant/spring.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+/* Held inputs and derived constants for one derivative evaluation. */
+typedef struct {
+    double v_cmd_V;
+    double heater_W[PLANT_N_CHAMBERS];
+} inputs_t;
+
+/* Everything a derivative evaluation computes besides dx (for truth and sensors). */
+typedef struct {
+    double qdd[4];
+    double omega_dot;
+    double v_eff_V;
+    double tension_N[PLANT_N_SPRINGS];
+    double fx_N[PLANT_N_SPRINGS];
+    double fy_N[PLANT_N_SPRINGS];
+    double defl_m[PLANT_N_SPRINGS];
+    double rel_a[2], rel_b[2];
+    double fn_N[2];
+    bool contact;
+    double mag_scale;
+} aux_t;
+
+static const int SPRING_CHAMBER[PLANT_N_SPRINGS] = {
+    [PLANT_SPRING_NEG_X] = PLANT_CHAMBER_B,
+    [PLANT_SPRING_POS_X] = PLANT_CHAMBER_A,
+    [PLANT_SPRING_NEG_Y] = PLANT_CHAMBER_B,
+    [PLANT_SPRING_POS_Y] = PLANT_CHAMBER_A,
+};
+
+static const char *const STATE_NAMES[PLANT_NX] = {
+    "alpha",
+    "beta",
+    "x",
+    "y",
+    "alpha_dot",
+    "beta_dot",
+    "x_dot",
+    "y_dot",
+    "theta",
+    "omega",
+    "motor_current",
+    "air_temp_a",
+    "air_temp_b",
+    "spring_temp_neg_x",
+    "spring_temp_pos_x",
+    "spring_temp_neg_y",
+    "spring_temp_pos_y",
+    "magnet_temp",
+    "sma_z_neg_x",
+    "sma_z_pos_x",
+    "sma_z_neg_y",
+    "sma_z_pos_y",
+    "thermocouple_a",
+    "thermocouple_b",
+};
+
+static double clamp(double v, double lo, double hi)
+{
+    return v < lo ? lo : (v > hi ? hi : v);
+}
+
+static double magnet_scale(const plant_params_t *p, double T_mag)
+{
+    const double s = 1.0 - p->mag_remanence_coef_1_K * (T_mag - p->mag_ref_degc);
+    return s * s;
+}
+
+/* Contact at one bearing. (xr, yr) relative displacement, (vx, vy) its rate; returns the
+ * radial force and adds the force on the rotor into *fx, *fy and the shaft torque. */
+static double contact_force(const plant_params_t *p, double xr, double yr, double vx, double vy,
+                            double omega, double *fx, double *fy, double *torque)
+{
+    const double r2 = xr * xr + yr * yr;
+    const double cl = p->contact_clearance_m;
+    if (r2 <= cl * cl) {
+        *fx = 0.0;
+        *fy = 0.0;
+        return 0.0;
+    }
+    const double r = sqrt(r2);
+    const double nx = xr / r, ny = yr / r;
+    const double vn = vx * nx + vy * ny;
+    double fn = p->contact_k_N_m * (r - cl) + p->contact_c_N_s_m * vn;
+    if (fn < 0.0) {
+        fn = 0.0;
+    }
+    const double tx = -ny, ty = nx;
+    const double vt = vx * tx + vy * ty + omega * p->shaft_radius_m;
+    const double ft = -p->contact_mu * fn * tanh(vt / p->contact_v_eps_m_s);
+    *fx = -fn * nx + ft * tx;
+    *fy = -fn * ny + ft * ty;
+    *torque += p->shaft_radius_m * ft;
+    return fn;
+}
+
+/* dx/dt of the whole plant. */
+static void deriv(const plant_t *pl, const inputs_t *in, const double *x, double *dx, aux_t *a)
+{
+    const plant_params_t *p = &pl->p;
+    const double al = x[0], be = x[1], hx = x[2], hy = x[3];
+    const double ald = x[4], bed = x[5], hxd = x[6], hyd = x[7];
+    const double om = x[PLANT_X_OMEGA];
+    const double cur = x[PLANT_X_CURRENT];
+    const double l1 = p->l1_m, l2 = p->l2_m;
+
+    /* magnets of the upper bearing */
+    const double s = magnet_scale(p, x[PLANT_X_TMAG]);
+    const double k1 = p->k1_N_m, k2 = p->k2_N_m * s;
+    const double kap1 = p->kappa1_N_m3, kap2 = p->kappa2_N_m3 * s;
+    const double fz1 = p->fz1_N, fz2 = p->fz2_N * s;
+
+    /* shaft angle terms: cos/sin(theta + phi) by rotation of one sincos */
+    const double ct = cos(x[PLANT_X_THETA]), st = sin(x[PLANT_X_THETA]);
+    const double cu = ct * pl->cphi[0] - st * pl->sphi[0];
+    const double su = st * pl->cphi[0] + ct * pl->sphi[0];
+    const double c1 = ct * pl->cphi[1] - st * pl->sphi[1];
+    const double s1 = st * pl->cphi[1] + ct * pl->sphi[1];
+    const double c2 = ct * pl->cphi[2] - st * pl->sphi[2];
+    const double s2 = st * pl->cphi[2] + ct * pl->sphi[2];
+    const double e1 = p->e1_m, e2 = p->e2_m;
+
+    /* relative shaft-bearing displacements (eq. 24-26) and their rates */
+    const double xa = l1 * al + e1 * c1 - hx, ya = l1 * be + e1 * s1;
+    const double xb = l2 * al + e2 * c2 - hx, yb = l2 * be + e2 * s2 - hy;
+    const double ra = xa * xa + ya * ya, rb = xb * xb + yb * yb;
+
+    /* contact */
+    double torque_contact = 0.0;
+    double fca[2], fcb[2];
+    const double vxa = l1 * ald - e1 * s1 * om - hxd, vya = l1 * bed + e1 * c1 * om;
+    const double vxb = l2 * ald - e2 * s2 * om - hxd, vyb = l2 * bed + e2 * c2 * om - hyd;
+    const double fna = contact_force(p, xa, ya, vxa, vya, om, &fca[0], &fca[1], &torque_contact);
+    const double fnb = contact_force(p, xb, yb, vxb, vyb, om, &fcb[0], &fcb[1], &torque_contact);
+
+    /* shaft: prescribed speed or DC motor with H-bridge */
+    double omd, curd, v_eff = 0.0;
+    if (pl->speed_prescribed) {
+        omd = pl->omega_dot_cmd_rad_s2;
+        curd = 0.0;
+    } else {
+        const double R = p->motor_R_ohm, L = p->motor_L_H, il = p->motor_ilim_A;
+        const double vs = p->motor_supply_V, emf = p->motor_ke_V_s_rad * om;
+        const double kl = L / p->motor_ilim_tau_s;
+        v_eff = clamp(in->v_cmd_V, -vs, vs);
+        v_eff = fmin(v_eff, emf + R * il + kl * (il - cur));
+        v_eff = fmax(v_eff, emf - R * il + kl * (-il - cur));
+        v_eff = clamp(v_eff, -vs, vs);
+        curd = (v_eff - R * cur - emf) / L;
+        omd = (p->motor_kt_N_m_A * cur - p->motor_b_N_m_s * om -
+               p->motor_Tc_N_m * tanh(om / p->motor_Tc_omega_rad_s) + torque_contact) /
+              pl->J_kg_m2;
+    }
+
+    /* springs */
+    double fsx = 0.0, fsy = 0.0;
+    if (p->spring_model == PLANT_SPRING_LINEAR) {
+        fsx = -p->linear_K_N_m * hx;
+        fsy = -p->linear_K_N_m * hy;
+        for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+            dx[PLANT_X_Z + i] = 0.0;
+            a->tension_N[i] = 0.0;
+            a->fx_N[i] = (i == 0) ? fsx : 0.0;
+            a->fy_N[i] = (i == 0) ? fsy : 0.0;
+            a->defl_m[i] = 0.0;
+        }
+    } else {
+        const bool sma = (p->spring_model == PLANT_SPRING_SMA);
+        for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+            plant_spring_geom_t g;
+            plant_spring_geometry(i, p->spring_hp_m, hx, hy, hxd, hyd, &g);
+            const double u = g.h_m - p->spring_h0_m;
+            double N;
+            if (sma) {
+                plant_sma_coef_t c;
+                plant_sma_coef(p, x[PLANT_X_TSPRING + i], &c);
+                const double z = x[PLANT_X_Z + i];
+                N = plant_sma_backbone(p, &c, u) + z;
+                dx[PLANT_X_Z + i] = plant_sma_zdot(p, &c, z, g.hd_m_s);
+            } else {
+                N = plant_steel_tension(p, u);
+                dx[PLANT_X_Z + i] = 0.0;
+            }
+            double fx, fy;
+            plant_spring_force(&g, p->spring_r_m, N, &fx, &fy);
+            fsx += fx;
+            fsy += fy;
+            a->tension_N[i] = N;
+            a->fx_N[i] = fx;
+            a->fy_N[i] = fy;
+            a->defl_m[i] = u;
+        }
+    }
+
+    /* generalised forces: linear forcing (with omega_dot terms), cubic PMB, springs,
+     * contact, minus stiffness, damping and gyroscopic terms */
+    const double ui = p->u_imb_kg_m2, om2 = om * om;
+    const double kK = pl->kK_const + fz2 * l2 + k2 * l2 * l2;
+    const double f[4] = {
+        ui * (om2 * cu + omd * su) - (k1 * l1 + fz1) * e1 * c1 - (k2 * l2 + fz2) * e2 * c2 -
+            kap1 * l1 * xa * ra - kap2 * l2 * xb * rb + l1 * fca[0] + l2 * fcb[0] -
+            (kK * al + (-k1 * l1 - k2 * l2) * hx) - p->Ip_kg_m2 * om * bed,
+        ui * (om2 * su - omd * cu) - (k1 * l1 + fz1) * e1 * s1 - (k2 * l2 + fz2) * e2 * s2 -
+            kap1 * l1 * ya * ra - kap2 * l2 * yb * rb + l1 * fca[1] + l2 * fcb[1] -
+            (kK * be - k2 * l2 * hy) + p->Ip_kg_m2 * om * ald,
+        k1 * e1 * c1 + k2 * e2 * c2 + kap1 * xa * ra + kap2 * xb * rb + fsx - fca[0] - fcb[0] -
+            ((-k1 * l1 - k2 * l2) * al + (p->kb1_N_m + k1 + k2) * hx),
+        k2 * e2 * s2 + kap2 * yb * rb + fsy - fcb[1] - (-k2 * l2 * be + (p->kb2_N_m + k2) * hy),
+    };
+    const double qd[4] = {ald, bed, hxd, hyd};
+    for (int i = 0; i < 4; i++) {
+        double cq = 0.0;
+        for (int j = 0; j < 4; j++) {
+            cq += pl->C[i][j] * qd[j];
+        }
+        dx[PLANT_X_Q + i] = qd[i];
+        dx[PLANT_X_QD + i] = (f[i] - cq) * pl->Minv[i];
+        a->qdd[i] = dx[PLANT_X_QD + i];
+    }
+    dx[PLANT_X_THETA] = om;
+    dx[PLANT_X_OMEGA] = omd;
+    dx[PLANT_X_CURRENT] = curd;
+
+    /* thermal */
+    for (int c = 0; c < PLANT_N_CHAMBERS; c++) {
+        const double T = x[PLANT_X_AIR + c];
+        dx[PLANT_X_AIR + c] =
+            pl->air_prescribed[c]
+                ? 0.0
+                : (in->heater_W[c] - p->chamber_G_W_K * (T - pl->ambient_degc)) / pl->C_ch_J_K;
+        dx[PLANT_X_TC + c] = (T - x[PLANT_X_TC + c]) / p->tc_tau_s;
+    }
+    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+        dx[PLANT_X_TSPRING + i] =
+            (x[PLANT_X_AIR + SPRING_CHAMBER[i]] - x[PLANT_X_TSPRING + i]) / pl->tau_spring_s;
+    }
+    dx[PLANT_X_TMAG] =
+        (0.5 * (x[PLANT_X_AIR] + x[PLANT_X_AIR + 1]) - x[PLANT_X_TMAG]) / p->mag_tau_s;
+
+    a->omega_dot = omd;
+    a->v_eff_V = v_eff;
+    a->rel_a[0] = xa;
+    a->rel_a[1] = ya;
+    a->rel_b[0] = xb;
+    a->rel_b[1] = yb;
+    a->fn_N[0] = fna;
+    a->fn_N[1] = fnb;
+    const double cl2 = p->contact_clearance_m * p->contact_clearance_m;
+    a->contact = ra > cl2 || rb > cl2;
+    a->mag_scale = s;
+}
+
+static void fill_truth(plant_t *pl, const aux_t *a);
+
+static void set_error(plant_t *pl, int code, const char *msg)
+{
+    pl->error = code;
+    snprintf(pl->error_msg, sizeof pl->error_msg, "%s", msg);
+}
+
+/* Solve A x = b (4x4) by Gaussian elimination with partial pivoting; false if singular. */
+static bool solve4(double A[4][4], double b[4], double out[4])
+{
+    for (int c = 0; c < 4; c++) {
+        int piv = c;
+        for (int r = c + 1; r < 4; r++) {
+            if (fabs(A[r][c]) > fabs(A[piv][c])) {
+                piv = r;
+            }
+        }
+        if (fabs(A[piv][c]) < 1e-300) {
+            return false;
+        }
+        if (piv != c) {
+            for (int k = 0; k < 4; k++) {
+                const double t = A[c][k];
+                A[c][k] = A[piv][k];
+                A[piv][k] = t;
+            }
+            const double t = b[c];
+            b[c] = b[piv];
+            b[piv] = t;
+        }
+        for (int r = c + 1; r < 4; r++) {
+            const double m = A[r][c] / A[c][c];
+            for (int k = c; k < 4; k++) {
+                A[r][k] -= m * A[c][k];
+            }
+            b[r] -= m * b[c];
+        }
+    }
+    for (int r = 3; r >= 0; r--) {
+        double s = b[r];
+        for (int k = r + 1; k < 4; k++) {
+            s -= A[r][k] * out[k];
+        }
+        out[r] = s / A[r][r];
+    }
+    return true;
+}
+
+/* Linear stiffness matrix K of eq. 21 with magnet scale s. */
+static void stiffness(const plant_params_t *p, double s, double K[4][4])
+{
+    const double l1 = p->l1_m, l2 = p->l2_m, k1 = p->k1_N_m, k2 = p->k2_N_m * s;
+    const double kK = p->kc_N_m_rad - p->lg_m * p->mr_kg * p->g_m_s2 + p->fz1_N * l1 +
+                      p->fz2_N * s * l2 + k1 * l1 * l1 + k2 * l2 * l2;
+    memset(K, 0, 16 * sizeof(double));
+    K[0][0] = kK;
+    K[1][1] = kK;
+    K[0][2] = K[2][0] = -k1 * l1 - k2 * l2;
+    K[1][3] = K[3][1] = -k2 * l2;
+    K[2][2] = p->kb1_N_m + k1 + k2;
+    K[3][3] = p->kb2_N_m + k2;
+}
+
+void plant_init(plant_t *pl, const plant_params_t *p, double initial_temp_degc, uint64_t seed)
+{
+    memset(pl, 0, sizeof(*pl));
+    pl->p = *p;
+    char err[PLANT_ERR_MSG_SIZE];
+    if (plant_params_validate(p, err, sizeof err) != PLANT_OK) {
+        set_error(pl, PLANT_EINVAL, err);
+        return;
+    }
+    if (!isfinite(initial_temp_degc)) {
+        set_error(pl, PLANT_EINVAL, "initial temperature not finite");
+        return;
+    }
+    pl->substeps = (int)lround(1e-3 / p->physics_dt_s);
+    pl->dt_s = p->physics_dt_s;
+    pl->ambient_degc = p->ambient_degc;
+    pl->J_kg_m2 = p->Ip_kg_m2 + p->motor_J_extra_kg_m2;
+    pl->C_ch_J_K = p->chamber_tau_s * p->chamber_G_W_K;
+    pl->tau_spring_s =
+        p->spring_rho_kg_m3 * p->spring_cp_J_kgK * p->spring_wire_c_m / (2.0 * p->spring_h_W_m2K);
+    pl->kK_const = p->kc_N_m_rad - p->lg_m * p->mr_kg * p->g_m_s2 + p->fz1_N * p->l1_m +
+                   p->k1_N_m * p->l1_m * p->l1_m;
+    const double phis[3] = {p->phi_u_rad, p->phi1_rad, p->phi2_rad};
+    for (int i = 0; i < 3; i++) {
+        pl->cphi[i] = cos(phis[i]);
+        pl->sphi[i] = sin(phis[i]);
+    }
+    const double M[4] = {p->It_kg_m2, p->It_kg_m2, p->m1_kg + p->m2_kg, p->m2_kg};
+    for (int i = 0; i < 4; i++) {
+        pl->Minv[i] = 1.0 / M[i];
+    }
+    /* C = cm M + ck (K(25 degC magnets) + diag(0, 0, Kst, Kst)) */
+    double K[4][4];
+    stiffness(p, 1.0, K);
+    for (int i = 0; i < 4; i++) {
+        for (int j = 0; j < 4; j++) {
+            pl->C[i][j] = p->ck_s * K[i][j] + ((i == j) ? p->cm_1_s * M[i] : 0.0);
+        }
+    }
+    pl->C[2][2] += p->ck_s * p->ck_Kst_N_m;
+    pl->C[3][3] += p->ck_s * p->ck_Kst_N_m;
+
+    /* thermal states in equilibrium with the initial temperature */
+    for (int c = 0; c < PLANT_N_CHAMBERS; c++) {
+        pl->x[PLANT_X_AIR + c] = initial_temp_degc;
+        pl->x[PLANT_X_TC + c] = initial_temp_degc;
+    }
+    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+        pl->x[PLANT_X_TSPRING + i] = initial_temp_degc;
+    }
+    pl->x[PLANT_X_TMAG] = initial_temp_degc;
+
+    /* rotor at rest at the static equilibrium of the linearised model (theta = 0) */
+    const double s = magnet_scale(p, initial_temp_degc);
+    stiffness(p, s, K);
+    const double klat = plant_spring_lateral_stiffness(p, initial_temp_degc);
+    K[2][2] += klat;
+    K[3][3] += klat;
+    const double k1 = p->k1_N_m, k2 = p->k2_N_m * s, fz2 = p->fz2_N * s;
+    const double l1 = p->l1_m, l2 = p->l2_m;
+    double b[4] = {
+        -(k1 * l1 + p->fz1_N) * p->e1_m * pl->cphi[1] - (k2 * l2 + fz2) * p->e2_m * pl->cphi[2],
+        -(k1 * l1 + p->fz1_N) * p->e1_m * pl->sphi[1] - (k2 * l2 + fz2) * p->e2_m * pl->sphi[2],
+        k1 * p->e1_m * pl->cphi[1] + k2 * p->e2_m * pl->cphi[2],
+        k2 * p->e2_m * pl->sphi[2],
+    };
+    double q0[4] = {0.0, 0.0, 0.0, 0.0};
+    if (solve4(K, b, q0)) {
+        for (int i = 0; i < 4; i++) {
+            pl->x[PLANT_X_Q + i] = q0[i];
+        }
+    }
+
+    pl->heater_line_len = (int)lround(p->heater_delay_s * 1000.0);
+    plant_rng_seed(pl->rng, seed);
+    pl->initialised = true;
+
+    /* truth of the initial state */
+    inputs_t in = {0};
+    double dx[PLANT_NX];
+    aux_t a;
+    deriv(pl, &in, pl->x, dx, &a);
+    fill_truth(pl, &a);
+}
+
+static bool check_finite(plant_t *pl, const double *x)
+{
+    for (int i = 0; i < PLANT_NX; i++) {
+        if (!isfinite(x[i])) {
+            char msg[PLANT_ERR_MSG_SIZE];
+            snprintf(msg, sizeof msg, "non-finite %s at t = %.6f s", STATE_NAMES[i],
+                     (double)pl->steps * pl->dt_s);
+            set_error(pl, PLANT_ENONFINITE, msg);
+            return false;
+        }
+    }
+    return true;
+}
+
+static void fill_truth(plant_t *pl, const aux_t *a)
+{
+    plant_truth_t *t = &pl->truth;
+    const double *x = pl->x;
+    t->t_s = (double)pl->steps * pl->dt_s;
+    t->theta_rad = x[PLANT_X_THETA];
+    t->omega_rad_s = x[PLANT_X_OMEGA];
+    t->omega_dot_rad_s2 = a->omega_dot;
+    for (int i = 0; i < 4; i++) {
+        t->q[i] = x[PLANT_X_Q + i];
+        t->qd[i] = x[PLANT_X_QD + i];
+        t->qdd[i] = a->qdd[i];
+    }
+    t->motor_current_A = x[PLANT_X_CURRENT];
+    t->motor_voltage_V = pl->speed_prescribed ? 0.0 : a->v_eff_V;
+    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+        t->spring_tension_N[i] = a->tension_N[i];
+        t->spring_fx_N[i] = a->fx_N[i];
+        t->spring_fy_N[i] = a->fy_N[i];
+        t->spring_defl_m[i] = a->defl_m[i];
+        t->spring_temp_degc[i] = x[PLANT_X_TSPRING + i];
+        t->sma_z_N[i] = x[PLANT_X_Z + i];
+    }
+    for (int c = 0; c < PLANT_N_CHAMBERS; c++) {
+        t->chamber_air_degc[c] = x[PLANT_X_AIR + c];
+        t->heater_power_W[c] = pl->air_prescribed[c] ? 0.0 : pl->heater_now_W[c];
+    }
+    t->magnet_temp_degc = x[PLANT_X_TMAG];
+    t->magnet_scale = a->mag_scale;
+    t->ambient_degc = pl->ambient_degc;
+    t->rel_a_m[0] = a->rel_a[0];
+    t->rel_a_m[1] = a->rel_a[1];
+    t->rel_b_m[0] = a->rel_b[0];
+    t->rel_b_m[1] = a->rel_b[1];
+    t->contact = a->contact;
+    t->contact_force_N[0] = a->fn_N[0];
+    t->contact_force_N[1] = a->fn_N[1];
+    t->contact_max_force_N = pl->contact_max_in_period_N;
+    t->contact_steps = pl->contact_steps;
+}
+
+static double sense(double v, double noise, double range, bool *sat)
+{
+    v += noise;
+    if (v > range) {
+        *sat = true;
+        return range;
+    }
+    if (v < -range) {
+        *sat = true;
+        return -range;
+    }
+    return v;
+}
+
+int plant_step_1ms(plant_t *pl, const plant_actuators_t *u, plant_sensors_t *y)
+{
+    if (!pl->initialised && pl->error == 0) {
+        set_error(pl, PLANT_EINVAL, "plant not initialised");
+    }
+    if (pl->error != 0) {
+        return pl->error;
+    }
+    const plant_params_t *p = &pl->p;
+    double v_cmd = 0.0, duty[2] = {0.0, 0.0};
+    if (u != NULL) {
+        if (!isfinite(u->motor_voltage_V) || !isfinite(u->heater_duty_a) ||
+            !isfinite(u->heater_duty_b)) {
+            char msg[PLANT_ERR_MSG_SIZE];
+            snprintf(msg, sizeof msg, "non-finite actuator command at t = %.6f s",
+                     (double)pl->steps * pl->dt_s);
+            set_error(pl, PLANT_ENONFINITE, msg);
+            return pl->error;
+        }
+        v_cmd = u->motor_voltage_V;
+        duty[0] = clamp(u->heater_duty_a, 0.0, 1.0);
+        duty[1] = clamp(u->heater_duty_b, 0.0, 1.0);
+    }
+    /* heater transport delay (1 ms resolution) */
+    for (int c = 0; c < PLANT_N_CHAMBERS; c++) {
+        const double P = duty[c] * p->heater_max_W;
+        if (pl->heater_line_len == 0) {
+            pl->heater_now_W[c] = P;
+        } else {
+            pl->heater_now_W[c] = pl->heater_line_W[c][pl->heater_line_pos];
+            pl->heater_line_W[c][pl->heater_line_pos] = P;
+        }
+    }
+    if (pl->heater_line_len > 0) {
+        pl->heater_line_pos = (pl->heater_line_pos + 1) % pl->heater_line_len;
+    }
+    pl->motor_v_cmd_V = v_cmd;
+    const inputs_t in = {v_cmd, {pl->heater_now_W[0], pl->heater_now_W[1]}};
+
+    const double dt = pl->dt_s;
+    double k1[PLANT_NX], k2[PLANT_NX], k3[PLANT_NX], k4[PLANT_NX], xs[PLANT_NX];
+    aux_t a, scratch;
+    pl->contact_in_period = false;
+    pl->contact_max_in_period_N = 0.0;
+    for (int n = 0; n < pl->substeps; n++) {
+        double *x = pl->x;
+        deriv(pl, &in, x, k1, &a);
+        if (a.contact) {
+            pl->contact_in_period = true;
+            pl->contact_steps++;
+            pl->contact_max_in_period_N =
+                fmax(pl->contact_max_in_period_N, fmax(a.fn_N[0], a.fn_N[1]));
+        }
+        for (int i = 0; i < PLANT_NX; i++) {
+            xs[i] = x[i] + 0.5 * dt * k1[i];
+        }
+        deriv(pl, &in, xs, k2, &scratch);
+        for (int i = 0; i < PLANT_NX; i++) {
+            xs[i] = x[i] + 0.5 * dt * k2[i];
+        }
+        deriv(pl, &in, xs, k3, &scratch);
+        for (int i = 0; i < PLANT_NX; i++) {
+            xs[i] = x[i] + dt * k3[i];
+        }
+        deriv(pl, &in, xs, k4, &scratch);
+        for (int i = 0; i < PLANT_NX; i++) {
+            xs[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        pl->steps++;
+        if (!check_finite(pl, xs)) {
+            return pl->error;
+        }
+        memcpy(pl->x, xs, sizeof xs);
+    }
+    /* state at the end of the period: truth and sensors */
+    deriv(pl, &in, pl->x, k1, &a);
+    if (a.contact) {
+        pl->contact_in_period = true;
+    }
+    fill_truth(pl, &a);
+
+    /* noise: always six draws per sample, in a fixed order (determinism) */
+    double nz[6];
+    for (int i = 0; i < 6; i++) {
+        nz[i] = plant_rng_gauss(pl->rng, &pl->gauss_have, &pl->gauss_next);
+    }
+    if (y != NULL) {
+        const plant_truth_t *t = &pl->truth;
+        memset(y, 0, sizeof(*y));
+        const double cnt = floor(t->theta_rad / (2.0 * PLANT_PI) * p->encoder_counts_rev);
+        y->encoder_count = (uint32_t)(uint64_t)(int64_t)fmod(cnt, 4294967296.0);
+        bool sat = false;
+        y->probe_x_m =
+            sense(p->probe_height_m * t->q[0], p->probe_noise_m * nz[0], p->probe_range_m, &sat);
+        y->probe_y_m =
+            sense(p->probe_height_m * t->q[1], p->probe_noise_m * nz[1], p->probe_range_m, &sat);
+        y->probe_saturated = sat;
+        sat = false;
+        y->accel_x_m_s2 = sense(t->qdd[2], p->accel_noise_m_s2 * nz[2], p->accel_range_m_s2, &sat);
+        y->accel_y_m_s2 = sense(t->qdd[3], p->accel_noise_m_s2 * nz[3], p->accel_range_m_s2, &sat);
+        y->accel_saturated = sat;
+        const double res = p->tc_resolution_degc;
+        y->tc_a_degc = res * round((pl->x[PLANT_X_TC] + p->tc_noise_degc * nz[4]) / res);
+        y->tc_b_degc = res * round((pl->x[PLANT_X_TC + 1] + p->tc_noise_degc * nz[5]) / res);
+        y->contact = pl->contact_in_period;
+    }
+    return PLANT_OK;
+}
+
+const char *plant_last_error(const plant_t *pl)
+{
+    return pl->error_msg;
+}
+
+const plant_truth_t *plant_truth(const plant_t *pl)
+{
+    return &pl->truth;
+}
+
+void plant_prescribe_speed(plant_t *pl, double omega_rad_s, double omega_dot_rad_s2)
+{
+    pl->speed_prescribed = true;
+    pl->x[PLANT_X_OMEGA] = omega_rad_s;
+    pl->omega_dot_cmd_rad_s2 = omega_dot_rad_s2;
+}
+
+void plant_release_speed(plant_t *pl)
+{
+    pl->speed_prescribed = false;
+    pl->omega_dot_cmd_rad_s2 = 0.0;
+}
+
+void plant_prescribe_air(plant_t *pl, int chamber, double temp_degc)
+{
+    if (chamber < 0 || chamber >= PLANT_N_CHAMBERS) {
+        return;
+    }
+    if (isnan(temp_degc)) {
+        pl->air_prescribed[chamber] = false;
+        return;
+    }
+    pl->air_prescribed[chamber] = true;
+    pl->x[PLANT_X_AIR + chamber] = temp_degc;
+}
+
+void plant_set_ambient(plant_t *pl, double temp_degc)
+{
+    pl->ambient_degc = temp_degc;
+}
+
+void plant_set_mech_state(plant_t *pl, const double q[4], const double qd[4])
+{
+    for (int i = 0; i < 4; i++) {
+        if (q != NULL) {
+            pl->x[PLANT_X_Q + i] = q[i];
+        }
+        if (qd != NULL) {
+            pl->x[PLANT_X_QD + i] = qd[i];
+        }
+    }
+}
+
+double plant_mech_energy_J(const plant_t *pl)
+{
+    const plant_params_t *p = &pl->p;
+    const double *x = pl->x;
+    const double M[4] = {p->It_kg_m2, p->It_kg_m2, p->m1_kg + p->m2_kg, p->m2_kg};
+    const double s = magnet_scale(p, x[PLANT_X_TMAG]);
+    double K[4][4];
+    stiffness(p, s, K);
+    double E = 0.0;
+    for (int i = 0; i < 4; i++) {
+        E += 0.5 * M[i] * x[PLANT_X_QD + i] * x[PLANT_X_QD + i];
+        for (int j = 0; j < 4; j++) {
+            E += 0.5 * x[PLANT_X_Q + i] * K[i][j] * x[PLANT_X_Q + j];
+        }
+    }
+    const double ct = cos(x[PLANT_X_THETA]), st = sin(x[PLANT_X_THETA]);
+    const double c1 = ct * pl->cphi[1] - st * pl->sphi[1];
+    const double s1 = st * pl->cphi[1] + ct * pl->sphi[1];
+    const double c2 = ct * pl->cphi[2] - st * pl->sphi[2];
+    const double s2 = st * pl->cphi[2] + ct * pl->sphi[2];
+    const double xa = p->l1_m * x[0] + p->e1_m * c1 - x[2], ya = p->l1_m * x[1] + p->e1_m * s1;
+    const double xb = p->l2_m * x[0] + p->e2_m * c2 - x[2];
+    const double yb = p->l2_m * x[1] + p->e2_m * s2 - x[3];
+    const double ra = xa * xa + ya * ya, rb = xb * xb + yb * yb;
+    E += 0.25 * p->kappa1_N_m3 * ra * ra + 0.25 * p->kappa2_N_m3 * s * rb * rb;
+    if (p->spring_model == PLANT_SPRING_LINEAR) {
+        E += 0.5 * p->linear_K_N_m * (x[2] * x[2] + x[3] * x[3]);
+    }
+    return E;
+}

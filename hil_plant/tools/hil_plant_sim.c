@@ -1,0 +1,512 @@
+/* hil_plant_sim: offline open-loop runner of the plant (the paper's simulations), CSV out. */
+#include "hil_plant/plant.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static const char USAGE[] =
+    "usage: hil_plant_sim [options] (--speed-hz F | --ramp-hz F0:F1:S | --release-alpha-deg A\n"
+    "                                | --sweep-hz SPEC)\n"
+    "\n"
+    "Runs the hil_plant model open-loop as the paper's simulations do: the shaft speed is\n"
+    "prescribed (no motor), both heat-chamber air temperatures are prescribed (no heaters).\n"
+    "\n"
+    "configuration\n"
+    "  --config steel|sma       builtin parameter set (default steel)\n"
+    "  --params FILE            apply a config file on top (format: hil_plant/README.md)\n"
+    "  --set FIELD=VALUE        override one parameter (repeatable; after --params)\n"
+    "  --temp-c T               both chambers held at T degC; springs and magnets start in\n"
+    "                           equilibrium with it (default 25)\n"
+    "  --temp-switch-c T2:AT    at time AT s the chamber air steps to T2 degC\n"
+    "  --seed N                 noise seed (default 1)\n"
+    "\n"
+    "scenario (exactly one)\n"
+    "  --speed-hz F             constant speed F Hz from t = 0\n"
+    "  --ramp-hz F0:F1:S        constant acceleration from F0 to F1 Hz in S s, then hold F1\n"
+    "  --release-alpha-deg A    no rotation; release from alpha = A deg at rest\n"
+    "  --sweep-hz SPEC          stepped steady-state sweep; SPEC = F0:F1:STEP[,F0:F1:STEP..]\n"
+    "                           (F1 < F0 sweeps down); at each speed: ramp for --step-ramp-s,\n"
+    "                           dwell --dwell-s, measure the fundamental harmonic over the\n"
+    "                           last --measure-s (whole revolutions). One CSV row per speed.\n"
+    "  --dwell-s D              sweep: time at each speed including measurement (default 6)\n"
+    "  --measure-s M            sweep: measurement window (default 2)\n"
+    "  --step-ramp-s R          sweep: speed-change ramp between steps (default 0.2)\n"
+    "  --settle-s S             sweep: extra dwell at the first speed (default 10)\n"
+    "\n"
+    "output\n"
+    "  --duration-s D           simulated time (time-series scenarios; default 10)\n"
+    "  --rate-hz R              output rate, divides 1000 (default 1000)\n"
+    "  --out PATH               CSV file, '-' = stdout (default '-')\n"
+    "  --help                   this text\n"
+    "\n"
+    "Time-series CSV columns (units in the header): t_s, speed_hz, alpha_rad, beta_rad, x_m,\n"
+    "y_m, their rates, spring tensions and forces (neg_x, pos_x, neg_y, pos_y), SMA internal\n"
+    "forces, chamber air A/B, spring and magnet temperatures, bearing-b relative radius,\n"
+    "contact force and flag, probe and accelerometer readings.\n"
+    "Sweep CSV columns: speed_hz, alpha_amp_deg, beta_amp_deg, x_amp_m, y_amp_m,\n"
+    "rel_b_max_m, contact, contact_steps.\n"
+    "Exit status: 0 ok, 2 bad arguments or parameters, 3 simulation error (NaN/Inf).\n";
+
+typedef enum { SC_NONE, SC_SPEED, SC_RAMP, SC_RELEASE, SC_SWEEP } scenario_t;
+
+#define MAX_SEGMENTS 16
+typedef struct {
+    double f0, f1, step;
+} segment_t;
+
+typedef struct {
+    const char *config;
+    const char *params_file;
+    const char *sets[64];
+    int n_sets;
+    double temp_c;
+    double switch_temp_c, switch_at_s;
+    bool has_switch;
+    uint64_t seed;
+    scenario_t sc;
+    double speed_hz;
+    double ramp_f0, ramp_f1, ramp_s;
+    double release_deg;
+    segment_t seg[MAX_SEGMENTS];
+    int n_seg;
+    double dwell_s, measure_s, step_ramp_s, settle_s;
+    double duration_s;
+    double rate_hz;
+    const char *out;
+} args_t;
+
+static int fail(const char *fmt, const char *a, const char *b)
+{
+    fprintf(stderr, "hil_plant_sim: ");
+    fprintf(stderr, fmt, a, b);
+    fprintf(stderr, "\n(see hil_plant_sim --help)\n");
+    return 2;
+}
+
+static bool parse_double(const char *s, double *v)
+{
+    char *end;
+    errno = 0;
+    *v = strtod(s, &end);
+    return end != s && *end == '\0' && errno == 0 && isfinite(*v);
+}
+
+/* Parse "a:b:c" into up to n doubles; true if exactly n. */
+static bool parse_tuple(const char *s, double *v, int n)
+{
+    char buf[128];
+    if (strlen(s) >= sizeof buf) {
+        return false;
+    }
+    strcpy(buf, s);
+    int k = 0;
+    char *save = NULL;
+    for (char *tok = strtok_r(buf, ":", &save); tok != NULL; tok = strtok_r(NULL, ":", &save)) {
+        if (k >= n || !parse_double(tok, &v[k])) {
+            return false;
+        }
+        k++;
+    }
+    return k == n;
+}
+
+static int parse_args(int argc, char **argv, args_t *a)
+{
+    memset(a, 0, sizeof(*a));
+    a->config = "steel";
+    a->temp_c = 25.0;
+    a->seed = 1;
+    a->dwell_s = 6.0;
+    a->measure_s = 2.0;
+    a->step_ramp_s = 0.2;
+    a->settle_s = 10.0;
+    a->duration_s = 10.0;
+    a->rate_hz = 1000.0;
+    a->out = "-";
+    for (int i = 1; i < argc; i++) {
+        const char *o = argv[i];
+        if (strcmp(o, "--help") == 0 || strcmp(o, "-h") == 0) {
+            fputs(USAGE, stdout);
+            exit(0);
+        }
+        if (i + 1 >= argc) {
+            return fail("%s: missing value%s", o, "");
+        }
+        const char *v = argv[++i];
+        if (strcmp(o, "--config") == 0) {
+            if (strcmp(v, "steel") != 0 && strcmp(v, "sma") != 0) {
+                return fail("--config: '%s' is not steel or sma%s", v, "");
+            }
+            a->config = v;
+        } else if (strcmp(o, "--params") == 0) {
+            a->params_file = v;
+        } else if (strcmp(o, "--set") == 0) {
+            if (a->n_sets >= 64) {
+                return fail("--set: more than 64 overrides%s%s", "", "");
+            }
+            a->sets[a->n_sets++] = v;
+        } else if (strcmp(o, "--temp-c") == 0) {
+            if (!parse_double(v, &a->temp_c)) {
+                return fail("--temp-c: '%s' is not a number%s", v, "");
+            }
+        } else if (strcmp(o, "--temp-switch-c") == 0) {
+            double t2[2];
+            if (!parse_tuple(v, t2, 2) || t2[1] < 0.0) {
+                return fail("--temp-switch-c: '%s' is not T2:AT_S%s", v, "");
+            }
+            a->switch_temp_c = t2[0];
+            a->switch_at_s = t2[1];
+            a->has_switch = true;
+        } else if (strcmp(o, "--seed") == 0) {
+            char *end;
+            errno = 0;
+            unsigned long long s = strtoull(v, &end, 0);
+            if (end == v || *end != '\0' || errno != 0 || v[0] == '-') {
+                return fail("--seed: '%s' is not a non-negative integer%s", v, "");
+            }
+            a->seed = (uint64_t)s;
+        } else if (strcmp(o, "--speed-hz") == 0 || strcmp(o, "--ramp-hz") == 0 ||
+                   strcmp(o, "--release-alpha-deg") == 0 || strcmp(o, "--sweep-hz") == 0) {
+            if (a->sc != SC_NONE) {
+                return fail("%s: only one of --speed-hz, --ramp-hz, --release-alpha-deg, "
+                            "--sweep-hz%s",
+                            o, "");
+            }
+            if (strcmp(o, "--speed-hz") == 0) {
+                a->sc = SC_SPEED;
+                if (!parse_double(v, &a->speed_hz)) {
+                    return fail("--speed-hz: '%s' is not a number%s", v, "");
+                }
+            } else if (strcmp(o, "--ramp-hz") == 0) {
+                double t3[3];
+                a->sc = SC_RAMP;
+                if (!parse_tuple(v, t3, 3) || !(t3[2] > 0.0)) {
+                    return fail("--ramp-hz: '%s' is not F0:F1:SECONDS (SECONDS > 0)%s", v, "");
+                }
+                a->ramp_f0 = t3[0];
+                a->ramp_f1 = t3[1];
+                a->ramp_s = t3[2];
+            } else if (strcmp(o, "--release-alpha-deg") == 0) {
+                a->sc = SC_RELEASE;
+                if (!parse_double(v, &a->release_deg)) {
+                    return fail("--release-alpha-deg: '%s' is not a number%s", v, "");
+                }
+            } else {
+                a->sc = SC_SWEEP;
+                char buf[512];
+                if (strlen(v) >= sizeof buf) {
+                    return fail("--sweep-hz: too long%s%s", "", "");
+                }
+                strcpy(buf, v);
+                char *save = NULL;
+                for (char *tok = strtok_r(buf, ",", &save); tok != NULL;
+                     tok = strtok_r(NULL, ",", &save)) {
+                    double t3[3];
+                    if (a->n_seg >= MAX_SEGMENTS || !parse_tuple(tok, t3, 3) || !(t3[2] > 0.0) ||
+                        t3[0] < 0.0 || t3[1] < 0.0) {
+                        return fail("--sweep-hz: bad segment '%s' (F0:F1:STEP, STEP > 0, at "
+                                    "most 16)%s",
+                                    tok, "");
+                    }
+                    a->seg[a->n_seg++] = (segment_t){t3[0], t3[1], t3[2]};
+                }
+                if (a->n_seg == 0) {
+                    return fail("--sweep-hz: empty%s%s", "", "");
+                }
+            }
+        } else if (strcmp(o, "--dwell-s") == 0) {
+            if (!parse_double(v, &a->dwell_s) || !(a->dwell_s > 0.0)) {
+                return fail("--dwell-s: '%s' is not a positive number%s", v, "");
+            }
+        } else if (strcmp(o, "--measure-s") == 0) {
+            if (!parse_double(v, &a->measure_s) || !(a->measure_s > 0.0)) {
+                return fail("--measure-s: '%s' is not a positive number%s", v, "");
+            }
+        } else if (strcmp(o, "--step-ramp-s") == 0) {
+            if (!parse_double(v, &a->step_ramp_s) || a->step_ramp_s < 0.0) {
+                return fail("--step-ramp-s: '%s' is not a number >= 0%s", v, "");
+            }
+        } else if (strcmp(o, "--settle-s") == 0) {
+            if (!parse_double(v, &a->settle_s) || a->settle_s < 0.0) {
+                return fail("--settle-s: '%s' is not a number >= 0%s", v, "");
+            }
+        } else if (strcmp(o, "--duration-s") == 0) {
+            if (!parse_double(v, &a->duration_s) || !(a->duration_s > 0.0)) {
+                return fail("--duration-s: '%s' is not a positive number%s", v, "");
+            }
+        } else if (strcmp(o, "--rate-hz") == 0) {
+            if (!parse_double(v, &a->rate_hz) || !(a->rate_hz > 0.0) ||
+                fabs(1000.0 / a->rate_hz - round(1000.0 / a->rate_hz)) > 1e-9) {
+                return fail("--rate-hz: '%s' must divide 1000 Hz%s", v, "");
+            }
+        } else if (strcmp(o, "--out") == 0) {
+            a->out = v;
+        } else {
+            i--;
+            return fail("unknown option '%s'%s", o, "");
+        }
+    }
+    if (a->sc == SC_NONE) {
+        return fail("no scenario: give --speed-hz, --ramp-hz, --release-alpha-deg or "
+                    "--sweep-hz%s%s",
+                    "", "");
+    }
+    if (a->sc == SC_SWEEP && a->measure_s > a->dwell_s) {
+        return fail("--measure-s must not exceed --dwell-s%s%s", "", "");
+    }
+    return 0;
+}
+
+static int setup_params(const args_t *a, plant_params_t *p)
+{
+    (void)plant_params_builtin(p, a->config);
+    char err[256];
+    if (a->params_file != NULL && plant_params_load_file(p, a->params_file, err, sizeof err)) {
+        fprintf(stderr, "hil_plant_sim: %s\n", err);
+        return 2;
+    }
+    for (int i = 0; i < a->n_sets; i++) {
+        char field[96];
+        const char *eq = strchr(a->sets[i], '=');
+        double v;
+        if (eq == NULL || (size_t)(eq - a->sets[i]) >= sizeof field || !parse_double(eq + 1, &v)) {
+            fprintf(stderr, "hil_plant_sim: --set '%s': expected FIELD=NUMBER\n", a->sets[i]);
+            return 2;
+        }
+        memcpy(field, a->sets[i], (size_t)(eq - a->sets[i]));
+        field[eq - a->sets[i]] = '\0';
+        if (plant_params_set(p, field, v) != PLANT_OK) {
+            fprintf(stderr, "hil_plant_sim: --set: unknown field '%s'\n", field);
+            return 2;
+        }
+    }
+    if (plant_params_validate(p, err, sizeof err) != PLANT_OK) {
+        fprintf(stderr, "hil_plant_sim: parameters: %s\n", err);
+        return 2;
+    }
+    return 0;
+}
+
+static const char *const FACE[PLANT_N_SPRINGS] = {"neg_x", "pos_x", "neg_y", "pos_y"};
+
+static void header(FILE *f)
+{
+    fprintf(f, "t_s,speed_hz,alpha_rad,beta_rad,x_m,y_m,alpha_dot_rad_s,beta_dot_rad_s,"
+               "x_dot_m_s,y_dot_m_s");
+    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+        fprintf(f, ",spring_%s_tension_N,spring_%s_fx_N,spring_%s_fy_N", FACE[i], FACE[i], FACE[i]);
+    }
+    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+        fprintf(f, ",sma_z_%s_N", FACE[i]);
+    }
+    fprintf(f, ",air_a_degc,air_b_degc");
+    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+        fprintf(f, ",spring_%s_degc", FACE[i]);
+    }
+    fprintf(f, ",magnet_degc,rel_b_m,contact_force_N,contact,probe_x_m,probe_y_m,"
+               "accel_x_m_s2,accel_y_m_s2\n");
+}
+
+static void row(FILE *f, const plant_truth_t *t, const plant_sensors_t *y)
+{
+    fprintf(f, "%.4f,%.6f,%.9e,%.9e,%.9e,%.9e,%.6e,%.6e,%.6e,%.6e", t->t_s,
+            t->omega_rad_s / (2.0 * PLANT_PI), t->q[0], t->q[1], t->q[2], t->q[3], t->qd[0],
+            t->qd[1], t->qd[2], t->qd[3]);
+    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+        fprintf(f, ",%.6f,%.6f,%.6f", t->spring_tension_N[i], t->spring_fx_N[i], t->spring_fy_N[i]);
+    }
+    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+        fprintf(f, ",%.6f", t->sma_z_N[i]);
+    }
+    fprintf(f, ",%.4f,%.4f", t->chamber_air_degc[0], t->chamber_air_degc[1]);
+    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+        fprintf(f, ",%.4f", t->spring_temp_degc[i]);
+    }
+    fprintf(f, ",%.4f,%.6e,%.4f,%d,%.6e,%.6e,%.5f,%.5f\n", t->magnet_temp_degc,
+            hypot(t->rel_b_m[0], t->rel_b_m[1]), fmax(t->contact_force_N[0], t->contact_force_N[1]),
+            y->contact ? 1 : 0, y->probe_x_m, y->probe_y_m, y->accel_x_m_s2, y->accel_y_m_s2);
+}
+
+static int step(plant_t *pl, plant_sensors_t *y)
+{
+    const int rc = plant_step_1ms(pl, NULL, y);
+    if (rc != PLANT_OK) {
+        fprintf(stderr, "hil_plant_sim: simulation error: %s\n", plant_last_error(pl));
+        return 3;
+    }
+    return 0;
+}
+
+static void apply_switch(plant_t *pl, const args_t *a)
+{
+    if (a->has_switch && pl->truth.t_s >= a->switch_at_s - 1e-9 &&
+        pl->truth.t_s < a->switch_at_s + 0.5e-3) {
+        plant_prescribe_air(pl, PLANT_CHAMBER_A, a->switch_temp_c);
+        plant_prescribe_air(pl, PLANT_CHAMBER_B, a->switch_temp_c);
+    }
+}
+
+static int run_series(plant_t *pl, const args_t *a, FILE *f)
+{
+    const double w2pi = 2.0 * PLANT_PI;
+    if (a->sc == SC_SPEED) {
+        plant_prescribe_speed(pl, w2pi * a->speed_hz, 0.0);
+    } else if (a->sc == SC_RAMP) {
+        plant_prescribe_speed(pl, w2pi * a->ramp_f0, w2pi * (a->ramp_f1 - a->ramp_f0) / a->ramp_s);
+    } else {
+        plant_prescribe_speed(pl, 0.0, 0.0);
+        const double q[4] = {a->release_deg * PLANT_PI / 180.0, 0.0, 0.0, 0.0};
+        const double qd[4] = {0.0, 0.0, 0.0, 0.0};
+        plant_set_mech_state(pl, q, qd);
+    }
+    header(f);
+    plant_sensors_t y = {0};
+    const long n = lround(a->duration_s * 1000.0);
+    const long every = lround(1000.0 / a->rate_hz);
+    row(f, &pl->truth, &y);
+    bool ramp_done = false;
+    for (long k = 1; k <= n; k++) {
+        apply_switch(pl, a);
+        const int rc = step(pl, &y);
+        if (rc != 0) {
+            return rc;
+        }
+        if (a->sc == SC_RAMP && !ramp_done && pl->truth.t_s >= a->ramp_s - 1e-9) {
+            plant_prescribe_speed(pl, w2pi * a->ramp_f1, 0.0);
+            ramp_done = true;
+        }
+        if (k % every == 0) {
+            row(f, &pl->truth, &y);
+        }
+    }
+    return 0;
+}
+
+/* Fundamental-harmonic accumulator over whole revolutions. */
+typedef struct {
+    double re[4], im[4];
+    int n;
+    double rel_b_max;
+    bool contact;
+} harm_t;
+
+static int run_ms(plant_t *pl, long ms, harm_t *h, const args_t *a)
+{
+    plant_sensors_t y;
+    for (long k = 0; k < ms; k++) {
+        apply_switch(pl, a);
+        const int rc = step(pl, &y);
+        if (rc != 0) {
+            return rc;
+        }
+        if (h != NULL) {
+            const plant_truth_t *t = &pl->truth;
+            const double c = cos(t->theta_rad), s = sin(t->theta_rad);
+            for (int i = 0; i < 4; i++) {
+                h->re[i] += t->q[i] * c;
+                h->im[i] += t->q[i] * s;
+            }
+            h->n++;
+            h->rel_b_max = fmax(h->rel_b_max, hypot(t->rel_b_m[0], t->rel_b_m[1]));
+            h->contact = h->contact || y.contact;
+        }
+    }
+    return 0;
+}
+
+static int run_sweep(plant_t *pl, const args_t *a, FILE *f)
+{
+    const double w2pi = 2.0 * PLANT_PI;
+    fprintf(f, "speed_hz,alpha_amp_deg,beta_amp_deg,x_amp_m,y_amp_m,rel_b_max_m,contact,"
+               "contact_steps\n");
+    double f_now = a->seg[0].f0;
+    plant_prescribe_speed(pl, w2pi * f_now, 0.0);
+    int rc = run_ms(pl, lround(a->settle_s * 1000.0), NULL, a);
+    for (int s = 0; s < a->n_seg && rc == 0; s++) {
+        const segment_t *g = &a->seg[s];
+        const double dir = (g->f1 >= g->f0) ? 1.0 : -1.0;
+        const long npts = lround(floor(fabs(g->f1 - g->f0) / g->step + 1e-9)) + 1;
+        for (long k = 0; k < npts && rc == 0; k++) {
+            const double ft = g->f0 + dir * g->step * (double)k;
+            const long ramp_ms = lround(a->step_ramp_s * 1000.0);
+            if (ramp_ms > 0 && fabs(ft - f_now) > 1e-12) {
+                plant_prescribe_speed(pl, w2pi * f_now, w2pi * (ft - f_now) / (ramp_ms * 1e-3));
+                rc = run_ms(pl, ramp_ms, NULL, a);
+            }
+            plant_prescribe_speed(pl, w2pi * ft, 0.0);
+            f_now = ft;
+            /* measurement window: whole revolutions, at least one */
+            double win = a->measure_s;
+            if (ft > 0.0) {
+                win = fmax(1.0, floor(a->measure_s * ft)) / ft;
+            }
+            long meas_ms = lround(win * 1000.0);
+            const long dwell_ms = lround(a->dwell_s * 1000.0);
+            if (meas_ms > dwell_ms) {
+                meas_ms = dwell_ms;
+            }
+            if (rc == 0) {
+                rc = run_ms(pl, dwell_ms - meas_ms, NULL, a);
+            }
+            harm_t h = {0};
+            const uint64_t c0 = pl->contact_steps;
+            if (rc == 0) {
+                rc = run_ms(pl, meas_ms, &h, a);
+            }
+            if (rc != 0) {
+                break;
+            }
+            double amp[4];
+            for (int i = 0; i < 4; i++) {
+                amp[i] = 2.0 * hypot(h.re[i], h.im[i]) / (double)h.n;
+            }
+            fprintf(f, "%.4f,%.6f,%.6f,%.6e,%.6e,%.6e,%d,%llu\n", ft, amp[0] * 180.0 / PLANT_PI,
+                    amp[1] * 180.0 / PLANT_PI, amp[2], amp[3], h.rel_b_max, h.contact ? 1 : 0,
+                    (unsigned long long)(pl->contact_steps - c0));
+        }
+    }
+    return rc;
+}
+
+int main(int argc, char **argv)
+{
+    args_t a;
+    int rc = parse_args(argc, argv, &a);
+    if (rc != 0) {
+        return rc;
+    }
+    static plant_params_t p;
+    rc = setup_params(&a, &p);
+    if (rc != 0) {
+        return rc;
+    }
+    static plant_t pl;
+    plant_init(&pl, &p, a.temp_c, a.seed);
+    if (pl.error != 0) {
+        fprintf(stderr, "hil_plant_sim: %s\n", plant_last_error(&pl));
+        return 2;
+    }
+    plant_prescribe_air(&pl, PLANT_CHAMBER_A, a.temp_c);
+    plant_prescribe_air(&pl, PLANT_CHAMBER_B, a.temp_c);
+    FILE *f = stdout;
+    if (strcmp(a.out, "-") != 0) {
+        f = fopen(a.out, "w");
+        if (f == NULL) {
+            fprintf(stderr, "hil_plant_sim: --out %s: %s\n", a.out, strerror(errno));
+            return 2;
+        }
+    }
+    rc = (a.sc == SC_SWEEP) ? run_sweep(&pl, &a, f) : run_series(&pl, &a, f);
+    if (f != stdout) {
+        if (fclose(f) != 0 && rc == 0) {
+            fprintf(stderr, "hil_plant_sim: --out %s: write failed\n", a.out);
+            rc = 2;
+        }
+    } else if (fflush(f) != 0 && rc == 0) {
+        rc = 2;
+    }
+    return rc;
+}
