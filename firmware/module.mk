@@ -15,7 +15,7 @@ FW_GEN_C    := $(FW_GEN)/rigcan.c
 FW_GEN_H    := $(FW_GEN)/rigcan.h
 FW_WARN     := -Wconversion -Wdouble-promotion -Wshadow -Wpedantic
 FW_PROTOCOL_INCLUDES = -Ifirmware/protocol -I$(B)/gen/firmware
-FW_INCLUDES = -Ifirmware/core $(FW_PROTOCOL_INCLUDES)
+FW_INCLUDES = -Ifirmware/core -Ifirmware/node $(FW_PROTOCOL_INCLUDES)
 CANTOOLS    := .venv/bin/cantools
 FW_CANTOOLS_ARGS := generate_c_source --database-name rigcan --use-float --use-round
 
@@ -38,6 +38,16 @@ $(B)/libfirmware_protocol.a: $(FW_PROTOCOL_OBJ)
 
 LIBS += $(B)/libfirmware_protocol.a
 
+FW_CORE_SRC := $(wildcard firmware/core/*.c) $(wildcard firmware/node/*.c)
+FW_CORE_OBJ := $(FW_CORE_SRC:%.c=$(B)/%.o)
+$(FW_CORE_OBJ): | $(FW_GEN_H)
+$(B)/firmware/node/%.o: INCLUDES += -Ifirmware/node
+
+$(B)/libfirmware_core.a: $(FW_CORE_OBJ)
+	$(archive)
+
+LIBS += $(B)/libfirmware_core.a
+
 # ---- unit tests (cmocka): tests/c/firmware/test_fw_<module>.c -> $(B)/tests/firmware/... ----
 FW_TEST_SRC  := $(wildcard tests/c/firmware/test_fw_*.c)
 FW_TESTS     := $(patsubst tests/c/firmware/%.c,$(B)/tests/firmware/%,$(FW_TEST_SRC))
@@ -45,7 +55,7 @@ $(B)/tests/c/firmware/%.o: EXTRA_CFLAGS += -Wconversion -Wdouble-promotion
 $(B)/tests/c/firmware/%.o: INCLUDES += $(FW_INCLUDES)
 $(FW_TEST_SRC:%.c=$(B)/%.o): | $(FW_GEN_H)
 
-$(B)/tests/firmware/%: $(B)/tests/c/firmware/%.o $(B)/libfirmware_protocol.a
+$(B)/tests/firmware/%: $(B)/tests/c/firmware/%.o $(B)/libfirmware_core.a $(B)/libfirmware_protocol.a
 	@mkdir -p $(@D)
 	$(CC) $(BASE_LDFLAGS) $(EXTRA_LDFLAGS) -o $@ $(filter %.o %.a,$^) -lcmocka $(LDLIBS)
 
@@ -53,4 +63,4 @@ C_TESTS += $(FW_TESTS)
 
 .PHONY: firmware
 ## firmware: every firmware target of the host build
-firmware: $(B)/libfirmware_protocol.a $(FW_TESTS)
+firmware: $(B)/libfirmware_protocol.a $(B)/libfirmware_core.a $(FW_TESTS)

@@ -1,0 +1,309 @@
+#include "ctrl.h"
+
+#include <stddef.h>
+
+#include "ctrl_util.h"
+
+#define TWO_PI 6.28318531f
+
+void ctrl_calib_default(ctrl_calib_t *cal)
+{
+    *cal = (ctrl_calib_t){
+        .est = {.counts_per_rev = 2000.0f, .pole_rad_s = 60.0f, .resync_counts = 1000.0f},
+        .vib = {.probe_height_m = 0.03f, .counts_per_rev = 2000.0f, .window_timeout_s = 2.0f},
+        .chamber =
+            {
+                .kp_W_K = 30.0f,
+                .ki_W_K_s = 3.75f,
+                .heater_max_W = 450.0f,
+                .model_C_J_K = 40.0f,
+                .model_G_W_K = 5.0f,
+                .ambient_degc = 25.0f,
+                .ref_tau_s = 8.0f,
+                .ref_rate_up = 2.0f,
+                .ref_rate_dn = 1.0f,
+                .meas_lag_s = 0.7f,
+                .tref_min_degc = 20.0f,
+                .tref_max_degc = 85.0f,
+                .tc_min_degc = -20.0f,
+                .tc_max_degc = 150.0f,
+                .tc_frozen_s = 5.0f,
+                .tc_bad_limit = 10u,
+            },
+        .speed_kp_V_Hz = 1.5f,
+        .speed_ki_V_Hz_s = 6.0f,
+        .v_max_V = 24.0f,
+        .motor_R_ohm = 2.0f,
+        .motor_kt_N_m_A = 0.045f,
+        .motor_ke_V_s_rad = 0.045f,
+        .motor_J_kg_m2 = 366e-6f,
+        .motor_b_N_m_s = 2e-5f,
+        .motor_Tc_N_m = 3e-3f,
+        .motor_w0_rad_s = 0.5f,
+        .max_target_hz = 24.0f,
+        .max_ramp_hz_s = 10.0f,
+        .stop_rate_hz_s = 2.0f,
+        .stopped_hz = 0.3f,
+        .overspeed_hz = 25.0f,
+        .overtemp_degc = 90.0f,
+        .vib_limit_rad = 0.0314f, /* 1.8 deg: below the probe range (1 mm / 0.03 m = 1.9 deg) */
+        .can_err_limit = 20.0f,
+        .can_err_leak_1_s = 10.0f,
+        .boot_min_s = 0.1f,
+        .nonfinite_limit = 20u,
+        .fault_mask = CTRL_F_ALL,
+    };
+}
+
+static bool pos(float v)
+{
+    return ctrl_finite(v) && v > 0.0f;
+}
+
+int ctrl_calib_check(const ctrl_calib_t *c)
+{
+    const chamber_cfg_t *h = &c->chamber;
+    const bool ok =
+        pos(c->est.counts_per_rev) && pos(c->est.pole_rad_s) && c->est.pole_rad_s < 300.0f &&
+        pos(c->est.resync_counts) && pos(c->vib.probe_height_m) && pos(c->vib.counts_per_rev) &&
+        pos(c->vib.window_timeout_s) && ctrl_finite(h->kp_W_K) && h->kp_W_K >= 0.0f &&
+        ctrl_finite(h->ki_W_K_s) && h->ki_W_K_s >= 0.0f && pos(h->heater_max_W) &&
+        ctrl_finite(h->model_C_J_K) && ctrl_finite(h->model_G_W_K) &&
+        ctrl_finite(h->ambient_degc) && pos(h->ref_tau_s) && pos(h->ref_rate_up) &&
+        pos(h->ref_rate_dn) && ctrl_finite(h->meas_lag_s) && h->meas_lag_s >= 0.0f &&
+        h->tref_min_degc < h->tref_max_degc && h->tc_min_degc < h->tc_max_degc &&
+        ctrl_finite(h->tc_frozen_s) && h->tc_bad_limit > 0u && ctrl_finite(c->speed_kp_V_Hz) &&
+        ctrl_finite(c->speed_ki_V_Hz_s) && pos(c->v_max_V) && pos(c->motor_R_ohm) &&
+        pos(c->motor_kt_N_m_A) && ctrl_finite(c->motor_ke_V_s_rad) &&
+        ctrl_finite(c->motor_J_kg_m2) && ctrl_finite(c->motor_b_N_m_s) &&
+        ctrl_finite(c->motor_Tc_N_m) && pos(c->motor_w0_rad_s) && pos(c->max_target_hz) &&
+        c->max_target_hz < c->overspeed_hz && pos(c->max_ramp_hz_s) && pos(c->stop_rate_hz_s) &&
+        pos(c->stopped_hz) && pos(c->overtemp_degc) && pos(c->vib_limit_rad) &&
+        pos(c->can_err_limit) && ctrl_finite(c->can_err_leak_1_s) && c->can_err_leak_1_s >= 0.0f &&
+        ctrl_finite(c->boot_min_s) && c->boot_min_s >= 0.0f && c->nonfinite_limit > 0u;
+    return ok ? 0 : -1;
+}
+
+int ctrl_init(ctrl_t *c, const ctrl_calib_t *cal)
+{
+    *c = (ctrl_t){0};
+    int rc = 0;
+    if (cal != NULL && ctrl_calib_check(cal) == 0) {
+        c->cal = *cal;
+    } else {
+        ctrl_calib_default(&c->cal);
+        rc = -1;
+    }
+    supervisor_init(&c->sup);
+    speed_est_reset(&c->est);
+    vibmon_init(&c->vib);
+    for (int i = 0; i < CTRL_N_CHAMBERS; ++i) {
+        chamber_init(&c->ch[i]);
+    }
+    c->ramp.rate = 1.0f;
+    ramp_reset(&c->ramp, 0.0f);
+    pi_reset(&c->speed_pi, 0.0f, 0.0f);
+    c->ramp_hz_s = 1.0f;
+    return rc;
+}
+
+uint32_t ctrl_uptime_ms(const ctrl_t *c)
+{
+    return (uint32_t)(c->uptime_us / 1000u);
+}
+
+/* Host command: returns the request the supervisor sees (NONE if refused). */
+static uint8_t take_command(ctrl_t *c, const ctrl_inputs_t *in)
+{
+    if (!in->cmd_new) {
+        return CTRL_REQ_NONE;
+    }
+    const uint8_t r = in->cmd_request;
+    if (r > CTRL_REQ_SET_SPEED) {
+        ctrl_inc(&c->cmd_rejected);
+        return CTRL_REQ_NONE;
+    }
+    if (r == CTRL_REQ_RUN || r == CTRL_REQ_SET_SPEED) {
+        const float t = in->cmd_target_hz;
+        const float a = in->cmd_ramp_hz_s;
+        if (!ctrl_finite(t) || t < 0.0f || t > c->cal.max_target_hz || !ctrl_finite(a) ||
+            a <= 0.0f || a > c->cal.max_ramp_hz_s) {
+            ctrl_inc(&c->cmd_rejected);
+            return CTRL_REQ_NONE;
+        }
+        c->target_hz = t;
+        c->ramp_hz_s = a;
+    }
+    return r;
+}
+
+static void take_setpoints(ctrl_t *c, const ctrl_inputs_t *in)
+{
+    if (!in->sp_new) {
+        return;
+    }
+    for (int i = 0; i < CTRL_N_CHAMBERS; ++i) {
+        if (chamber_set(&c->ch[i], &c->cal.chamber, in->sp_enable[i], in->sp_tref_degc[i]) != 0) {
+            ctrl_inc(&c->cmd_rejected);
+        }
+    }
+}
+
+static float motor_ff(const ctrl_calib_t *k, float ref_hz, float acc_hz_s)
+{
+    const float w = TWO_PI * ref_hz;
+    const float wdot = TWO_PI * acc_hz_s;
+    const float aw = w < 0.0f ? -w : w;
+    const float torque = k->motor_J_kg_m2 * wdot + k->motor_b_N_m_s * w +
+                         k->motor_Tc_N_m * w / (aw + k->motor_w0_rad_s);
+    return k->motor_ke_V_s_rad * w + k->motor_R_ohm / k->motor_kt_N_m_A * torque;
+}
+
+static uint16_t fault_causes(ctrl_t *c, const ctrl_inputs_t *in, float dt_s)
+{
+    const ctrl_calib_t *k = &c->cal;
+    uint16_t f = 0u;
+    if (in->estop) {
+        f |= CTRL_F_ESTOP;
+    }
+    if (c->sup.state != CTRL_STATE_BOOT) {
+        if (!in->plant_alive) {
+            f |= CTRL_F_PLANT_HB_LOST;
+        }
+        if (!in->sensors_fresh || !in->thermo_fresh) {
+            f |= CTRL_F_SENSOR_STALE;
+        }
+    }
+    const float as = c->speed_hz < 0.0f ? -c->speed_hz : c->speed_hz;
+    if (as > k->overspeed_hz) {
+        f |= CTRL_F_OVERSPEED;
+    }
+    if (c->ch[0].have_meas && c->ch[0].meas_degc > k->overtemp_degc) {
+        f |= CTRL_F_OVERTEMP_A;
+    }
+    if (c->ch[1].have_meas && c->ch[1].meas_degc > k->overtemp_degc) {
+        f |= CTRL_F_OVERTEMP_B;
+    }
+    if (c->ch[0].tc_fault) {
+        f |= CTRL_F_TC_A;
+    }
+    if (c->ch[1].tc_fault) {
+        f |= CTRL_F_TC_B;
+    }
+    if (c->vib.amp_alpha_rad > k->vib_limit_rad || c->vib.amp_beta_rad > k->vib_limit_rad) {
+        f |= CTRL_F_VIBRATION;
+    }
+    if (in->plant_contact) {
+        f |= CTRL_F_CONTACT;
+    }
+    /* CAN errors: leaky bucket over the growth of the monotonic rx error total */
+    const uint32_t d = in->rx_errors - c->last_rx_errors;
+    c->last_rx_errors = in->rx_errors;
+    c->can_bucket += (float)d - k->can_err_leak_1_s * dt_s;
+    c->can_bucket = ctrl_clampf(c->can_bucket, 0.0f, 2.0f * k->can_err_limit);
+    if (in->bus_off || c->can_bucket >= k->can_err_limit) {
+        f |= CTRL_F_CAN_ERRORS;
+    }
+    if (c->probe_bad_run >= k->nonfinite_limit) {
+        f |= CTRL_F_INPUT_INVALID;
+    }
+    return f;
+}
+
+void ctrl_step(ctrl_t *c, const ctrl_inputs_t *in, float dt_s, ctrl_outputs_t *out)
+{
+    if (!ctrl_finite(dt_s) || dt_s <= 0.0f || dt_s > 1.0f) {
+        ctrl_inc(&c->bad_dt);
+        *out = c->out;
+        return;
+    }
+    const ctrl_calib_t *k = &c->cal;
+    ctrl_inc(&c->steps);
+    c->uptime_us += (uint64_t)(dt_s * 1.0e6f + 0.5f);
+
+    /* 1-2: sensors */
+    speed_est_update(&c->est, &k->est, in->encoder_count, in->enc_new, dt_s);
+    c->speed_hz = speed_est_hz(&c->est, &k->est);
+    c->vib_dt_s += dt_s;
+    if (in->enc_new) {
+        if (ctrl_finite(in->probe_x_m) && ctrl_finite(in->probe_y_m)) {
+            c->probe_bad_run = 0u;
+        } else {
+            ++c->probe_bad_run;
+        }
+        vibmon_update(&c->vib, &k->vib, in->encoder_count, in->probe_x_m, in->probe_y_m,
+                      c->vib_dt_s);
+        c->vib_dt_s = 0.0f;
+    }
+
+    /* 3: commands */
+    uint8_t req = take_command(c, in);
+    take_setpoints(c, in);
+
+    /* 4: chambers on each new thermocouple sample (state from the previous step; FAULT
+     * below overrides the duty in this same step) */
+    c->tc_dt_s += dt_s;
+    if (in->tc_new) {
+        const uint8_t st = c->sup.state;
+        const bool heat = st == CTRL_STATE_IDLE || st == CTRL_STATE_RUN || st == CTRL_STATE_HOLD;
+        for (int i = 0; i < CTRL_N_CHAMBERS; ++i) {
+            c->out.heater_duty[i] = chamber_step(&c->ch[i], &k->chamber, in->tc_degc[i],
+                                                 in->tc_flag[i], heat, c->tc_dt_s);
+        }
+        c->tc_dt_s = 0.0f;
+    }
+
+    /* 5: supervisor */
+    c->causes = fault_causes(c, in, dt_s);
+    const bool ready_now = in->plant_alive && in->sensors_fresh && in->thermo_fresh &&
+                           c->est.init && c->ch[0].have_meas && c->ch[1].have_meas;
+    c->boot_s = ready_now ? c->boot_s + dt_s : 0.0f;
+    const float as = c->speed_hz < 0.0f ? -c->speed_hz : c->speed_hz;
+    const supervisor_in_t si = {
+        .causes = c->causes,
+        .ready = ready_now && c->boot_s >= k->boot_min_s,
+        .stopped = c->ramp.out == 0.0f && as < k->stopped_hz,
+        .request = req,
+    };
+    const uint8_t prev = c->sup.state;
+    const uint8_t st = supervisor_step(&c->sup, &si, k->fault_mask);
+
+    /* 6: outputs */
+    if (st == CTRL_STATE_RUN || st == CTRL_STATE_HOLD || st == CTRL_STATE_STOP) {
+        if (prev != CTRL_STATE_RUN && prev != CTRL_STATE_HOLD && prev != CTRL_STATE_STOP) {
+            ramp_reset(&c->ramp, c->speed_hz); /* start from where the shaft is */
+            pi_reset(&c->speed_pi, 0.0f, 0.0f);
+        }
+        c->ramp.hold = st == CTRL_STATE_HOLD;
+        if (st == CTRL_STATE_STOP) {
+            (void)ramp_set(&c->ramp, 0.0f, k->stop_rate_hz_s);
+        } else {
+            (void)ramp_set(&c->ramp, c->target_hz, c->ramp_hz_s);
+        }
+        (void)ramp_step(&c->ramp, dt_s);
+        const float ff = motor_ff(k, c->ramp.out, c->ramp.acc);
+        const pi_cfg_t pc = {.kp = k->speed_kp_V_Hz,
+                             .ki = k->speed_ki_V_Hz_s,
+                             .out_min = -k->v_max_V,
+                             .out_max = k->v_max_V};
+        const float v = pi_update(&c->speed_pi, &pc, c->ramp.out - c->speed_hz, ff, dt_s);
+        if (ctrl_finite(v)) {
+            c->out.motor_voltage_V = v;
+            c->motor_ff_V = ff;
+        } else {
+            ctrl_inc(&c->nonfinite_out);
+        }
+        c->out.drive_enable = true;
+    } else {
+        ramp_reset(&c->ramp, 0.0f);
+        pi_reset(&c->speed_pi, 0.0f, 0.0f);
+        c->out.motor_voltage_V = 0.0f;
+        c->out.drive_enable = false;
+        c->motor_ff_V = 0.0f;
+    }
+    if (st == CTRL_STATE_FAULT || st == CTRL_STATE_BOOT || st == CTRL_STATE_STOP) {
+        c->out.heater_duty[0] = 0.0f;
+        c->out.heater_duty[1] = 0.0f;
+    }
+    *out = c->out;
+}

@@ -1,0 +1,149 @@
+/*
+ * ctrl - the rig controller core: one pure step function of (state, inputs, dt).
+ *
+ *   ctrl_step(&ctrl, &inputs, dt_s, &outputs)
+ *
+ * Call it once per control period (1 kHz on every board; dt_s = 0.001) with the inputs the
+ * board collected since the previous call. It never reads a clock, never allocates, never
+ * blocks, includes no OS header and uses float32 only. Per step, in order:
+ *   1. speed estimator (speed_est.h) from the 32-bit encoder count
+ *   2. vibration monitor (vibmon.h) from the probes
+ *   3. host commands and set-points (validated: non-finite or out-of-range values are refused
+ *      and counted in cmd_rejected)
+ *   4. chamber loops A and B (chamber.h) on each new thermocouple sample
+ *   5. fault causes -> supervisor (supervisor.h) -> state
+ *   6. outputs for that state: in BOOT, IDLE and FAULT the motor voltage is 0 and the drive
+ *      is disabled; heaters work in IDLE, RUN and HOLD only. Entering FAULT zeroes every
+ *      output in the same step.
+ * NaN/Inf: a non-finite dt_s rejects the whole step (outputs held, `bad_dt` grows); non-finite
+ * sensor values are rejected by the module that gets them (last output held, counted) and
+ * after `nonfinite_limit` consecutive bad samples raise CTRL_F_INPUT_INVALID.
+ *
+ * Speed loop: V = V_ff + PI(ref - est) with V_ff = ke w_ref + R/kt (J dw_ref/dt + b w_ref +
+ * Tc w_ref / (|w_ref| + w0)), clamped to +/- v_max_V with conditional integration.
+ */
+#ifndef CTRL_H
+#define CTRL_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "chamber.h"
+#include "pi.h"
+#include "ramp.h"
+#include "speed_est.h"
+#include "supervisor.h"
+#include "vibmon.h"
+
+#define CTRL_N_CHAMBERS 2
+
+/** Calibration: every tunable, with its unit. ctrl_calib_default() gives the rig's values. */
+typedef struct {
+    speed_est_cfg_t est;
+    vibmon_cfg_t vib;
+    chamber_cfg_t chamber;
+
+    float speed_kp_V_Hz;      /**< [V/Hz] speed PI proportional gain */
+    float speed_ki_V_Hz_s;    /**< [V/(Hz s)] speed PI integral gain */
+    float v_max_V;            /**< [V] motor voltage limit */
+    float motor_R_ohm;        /**< [ohm] feed-forward model: armature resistance */
+    float motor_kt_N_m_A;     /**< [N m/A] torque constant */
+    float motor_ke_V_s_rad;   /**< [V s/rad] back-emf constant */
+    float motor_J_kg_m2;      /**< [kg m^2] total shaft inertia */
+    float motor_b_N_m_s;      /**< [N m s/rad] viscous friction */
+    float motor_Tc_N_m;       /**< [N m] Coulomb friction */
+    float motor_w0_rad_s;     /**< [rad/s] Coulomb smoothing speed */
+    float max_target_hz;      /**< [Hz] highest accepted target speed */
+    float max_ramp_hz_s;      /**< [Hz/s] highest accepted ramp rate */
+    float stop_rate_hz_s;     /**< [Hz/s] deceleration in STOP */
+    float stopped_hz;         /**< [Hz] |speed| below which STOP ends */
+    float overspeed_hz;       /**< [Hz] over-speed fault threshold */
+    float overtemp_degc;      /**< [degC] chamber over-temperature fault threshold */
+    float vib_limit_rad;      /**< [rad] per-revolution amplitude fault threshold */
+    float can_err_limit;      /**< [errors] leaky-bucket level that raises CTRL_F_CAN_ERRORS */
+    float can_err_leak_1_s;   /**< [errors/s] leak rate of that bucket */
+    float boot_min_s;         /**< [s] shortest BOOT (estimator settles) */
+    uint32_t nonfinite_limit; /**< [steps] consecutive non-finite samples -> INPUT_INVALID */
+    uint16_t fault_mask;      /**< [-] causes that force FAULT (others are warnings) */
+} ctrl_calib_t;
+
+/** What the board collected since the last step. *_new flags mark fresh samples. */
+typedef struct {
+    uint32_t encoder_count; /**< [counts] 32-bit wrapping count */
+    float probe_x_m;        /**< [m] probe displacement, X (0.03 m * alpha) */
+    float probe_y_m;        /**< [m] probe displacement, Y */
+    bool enc_new;           /**< encoder + probes sampled at the end of this period */
+    float accel_x_m_s2;     /**< [m/s^2] (telemetry only) */
+    float accel_y_m_s2;     /**< [m/s^2] */
+    bool accel_new;
+    float tc_degc[CTRL_N_CHAMBERS]; /**< [degC] thermocouples A, B */
+    bool tc_flag[CTRL_N_CHAMBERS];  /**< plant reports thermocouple fault */
+    bool tc_new;                    /**< a thermocouple sample arrived */
+    bool plant_contact;             /**< plant reports rotor-bearing contact */
+
+    bool sensors_fresh; /**< 1 kHz sensor frames within their timeout */
+    bool thermo_fresh;  /**< thermocouple frames within their timeout */
+    bool plant_alive;   /**< plant heartbeat within its timeout */
+    uint32_t rx_errors; /**< [frames] total receive errors so far (monotonic) */
+    bool bus_off;       /**< CAN controller reports bus-off */
+
+    bool estop;          /**< e-stop asserted (level) */
+    bool cmd_new;        /**< a host command arrived */
+    uint8_t cmd_request; /**< CTRL_REQ_* */
+    float cmd_target_hz; /**< [Hz] for RUN / SET_SPEED */
+    float cmd_ramp_hz_s; /**< [Hz/s] for RUN / SET_SPEED */
+    bool sp_new;         /**< a set-point frame arrived */
+    bool sp_enable[CTRL_N_CHAMBERS];
+    float sp_tref_degc[CTRL_N_CHAMBERS]; /**< [degC] */
+} ctrl_inputs_t;
+
+typedef struct {
+    float motor_voltage_V;              /**< [V] */
+    bool drive_enable;                  /**< bridge on */
+    float heater_duty[CTRL_N_CHAMBERS]; /**< [-] 0..1 */
+} ctrl_outputs_t;
+
+typedef struct {
+    ctrl_calib_t cal;
+    supervisor_t sup;
+    speed_est_t est;
+    vibmon_t vib;
+    chamber_t ch[CTRL_N_CHAMBERS];
+    ramp_t ramp;
+    pi_t speed_pi;
+    ctrl_outputs_t out;
+    uint16_t causes;  /**< fault causes present in the last step */
+    float speed_hz;   /**< [Hz] estimated speed */
+    float target_hz;  /**< [Hz] commanded target */
+    float ramp_hz_s;  /**< [Hz/s] commanded ramp rate */
+    float motor_ff_V; /**< [V] feed-forward part of the last motor voltage */
+    float can_bucket; /**< [errors] CAN error leaky bucket */
+    uint32_t last_rx_errors;
+    float tc_dt_s;          /**< [s] time since the last thermocouple sample */
+    float vib_dt_s;         /**< [s] time since the last probe sample */
+    float boot_s;           /**< [s] time in BOOT with inputs ready */
+    uint32_t probe_bad_run; /**< consecutive non-finite probe samples */
+    uint64_t uptime_us;     /**< [us] sum of accepted dt */
+    uint32_t steps;         /**< accepted steps (grows) */
+    uint32_t bad_dt;        /**< steps rejected for a bad dt (grows) */
+    uint32_t cmd_rejected;  /**< host commands/set-points refused (grows) */
+    uint32_t nonfinite_out; /**< computed outputs that were non-finite (grows; held) */
+} ctrl_t;
+
+/** The rig's calibration (values documented in firmware/README.md). */
+void ctrl_calib_default(ctrl_calib_t *cal);
+
+/** Check a calibration: 0, or -1 when a value is non-finite or out of its sane range. */
+int ctrl_calib_check(const ctrl_calib_t *cal);
+
+/** Initialise with a copy of *cal (checked: returns -1 and leaves *c in BOOT with the default
+ * calibration if it fails). */
+int ctrl_init(ctrl_t *c, const ctrl_calib_t *cal);
+
+/** One control period. See the file comment. */
+void ctrl_step(ctrl_t *c, const ctrl_inputs_t *in, float dt_s, ctrl_outputs_t *out);
+
+/** Milliseconds since init (wraps after 49 days). */
+uint32_t ctrl_uptime_ms(const ctrl_t *c);
+
+#endif /* CTRL_H */

@@ -1,0 +1,109 @@
+#include "supervisor.h"
+
+#include "ctrl_util.h"
+
+void supervisor_init(supervisor_t *s)
+{
+    *s = (supervisor_t){0};
+    s->state = CTRL_STATE_BOOT;
+}
+
+static void go(supervisor_t *s, uint8_t state)
+{
+    if (s->state != state) {
+        s->state = state;
+        ctrl_inc(&s->transitions);
+        if (state == CTRL_STATE_FAULT) {
+            ctrl_inc(&s->fault_entries);
+        }
+    }
+}
+
+static void latch(supervisor_t *s, uint16_t causes, uint16_t mask)
+{
+    const uint16_t fresh = (uint16_t)(causes & (uint16_t) ~(s->faults | s->warnings));
+    for (unsigned i = 0; i < 16u; ++i) {
+        if (fresh & (1u << i)) {
+            ctrl_inc(&s->cause_count[i]);
+        }
+    }
+    s->faults |= (uint16_t)(causes & mask);
+    s->warnings |= (uint16_t)(causes & (uint16_t)~mask);
+}
+
+uint8_t supervisor_step(supervisor_t *s, const supervisor_in_t *in, uint16_t fault_mask)
+{
+    /* CLEAR is evaluated against the causes present now, before they latch again. */
+    if (in->request == CTRL_REQ_CLEAR) {
+        if ((in->causes & fault_mask) != 0u) {
+            ctrl_inc(&s->clear_refused);
+        } else {
+            s->faults = 0u;
+            s->warnings = (uint16_t)(in->causes & (uint16_t)~fault_mask);
+            if (s->state == CTRL_STATE_FAULT) {
+                go(s, CTRL_STATE_IDLE);
+            }
+        }
+    }
+    latch(s, in->causes, fault_mask);
+    if (s->faults != 0u) {
+        go(s, CTRL_STATE_FAULT);
+        if (in->request != CTRL_REQ_NONE && in->request != CTRL_REQ_CLEAR &&
+            in->request != CTRL_REQ_SET_SPEED) {
+            ctrl_inc(&s->req_ignored);
+        }
+        return s->state;
+    }
+    const uint8_t r = in->request;
+    bool used = r == CTRL_REQ_NONE || r == CTRL_REQ_CLEAR || r == CTRL_REQ_SET_SPEED;
+    switch (s->state) {
+    case CTRL_STATE_BOOT:
+        if (in->ready) {
+            go(s, CTRL_STATE_IDLE);
+        }
+        break;
+    case CTRL_STATE_IDLE:
+        if (r == CTRL_REQ_RUN) {
+            go(s, CTRL_STATE_RUN);
+            used = true;
+        }
+        break;
+    case CTRL_STATE_RUN:
+        if (r == CTRL_REQ_HOLD) {
+            go(s, CTRL_STATE_HOLD);
+            used = true;
+        } else if (r == CTRL_REQ_STOP) {
+            go(s, CTRL_STATE_STOP);
+            used = true;
+        } else if (r == CTRL_REQ_RUN) {
+            used = true; /* new target while running */
+        }
+        break;
+    case CTRL_STATE_HOLD:
+        if (r == CTRL_REQ_RUN) {
+            go(s, CTRL_STATE_RUN);
+            used = true;
+        } else if (r == CTRL_REQ_STOP) {
+            go(s, CTRL_STATE_STOP);
+            used = true;
+        } else if (r == CTRL_REQ_HOLD) {
+            used = true;
+        }
+        break;
+    case CTRL_STATE_STOP:
+        if (r == CTRL_REQ_STOP) {
+            used = true;
+        }
+        if (in->stopped) {
+            go(s, CTRL_STATE_IDLE);
+        }
+        break;
+    default: /* FAULT without faults cannot happen: a CLEAR took it to IDLE above */
+        go(s, CTRL_STATE_IDLE);
+        break;
+    }
+    if (!used) {
+        ctrl_inc(&s->req_ignored);
+    }
+    return s->state;
+}

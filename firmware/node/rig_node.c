@@ -1,0 +1,285 @@
+#include "rig_node.h"
+
+_Static_assert((int)CTRL_REQ_RUN == (int)RIG_REQ_RUN && (int)CTRL_REQ_HOLD == (int)RIG_REQ_HOLD &&
+                   (int)CTRL_REQ_STOP == (int)RIG_REQ_STOP &&
+                   (int)CTRL_REQ_CLEAR == (int)RIG_REQ_CLEAR_FAULTS &&
+                   (int)CTRL_REQ_SET_SPEED == (int)RIG_REQ_SET_SPEED,
+               "core requests must match HOST_CMD.Request");
+
+enum { RX_ENC, RX_ACCEL, RX_THERMO, RX_STATUS, RX_ESTOP, RX_CMD, RX_SETPOINT, RX_N };
+
+const rig_e2e_rx_spec_t rig_node_rx_spec[RX_N] = {
+    [RX_ENC] = {RIG_ID_PLANT_ENC_PROBE, RIG_NODE_SENSOR_TMO_US},
+    [RX_ACCEL] = {RIG_ID_PLANT_ACCEL, RIG_NODE_SENSOR_TMO_US},
+    [RX_THERMO] = {RIG_ID_PLANT_THERMO, RIG_NODE_THERMO_TMO_US},
+    [RX_STATUS] = {RIG_ID_PLANT_STATUS, RIG_NODE_HB_TMO_US},
+    [RX_ESTOP] = {RIG_ID_HOST_ESTOP, 0u},
+    [RX_CMD] = {RIG_ID_HOST_CMD, 0u},
+    [RX_SETPOINT] = {RIG_ID_HOST_SETPOINT, 0u},
+};
+const size_t rig_node_rx_spec_len = RX_N;
+
+static void inc(uint32_t *c)
+{
+    if (*c != UINT32_MAX) {
+        ++*c;
+    }
+}
+
+int rig_node_init(rig_node_t *n, const ctrl_calib_t *cal, const rig_node_io_t *io, bool lockstep)
+{
+    *n = (rig_node_t){0};
+    int rc = ctrl_init(&n->ctrl, cal);
+    if (rig_e2e_rx_init(&n->rx, rig_node_rx_spec, RX_N) != 0) {
+        rc = -1;
+    }
+    if (io == NULL || io->tx == NULL) {
+        return -1;
+    }
+    n->io = *io;
+    n->lockstep = lockstep;
+    return rc;
+}
+
+static int decode_failed(rig_node_t *n)
+{
+    inc(&n->decode_errors);
+    return RIG_NODE_ERR_DECODE;
+}
+
+int rig_node_rx(rig_node_t *n, uint32_t can_id, const uint8_t *data, size_t dlc, uint32_t now_us)
+{
+    const int ch = rig_e2e_rx_accept(&n->rx, can_id, data, dlc, now_us);
+    if (ch < 0) {
+        return ch;
+    }
+    ctrl_inputs_t *in = &n->in;
+    switch (ch) {
+    case RX_ENC: {
+        rig_enc_probe_t m;
+        if (rig_unpack_enc_probe(data, &m) != 0) {
+            return decode_failed(n);
+        }
+        n->enc32 = n->enc_have ? rig_enc_extend(n->enc32, m.encoder_low) : m.encoder_low;
+        n->enc_have = true;
+        in->encoder_count = n->enc32;
+        in->probe_x_m = m.probe_x_m;
+        in->probe_y_m = m.probe_y_m;
+        in->enc_new = true;
+        if (n->tick_have) {
+            n->tick_ext += (uint32_t)rig_tick_diff(m.tick, n->tick);
+        } else {
+            n->tick_ext = m.tick;
+        }
+        n->tick = m.tick;
+        n->tick_have = true;
+        if (n->accel_tick != m.tick) {
+            inc(&n->tick_mismatch);
+        }
+        return RIG_NODE_TICK;
+    }
+    case RX_ACCEL: {
+        rig_accel_t m;
+        if (rig_unpack_accel(data, &m) != 0) {
+            return decode_failed(n);
+        }
+        in->accel_x_m_s2 = m.accel_x_m_s2;
+        in->accel_y_m_s2 = m.accel_y_m_s2;
+        in->accel_new = true;
+        n->accel_tick = m.tick;
+        return 0;
+    }
+    case RX_THERMO: {
+        rig_thermo_t m;
+        if (rig_unpack_thermo(data, &m) != 0) {
+            return decode_failed(n);
+        }
+        in->tc_degc[0] = m.temp_a_degc;
+        in->tc_degc[1] = m.temp_b_degc;
+        in->tc_flag[0] = m.tc_fault_a;
+        in->tc_flag[1] = m.tc_fault_b;
+        in->tc_new = true;
+        return 0;
+    }
+    case RX_STATUS: {
+        rig_plant_status_t m;
+        if (rig_unpack_plant_status(data, &m) != 0) {
+            return decode_failed(n);
+        }
+        n->plant = m;
+        in->plant_contact = m.contact;
+        return 0;
+    }
+    case RX_ESTOP: {
+        rig_estop_t m;
+        if (rig_unpack_estop(data, &m) != 0) {
+            return decode_failed(n);
+        }
+        if (m.estop) {
+            n->estop_active = true;
+            n->estop_last_us = now_us;
+        }
+        return 0;
+    }
+    case RX_CMD: {
+        rig_host_cmd_t m;
+        if (rig_unpack_host_cmd(data, &m) != 0) {
+            return decode_failed(n);
+        }
+        if (n->cmdq_len >= RIG_NODE_CMD_QUEUE) {
+            inc(&n->cmd_dropped);
+            return 0;
+        }
+        n->cmdq[n->cmdq_len++] = m;
+        return 0;
+    }
+    case RX_SETPOINT: {
+        rig_setpoint_t m;
+        if (rig_unpack_setpoint(data, &m) != 0) {
+            return decode_failed(n);
+        }
+        in->sp_new = true;
+        in->sp_enable[0] = m.enable_a;
+        in->sp_enable[1] = m.enable_b;
+        in->sp_tref_degc[0] = m.tref_a_degc;
+        in->sp_tref_degc[1] = m.tref_b_degc;
+        return 0;
+    }
+    default:
+        return 0;
+    }
+}
+
+static void send(rig_node_t *n, uint32_t id, const uint8_t *buf)
+{
+    inc(&n->tx_frames);
+    if (n->io.tx(n->io.user, id, buf, RIG_E2E_DLC) != 0) {
+        inc(&n->tx_fail);
+    }
+}
+
+static void send_actuators(rig_node_t *n, bool heater, const ctrl_outputs_t *o)
+{
+    uint8_t buf[8];
+    if (heater) {
+        const rig_heater_t h = {
+            .tick = n->tick, .duty_a = o->heater_duty[0], .duty_b = o->heater_duty[1]};
+        rig_pack_heater(&h, &n->alive[RIG_NODE_TX_HEATER], buf);
+        send(n, RIG_ID_CTRL_HEATER, buf);
+    }
+    const rig_motor_t m = {
+        .drive_enable = o->drive_enable, .tick = n->tick, .motor_voltage_V = o->motor_voltage_V};
+    rig_pack_motor(&m, &n->alive[RIG_NODE_TX_MOTOR], buf);
+    send(n, RIG_ID_CTRL_MOTOR, buf);
+}
+
+static void send_telemetry(rig_node_t *n, uint32_t s)
+{
+    const ctrl_t *c = &n->ctrl;
+    uint8_t buf[8];
+    if (s % 20u == 0u) {
+        const rig_telem_speed_t m = {.state = c->sup.state,
+                                     .speed_est_hz = c->speed_hz,
+                                     .speed_ref_hz = c->ramp.out,
+                                     .motor_voltage_V = n->out.motor_voltage_V};
+        rig_pack_telem_speed(&m, &n->alive[RIG_NODE_TX_SPEED], buf);
+        send(n, RIG_ID_CTRL_TELEM_SPEED, buf);
+    }
+    if (s % 20u == 7u) {
+        const rig_telem_chamber_t m = {.tref_a_degc = c->ch[0].ref_degc,
+                                       .tref_b_degc = c->ch[1].ref_degc,
+                                       .duty_a = n->out.heater_duty[0],
+                                       .duty_b = n->out.heater_duty[1]};
+        rig_pack_telem_chamber(&m, &n->alive[RIG_NODE_TX_CHAMBER], buf);
+        send(n, RIG_ID_CTRL_TELEM_CHAMBER, buf);
+    }
+    if (s % 20u == 14u) {
+        const rig_telem_vib_t m = {.amp_alpha_rad = c->vib.amp_alpha_rad,
+                                   .amp_beta_rad = c->vib.amp_beta_rad,
+                                   .revs = (uint16_t)c->vib.revs};
+        rig_pack_telem_vib(&m, &n->alive[RIG_NODE_TX_VIB], buf);
+        send(n, RIG_ID_CTRL_TELEM_VIB, buf);
+    }
+    if (s % 100u == 3u) {
+        const rig_ctrl_status_t m = {
+            .state = c->sup.state, .faults = c->sup.faults, .uptime_ms = ctrl_uptime_ms(c)};
+        rig_pack_ctrl_status(&m, &n->alive[RIG_NODE_TX_STATUS], buf);
+        send(n, RIG_ID_CTRL_STATUS, buf);
+    }
+    if (s % 100u == 53u) {
+        const rig_telem_timing_t m = {.overruns = rig_e2e_sat16(n->overruns),
+                                      .jitter_max_us = rig_e2e_sat16(n->jitter_max_us),
+                                      .rxq_drops = rig_e2e_sat16(n->rxq_drops)};
+        rig_pack_telem_timing(&m, &n->alive[RIG_NODE_TX_TIMING], buf);
+        send(n, RIG_ID_CTRL_TELEM_TIMING, buf);
+    }
+    if (s % 100u == 83u) {
+        const rig_e2e_counters_t *k = &n->rx.cnt;
+        const rig_telem_rxerr_t m = {.dlc = rig_e2e_sat8(k->wrong_dlc),
+                                     .crc = rig_e2e_sat8(k->bad_crc),
+                                     .repeat = rig_e2e_sat8(k->repeated),
+                                     .skip = rig_e2e_sat8(k->skipped),
+                                     .unknown = rig_e2e_sat8(k->unknown_id),
+                                     .stale = rig_e2e_sat8(k->stale)};
+        rig_pack_telem_rxerr(&m, &n->alive[RIG_NODE_TX_RXERR], buf);
+        send(n, RIG_ID_CTRL_TELEM_RXERR, buf);
+    }
+}
+
+void rig_node_step(rig_node_t *n, uint32_t now_us, float dt_s)
+{
+    ctrl_inputs_t *in = &n->in;
+    (void)rig_e2e_rx_poll(&n->rx, now_us);
+    in->sensors_fresh = rig_e2e_rx_fresh(&n->rx, RX_ENC) && rig_e2e_rx_fresh(&n->rx, RX_ACCEL);
+    in->thermo_fresh = rig_e2e_rx_fresh(&n->rx, RX_THERMO);
+    in->plant_alive = rig_e2e_rx_fresh(&n->rx, RX_STATUS);
+    uint32_t errs = rig_e2e_error_total(&n->rx.cnt);
+    errs = (errs > UINT32_MAX - n->decode_errors) ? UINT32_MAX : errs + n->decode_errors;
+    in->rx_errors = errs;
+    if (n->estop_active && (uint32_t)(now_us - n->estop_last_us) > RIG_NODE_ESTOP_HOLD_US) {
+        n->estop_active = false;
+    }
+    in->estop = n->estop_active;
+    if (n->cmdq_len > 0u) {
+        in->cmd_new = true;
+        in->cmd_request = n->cmdq[0].request;
+        in->cmd_target_hz = n->cmdq[0].target_speed_hz;
+        in->cmd_ramp_hz_s = n->cmdq[0].ramp_rate_hz_s;
+        for (uint32_t i = 1; i < n->cmdq_len; ++i) {
+            n->cmdq[i - 1u] = n->cmdq[i];
+        }
+        --n->cmdq_len;
+    }
+
+    ctrl_step(&n->ctrl, in, dt_s, &n->out);
+
+    in->enc_new = false;
+    in->accel_new = false;
+    in->tc_new = false;
+    in->cmd_new = false;
+    in->sp_new = false;
+
+    const uint32_t s = n->lockstep ? (uint32_t)n->tick : n->sched;
+    send_actuators(n, s % 10u == 0u, &n->out);
+    send_telemetry(n, s);
+    ++n->sched;
+}
+
+void rig_node_send_safe(rig_node_t *n)
+{
+    const ctrl_outputs_t zero = {0};
+    send_actuators(n, true, &zero);
+}
+
+void rig_node_set_timing(rig_node_t *n, uint32_t overruns, uint32_t jitter_max_us,
+                         uint32_t rxq_drops)
+{
+    n->overruns = overruns;
+    n->jitter_max_us = jitter_max_us;
+    n->rxq_drops = rxq_drops;
+}
+
+void rig_node_set_bus_off(rig_node_t *n, bool bus_off)
+{
+    n->in.bus_off = bus_off;
+}

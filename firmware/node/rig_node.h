@@ -1,0 +1,127 @@
+/*
+ * rig_node - the controller as a CAN node: frames in, ctrl_step(), frames out.
+ *
+ * Portable like the core (no OS header, no allocation, time injected). A board owns one
+ * rig_node_t and
+ *   - hands every received frame to rig_node_rx() (from its CAN driver queue or ISR context
+ *     that is serialised with the step),
+ *   - calls rig_node_step() once per control period: every 1 ms from its timer (real-time
+ *     mode), or once per frame for which rig_node_rx() returned RIG_NODE_TICK (lockstep),
+ *   - provides the transmit function in rig_node_io_t (must not block; a full queue returns a
+ *     negative code, which is counted in tx_fail).
+ *
+ * Time: now_us is the board's microsecond clock (wrapping uint32). In lockstep the board may
+ * use rig_node_tick_time_us(): plant tick * 1000, so the E2E timeouts run in plant time.
+ *
+ * Receive: rig_e2e validation (rig_e2e.h) with the timeouts of firmware/README.md, then
+ * rig_proto decoding; a frame that decodes out of range counts in decode_errors. The 12-bit
+ * encoder is extended to 32 bits. HOST_CMD frames are queued (RIG_NODE_CMD_QUEUE deep, one
+ * applied per step, overflow counted); HOST_SETPOINT keeps the newest. HOST_ESTOP with EStop=1
+ * asserts the e-stop for RIG_NODE_ESTOP_HOLD_US after the last such frame.
+ *
+ * Transmit per step (schedule s = the plant tick in lockstep, the step count otherwise):
+ *   CTRL_MOTOR every step (Tick = last closing tick), CTRL_HEATER when s % 10 == 0 (before
+ *   the motor frame), CTRL_TELEM_SPEED/CHAMBER/VIB when s % 20 == 0/7/14, CTRL_STATUS when
+ *   s % 100 == 3, CTRL_TELEM_TIMING when s % 100 == 53, CTRL_TELEM_RXERR when s % 100 == 83.
+ */
+#ifndef RIG_NODE_H
+#define RIG_NODE_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "ctrl.h"
+#include "rig_e2e.h"
+#include "rig_proto.h"
+
+#define RIG_NODE_TICK          1       /**< rig_node_rx: this frame closed a plant tick */
+#define RIG_NODE_ERR_DECODE    (-30)   /**< rig_node_rx: passed E2E but out of DBC range */
+#define RIG_NODE_CMD_QUEUE     4u      /**< host commands buffered between steps */
+#define RIG_NODE_ESTOP_HOLD_US 300000u /**< [us] e-stop stays asserted after the last frame */
+#define RIG_NODE_SENSOR_TMO_US 5000u   /**< [us] PLANT_ENC_PROBE / PLANT_ACCEL timeout */
+#define RIG_NODE_THERMO_TMO_US 50000u  /**< [us] PLANT_THERMO timeout */
+#define RIG_NODE_HB_TMO_US     100000u /**< [us] PLANT_STATUS timeout */
+
+/** Board transmit hook. */
+typedef struct {
+    /** Queue one frame for sending; never blocks. Returns 0 or a negative code. */
+    int (*tx)(void *user, uint32_t can_id, const uint8_t *data, uint8_t dlc);
+    void *user;
+} rig_node_io_t;
+
+/** Index of each transmitted frame in rig_node_t.alive[]. */
+enum {
+    RIG_NODE_TX_MOTOR,
+    RIG_NODE_TX_HEATER,
+    RIG_NODE_TX_STATUS,
+    RIG_NODE_TX_SPEED,
+    RIG_NODE_TX_CHAMBER,
+    RIG_NODE_TX_VIB,
+    RIG_NODE_TX_TIMING,
+    RIG_NODE_TX_RXERR,
+    RIG_NODE_N_TX
+};
+
+typedef struct {
+    ctrl_t ctrl;
+    ctrl_inputs_t in;   /**< inputs collected since the last step */
+    ctrl_outputs_t out; /**< outputs of the last step */
+    rig_e2e_rx_t rx;
+    rig_node_io_t io;
+    bool lockstep;
+    uint8_t alive[RIG_NODE_N_TX];
+    rig_host_cmd_t cmdq[RIG_NODE_CMD_QUEUE];
+    uint32_t cmdq_len;
+    bool enc_have;
+    uint32_t enc32; /**< [counts] extended encoder count */
+    bool tick_have;
+    uint16_t tick;       /**< [ms] last closing plant tick */
+    uint32_t tick_ext;   /**< [ms] extended plant tick */
+    uint16_t accel_tick; /**< [ms] tick of the last accel frame */
+    bool estop_active;
+    uint32_t estop_last_us;
+    uint32_t sched;           /**< steps done (schedule in real-time mode) */
+    rig_plant_status_t plant; /**< last plant status */
+    uint32_t overruns;        /**< board timing, set by rig_node_set_timing */
+    uint32_t jitter_max_us;
+    uint32_t rxq_drops;
+    uint32_t decode_errors; /**< frames out of DBC range (grows) */
+    uint32_t cmd_dropped;   /**< host commands lost to a full queue (grows) */
+    uint32_t tick_mismatch; /**< accel frame of another tick at the closing frame (grows) */
+    uint32_t tx_fail;       /**< transmit hook errors (grows) */
+    uint32_t tx_frames;     /**< frames handed to the hook (grows) */
+} rig_node_t;
+
+/** The node's receive table (ID, timeout), for board kernel filters and tests. */
+extern const rig_e2e_rx_spec_t rig_node_rx_spec[];
+extern const size_t rig_node_rx_spec_len;
+
+/** Initialise (cal may be NULL for the defaults). Returns 0, or -1 on a bad calibration or
+ * io without tx. */
+int rig_node_init(rig_node_t *n, const ctrl_calib_t *cal, const rig_node_io_t *io, bool lockstep);
+
+/** One received frame. @retval RIG_NODE_TICK closing frame of a plant tick (lockstep: step
+ * now) @retval 0 accepted @retval <0 rejected (RIG_E2E_ERR_* or RIG_NODE_ERR_DECODE). */
+int rig_node_rx(rig_node_t *n, uint32_t can_id, const uint8_t *data, size_t dlc, uint32_t now_us);
+
+/** One control period of dt_s ending at now_us: freshness, ctrl_step, transmit. */
+void rig_node_step(rig_node_t *n, uint32_t now_us, float dt_s);
+
+/** Send zero actuator commands (motor 0 V, drive off, heaters 0) now, e.g. before exit. */
+void rig_node_send_safe(rig_node_t *n);
+
+/** Board timing figures for CTRL_TELEM_TIMING (monotonic counters / maxima). */
+void rig_node_set_timing(rig_node_t *n, uint32_t overruns, uint32_t jitter_max_us,
+                         uint32_t rxq_drops);
+
+/** Bus-off reported by the CAN driver (raises CTRL_F_CAN_ERRORS while set). */
+void rig_node_set_bus_off(rig_node_t *n, bool bus_off);
+
+/** Plant time of the last closing tick [us] (lockstep clock). */
+static inline uint32_t rig_node_tick_time_us(const rig_node_t *n)
+{
+    return n->tick_ext * 1000u;
+}
+
+#endif /* RIG_NODE_H */
