@@ -1,0 +1,416 @@
+"""`rig`: the host tools' one command line. `rig COMMAND --help` documents each command.
+
+Exit status: 0 ok; 1 checks failed (`rig report --strict`); 2 bad input (missing or bad
+file, field, argument); 3 runtime failure (a tool or runner failed); 4 results written, but
+the input had problems (truncated/corrupt log, bad CSV rows: readable data kept, problems
+listed); 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import re
+import signal
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from rig_host.errors import RigError
+
+DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=16777216"
+EXIT_INPUT_PROBLEMS = 4
+
+
+def _lcm_url(arg: str | None) -> str:
+    return arg or os.environ.get("LCM_DEFAULT_URL") or DEFAULT_LCM_URL
+
+
+def _lcm(url: str) -> Any:
+    import lcm
+
+    try:
+        return lcm.LCM(url)
+    except Exception as exc:  # the lcm module raises RuntimeError/IOError variants
+        raise RigError(f"cannot open LCM {url!r}: {exc}", exit_code=3) from None
+
+
+class _StopFlag:
+    """Set by SIGTERM (and SIGINT where Ctrl-C should end a loop rather than raise)."""
+
+    def __init__(self, sigint: bool) -> None:
+        self.stop = False
+        signal.signal(signal.SIGTERM, self._set)
+        if sigint:
+            signal.signal(signal.SIGINT, self._set)
+
+    def _set(self, signum: int, frame: object) -> None:
+        self.stop = True
+
+    def __call__(self) -> bool:
+        return self.stop
+
+
+# ---------------------------------------------------------------- bridge
+
+
+def cmd_bridge(args: argparse.Namespace) -> int:
+    import can
+
+    from rig_host import protocol
+    from rig_host.bridge import Bridge, open_bus
+
+    db = protocol.load_dbc(args.dbc)
+    url = _lcm_url(args.lcm)
+    lc = _lcm(url)
+
+    def factory() -> can.BusABC:
+        return open_bus(args.can)
+
+    try:
+        bus = factory()
+    except (can.CanError, OSError, ValueError) as exc:
+        raise RigError(f"cannot open CAN {args.can!r}: {exc}", exit_code=3) from None
+    can_log = can.Logger(args.can_log) if args.can_log else None
+    bridge = Bridge(bus, lc, db, bus_factory=factory, can_log=can_log)
+    stop = _StopFlag(sigint=True)
+    deadline = time.monotonic() + args.duration if args.duration else None
+
+    def should_stop() -> bool:
+        return stop() or (deadline is not None and time.monotonic() >= deadline)
+
+    rcvbuf = getattr(bus, "rcvbuf_bytes", None)
+    print(
+        f"rig bridge: {args.can} <-> {url}" + (f" (rcvbuf {rcvbuf} B)" if rcvbuf else ""),
+        file=sys.stderr,
+    )
+    try:
+        stats = bridge.run(should_stop, stats_period_s=args.stats_period)
+    finally:
+        if can_log is not None:
+            can_log.stop()
+        bridge.bus.shutdown()
+    print(json.dumps(stats.as_dict()), file=sys.stderr)
+    return 0
+
+
+# ---------------------------------------------------------------- run / log
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from rig_host import scenario
+    from rig_host.runner import Progress, Recorder, ScenarioRunner
+
+    sc = scenario.load(args.scenario)
+    if args.dry_run:
+        for c in sc.commands:
+            print(f"{c.t_s:9.2f} s  {c.command:12s} {json.dumps(c.args)}  [{c.label}]")
+        print(f"{sc.duration_s:9.2f} s  end ({len(sc.commands)} commands)")
+        return 0
+    run_id = args.name or f"{Path(args.scenario).stem}-{time.strftime('%Y%m%d-%H%M%S')}"
+    out_dir = Path(args.out) / run_id
+    url = _lcm_url(args.lcm)
+    lc = _lcm(url)
+    rec = None if args.logger == "none" else Recorder(out_dir, url, lc, args.can, args.logger)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "scenario.toml").write_bytes(Path(args.scenario).read_bytes())
+    show = sys.stderr if (args.progress or sys.stderr.isatty()) else None
+    runner = ScenarioRunner(sc, lc, run_id, progress=Progress(sc.duration_s, show))
+    signal.signal(signal.SIGTERM, lambda s, f: (_ for _ in ()).throw(KeyboardInterrupt()))
+    if rec:
+        rec.start()
+    try:
+        result = runner.run()
+    finally:
+        if rec:
+            rec.stop()
+    (out_dir / "run.json").write_text(
+        json.dumps(
+            {
+                "run_id": run_id,
+                "scenario": str(args.scenario),
+                "lcm_url": url,
+                "completed": result.completed,
+                "elapsed_s": result.elapsed_s,
+                "commands": result.sent,
+            },
+            indent=1,
+        )
+    )
+    where = f"{out_dir}/run.lcmlog" if rec else str(out_dir)
+    print(
+        f"rig run: {'completed' if result.completed else 'INTERRUPTED (stop sent)'}; "
+        f"{result.commands_sent} commands; log {where}",
+        file=sys.stderr,
+    )
+    return 0 if result.completed else 130
+
+
+def cmd_log(args: argparse.Namespace) -> int:
+    from rig_host.runner import Recorder
+
+    url = _lcm_url(args.lcm)
+    lc = _lcm(url)
+    rec = Recorder(Path(args.out), url, lc, args.can, args.logger)
+    stop = _StopFlag(sigint=True)
+    deadline = time.monotonic() + args.duration if args.duration else None
+    rec.start()
+    try:
+        while not stop() and (deadline is None or time.monotonic() < deadline):
+            lc.handle_timeout(100)
+    finally:
+        rec.stop()
+    print(f"rig log: {rec.lcm_path}" + (f", {rec.can_path}" if args.can else ""), file=sys.stderr)
+    return 0
+
+
+# ---------------------------------------------------------------- analyze / report / demo
+
+_KEY_RE = re.compile(r"(steel|sma)[_-]?(\d+)?", re.IGNORECASE)
+
+
+def _load_and_analyze(path: str, config: str | None, temp_c: float | None) -> tuple[Any, Any]:
+    from rig_host import analysis, logio, paper
+
+    data = logio.load_run(path)
+    if config:
+        data.meta["config"] = config
+    if temp_c is not None:
+        data.meta["temp_c"] = f"{temp_c:g}"
+    if "config" not in data.meta:  # from the file name: sma30.csv, steel_ramp.csv ...
+        m = _KEY_RE.search(Path(path).stem)
+        if m:
+            data.meta["config"] = m.group(1).lower()
+            if m.group(2):
+                data.meta.setdefault("temp_c", m.group(2))
+    key = None
+    if "config" in data.meta:
+        temp = data.meta.get("temp_c")
+        key = paper.config_key(data.meta["config"], float(temp) if temp else None)
+    ref = None
+    if key in paper.TABLE3:
+        ref = {m: r.speed_hz for m, r in paper.TABLE3[key].items() if r is not None} or None
+        if ref and len(ref) < 4:
+            ref = {**analysis.NOMINAL_MODES_HZ, **ref}
+    label = Path(path).stem if Path(path).stem != "run" else Path(path).parent.name
+    return analysis.analyze(data, label=label, reference_hz=ref), data
+
+
+def _report_issues(results: list[Any]) -> int:
+    n = 0
+    for res in results:
+        for issue in res.issues:
+            print(f"rig: {issue}", file=sys.stderr)
+            n += 1
+    if n:
+        print(f"rig: {n} input problem(s); results are from the readable part", file=sys.stderr)
+    return n
+
+
+def cmd_analyze(args: argparse.Namespace) -> int:
+    from rig_host import report
+
+    results = []
+    for i, path in enumerate(args.logs):
+        res, data = _load_and_analyze(path, args.config, args.temp_c)
+        out = Path(args.out) if args.out else Path("out") / "analysis" / res.label
+        if len(args.logs) > 1 and args.out:
+            out = out / f"{i}_{res.label}"
+        files = report.write_run_report(res, data, out)
+        print(f"{path}: {res.kind}; {files['json']}; {files['html']}")
+        results.append(res)
+    return EXIT_INPUT_PROBLEMS if _report_issues(results) else 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from rig_host import report
+
+    runs = [_load_and_analyze(p, args.config, args.temp_c) for p in args.runs]
+    out = Path(args.out)
+    rep = report.write_comparison_report(runs, out)
+    print(report.peak_table_text(rep["rows"]))
+    for c in rep["checks"]:
+        print(f"[{c.status:4s}] {c.claim}: {c.detail}")
+    print(f"{rep['passed']} passed, {rep['failed']} failed; report: {rep['html']}")
+    problems = _report_issues([r for r, _ in runs])
+    if args.strict and rep["failed"]:
+        return 1
+    return EXIT_INPUT_PROBLEMS if problems else 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from rig_host import report
+    from rig_host.demo import run_demo
+
+    t0 = time.monotonic()
+    rep = run_demo(
+        args.source, Path(args.out), Path(args.csv_dir) if args.csv_dir else None, args.runner
+    )
+    print(report.peak_table_text(rep["rows"]))
+    for c in rep["checks"]:
+        print(f"[{c.status:4s}] {c.claim}: {c.detail}")
+    print(
+        f"demo finished in {time.monotonic() - t0:.1f} s: "
+        f"{rep['passed']} passed, {rep['failed']} failed"
+    )
+    print(f"report: {Path(rep['html']).resolve()}")
+    return 1 if args.strict and rep["failed"] else 0
+
+
+# ---------------------------------------------------------------- parser
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="rig", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    lcm_help = (
+        "LCM URL (default: $LCM_DEFAULT_URL or "
+        + DEFAULT_LCM_URL.replace("%", "%%")
+        + "; tests use memq://)"
+    )
+
+    b = sub.add_parser(
+        "bridge",
+        help="CAN <-> LCM bridge",
+        description="Decode CAN frames with the DBC (CRC-8 and alive counter "
+        "checked) and publish them on LCM; encode host commands from LCM "
+        "HOST_CMD to CAN. Channels: lcm_types/README.md.",
+    )
+    b.add_argument(
+        "--can",
+        required=True,
+        metavar="IFACE",
+        help="SocketCAN interface (vcan0), or INTERFACE:CHANNEL for another "
+        "python-can interface (virtual:test)",
+    )
+    b.add_argument("--lcm", metavar="URL", help=lcm_help)
+    b.add_argument("--dbc", metavar="PATH", help="DBC file (default firmware/rig.dbc)")
+    b.add_argument("--can-log", metavar="PATH", help="also log every frame (candump .log)")
+    b.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
+    b.add_argument(
+        "--stats-period",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="BRIDGE_STATS period (default 1 s)",
+    )
+    b.set_defaults(func=cmd_bridge)
+
+    r = sub.add_parser(
+        "run",
+        help="run a scenario file",
+        description="Send a scenario (TOML, scenarios/README.md) as timed host "
+        "commands with run markers, logging LCM (and CAN) into OUT/NAME/. "
+        "Ctrl-C sends stop and closes the logs.",
+    )
+    r.add_argument("scenario", metavar="SCENARIO", help="scenario file (.toml)")
+    r.add_argument("--lcm", metavar="URL", help=lcm_help)
+    r.add_argument("--can", metavar="IFACE", help="also log this CAN bus to can.log")
+    r.add_argument("--out", default="out", help="output folder (default out/)")
+    r.add_argument("--name", help="run name (default <scenario>-<date>-<time>)")
+    r.add_argument(
+        "--logger",
+        choices=("auto", "lcm-logger", "inproc", "none"),
+        default="auto",
+        help="LCM logging: lcm-logger process, in-process (memq://), or none",
+    )
+    r.add_argument("--dry-run", action="store_true", help="print the command schedule, exit")
+    r.add_argument("--progress", action="store_true", help="progress bar even without a tty")
+    r.set_defaults(func=cmd_run)
+
+    g = sub.add_parser(
+        "log",
+        help="record LCM (and CAN) until stopped",
+        description="Record every LCM channel to OUT/run.lcmlog and, with "
+        "--can, the bus to OUT/can.log (candump format), until Ctrl-C/SIGTERM.",
+    )
+    g.add_argument("--out", required=True, help="output folder")
+    g.add_argument("--lcm", metavar="URL", help=lcm_help)
+    g.add_argument("--can", metavar="IFACE", help="CAN interface to log")
+    g.add_argument(
+        "--logger",
+        choices=("auto", "lcm-logger", "inproc"),
+        default="auto",
+        help="LCM logging backend",
+    )
+    g.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
+    g.set_defaults(func=cmd_log)
+
+    a = sub.add_parser(
+        "analyze",
+        help="analyse runs: JSON, PNG, HTML",
+        description="Analyse LCM logs (.lcmlog or a run folder) or CSV from "
+        "build/hil_plant_sim / build/rig_sil: envelopes, resonance peaks, "
+        "release-test damping (eq. 39), harmonics vs speed, chamber "
+        "regulation, speed tracking.",
+    )
+    a.add_argument("logs", nargs="+", metavar="LOG", help="run.lcmlog, run folder or .csv")
+    a.add_argument("--out", help="output folder (default out/analysis/<label>)")
+    a.add_argument("--config", help="steel or sma (else from the file's metadata or name)")
+    a.add_argument("--temp-c", type=float, help="SMA chamber temperature of the run [degC]")
+    a.set_defaults(func=cmd_analyze)
+
+    rp = sub.add_parser(
+        "report",
+        help="runs beside the paper's figures, pass/fail",
+        description="Analyse runs and compare them with the paper (Table 3 "
+        "peaks, Fig. 7 ramp-up findings) in a table with pass/fail.",
+    )
+    rp.add_argument("runs", nargs="+", metavar="RUN", help="run.lcmlog, run folder or .csv")
+    rp.add_argument("--out", default="out/report", help="output folder (default out/report)")
+    rp.add_argument("--config", help="configuration for all runs (else per file)")
+    rp.add_argument("--temp-c", type=float, help="SMA temperature for all runs [degC]")
+    rp.add_argument("--strict", action="store_true", help="exit 1 when a check fails")
+    rp.set_defaults(func=cmd_report)
+
+    d = sub.add_parser(
+        "demo",
+        help="ramp-ups SMA 30/70 degC and steel -> out/demo/report.html",
+        description="Three ramp-ups 0->20 Hz in 25 s (SMA 30 degC, SMA 70 degC, "
+        "steel), analysed into out/demo/report.html with the Fig. 7 envelopes "
+        "and the peak table.",
+    )
+    d.add_argument(
+        "--source",
+        choices=("sim", "csv", "cmd"),
+        default="sim",
+        help="sim: build/hil_plant_sim (default); csv: --csv-dir; cmd: --runner",
+    )
+    d.add_argument("--csv-dir", help="folder with sma30.csv, sma70.csv, steel.csv")
+    d.add_argument(
+        "--runner",
+        metavar="TEMPLATE",
+        help="command per run; placeholders {key} {config} {temp_c} {scenario} "
+        "{out} {root}; must leave {out}.csv or {out}/run.lcmlog",
+    )
+    d.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
+    d.add_argument("--strict", action="store_true", help="exit 1 when a check fails")
+    d.set_defaults(func=cmd_demo)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=logging.DEBUG if args.verbose else logging.WARNING, format="%(name)s: %(message)s"
+    )
+    try:
+        rc: int = args.func(args)
+    except RigError as exc:
+        print(f"rig {args.command}: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print(f"rig {args.command}: interrupted", file=sys.stderr)
+        return 130
+    return rc
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,290 @@
+"""Scenario files: TOML, a list of steps turned into timed host commands.
+
+Format (scenarios/README.md has the full reference and examples):
+
+    name = "Ramp-up 0-20 Hz in 25 s, SMA springs at 30 degC"
+    [rig]                      # copied into the run's metadata (RUN_START marker)
+    config = "sma"             # steel | sma
+    temp_c = 30
+
+    [[step]]
+    kind = "setpoint"          # chamber set-points; both given, or `degc` for both
+    a_degc = 30.0
+    b_degc = 30.0
+    [[step]]
+    kind = "dwell"             # wait
+    duration_s = 60
+    [[step]]
+    kind = "ramp"              # constant acceleration to to_hz; lasts |dF| / rate_hz_s
+    to_hz = 20.0
+    rate_hz_s = 0.8
+    [[step]]
+    kind = "sweep"             # stepped steady-state sweep, up then down if both listed
+    from_hz = 5.0
+    to_hz = 15.0
+    step_hz = 0.1
+    dwell_s = 6.0
+    directions = ["up", "down"]
+    [[step]]
+    kind = "release"           # release test (plant-side; CMD_RELEASE)
+    alpha_deg = 0.5
+    duration_s = 10
+    [[step]]
+    kind = "clear_faults"      # or "stop", "hold"
+
+Errors name the file, the line of the offending step (or TOML syntax error) and the field.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from rig_host.errors import RigError
+
+SPEED_MAX_HZ = 25.0
+RAMP_MAX_HZ_S = 10.0
+SETPOINT_RANGE_DEGC = (20.0, 85.0)
+SWEEP_RATE_HZ_S = 1.0  # speed change between sweep steps [Hz/s]
+
+
+@dataclass
+class Command:
+    """One host command at scenario time t_s (fields as in rig.host_command_t)."""
+
+    t_s: float
+    command: str  # run | set_speed | setpoint | hold | stop | clear_faults | release
+    args: dict[str, float | bool] = field(default_factory=dict)
+    segment: int = -1
+    label: str = ""
+
+
+@dataclass
+class Segment:
+    index: int
+    kind: str
+    t_start_s: float
+    duration_s: float
+    detail: dict[str, Any]
+
+
+@dataclass
+class Scenario:
+    path: Path
+    name: str
+    rig: dict[str, Any]
+    commands: list[Command]
+    segments: list[Segment]
+
+    @property
+    def duration_s(self) -> float:
+        ends = [s.t_start_s + s.duration_s for s in self.segments]
+        return max([0.0, *ends])
+
+
+KINDS = {"setpoint", "dwell", "ramp", "sweep", "release", "stop", "hold", "clear_faults"}
+FIELDS: dict[str, set[str]] = {
+    "setpoint": {"a_degc", "b_degc", "degc", "a_enable", "b_enable"},
+    "dwell": {"duration_s"},
+    "ramp": {"to_hz", "rate_hz_s", "duration_s"},
+    "sweep": {"from_hz", "to_hz", "step_hz", "dwell_s", "directions", "rate_hz_s"},
+    "release": {"alpha_deg", "duration_s"},
+    "stop": {"duration_s"},
+    "hold": {"duration_s"},
+    "clear_faults": set(),
+}
+
+
+class _Where:
+    """Line numbers of each [[step]] and of `key =` lines within it (tomllib has none)."""
+
+    def __init__(self, path: Path, text: str) -> None:
+        self.path = path
+        self.lines = text.splitlines()
+        self.steps = [
+            i + 1 for i, ln in enumerate(self.lines) if re.match(r"\s*\[\[\s*step\s*\]\]", ln)
+        ]
+
+    def step_line(self, k: int) -> int:
+        return self.steps[k] if k < len(self.steps) else 1
+
+    def field_line(self, k: int, key: str) -> int:
+        start = self.step_line(k)
+        end = self.steps[k + 1] if k + 1 < len(self.steps) else len(self.lines) + 1
+        for i in range(start, end):
+            if re.match(rf"\s*{re.escape(key)}\s*=", self.lines[i - 1]):
+                return i
+        return start
+
+    def error(self, k: int, key: str | None, msg: str) -> RigError:
+        line = self.field_line(k, key) if key else self.step_line(k)
+        what = f"step {k + 1}" + (f", field {key!r}" if key else "")
+        return RigError(f"{self.path}:{line}: {what}: {msg}")
+
+
+def _num(
+    where: _Where,
+    k: int,
+    step: dict[str, Any],
+    key: str,
+    lo: float,
+    hi: float,
+    default: float | None = None,
+) -> float:
+    if key not in step:
+        if default is not None:
+            return default
+        raise where.error(k, None, f"missing field {key!r}")
+    v = step[key]
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(float(v)):
+        raise where.error(k, key, f"must be a number, got {v!r}")
+    if not lo <= float(v) <= hi:
+        raise where.error(k, key, f"{v} outside {lo:g}..{hi:g}")
+    return float(v)
+
+
+def load(path: str | Path) -> Scenario:
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise RigError(f"{p}: no such scenario file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise RigError(f"{p}: cannot read: {exc}") from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        m = re.search(r"line (\d+)", str(exc))
+        line = f"{m.group(1)}:" if m else ""
+        raise RigError(f"{p}:{line} TOML syntax error: {exc}") from None
+    return parse(p, text, doc)
+
+
+def parse(p: Path, text: str, doc: dict[str, Any]) -> Scenario:
+    where = _Where(p, text)
+    unknown = set(doc) - {"name", "rig", "step", "description"}
+    if unknown:
+        raise RigError(f"{p}:1: unknown top-level key(s): {', '.join(sorted(unknown))}")
+    steps = doc.get("step")
+    if not isinstance(steps, list) or not steps:
+        raise RigError(f"{p}:1: no [[step]] entries")
+    rig = doc.get("rig", {})
+    if not isinstance(rig, dict):
+        raise RigError(f"{p}:1: [rig] must be a table")
+    cmds: list[Command] = []
+    segs: list[Segment] = []
+    t = 0.0
+    speed = 0.0
+    running = False
+    for k, step in enumerate(steps):
+        kind = step.get("kind")
+        if kind not in KINDS:
+            raise where.error(
+                k,
+                "kind" if "kind" in step else None,
+                f"kind must be one of {', '.join(sorted(KINDS))}, got {kind!r}",
+            )
+        extra = set(step) - FIELDS[kind] - {"kind", "label"}
+        if extra:
+            key = sorted(extra)[0]
+            raise where.error(
+                k,
+                key,
+                f"not a field of a {kind!r} step "
+                f"(allowed: {', '.join(sorted(FIELDS[kind])) or 'none'})",
+            )
+        label = str(step.get("label", kind))
+        t0 = t
+        detail: dict[str, Any] = {"kind": kind}
+        if kind == "setpoint":
+            lo, hi = SETPOINT_RANGE_DEGC
+            both = step.get("degc")
+            a = _num(
+                where,
+                k,
+                step,
+                "a_degc",
+                lo,
+                hi,
+                default=None if both is None else _num(where, k, step, "degc", lo, hi),
+            )
+            b = _num(where, k, step, "b_degc", lo, hi, default=a if both is not None else None)
+            args: dict[str, float | bool] = {
+                "chamber_a_setpoint_degc": a,
+                "chamber_b_setpoint_degc": b,
+                "chamber_a_enable": bool(step.get("a_enable", True)),
+                "chamber_b_enable": bool(step.get("b_enable", True)),
+            }
+            cmds.append(Command(t, "setpoint", args, k, label))
+            detail.update(a_degc=a, b_degc=b)
+        elif kind == "dwell":
+            t += _num(where, k, step, "duration_s", 0.0, 1e6)
+        elif kind == "ramp":
+            to = _num(where, k, step, "to_hz", 0.0, SPEED_MAX_HZ)
+            if "rate_hz_s" in step:
+                rate = _num(where, k, step, "rate_hz_s", 1e-3, RAMP_MAX_HZ_S)
+            elif "duration_s" in step:
+                dur = _num(where, k, step, "duration_s", 1e-3, 1e6)
+                rate = abs(to - speed) / dur
+                if rate > RAMP_MAX_HZ_S:
+                    raise where.error(k, "duration_s", f"needs {rate:.2f} Hz/s > {RAMP_MAX_HZ_S}")
+            else:
+                raise where.error(k, None, "give rate_hz_s or duration_s")
+            cmds.append(
+                Command(
+                    t,
+                    "set_speed" if running else "run",
+                    {"target_speed_hz": to, "ramp_rate_hz_s": rate},
+                    k,
+                    label,
+                )
+            )
+            running = True
+            t += abs(to - speed) / rate if rate > 0 else 0.0
+            detail.update(from_hz=speed, to_hz=to, rate_hz_s=rate)
+            speed = to
+        elif kind == "sweep":
+            f0 = _num(where, k, step, "from_hz", 0.0, SPEED_MAX_HZ)
+            f1 = _num(where, k, step, "to_hz", 0.0, SPEED_MAX_HZ)
+            df = _num(where, k, step, "step_hz", 1e-3, SPEED_MAX_HZ)
+            dwell = _num(where, k, step, "dwell_s", 0.1, 1e5)
+            rate = _num(where, k, step, "rate_hz_s", 1e-3, RAMP_MAX_HZ_S, SWEEP_RATE_HZ_S)
+            dirs = step.get("directions", ["up"])
+            if not isinstance(dirs, list) or not dirs or any(d not in ("up", "down") for d in dirs):
+                raise where.error(k, "directions", f'must be a list of "up"/"down", got {dirs!r}')
+            lo_f, hi_f = min(f0, f1), max(f0, f1)
+            n = math.floor((hi_f - lo_f) / df + 1e-9)
+            grid = [lo_f + i * df for i in range(n + 1)]
+            for d in dirs:
+                for f in grid if d == "up" else grid[::-1]:
+                    cmds.append(
+                        Command(
+                            t,
+                            "set_speed" if running else "run",
+                            {"target_speed_hz": round(f, 6), "ramp_rate_hz_s": rate},
+                            k,
+                            f"{label} {d}",
+                        )
+                    )
+                    running = True
+                    t += abs(f - speed) / rate + dwell
+                    speed = f
+            detail.update(from_hz=f0, to_hz=f1, step_hz=df, dwell_s=dwell, directions=dirs)
+        elif kind == "release":
+            a = _num(where, k, step, "alpha_deg", -5.0, 5.0)
+            cmds.append(Command(t, "release", {"release_alpha_rad": math.radians(a)}, k, label))
+            t += _num(where, k, step, "duration_s", 0.1, 1e5)
+            detail.update(alpha_deg=a)
+        elif kind in ("stop", "hold"):
+            cmds.append(Command(t, kind, {}, k, label))
+            if kind == "stop":
+                running, speed = False, 0.0
+            t += _num(where, k, step, "duration_s", 0.0, 1e6, default=0.0)
+        elif kind == "clear_faults":
+            cmds.append(Command(t, "clear_faults", {}, k, label))
+        segs.append(Segment(k, kind, t0, t - t0, detail))
+    return Scenario(p, str(doc.get("name", p.stem)), dict(rig), cmds, segs)
