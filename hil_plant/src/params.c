@@ -360,6 +360,8 @@ int plant_params_load_file(plant_params_t *p, const char *path, char *err, size_
     int lineno = 0;
     int rc = PLANT_OK;
     bool seen_field = false;
+    int line_of[N_DESC]; /* line that set each field (0: not in the file) */
+    memset(line_of, 0, sizeof line_of);
     while (fgets(line, sizeof line, f) != NULL) {
         lineno++;
         size_t len = strlen(line);
@@ -432,6 +434,7 @@ int plant_params_load_file(plant_params_t *p, const char *path, char *err, size_
             break;
         }
         *field_ptr(p, idx) = v;
+        line_of[idx] = lineno;
     }
     if (rc == PLANT_OK && ferror(f)) {
         fmt(err, err_size, "%s: read error", path);
@@ -442,7 +445,23 @@ int plant_params_load_file(plant_params_t *p, const char *path, char *err, size_
         char verr[PLANT_ERR_MSG_SIZE];
         rc = plant_params_validate(p, verr, sizeof verr);
         if (rc != PLANT_OK) {
-            fmt(err, err_size, "%s: %s", path, verr);
+            /* name the line that set the offending field, if the file set it */
+            char name[64];
+            size_t n = strcspn(verr, ":");
+            int at = 0;
+            size_t idx;
+            if (n < sizeof name) {
+                memcpy(name, verr, n);
+                name[n] = '\0';
+                if (find(name, &idx) != NULL) {
+                    at = line_of[idx];
+                }
+            }
+            if (at > 0) {
+                fmt(err, err_size, "%s:%d: %s", path, at, verr);
+            } else {
+                fmt(err, err_size, "%s: %s", path, verr);
+            }
         }
     }
     return rc;

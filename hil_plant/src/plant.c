@@ -513,6 +513,9 @@ int plant_step_1ms(plant_t *pl, const plant_actuators_t *u, plant_sensors_t *y)
         pl->heater_line_pos = (pl->heater_line_pos + 1) % pl->heater_line_len;
     }
     pl->motor_v_cmd_V = v_cmd;
+    if (!check_finite(pl, pl->x)) { /* state set from outside (plant_set_mech_state etc.) */
+        return pl->error;
+    }
     const inputs_t in = {v_cmd, {pl->heater_now_W[0], pl->heater_now_W[1]}};
 
     const double dt = pl->dt_s;

@@ -1,0 +1,222 @@
+/* Spring geometry (eqs. 16-18), steel law and the reduced SMA law's complex modulus. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include <cmocka.h>
+#include <math.h>
+#include <stdio.h>
+
+#include "hil_plant/plant.h"
+#include "hil_plant/spring.h"
+
+static plant_params_t P;
+
+/* Sum of the four exact spring forces on the housing at (x, y). */
+static void spring_sum(const plant_params_t *p, double T, double x, double y, double *fx,
+                       double *fy)
+{
+    *fx = 0.0;
+    *fy = 0.0;
+    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+        plant_spring_geom_t g;
+        plant_spring_geometry(i, p->spring_hp_m, x, y, 0.0, 0.0, &g);
+        const double u = g.h_m - p->spring_h0_m;
+        double N;
+        if (p->spring_model == PLANT_SPRING_SMA) {
+            plant_sma_coef_t c;
+            plant_sma_coef(p, T, &c);
+            N = plant_sma_backbone(p, &c, u);
+        } else {
+            N = plant_steel_tension(p, u);
+        }
+        double a, b;
+        plant_spring_force(&g, p->spring_r_m, N, &a, &b);
+        *fx += a;
+        *fy += b;
+    }
+}
+
+static void test_cs_at_hp(void **state)
+{
+    (void)state;
+    assert_int_equal(plant_params_builtin(&P, "steel"), 0);
+    const double cs_steel = plant_spring_cs(P.spring_hp_m, P.spring_r_m);
+    assert_true(fabs(cs_steel - 0.52) < 0.005);
+    assert_int_equal(plant_params_builtin(&P, "sma"), 0);
+    const double cs_sma = plant_spring_cs(P.spring_hp_m, P.spring_r_m);
+    assert_true(fabs(cs_sma - 0.24) < 0.005);
+    printf("cs(hp): steel %.4f, SMA %.4f\n", cs_steel, cs_sma);
+}
+
+/* eq. 18 from the exact geometry: central difference of the summed forces */
+static void test_steel_lateral_stiffness(void **state)
+{
+    (void)state;
+    assert_int_equal(plant_params_builtin(&P, "steel"), 0);
+    const double d = 1e-6;
+    double fxp, fyp, fxm, fym;
+    spring_sum(&P, 25.0, d, 0.0, &fxp, &fyp);
+    spring_sum(&P, 25.0, -d, 0.0, &fxm, &fym);
+    const double kx = -(fxp - fxm) / (2.0 * d);
+    spring_sum(&P, 25.0, 0.0, d, &fxp, &fyp);
+    spring_sum(&P, 25.0, 0.0, -d, &fxm, &fym);
+    const double ky = -(fyp - fym) / (2.0 * d);
+    printf("steel lateral stiffness: kx %.1f N/m, ky %.1f N/m\n", kx, ky);
+    assert_true(fabs(kx - 4024.0) < 40.24);
+    assert_true(fabs(ky - 4024.0) < 40.24);
+    /* the closed form and the damping matrix's Kst agree with it */
+    assert_true(fabs(plant_spring_lateral_stiffness(&P, 25.0) - kx) < 1.0);
+    assert_true(fabs(P.ck_Kst_N_m - kx) < 1.0);
+}
+
+/* at rest the pre-tensions cancel; the four faces are mirror images of each other */
+static void test_symmetry(void **state)
+{
+    (void)state;
+    assert_int_equal(plant_params_builtin(&P, "steel"), 0);
+    double fx, fy, gx, gy;
+    spring_sum(&P, 25.0, 0.0, 0.0, &fx, &fy);
+    assert_true(fabs(fx) < 1e-12 && fabs(fy) < 1e-12);
+    spring_sum(&P, 25.0, 1.3e-3, -0.7e-3, &fx, &fy);
+    spring_sum(&P, 25.0, -1.3e-3, -0.7e-3, &gx, &gy);
+    assert_true(fabs(fx + gx) < 1e-9 && fabs(fy - gy) < 1e-9);
+    /* swapping x and y swaps the force components */
+    spring_sum(&P, 25.0, 1.3e-3, 0.0, &fx, &fy);
+    spring_sum(&P, 25.0, 0.0, 1.3e-3, &gx, &gy);
+    assert_true(fabs(fx - gy) < 1e-9 && fabs(fy - gx) < 1e-9);
+    /* a spring pulls the housing back towards its own face */
+    plant_spring_geom_t g;
+    plant_spring_geometry(PLANT_SPRING_NEG_X, P.spring_hp_m, 1e-3, 0.0, 0.0, 0.0, &g);
+    plant_spring_force(&g, P.spring_r_m, 10.0, &fx, &fy);
+    assert_true(fx < -9.99 && fabs(fy) < 1e-12);
+    /* clamping shear: lateral force larger than the pure-tension share N sin(phi0) */
+    plant_spring_geometry(PLANT_SPRING_NEG_Y, P.spring_hp_m, 1e-3, 0.0, 0.0, 0.0, &g);
+    plant_spring_force(&g, P.spring_r_m, 10.0, &fx, &fy);
+    assert_true(-fx > 10.0 * g.sphi * 1.4);
+}
+
+static void test_steel_law(void **state)
+{
+    (void)state;
+    assert_int_equal(plant_params_builtin(&P, "steel"), 0);
+    assert_true(fabs(plant_steel_tension(&P, 6e-3) - 9.6) < 1e-12);
+    assert_true(fabs(plant_steel_tension(&P, 0.0) - 3.0) < 1e-12);
+    assert_true(plant_steel_tension(&P, -1e-4) < 3.0);
+}
+
+/* rate of the hysteretic force: elastic at z = 0, saturates at zs */
+static void test_sma_hysteretic_element(void **state)
+{
+    (void)state;
+    assert_int_equal(plant_params_builtin(&P, "sma"), 0);
+    plant_sma_coef_t c;
+    plant_sma_coef(&P, 30.0, &c);
+    assert_true(fabs(plant_sma_zdot(&P, &c, 0.0, 1e-3) - c.kh_N_m * 1e-3) < 1e-12);
+    assert_true(fabs(plant_sma_zdot(&P, &c, c.zs_N, 1e-3)) < 1e-9);
+    assert_true(plant_sma_zdot(&P, &c, c.zs_N, -1e-3) < 0.0);
+    /* backbone through (0,0), F0 and slope kb at u0 */
+    assert_true(fabs(plant_sma_backbone(&P, &c, 0.0)) < 1e-12);
+    assert_true(fabs(plant_sma_backbone(&P, &c, P.sma_u0_m) - c.F0_N) < 1e-9);
+    const double h = 1e-7;
+    const double slope =
+        (plant_sma_backbone(&P, &c, P.sma_u0_m + h) - plant_sma_backbone(&P, &c, P.sma_u0_m - h)) /
+        (2.0 * h);
+    assert_true(fabs(slope - c.kb_N_m) < 1e-3 * c.kb_N_m);
+    /* temperatures between nodes interpolate, outside are held */
+    plant_sma_coef_t c40, c20;
+    plant_sma_coef(&P, 40.0, &c40);
+    plant_sma_coef(&P, 20.0, &c20);
+    assert_true(c40.F0_N > P.sma_F0_lo_N && c40.F0_N < P.sma_F0_mid_N);
+    assert_true(c20.F0_N == P.sma_F0_lo_N);
+}
+
+typedef struct {
+    double T, Fs0_lo, Fs0_hi, ks_lo, ks_hi, eta_lo, eta_hi;
+} band_t;
+
+/* MODEL bands (project README, from the paper's Fig. 3 and Table 3) */
+static const band_t BANDS[] = {
+    {30.0, 5.0, 5.6, 0.80, 0.90, 0.06, 0.09},
+    {50.0, 7.4, 8.0, 0.98, 1.04, 0.04, 0.07},
+    {70.0, 9.0, 10.0, 1.34, 1.46, 0.03, 0.06},
+};
+
+static void test_sma_complex_modulus_bands(void **state)
+{
+    (void)state;
+    assert_int_equal(plant_params_builtin(&P, "sma"), 0);
+    const double amps_mm[] = {0.25, 0.5, 0.75, 1.0};
+    const double freqs[] = {5.0, 10.0, 15.0};
+    int bad = 0;
+    for (size_t b = 0; b < 3; b++) {
+        const band_t *B = &BANDS[b];
+        for (size_t ia = 0; ia < 4; ia++) {
+            for (size_t jf = 0; jf < 3; jf++) {
+                plant_sma_modulus_t m;
+                assert_int_equal(plant_sma_complex_modulus(&P, B->T, amps_mm[ia] * 1e-3, freqs[jf],
+                                                           4, &m, NULL, NULL, 0, NULL),
+                                 0);
+                const double ks = m.ks_N_m * 1e-3;
+                bool ok = m.Fs0_N >= B->Fs0_lo && m.Fs0_N <= B->Fs0_hi && ks >= B->ks_lo &&
+                          ks <= B->ks_hi;
+                if (amps_mm[ia] >= 0.5) {
+                    ok = ok && m.eta >= B->eta_lo && m.eta <= B->eta_hi;
+                }
+                printf("T %.0f A %.2f mm f %.0f Hz: Fs0 %.3f N ks %.3f N/mm eta %.4f%s\n", B->T,
+                       amps_mm[ia], freqs[jf], m.Fs0_N, ks, m.eta, ok ? "" : "  OUT OF BAND");
+                bad += ok ? 0 : 1;
+            }
+        }
+    }
+    assert_int_equal(bad, 0);
+}
+
+/* loss grows with amplitude at 30 and 50 degC; hysteresis is much smaller at 70 degC */
+static void test_sma_trends(void **state)
+{
+    (void)state;
+    assert_int_equal(plant_params_builtin(&P, "sma"), 0);
+    plant_sma_modulus_t a, b;
+    for (int T = 30; T <= 50; T += 20) {
+        assert_int_equal(plant_sma_complex_modulus(&P, T, 0.5e-3, 10.0, 4, &a, NULL, NULL, 0, NULL),
+                         0);
+        assert_int_equal(plant_sma_complex_modulus(&P, T, 1.5e-3, 10.0, 4, &b, NULL, NULL, 0, NULL),
+                         0);
+        assert_true(b.eta > a.eta);
+    }
+    plant_sma_modulus_t m30, m70;
+    assert_int_equal(
+        plant_sma_complex_modulus(&P, 30.0, 1.5e-3, 10.0, 4, &m30, NULL, NULL, 0, NULL), 0);
+    assert_int_equal(
+        plant_sma_complex_modulus(&P, 70.0, 1.5e-3, 10.0, 4, &m70, NULL, NULL, 0, NULL), 0);
+    printf("eta at 1.5 mm: 30 degC %.4f, 70 degC %.4f\n", m30.eta, m70.eta);
+    assert_true(m30.eta > 1.5 * m70.eta);
+    /* the loop area equals pi A^2 kl (consistency of the two measurements) */
+    assert_true(fabs(m30.energy_J - PLANT_PI * 1.5e-3 * 1.5e-3 * m30.kl_N_m) < 0.02 * m30.energy_J);
+    /* rate independence: 5 and 15 Hz give the same loss factor */
+    assert_int_equal(plant_sma_complex_modulus(&P, 30.0, 1e-3, 5.0, 4, &a, NULL, NULL, 0, NULL), 0);
+    assert_int_equal(plant_sma_complex_modulus(&P, 30.0, 1e-3, 15.0, 4, &b, NULL, NULL, 0, NULL),
+                     0);
+    assert_true(fabs(a.eta - b.eta) < 0.002);
+    /* bad arguments */
+    assert_int_equal(plant_sma_complex_modulus(&P, 30.0, 0.0, 10.0, 4, &a, NULL, NULL, 0, NULL),
+                     PLANT_EINVAL);
+    assert_int_equal(plant_sma_complex_modulus(&P, 30.0, 1e-3, 10.0, 1, &a, NULL, NULL, 0, NULL),
+                     PLANT_EINVAL);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_cs_at_hp),
+        cmocka_unit_test(test_steel_lateral_stiffness),
+        cmocka_unit_test(test_symmetry),
+        cmocka_unit_test(test_steel_law),
+        cmocka_unit_test(test_sma_hysteretic_element),
+        cmocka_unit_test(test_sma_complex_modulus_bands),
+        cmocka_unit_test(test_sma_trends),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
