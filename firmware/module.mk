@@ -64,3 +64,11 @@ C_TESTS += $(FW_TESTS)
 .PHONY: firmware
 ## firmware: every firmware target of the host build
 firmware: $(B)/libfirmware_protocol.a $(B)/libfirmware_core.a $(FW_TESTS)
+
+# ---- rig_sil: controller node + plant library in one process (needs hil_plant) ----
+$(B)/firmware/sil/%.o: INCLUDES += -Ihil_plant/include
+$(B)/firmware/sil/rig_sil.o: | $(FW_GEN_H)
+$(B)/rig_sil: $(B)/firmware/sil/rig_sil.o $(B)/libfirmware_core.a $(B)/libfirmware_protocol.a \
+    $(B)/libhil_plant.a
+	$(link_c)
+BINS += $(B)/rig_sil

@@ -1,0 +1,538 @@
+/*
+ * rig_sil: software-in-the-loop run of the controller firmware against the plant library, in
+ * one process and without CAN. The plant (hil_plant) and the controller node (rig_node: the
+ * same code rig_ctrl runs) exchange the frames of firmware/rig.dbc through memory, packed and
+ * checked exactly as on the bus, in lockstep: plant step k -> sensor frames of tick k ->
+ * controller step -> actuator frames for tick k -> plant step k+1. Many times faster than
+ * real time; the same seed and scenario give the same bits.
+ */
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "hil_plant/plant.h"
+#include "rig_node.h"
+
+static const char USAGE[] =
+    "usage: rig_sil [options] [--at T:EVENT ...]\n"
+    "\n"
+    "Runs the controller firmware (rig_node + core) against the plant model in lockstep at\n"
+    "1 kHz, frames packed/validated as on CAN, and writes the plant runner's CSV columns plus\n"
+    "controller columns.\n"
+    "\n"
+    "plant\n"
+    "  --config steel|sma       builtin plant parameters (default sma)\n"
+    "  --params FILE            plant config file on top\n"
+    "  --set FIELD=VALUE        override one plant parameter (repeatable)\n"
+    "  --temp-c T               initial temperature of air, springs, magnets (default 25)\n"
+    "  --seed N                 plant noise seed (default 1)\n"
+    "  --ambient-drift A:P      ambient = T_amb + A sin(2 pi t / P) (A degC, P s)\n"
+    "controller\n"
+    "  --fault-mask HEX         faults that stop the rig (default 0x0fff; others = warnings)\n"
+    "events (times in s, applied before the step at that time; repeatable, any order)\n"
+    "  --at T:run:F:R           RUN to F Hz at R Hz/s        --at T:speed:F:R  new target\n"
+    "  --at T:hold  --at T:stop  --at T:clear  --at T:estop (pressed for 0.1 s)\n"
+    "  --at T:chambers:TA:TB    both chamber loops on at TA, TB degC\n"
+    "  --at T:chambers-off      both chamber loops off\n"
+    "  --at T:ambient:TAMB      plant ambient temperature steps to TAMB degC\n"
+    "output\n"
+    "  --duration-s D           simulated time (default 10)\n"
+    "  --rate-hz R              CSV rows per second, divides 1000 (default 100)\n"
+    "  --out PATH               CSV file, '-' = stdout (default '-')\n"
+    "  --help\n"
+    "\n"
+    "Extra CSV columns: state, faults, warnings, speed_est_hz, speed_ref_hz, speed_target_hz,\n"
+    "motor_voltage_V, motor_ff_V, duty_a, duty_b, tset_a_degc, tset_b_degc, tref_a_degc,\n"
+    "tref_b_degc, tc_a_degc, tc_b_degc, vib_alpha_amp_rad, vib_beta_amp_rad, ambient_degc,\n"
+    "rx_errors, plant_rx_errors.\n"
+    "Exit status: 0 ok, 2 bad arguments, 3 simulation error.\n";
+
+#define MAX_EVENTS 64
+#define MAX_SETS   64
+
+typedef enum {
+    EV_RUN,
+    EV_SPEED,
+    EV_HOLD,
+    EV_STOP,
+    EV_CLEAR,
+    EV_ESTOP,
+    EV_CHAMBERS,
+    EV_CHAMBERS_OFF,
+    EV_AMBIENT
+} ev_kind_t;
+
+typedef struct {
+    long tick;
+    ev_kind_t kind;
+    double a, b;
+} event_t;
+
+typedef struct {
+    const char *config;
+    const char *params_file;
+    const char *sets[MAX_SETS];
+    int n_sets;
+    double temp_c;
+    unsigned long long seed;
+    double drift_amp, drift_period;
+    unsigned long fault_mask;
+    event_t ev[MAX_EVENTS];
+    int n_ev;
+    double duration_s;
+    double rate_hz;
+    const char *out;
+} args_t;
+
+static int bad(const char *what, const char *v)
+{
+    fprintf(stderr, "rig_sil: %s: '%s' (see --help)\n", what, v ? v : "(missing)");
+    return 2;
+}
+
+static bool num(const char *s, double *v)
+{
+    char *end = NULL;
+    errno = 0;
+    *v = strtod(s, &end);
+    return s[0] != '\0' && end != s && *end == '\0' && errno == 0 && isfinite(*v);
+}
+
+/* Parse "T:kind[:a[:b]]". */
+static int parse_event(const char *s, event_t *e)
+{
+    char buf[128];
+    if (strlen(s) >= sizeof buf) {
+        return -1;
+    }
+    strcpy(buf, s);
+    char *f[4] = {0};
+    int n = 0;
+    for (char *tok = strtok(buf, ":"); tok != NULL && n < 4; tok = strtok(NULL, ":")) {
+        f[n++] = tok;
+    }
+    double t;
+    if (n < 2 || !num(f[0], &t) || t < 0.0) {
+        return -1;
+    }
+    e->tick = lround(t * 1000.0);
+    e->a = e->b = 0.0;
+    const struct {
+        const char *name;
+        ev_kind_t kind;
+        int nargs;
+    } kinds[] = {{"run", EV_RUN, 2},           {"speed", EV_SPEED, 2},
+                 {"hold", EV_HOLD, 0},         {"stop", EV_STOP, 0},
+                 {"clear", EV_CLEAR, 0},       {"estop", EV_ESTOP, 0},
+                 {"chambers", EV_CHAMBERS, 2}, {"chambers-off", EV_CHAMBERS_OFF, 0},
+                 {"ambient", EV_AMBIENT, 1}};
+    for (size_t i = 0; i < sizeof kinds / sizeof kinds[0]; ++i) {
+        if (strcmp(f[1], kinds[i].name) == 0) {
+            if (n != 2 + kinds[i].nargs) {
+                return -1;
+            }
+            e->kind = kinds[i].kind;
+            if (kinds[i].nargs >= 1 && !num(f[2], &e->a)) {
+                return -1;
+            }
+            if (kinds[i].nargs >= 2 && !num(f[3], &e->b)) {
+                return -1;
+            }
+            return 0;
+        }
+    }
+    return -1;
+}
+
+static int parse_args(int argc, char **argv, args_t *a)
+{
+    *a = (args_t){.config = "sma",
+                  .temp_c = 25.0,
+                  .seed = 1,
+                  .fault_mask = CTRL_F_ALL,
+                  .duration_s = 10.0,
+                  .rate_hz = 100.0,
+                  .out = "-"};
+    for (int i = 1; i < argc; ++i) {
+        const char *o = argv[i];
+        const char *v = (i + 1 < argc) ? argv[i + 1] : NULL;
+        double d;
+        if (strcmp(o, "--help") == 0 || strcmp(o, "-h") == 0) {
+            fputs(USAGE, stdout);
+            exit(0);
+        }
+        if (v == NULL) {
+            return bad("option needs a value", o);
+        }
+        ++i;
+        if (strcmp(o, "--config") == 0) {
+            a->config = v;
+        } else if (strcmp(o, "--params") == 0) {
+            a->params_file = v;
+        } else if (strcmp(o, "--set") == 0) {
+            if (a->n_sets >= MAX_SETS || strchr(v, '=') == NULL) {
+                return bad("--set needs FIELD=VALUE", v);
+            }
+            a->sets[a->n_sets++] = v;
+        } else if (strcmp(o, "--temp-c") == 0) {
+            if (!num(v, &a->temp_c)) {
+                return bad("--temp-c", v);
+            }
+        } else if (strcmp(o, "--seed") == 0) {
+            char *end = NULL;
+            errno = 0;
+            a->seed = strtoull(v, &end, 0);
+            if (*end != '\0' || errno != 0 || v[0] == '-') {
+                return bad("--seed", v);
+            }
+        } else if (strcmp(o, "--ambient-drift") == 0) {
+            if (sscanf(v, "%lf:%lf", &a->drift_amp, &a->drift_period) != 2 ||
+                !(a->drift_period > 0.0) || !isfinite(a->drift_amp)) {
+                return bad("--ambient-drift needs A:P with P > 0", v);
+            }
+        } else if (strcmp(o, "--fault-mask") == 0) {
+            char *end = NULL;
+            errno = 0;
+            a->fault_mask = strtoul(v, &end, 16);
+            if (*end != '\0' || errno != 0 || a->fault_mask > 0xFFFFu) {
+                return bad("--fault-mask", v);
+            }
+        } else if (strcmp(o, "--at") == 0) {
+            if (a->n_ev >= MAX_EVENTS || parse_event(v, &a->ev[a->n_ev]) != 0) {
+                return bad("--at needs T:EVENT[:ARGS] (see --help)", v);
+            }
+            ++a->n_ev;
+        } else if (strcmp(o, "--duration-s") == 0) {
+            if (!num(v, &d) || d <= 0.0 || d > 1e6) {
+                return bad("--duration-s", v);
+            }
+            a->duration_s = d;
+        } else if (strcmp(o, "--rate-hz") == 0) {
+            if (!num(v, &d) || d <= 0.0 || d > 1000.0 ||
+                fabs(1000.0 / d - round(1000.0 / d)) > 1e-9) {
+                return bad("--rate-hz must divide 1000", v);
+            }
+            a->rate_hz = d;
+        } else if (strcmp(o, "--out") == 0) {
+            a->out = v;
+        } else {
+            --i;
+            return bad("unknown option", o);
+        }
+    }
+    return 0;
+}
+
+/* ---- the simulated bus: the controller's transmit hook decodes into plant actuators ---- */
+
+typedef struct {
+    rig_e2e_rx_t rx; /* the plant side's receiver */
+    plant_actuators_t act;
+    bool drive_enable;
+    long motor_frames;
+    long tick_errors;
+    uint16_t expect_tick;
+    uint32_t decode_errors;
+} sil_bus_t;
+
+static const rig_e2e_rx_spec_t PLANT_RX[] = {
+    {RIG_ID_CTRL_MOTOR, 0u},        {RIG_ID_CTRL_HEATER, 0u},        {RIG_ID_CTRL_STATUS, 0u},
+    {RIG_ID_CTRL_TELEM_SPEED, 0u},  {RIG_ID_CTRL_TELEM_CHAMBER, 0u}, {RIG_ID_CTRL_TELEM_VIB, 0u},
+    {RIG_ID_CTRL_TELEM_TIMING, 0u}, {RIG_ID_CTRL_TELEM_RXERR, 0u},
+};
+
+static int bus_tx(void *user, uint32_t id, const uint8_t *data, uint8_t dlc)
+{
+    sil_bus_t *b = user;
+    if (rig_e2e_rx_accept(&b->rx, id, data, dlc, 0u) < 0) {
+        return -1;
+    }
+    if (id == RIG_ID_CTRL_MOTOR) {
+        rig_motor_t m;
+        if (rig_unpack_motor(data, &m) != 0) {
+            ++b->decode_errors;
+            return 0;
+        }
+        b->drive_enable = m.drive_enable;
+        b->act.motor_voltage_V = m.drive_enable ? (double)m.motor_voltage_V : 0.0;
+        if (m.tick != b->expect_tick) {
+            ++b->tick_errors;
+        }
+        ++b->motor_frames;
+    } else if (id == RIG_ID_CTRL_HEATER) {
+        rig_heater_t h;
+        if (rig_unpack_heater(data, &h) != 0) {
+            ++b->decode_errors;
+            return 0;
+        }
+        b->act.heater_duty_a = (double)h.duty_a;
+        b->act.heater_duty_b = (double)h.duty_b;
+    }
+    return 0;
+}
+
+/* ---- CSV: the plant runner's columns, then the controller's ---- */
+
+static const char *const FACE[PLANT_N_SPRINGS] = {"neg_x", "pos_x", "neg_y", "pos_y"};
+
+static void header(FILE *f)
+{
+    fprintf(f, "t_s,speed_hz,alpha_rad,beta_rad,x_m,y_m,alpha_dot_rad_s,beta_dot_rad_s,"
+               "x_dot_m_s,y_dot_m_s");
+    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+        fprintf(f, ",spring_%s_tension_N,spring_%s_fx_N,spring_%s_fy_N", FACE[i], FACE[i], FACE[i]);
+    }
+    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+        fprintf(f, ",sma_z_%s_N", FACE[i]);
+    }
+    fprintf(f, ",air_a_degc,air_b_degc");
+    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+        fprintf(f, ",spring_%s_degc", FACE[i]);
+    }
+    fprintf(f, ",magnet_degc,rel_b_m,contact_force_N,contact,probe_x_m,probe_y_m,"
+               "accel_x_m_s2,accel_y_m_s2");
+    fprintf(f, ",state,faults,warnings,speed_est_hz,speed_ref_hz,speed_target_hz,"
+               "motor_voltage_V,motor_ff_V,duty_a,duty_b,tset_a_degc,tset_b_degc,tref_a_degc,"
+               "tref_b_degc,tc_a_degc,tc_b_degc,vib_alpha_amp_rad,vib_beta_amp_rad,ambient_degc,"
+               "rx_errors,plant_rx_errors\n");
+}
+
+static void row(FILE *f, const plant_truth_t *t, const plant_sensors_t *y, const rig_node_t *n,
+                const sil_bus_t *b)
+{
+    fprintf(f, "%.4f,%.6f,%.9e,%.9e,%.9e,%.9e,%.6e,%.6e,%.6e,%.6e", t->t_s,
+            t->omega_rad_s / (2.0 * PLANT_PI), t->q[0], t->q[1], t->q[2], t->q[3], t->qd[0],
+            t->qd[1], t->qd[2], t->qd[3]);
+    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+        fprintf(f, ",%.6f,%.6f,%.6f", t->spring_tension_N[i], t->spring_fx_N[i], t->spring_fy_N[i]);
+    }
+    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+        fprintf(f, ",%.6f", t->sma_z_N[i]);
+    }
+    fprintf(f, ",%.4f,%.4f", t->chamber_air_degc[0], t->chamber_air_degc[1]);
+    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+        fprintf(f, ",%.4f", t->spring_temp_degc[i]);
+    }
+    fprintf(f, ",%.4f,%.6e,%.4f,%d,%.6e,%.6e,%.5f,%.5f", t->magnet_temp_degc,
+            hypot(t->rel_b_m[0], t->rel_b_m[1]), fmax(t->contact_force_N[0], t->contact_force_N[1]),
+            y->contact ? 1 : 0, y->probe_x_m, y->probe_y_m, y->accel_x_m_s2, y->accel_y_m_s2);
+    const ctrl_t *c = &n->ctrl;
+    fprintf(f,
+            ",%u,%u,%u,%.6f,%.6f,%.4f,%.5f,%.5f,%.6f,%.6f,%.3f,%.3f,%.4f,%.4f,%.3f,%.3f,%.6e,%.6e,"
+            "%.4f,%lu,%lu\n",
+            (unsigned)c->sup.state, (unsigned)c->sup.faults, (unsigned)c->sup.warnings,
+            (double)c->speed_hz, (double)c->ramp.out, (double)c->target_hz,
+            (double)n->out.motor_voltage_V, (double)c->motor_ff_V, (double)n->out.heater_duty[0],
+            (double)n->out.heater_duty[1], (double)c->ch[0].target_degc,
+            (double)c->ch[1].target_degc, (double)c->ch[0].ref_degc, (double)c->ch[1].ref_degc,
+            y->tc_a_degc, y->tc_b_degc, (double)c->vib.amp_alpha_rad, (double)c->vib.amp_beta_rad,
+            t->ambient_degc, (unsigned long)n->in.rx_errors,
+            (unsigned long)rig_e2e_error_total(&b->rx.cnt));
+}
+
+/* ---- host frames from the scenario events ---- */
+
+typedef struct {
+    uint8_t alive_estop, alive_cmd, alive_sp;
+    long estop_until;
+} host_t;
+
+static void host_cmd(rig_node_t *n, host_t *h, uint8_t req, double f, double r, uint32_t now)
+{
+    const rig_host_cmd_t c = {
+        .request = req, .target_speed_hz = (float)f, .ramp_rate_hz_s = (float)r};
+    uint8_t buf[8];
+    rig_pack_host_cmd(&c, &h->alive_cmd, buf);
+    (void)rig_node_rx(n, RIG_ID_HOST_CMD, buf, 8, now);
+}
+
+static void apply_event(const event_t *e, rig_node_t *n, host_t *h, plant_t *pl, double *amb,
+                        long k)
+{
+    const uint32_t now = (uint32_t)k * 1000u;
+    uint8_t buf[8];
+    switch (e->kind) {
+    case EV_RUN:
+        host_cmd(n, h, RIG_REQ_RUN, e->a, e->b, now);
+        break;
+    case EV_SPEED:
+        host_cmd(n, h, RIG_REQ_SET_SPEED, e->a, e->b, now);
+        break;
+    case EV_HOLD:
+        host_cmd(n, h, RIG_REQ_HOLD, 0, 0, now);
+        break;
+    case EV_STOP:
+        host_cmd(n, h, RIG_REQ_STOP, 0, 0, now);
+        break;
+    case EV_CLEAR:
+        host_cmd(n, h, RIG_REQ_CLEAR_FAULTS, 0, 0, now);
+        break;
+    case EV_ESTOP:
+        h->estop_until = k + 100;
+        break;
+    case EV_CHAMBERS:
+    case EV_CHAMBERS_OFF: {
+        const bool on = e->kind == EV_CHAMBERS;
+        const rig_setpoint_t s = {.enable_a = on,
+                                  .enable_b = on,
+                                  .tref_a_degc = on ? (float)e->a : 25.0f,
+                                  .tref_b_degc = on ? (float)e->b : 25.0f};
+        rig_pack_setpoint(&s, &h->alive_sp, buf);
+        (void)rig_node_rx(n, RIG_ID_HOST_SETPOINT, buf, 8, now);
+        break;
+    }
+    case EV_AMBIENT:
+        *amb = e->a;
+        plant_set_ambient(pl, *amb);
+        break;
+    }
+}
+
+static int setup_plant(const args_t *a, plant_params_t *p)
+{
+    char err[256];
+    if (plant_params_builtin(p, a->config) != PLANT_OK) {
+        return bad("--config must be steel or sma", a->config);
+    }
+    if (a->params_file != NULL &&
+        plant_params_load_file(p, a->params_file, err, sizeof err) != PLANT_OK) {
+        fprintf(stderr, "rig_sil: %s\n", err);
+        return 2;
+    }
+    for (int i = 0; i < a->n_sets; ++i) {
+        char field[96];
+        const char *eq = strchr(a->sets[i], '=');
+        const size_t len = (size_t)(eq - a->sets[i]);
+        double v;
+        if (len == 0 || len >= sizeof field || !num(eq + 1, &v)) {
+            return bad("--set needs FIELD=VALUE", a->sets[i]);
+        }
+        memcpy(field, a->sets[i], len);
+        field[len] = '\0';
+        if (plant_params_set(p, field, v) != PLANT_OK) {
+            return bad("--set: unknown plant parameter or bad value", a->sets[i]);
+        }
+    }
+    if (plant_params_validate(p, err, sizeof err) != PLANT_OK) {
+        fprintf(stderr, "rig_sil: plant parameters: %s\n", err);
+        return 2;
+    }
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    static args_t a;
+    int rc = parse_args(argc, argv, &a);
+    if (rc != 0) {
+        return rc;
+    }
+    static plant_params_t p;
+    rc = setup_plant(&a, &p);
+    if (rc != 0) {
+        return rc;
+    }
+    static plant_t pl;
+    plant_init(&pl, &p, a.temp_c, (uint64_t)a.seed);
+    if (plant_last_error(&pl)[0] != '\0') {
+        fprintf(stderr, "rig_sil: plant: %s\n", plant_last_error(&pl));
+        return 3;
+    }
+    const double amb0 = p.ambient_degc;
+    double amb = amb0;
+
+    static sil_bus_t bus;
+    (void)rig_e2e_rx_init(&bus.rx, PLANT_RX, sizeof PLANT_RX / sizeof PLANT_RX[0]);
+    const rig_node_io_t io = {.tx = bus_tx, .user = &bus};
+    static rig_node_t node;
+    ctrl_calib_t cal;
+    ctrl_calib_default(&cal);
+    cal.fault_mask = (uint16_t)a.fault_mask;
+    if (rig_node_init(&node, &cal, &io, true) != 0) {
+        fprintf(stderr, "rig_sil: controller init failed\n");
+        return 3;
+    }
+
+    FILE *f = strcmp(a.out, "-") == 0 ? stdout : fopen(a.out, "w");
+    if (f == NULL) {
+        fprintf(stderr, "rig_sil: cannot write %s: %s\n", a.out, strerror(errno));
+        return 2;
+    }
+    header(f);
+
+    host_t host = {.estop_until = -1};
+    uint8_t al_enc = 0, al_acc = 0, al_th = 0, al_st = 0;
+    bool contact_10ms = false;
+    const long n_ticks = lround(a.duration_s * 1000.0);
+    const long every = lround(1000.0 / a.rate_hz);
+    plant_sensors_t y = {0};
+    for (long k = 1; k <= n_ticks; ++k) {
+        if (a.drift_amp != 0.0) {
+            amb = amb0 + a.drift_amp * sin(2.0 * PLANT_PI * (double)k * 1e-3 / a.drift_period);
+            plant_set_ambient(&pl, amb);
+        }
+        if (plant_step_1ms(&pl, &bus.act, &y) != PLANT_OK) {
+            fprintf(stderr, "rig_sil: simulation error at t = %.3f s: %s\n", (double)k * 1e-3,
+                    plant_last_error(&pl));
+            rc = 3;
+            break;
+        }
+        contact_10ms = contact_10ms || y.contact;
+        const uint16_t tick = (uint16_t)k;
+        const uint32_t now = (uint32_t)k * 1000u;
+        uint8_t buf[8];
+        if (k % 10 == 0) {
+            const rig_thermo_t th = {
+                .tick = tick, .temp_a_degc = (float)y.tc_a_degc, .temp_b_degc = (float)y.tc_b_degc};
+            rig_pack_thermo(&th, &al_th, buf);
+            (void)rig_node_rx(&node, RIG_ID_PLANT_THERMO, buf, 8, now);
+        }
+        if (k % 10 == 5) {
+            const rig_plant_status_t st = {.contact = contact_10ms, .tick = tick};
+            rig_pack_plant_status(&st, &al_st, buf);
+            (void)rig_node_rx(&node, RIG_ID_PLANT_STATUS, buf, 8, now);
+            contact_10ms = false;
+        }
+        const rig_accel_t ac = {.tick = tick,
+                                .accel_x_m_s2 = (float)y.accel_x_m_s2,
+                                .accel_y_m_s2 = (float)y.accel_y_m_s2};
+        rig_pack_accel(&ac, &al_acc, buf);
+        (void)rig_node_rx(&node, RIG_ID_PLANT_ACCEL, buf, 8, now);
+
+        for (int i = 0; i < a.n_ev; ++i) {
+            if (a.ev[i].tick == k) {
+                apply_event(&a.ev[i], &node, &host, &pl, &amb, k);
+            }
+        }
+        if (k <= host.estop_until && k % 10 == 0) {
+            const rig_estop_t es = {.estop = true};
+            rig_pack_estop(&es, &host.alive_estop, buf);
+            (void)rig_node_rx(&node, RIG_ID_HOST_ESTOP, buf, 8, now);
+        }
+
+        const rig_enc_probe_t ep = {.encoder_low = (uint16_t)(y.encoder_count & RIG_ENC_WIRE_MASK),
+                                    .tick = tick,
+                                    .probe_x_m = (float)y.probe_x_m,
+                                    .probe_y_m = (float)y.probe_y_m};
+        rig_pack_enc_probe(&ep, &al_enc, buf);
+        bus.expect_tick = tick;
+        if (rig_node_rx(&node, RIG_ID_PLANT_ENC_PROBE, buf, 8, now) == RIG_NODE_TICK) {
+            rig_node_step(&node, rig_node_tick_time_us(&node), 0.001f);
+        }
+        if (k % every == 0) {
+            row(f, &pl.truth, &y, &node, &bus);
+        }
+    }
+    if (f != stdout) {
+        fclose(f);
+    }
+    fprintf(stderr,
+            "rig_sil: %ld ticks, state %u, faults 0x%04x, warnings 0x%04x, rx errors %lu, "
+            "tick errors %ld, plant-side rx errors %lu\n",
+            n_ticks, (unsigned)node.ctrl.sup.state, (unsigned)node.ctrl.sup.faults,
+            (unsigned)node.ctrl.sup.warnings, (unsigned long)node.in.rx_errors, bus.tick_errors,
+            (unsigned long)rig_e2e_error_total(&bus.rx.cnt));
+    return rc;
+}
