@@ -1,0 +1,186 @@
+"""The `rig` command line end to end: run on memq:// with its log, analyze, report, and bad
+inputs (clear message, non-zero exit, readable data kept)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import lcm
+import numpy as np
+import pytest
+from rig_host import lcmtypes, paper, scenario
+from rig_host.cli import main
+from rig_host.logio import decode_channel, read_lcm_log, write_lcm_log
+from rig_host.runner import ScenarioRunner
+
+
+def ramp_csv(path: Path, modes: dict[str, list[tuple[float, float, float]]]) -> Path:
+    """Quasi-static ramp-up 0->20 Hz in 25 s with SDOF resonances per signal."""
+    t = np.arange(0, 25, 1e-3)
+    f = 0.8 * t
+    theta = 2 * math.pi * 0.4 * t**2
+
+    def amp(sig: str) -> np.ndarray:
+        out = np.zeros_like(f)
+        for fn, z, g in modes[sig]:
+            r = f / fn
+            out += g * r**2 / np.sqrt((1 - r**2) ** 2 + (2 * z * r) ** 2)
+        return out
+
+    alpha = amp("alpha") * np.cos(theta)
+    beta = amp("beta") * np.sin(theta)
+    cols = np.column_stack((t, f, alpha, beta, 0 * t, 0 * t))
+    with path.open("w") as fh:
+        fh.write("t_s,speed_hz,alpha_rad,beta_rad,x_m,y_m\n")
+        np.savetxt(fh, cols, delimiter=",", fmt="%.9g")
+    return path
+
+
+def test_analyze_csv_writes_json_png_html(tmp_path: Path, capsys):
+    csv = ramp_csv(
+        tmp_path / "sma30.csv",
+        {
+            "alpha": [(6.1, 0.03, 2e-3), (13.3, 0.02, 1e-3)],
+            "beta": [(7.0, 0.03, 1e-3), (12.8, 0.02, 1e-3)],
+        },
+    )
+    out = tmp_path / "a"
+    assert main(["analyze", str(csv), "--out", str(out)]) == 0
+    js = json.loads((out / "analysis.json").read_text())
+    assert js["kind"] == "ramp" and js["meta"]["config"] == "sma"
+    assert js["modes"]["1"]["speed_hz"] == pytest.approx(6.1, abs=0.15)
+    assert (out / "run_envelope.png").stat().st_size > 10_000
+    html = (out / "report.html").read_text()
+    assert "data:image/png;base64," in html and "Resonance peaks" in html
+
+
+def test_report_table_passes_and_fails(tmp_path: Path, capsys):
+    a = ramp_csv(
+        tmp_path / "sma30.csv",
+        {
+            "alpha": [(6.1, 0.03, 1e-3), (13.3, 0.02, 0.5e-3)],
+            "beta": [(7.0, 0.03, 0.5e-3), (12.8, 0.02, 2e-3)],
+        },
+    )
+    b = ramp_csv(
+        tmp_path / "sma70.csv",
+        {
+            "alpha": [(7.1, 0.03, 2e-3), (13.4, 0.02, 0.3e-3)],
+            "beta": [(8.1, 0.03, 1e-3), (12.9, 0.02, 1e-3)],
+        },
+    )
+    out = tmp_path / "r"
+    rc = main(["report", str(a), str(b), "--out", str(out), "--strict"])
+    text = capsys.readouterr().out
+    rep = json.loads((out / "report.json").read_text())
+    checks = {c["claim"]: c["status"] for c in rep["checks"]}
+    assert checks[paper.RAMP_CLAIMS[0]] == "pass"  # SMA 30 degC lowest at peaks 1-2
+    assert checks[paper.RAMP_CLAIMS[1]] == "pass"  # SMA 70 degC lowest at peaks 3-4
+    assert checks[paper.RAMP_CLAIMS[2]] == "n/a"  # needs a steel run
+    assert rc == 0 and "report:" in text
+    # swap the temperatures: the same data now contradicts both findings
+    (tmp_path / "x").mkdir()
+    a2 = tmp_path / "x" / "sma70.csv"
+    a2.write_bytes(a.read_bytes())
+    b2 = tmp_path / "x" / "sma30.csv"
+    b2.write_bytes(b.read_bytes())
+    assert main(["report", str(a2), str(b2), "--out", str(out), "--strict"]) == 1
+    rep = json.loads((out / "report.json").read_text())
+    assert [c["status"] for c in rep["checks"]][:2] == ["fail", "fail"]
+
+
+def test_missing_file_and_bad_scenario_exit_2(tmp_path: Path, capsys):
+    assert main(["analyze", str(tmp_path / "none.lcmlog")]) == 2
+    assert "no such file" in capsys.readouterr().err
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[[step]]\nkind = "ramp"\nto_hz = 99\nrate_hz_s = 1\n')
+    assert main(["run", str(bad), "--lcm", "memq://"]) == 2
+    err = capsys.readouterr().err
+    assert "bad.toml:3: step 1, field 'to_hz'" in err
+
+
+def test_truncated_log_analyzed_from_readable_part_exit_4(tmp_path: Path, capsys):
+    rig = lcmtypes.rig()
+
+    def events():
+        for i in range(3000):
+            m = rig.plant_truth_t()
+            m.utime_us, m.t_s = 10**15 + i * 1000, i * 1e-3
+            m.omega_rad_s = 2 * math.pi * 8.0
+            m.theta_rad = m.omega_rad_s * m.t_s
+            m.alpha_rad = 1e-3 * math.cos(m.theta_rad)
+            yield m.utime_us, "PLANT_TRUTH", m.encode()
+
+    path = tmp_path / "run.lcmlog"
+    write_lcm_log(path, events())
+    path.write_bytes(path.read_bytes()[:-100])
+    out = tmp_path / "o"
+    assert main(["analyze", str(path), "--out", str(out)]) == 4
+    err = capsys.readouterr().err
+    assert "truncated event" in err and "readable part" in err
+    js = json.loads((out / "analysis.json").read_text())
+    assert js["kind"] == "constant" and js["summary"]["duration_s"] == pytest.approx(2.998)
+    assert js["summary"]["alpha_max_amplitude_rad"] == pytest.approx(1e-3, rel=1e-3)
+
+
+def test_run_on_memq_logs_commands_and_markers(tmp_path: Path, capsys):
+    sc_path = tmp_path / "quick.toml"
+    sc_path.write_text(
+        'name = "quick"\n[rig]\nconfig = "sma"\ntemp_c = 30\n'
+        '[[step]]\nkind = "setpoint"\ndegc = 30\n'
+        '[[step]]\nkind = "ramp"\nto_hz = 1\nrate_hz_s = 5\n'
+        '[[step]]\nkind = "stop"\nduration_s = 0.1\n'
+    )
+    rc = main(["run", str(sc_path), "--lcm", "memq://", "--out", str(tmp_path), "--name", "r1"])
+    assert rc == 0
+    log = read_lcm_log(tmp_path / "r1" / "run.lcmlog")
+    assert not log.issues
+    _, cmds = decode_channel(log, "HOST_CMD")
+    H = lcmtypes.rig().host_command_t
+    assert [c.command for c in cmds] == [H.CMD_SETPOINT, H.CMD_RUN, H.CMD_STOP]
+    assert [c.seq for c in cmds] == [0, 1, 2]
+    _, marks = decode_channel(log, "RUN_MARKER")
+    R = lcmtypes.rig().run_marker_t
+    assert marks[0].event == R.EVENT_RUN_START and marks[-1].event == R.EVENT_RUN_STOP
+    assert json.loads(marks[0].detail_json)["config"] == "sma"
+    assert [m.label for m in marks if m.event == R.EVENT_SEGMENT_START] == [
+        "setpoint",
+        "ramp",
+        "stop",
+    ]
+    meta = json.loads((tmp_path / "r1" / "run.json").read_text())
+    assert meta["completed"] is True and (tmp_path / "r1" / "scenario.toml").exists()
+
+
+def test_ctrl_c_sends_stop_and_leaves_a_closed_log(tmp_path: Path):
+    sc_path = tmp_path / "long.toml"
+    sc_path.write_text('[[step]]\nkind = "ramp"\nto_hz = 10\nrate_hz_s = 0.1\n')
+    sc = scenario.load(sc_path)
+    lc = lcm.LCM("memq://")
+    from rig_host.runner import Recorder
+
+    rec = Recorder(tmp_path / "r", "memq://", lc)
+    rec.start()
+    now = [0.0]
+    pressed = [False]
+
+    def clock() -> float:  # simulated time; "Ctrl-C" arrives once, at t = 3 s
+        now[0] += 0.5
+        if now[0] > 3.0 and not pressed[0]:
+            pressed[0] = True
+            raise KeyboardInterrupt
+        return now[0]
+
+    runner = ScenarioRunner(sc, lc, "r", clock=clock)
+    result = runner.run()
+    rec.stop()
+    assert not result.completed
+    log = read_lcm_log(tmp_path / "r" / "run.lcmlog")
+    assert not log.issues
+    _, cmds = decode_channel(log, "HOST_CMD")
+    H = lcmtypes.rig().host_command_t
+    assert [c.command for c in cmds] == [H.CMD_RUN, H.CMD_STOP]
+    _, marks = decode_channel(log, "RUN_MARKER")
+    assert marks[-1].event == lcmtypes.rig().run_marker_t.EVENT_RUN_ABORT
