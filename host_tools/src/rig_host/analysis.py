@@ -572,6 +572,8 @@ def analyze(
     run: Any, label: str = "", reference_hz: dict[int, float] | None = None, band_degc: float = 0.3
 ) -> RunAnalysis:
     """Everything that applies to this run (a logio.RunData)."""
+    if run.meta.get("table") == "sweep":
+        return analyze_sweep_table(run, label, reference_hz)
     t = run.get("t_s")
     speed = run.columns.get("speed_hz", np.zeros_like(t))
     kind = classify(t, speed)
@@ -609,4 +611,71 @@ def analyze(
             res.summary[f"{sig}_max_amplitude_rad"] = float(np.max(e.amplitude))
     res.summary["duration_s"] = float(t[-1] - t[0]) if len(t) else 0.0
     res.summary["max_speed_hz"] = float(np.max(speed)) if len(speed) else 0.0
+    return res
+
+
+def analyze_sweep_table(
+    run: Any, label: str = "", reference_hz: dict[int, float] | None = None
+) -> RunAnalysis:
+    """A steady-state sweep given as one row per speed (speed_hz, alpha_amp_rad, beta_amp_rad,
+    in the order swept; `hil_plant_sim --sweep-hz`). The up and down branches are searched
+    for peaks separately; each mode's peak is the larger of the two (the paper's Table 3
+    reports the largest steady-state amplitude reached)."""
+    speed = run.get("speed_hz")
+    res = RunAnalysis(
+        str(run.source),
+        label or run.source.stem,
+        "sweep",
+        meta=dict(run.meta),
+        issues=list(run.issues),
+    )
+    d = np.diff(speed)
+    direction = ["", *["up" if v > 0 else ("down" if v < 0 else "") for v in d]]
+    # A repeated speed (the turn of an up/down sweep) starts the branch that follows it;
+    # the first row belongs to the first branch.
+    for i in range(len(direction) - 2, -1, -1):
+        if direction[i] == "" or (i > 0 and d[i - 1] == 0):
+            direction[i] = direction[i + 1]
+    branches: dict[str, np.ndarray] = {
+        b: np.asarray([k for k, dd in enumerate(direction) if dd == b], dtype=int)
+        for b in ("up", "down")
+    }
+    for sig in ("alpha", "beta"):
+        col = f"{sig}_amp_rad"
+        if col not in run.columns:
+            continue
+        amp = run.columns[col]
+        res.harmonics[sig] = [
+            HarmonicPoint(float(k), float(speed[k]), float(amp[k]), 0.0, direction[k])
+            for k in range(len(speed))
+        ]
+        res.summary[f"{sig}_max_amplitude_rad"] = float(np.max(amp)) if len(amp) else 0.0
+    best: dict[int, ModePeak | None] = {}
+    for b, idx in branches.items():
+        if len(idx) < 3:
+            continue
+        env = {
+            sig: Envelope(
+                idx.astype(float),
+                speed[idx],
+                run.columns[f"{sig}_amp_rad"][idx],
+                -run.columns[f"{sig}_amp_rad"][idx],
+            )
+            for sig in ("alpha", "beta")
+            if f"{sig}_amp_rad" in run.columns
+        }
+        if b == "up" or not res.envelopes:
+            res.envelopes = env
+        peaks = resonance_peaks(env, smooth_windows=1)
+        for sig, pk in peaks.items():
+            res.peaks[f"{sig}_{b}"] = pk
+        for mode, m in assign_modes(peaks, env, reference_hz).items():
+            if m is not None and (
+                best.get(mode) is None or m.amplitude_rad > best[mode].amplitude_rad
+            ):  # type: ignore[union-attr]
+                best[mode] = m
+            best.setdefault(mode, None)
+    res.modes = best
+    res.summary["max_speed_hz"] = float(np.max(speed)) if len(speed) else 0.0
+    res.summary["duration_s"] = 0.0
     return res

@@ -343,7 +343,10 @@ def read_csv(path: str | Path) -> RunData:
         if header is None:
             header = [_column_name(c) for c in cells]
             if "t_s" not in _canonicalise({h: np.zeros(0) for h in header}):
-                raise RigError(f"{p}:{lineno}: header has no time column t_s: {s[:120]}")
+                if "speed_hz" in header and any(h.startswith("alpha_amp") for h in header):
+                    meta["table"] = "sweep"  # one row per speed (hil_plant_sim --sweep-hz)
+                else:
+                    raise RigError(f"{p}:{lineno}: header has no time column t_s: {s[:120]}")
             continue
         if len(cells) != len(header):
             issues.append(f"{p}:{lineno}: {len(cells)} fields, header has {len(header)}; skipped")
@@ -357,6 +360,12 @@ def read_csv(path: str | Path) -> RunData:
         raise RigError(f"{p}: empty CSV (no header row)")
     arr = np.asarray(rows, dtype=float).reshape(len(rows), len(header))
     raw = {h: arr[:, i] for i, h in enumerate(header)}
+    if meta.get("table") == "sweep":
+        for base in ("alpha", "beta"):
+            if f"{base}_amp_rad" not in raw and f"{base}_amp_deg" in raw:
+                raw[f"{base}_amp_rad"] = np.deg2rad(raw[f"{base}_amp_deg"])
+        raw["t_s"] = np.arange(len(rows), dtype=float)  # row index: the sweep's order
+        return RunData(p, raw, meta=meta, issues=issues)
     return RunData(p, _canonicalise(raw), meta=meta, issues=issues)
 
 

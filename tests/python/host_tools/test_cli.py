@@ -184,3 +184,41 @@ def test_ctrl_c_sends_stop_and_leaves_a_closed_log(tmp_path: Path):
     assert [c.command for c in cmds] == [H.CMD_RUN, H.CMD_STOP]
     _, marks = decode_channel(log, "RUN_MARKER")
     assert marks[-1].event == lcmtypes.rig().run_marker_t.EVENT_RUN_ABORT
+
+
+def sweep_table(path: Path, scale: float = 1.0) -> Path:
+    """A stepped up/down sweep table (hil_plant_sim --sweep-hz format) with Table 3's SMA
+    30 degC peaks: narrow resonances whose grid maxima are the paper's numbers."""
+    ref = paper.TABLE3["sma30"]
+    grid = np.round(np.arange(5.0, 15.0001, 0.1), 6)
+    speeds = np.concatenate((grid, grid[::-1]))
+
+    def curve(modes: tuple[int, int]) -> np.ndarray:
+        out = np.zeros_like(speeds)
+        for m in modes:
+            r = ref[m]
+            assert r is not None
+            out += scale * r.amplitude_deg / (1 + ((speeds - r.speed_hz) / 0.15) ** 2)
+        return out
+
+    with path.open("w") as fh:
+        fh.write("speed_hz,alpha_amp_deg,beta_amp_deg\n")
+        for row in zip(speeds, curve((1, 4)), curve((2, 3)), strict=True):
+            fh.write(",".join(f"{v:.6f}" for v in row) + "\n")
+    return path
+
+
+def test_sweep_table_judged_against_table3(tmp_path: Path, capsys):
+    good = sweep_table(tmp_path / "sma30.csv")
+    out = tmp_path / "rep"
+    assert main(["report", str(good), "--out", str(out), "--strict"]) == 0
+    rows = json.loads((out / "report.json").read_text())["rows"]
+    assert [r["status"] for r in rows] == ["pass"] * 4
+    for r in rows:
+        assert r["measured_hz"] == pytest.approx(r["paper_hz"], abs=0.05)
+        assert abs(r["deviation_pct"]) < 5
+    bad = sweep_table(tmp_path / "x_sma30.csv", scale=1.5)  # 50 % too large everywhere
+    assert main(["report", str(bad), "--out", str(out), "--strict"]) == 1
+    rows = json.loads((out / "report.json").read_text())["rows"]
+    assert [r["status"] for r in rows] == ["fail"] * 4
+    assert "fail" in capsys.readouterr().out
