@@ -671,3 +671,26 @@ double plant_mech_energy_J(const plant_t *pl)
     }
     return E;
 }
+
+void plant_jacobian(const plant_t *pl, double J[PLANT_NX][PLANT_NX])
+{
+    /* perturbation per state, scaled to its typical size */
+    static const double H[PLANT_NX] = {
+        1e-7, 1e-7, 1e-8, 1e-8, 1e-6, 1e-6, 1e-7, 1e-7, 1e-6, 1e-5, 1e-6, 1e-4,
+        1e-4, 1e-4, 1e-4, 1e-4, 1e-4, 1e-4, 1e-7, 1e-7, 1e-7, 1e-7, 1e-4, 1e-4,
+    };
+    const inputs_t in = {0.0, {0.0, 0.0}};
+    double xp[PLANT_NX], xm[PLANT_NX], fp[PLANT_NX], fm[PLANT_NX];
+    aux_t a;
+    for (int j = 0; j < PLANT_NX; j++) {
+        memcpy(xp, pl->x, sizeof xp);
+        memcpy(xm, pl->x, sizeof xm);
+        xp[j] += H[j];
+        xm[j] -= H[j];
+        deriv(pl, &in, xp, fp, &a);
+        deriv(pl, &in, xm, fm, &a);
+        for (int i = 0; i < PLANT_NX; i++) {
+            J[i][j] = (fp[i] - fm[i]) / (2.0 * H[j]);
+        }
+    }
+}

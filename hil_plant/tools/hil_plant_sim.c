@@ -27,6 +27,10 @@ static const char USAGE[] =
     "  --speed-hz F             constant speed F Hz from t = 0\n"
     "  --ramp-hz F0:F1:S        constant acceleration from F0 to F1 Hz in S s, then hold F1\n"
     "  --release-alpha-deg A    no rotation; release from alpha = A deg at rest\n"
+    "  --release-beta-deg B     no rotation; release from beta = B deg at rest\n"
+    "  --linearise              print the Jacobian of the state derivative at the initial\n"
+    "                           state (speed --speed-hz, default 0) as CSV, one row per\n"
+    "                           state, header = state names (plant.h PLANT_X_* layout)\n"
     "  --sweep-hz SPEC          stepped steady-state sweep; SPEC = F0:F1:STEP[,F0:F1:STEP..]\n"
     "                           (F1 < F0 sweeps down); at each speed: ramp for --step-ramp-s,\n"
     "                           dwell --dwell-s, measure the fundamental harmonic over the\n"
@@ -50,7 +54,7 @@ static const char USAGE[] =
     "rel_b_max_m, contact, contact_steps.\n"
     "Exit status: 0 ok, 2 bad arguments or parameters, 3 simulation error (NaN/Inf).\n";
 
-typedef enum { SC_NONE, SC_SPEED, SC_RAMP, SC_RELEASE, SC_SWEEP } scenario_t;
+typedef enum { SC_NONE, SC_SPEED, SC_RAMP, SC_RELEASE, SC_SWEEP, SC_LINEARISE } scenario_t;
 
 #define MAX_SEGMENTS 16
 typedef struct {
@@ -70,6 +74,8 @@ typedef struct {
     double speed_hz;
     double ramp_f0, ramp_f1, ramp_s;
     double release_deg;
+    int release_axis; /* 0 alpha, 1 beta */
+    bool linearise;
     segment_t seg[MAX_SEGMENTS];
     int n_seg;
     double dwell_s, measure_s, step_ramp_s, settle_s;
@@ -132,6 +138,10 @@ static int parse_args(int argc, char **argv, args_t *a)
             fputs(USAGE, stdout);
             exit(0);
         }
+        if (strcmp(o, "--linearise") == 0) {
+            a->linearise = true;
+            continue;
+        }
         if (i + 1 >= argc) {
             return fail("%s: missing value%s", o, "");
         }
@@ -169,7 +179,8 @@ static int parse_args(int argc, char **argv, args_t *a)
             }
             a->seed = (uint64_t)s;
         } else if (strcmp(o, "--speed-hz") == 0 || strcmp(o, "--ramp-hz") == 0 ||
-                   strcmp(o, "--release-alpha-deg") == 0 || strcmp(o, "--sweep-hz") == 0) {
+                   strcmp(o, "--release-alpha-deg") == 0 || strcmp(o, "--sweep-hz") == 0 ||
+                   strcmp(o, "--release-beta-deg") == 0) {
             if (a->sc != SC_NONE) {
                 return fail("%s: only one of --speed-hz, --ramp-hz, --release-alpha-deg, "
                             "--sweep-hz%s",
@@ -189,10 +200,12 @@ static int parse_args(int argc, char **argv, args_t *a)
                 a->ramp_f0 = t3[0];
                 a->ramp_f1 = t3[1];
                 a->ramp_s = t3[2];
-            } else if (strcmp(o, "--release-alpha-deg") == 0) {
+            } else if (strcmp(o, "--release-alpha-deg") == 0 ||
+                       strcmp(o, "--release-beta-deg") == 0) {
                 a->sc = SC_RELEASE;
+                a->release_axis = (strcmp(o, "--release-beta-deg") == 0) ? 1 : 0;
                 if (!parse_double(v, &a->release_deg)) {
-                    return fail("--release-alpha-deg: '%s' is not a number%s", v, "");
+                    return fail("%s: '%s' is not a number", o, v);
                 }
             } else {
                 a->sc = SC_SWEEP;
@@ -248,6 +261,12 @@ static int parse_args(int argc, char **argv, args_t *a)
             i--;
             return fail("unknown option '%s'%s", o, "");
         }
+    }
+    if (a->linearise) {
+        if (a->sc != SC_NONE && a->sc != SC_SPEED) {
+            return fail("--linearise takes only --speed-hz as scenario%s%s", "", "");
+        }
+        a->sc = SC_LINEARISE;
     }
     if (a->sc == SC_NONE) {
         return fail("no scenario: give --speed-hz, --ramp-hz, --release-alpha-deg or "
@@ -358,7 +377,8 @@ static int run_series(plant_t *pl, const args_t *a, FILE *f)
         plant_prescribe_speed(pl, w2pi * a->ramp_f0, w2pi * (a->ramp_f1 - a->ramp_f0) / a->ramp_s);
     } else {
         plant_prescribe_speed(pl, 0.0, 0.0);
-        const double q[4] = {a->release_deg * PLANT_PI / 180.0, 0.0, 0.0, 0.0};
+        double q[4] = {0.0, 0.0, 0.0, 0.0};
+        q[a->release_axis] = a->release_deg * PLANT_PI / 180.0;
         const double qd[4] = {0.0, 0.0, 0.0, 0.0};
         plant_set_mech_state(pl, q, qd);
     }
@@ -471,6 +491,50 @@ static int run_sweep(plant_t *pl, const args_t *a, FILE *f)
     return rc;
 }
 
+static int run_linearise(plant_t *pl, const args_t *a, FILE *f)
+{
+    static double J[PLANT_NX][PLANT_NX];
+    static const char *const NAMES[PLANT_NX] = {
+        "alpha",
+        "beta",
+        "x",
+        "y",
+        "alpha_dot",
+        "beta_dot",
+        "x_dot",
+        "y_dot",
+        "theta",
+        "omega",
+        "current",
+        "air_a",
+        "air_b",
+        "t_spring_neg_x",
+        "t_spring_pos_x",
+        "t_spring_neg_y",
+        "t_spring_pos_y",
+        "t_magnet",
+        "z_neg_x",
+        "z_pos_x",
+        "z_neg_y",
+        "z_pos_y",
+        "tc_a",
+        "tc_b",
+    };
+    plant_prescribe_speed(pl, 2.0 * PLANT_PI * a->speed_hz, 0.0);
+    plant_jacobian(pl, J);
+    for (int j = 0; j < PLANT_NX; j++) {
+        fprintf(f, "%s%s", j ? "," : "", NAMES[j]);
+    }
+    fputc('\n', f);
+    for (int i = 0; i < PLANT_NX; i++) {
+        for (int j = 0; j < PLANT_NX; j++) {
+            fprintf(f, "%s%.17g", j ? "," : "", J[i][j]);
+        }
+        fputc('\n', f);
+    }
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     args_t a;
@@ -499,7 +563,13 @@ int main(int argc, char **argv)
             return 2;
         }
     }
-    rc = (a.sc == SC_SWEEP) ? run_sweep(&pl, &a, f) : run_series(&pl, &a, f);
+    if (a.sc == SC_SWEEP) {
+        rc = run_sweep(&pl, &a, f);
+    } else if (a.sc == SC_LINEARISE) {
+        rc = run_linearise(&pl, &a, f);
+    } else {
+        rc = run_series(&pl, &a, f);
+    }
     if (f != stdout) {
         if (fclose(f) != 0 && rc == 0) {
             fprintf(stderr, "hil_plant_sim: --out %s: write failed\n", a.out);

@@ -362,6 +362,11 @@ void plant_set_ambient(plant_t *pl, double temp_degc);
  * Either pointer may be NULL (leaves that part). */
 void plant_set_mech_state(plant_t *pl, const double q[4], const double qd[4]);
 
+/* Jacobian d(dx/dt)/dx of the whole state vector (layout PLANT_X_*) at the current state,
+ * actuators off, by central differences. For modal analysis: the block of q, qd (and the
+ * SMA hysteretic forces z for the SMA law) gives the linearised modes about this state. */
+void plant_jacobian(const plant_t *pl, double J[PLANT_NX][PLANT_NX]);
+
 /* Mechanical energy [J] for tests: kinetic + linear K + cubic PMB (eccentricities ignored)
  * + PLANT_SPRING_LINEAR springs. Exact for a conservative config (no damping, forcing,
  * contact, constant speed, linear springs). */
