@@ -1,0 +1,35 @@
+# paper/: reproduction campaign of Enemark & Santos, J. Sound Vib. 369 (2016) 29-49 (issue 7).
+# This file holds the frequency-domain part (paper section 5.1, Fig. 11):
+#
+#   make paper-hb     harmonic balance (rig_host.harmonic_balance) against stepped up/down
+#                     sweeps of the C plant for SMA 30/50/70 degC, SMA 50 degC without the
+#                     cubic PMB terms and steel; writes $(PAPER_HB_OUT)/summary.md, summary.json,
+#                     fig11_<case>.png, hb_<case>.json/png (about 2-3 min on 2 cores)
+#   make bench-hb     speed-up of continuation over time-domain sweeps (prints the ratio;
+#                     a benchmark, not a test)
+#
+# Both use the plant's SMA complex-modulus tool to build the table the harmonic balance
+# interpolates, so the two methods share one SMA law.
+
+PAPER_HB_OUT   ?= out/paper/hb
+PAPER_HB_BENCH ?= out/paper/hb_bench
+PAPER_HB_CASES ?= sma:30,sma:50,sma:70,sma:50:nocubic,steel:25
+
+.PHONY: paper-hb paper-hb-quick bench-hb
+
+## paper-hb: harmonic balance vs time-domain sweeps (paper Fig. 11) -> out/paper/hb/summary.md
+paper-hb: $(B)/hil_plant_sim $(B)/hil_plant_sma_modulus | $(BOOTSTRAP_STAMP)
+	@$(PYTHON) paper/scripts/hb_fig11.py --sim $(B)/hil_plant_sim \
+	    --modulus-tool $(B)/hil_plant_sma_modulus --out $(PAPER_HB_OUT) \
+	    --cases $(PAPER_HB_CASES) --jobs 2
+
+## paper-hb-quick: the same with coarse, short sweeps (smoke run, ~20 s)
+paper-hb-quick: $(B)/hil_plant_sim $(B)/hil_plant_sma_modulus | $(BOOTSTRAP_STAMP)
+	@$(PYTHON) paper/scripts/hb_fig11.py --sim $(B)/hil_plant_sim \
+	    --modulus-tool $(B)/hil_plant_sma_modulus --out $(PAPER_HB_OUT)-quick \
+	    --cases sma:50,steel:25 --quick --jobs 2
+
+## bench-hb: speed-up of continuation over time simulation (not a test)
+bench-hb: $(B)/hil_plant_sim $(B)/hil_plant_sma_modulus | $(BOOTSTRAP_STAMP)
+	@$(PYTHON) paper/scripts/hb_bench.py --sim $(B)/hil_plant_sim \
+	    --modulus-tool $(B)/hil_plant_sma_modulus --out $(PAPER_HB_BENCH)
