@@ -1,0 +1,339 @@
+/* Unit tests of firmware/core/ctrl: ctrl_step as a pure function of (state, inputs, dt):
+ * boot, run, every fault cause, FAULT zeroing outputs in the same step, NaN/Inf held out,
+ * command validation. No plant: inputs are synthetic. */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "ctrl.h"
+
+typedef struct {
+    ctrl_t c;
+    ctrl_inputs_t in;
+    ctrl_outputs_t out;
+    double pos;    /* [counts] simulated shaft */
+    double hz;     /* [Hz] simulated shaft speed */
+    float tc[2];   /* [degC] thermocouple base value; rig_step adds 0.01 degC flicker */
+    bool tc_still; /* no flicker (frozen sensor) */
+    int k;
+} rig_t;
+
+static void rig_step(rig_t *r)
+{
+    r->pos += r->hz * 2000.0 * 1e-3;
+    r->in.encoder_count = (uint32_t)(int64_t)floor(r->pos);
+    r->in.enc_new = true;
+    r->in.tc_new = (r->k % 10) == 0;
+    const float flicker = (!r->tc_still && (r->k / 10) % 2 != 0) ? 0.01f : 0.0f;
+    r->in.tc_degc[0] = r->tc[0] + flicker;
+    r->in.tc_degc[1] = r->tc[1] + flicker;
+    ctrl_step(&r->c, &r->in, 0.001f, &r->out);
+    r->in.cmd_new = false;
+    r->in.sp_new = false;
+    ++r->k;
+}
+
+static void rig_steps(rig_t *r, int n)
+{
+    for (int i = 0; i < n; ++i) {
+        rig_step(r);
+    }
+}
+
+static void rig_init(rig_t *r)
+{
+    memset(r, 0, sizeof *r);
+    assert_int_equal(ctrl_init(&r->c, NULL), -1); /* NULL: defaults, reported */
+    ctrl_calib_t cal;
+    ctrl_calib_default(&cal);
+    assert_int_equal(ctrl_init(&r->c, &cal), 0);
+    r->in.sensors_fresh = r->in.thermo_fresh = r->in.plant_alive = true;
+    r->tc[0] = r->tc[1] = 25.0f;
+    r->pos = 1.0e6;
+}
+
+static void command(rig_t *r, uint8_t req, float hz, float rate)
+{
+    r->in.cmd_new = true;
+    r->in.cmd_request = req;
+    r->in.cmd_target_hz = hz;
+    r->in.cmd_ramp_hz_s = rate;
+}
+
+static void to_idle(rig_t *r)
+{
+    rig_init(r);
+    rig_steps(r, 150);
+    assert_int_equal(r->c.sup.state, CTRL_STATE_IDLE);
+}
+
+static void test_boot_idle_run(void **state)
+{
+    (void)state;
+    rig_t r;
+    rig_init(&r);
+    rig_steps(&r, 50);
+    assert_int_equal(r.c.sup.state, CTRL_STATE_BOOT); /* boot_min_s = 0.1 s */
+    assert_false(r.out.drive_enable);
+    rig_steps(&r, 100);
+    assert_int_equal(r.c.sup.state, CTRL_STATE_IDLE);
+    assert_float_equal(r.out.motor_voltage_V, 0.0f, 0.0f);
+    command(&r, CTRL_REQ_RUN, 10.0f, 2.0f);
+    rig_step(&r);
+    assert_int_equal(r.c.sup.state, CTRL_STATE_RUN);
+    assert_true(r.out.drive_enable);
+    assert_true(r.out.motor_voltage_V > 0.0f); /* feed-forward of the acceleration */
+    rig_steps(&r, 999);
+    assert_float_equal(r.c.ramp.out, 2.0f, 0.01f);
+    /* HOLD freezes the reference */
+    command(&r, CTRL_REQ_HOLD, 0.0f, 0.0f);
+    rig_steps(&r, 500);
+    assert_int_equal(r.c.sup.state, CTRL_STATE_HOLD);
+    assert_float_equal(r.c.ramp.out, 2.0f, 0.01f);
+    /* STOP ramps down; with the shaft at rest STOP ends in IDLE */
+    command(&r, CTRL_REQ_STOP, 0.0f, 0.0f);
+    rig_steps(&r, 1100);
+    assert_int_equal(r.c.sup.state, CTRL_STATE_IDLE);
+    assert_false(r.out.drive_enable);
+}
+
+static void test_fault_zeroes_outputs_same_step(void **state)
+{
+    (void)state;
+    rig_t r;
+    to_idle(&r);
+    r.in.sp_new = true;
+    r.in.sp_enable[0] = r.in.sp_enable[1] = true;
+    r.in.sp_tref_degc[0] = r.in.sp_tref_degc[1] = 60.0f;
+    command(&r, CTRL_REQ_RUN, 5.0f, 5.0f);
+    rig_steps(&r, 500);
+    assert_true(r.out.heater_duty[0] > 0.0f);
+    assert_true(r.out.motor_voltage_V > 0.0f);
+    r.in.plant_contact = true;
+    rig_step(&r);
+    assert_int_equal(r.c.sup.state, CTRL_STATE_FAULT);
+    assert_int_equal(r.c.sup.faults, CTRL_F_CONTACT);
+    assert_float_equal(r.out.motor_voltage_V, 0.0f, 0.0f);
+    assert_false(r.out.drive_enable);
+    assert_float_equal(r.out.heater_duty[0], 0.0f, 0.0f);
+    assert_float_equal(r.out.heater_duty[1], 0.0f, 0.0f);
+    /* outputs stay zero in FAULT even with the cause gone and a RUN request */
+    r.in.plant_contact = false;
+    command(&r, CTRL_REQ_RUN, 5.0f, 5.0f);
+    rig_steps(&r, 100);
+    assert_float_equal(r.out.motor_voltage_V, 0.0f, 0.0f);
+    assert_float_equal(r.out.heater_duty[0], 0.0f, 0.0f);
+    command(&r, CTRL_REQ_CLEAR, 0.0f, 0.0f);
+    rig_step(&r);
+    assert_int_equal(r.c.sup.state, CTRL_STATE_IDLE);
+}
+
+static void expect_fault(rig_t *r, uint16_t bit, int max_steps)
+{
+    for (int i = 0; i < max_steps && r->c.sup.state != CTRL_STATE_FAULT; ++i) {
+        rig_step(r);
+    }
+    assert_int_equal(r->c.sup.state, CTRL_STATE_FAULT);
+    assert_true((r->c.sup.faults & bit) != 0u);
+    assert_float_equal(r->out.motor_voltage_V, 0.0f, 0.0f);
+    assert_float_equal(r->out.heater_duty[0], 0.0f, 0.0f);
+}
+
+static void test_each_fault_cause(void **state)
+{
+    (void)state;
+    rig_t r;
+    to_idle(&r);
+    r.in.estop = true;
+    expect_fault(&r, CTRL_F_ESTOP, 1);
+
+    to_idle(&r);
+    r.in.plant_alive = false;
+    expect_fault(&r, CTRL_F_PLANT_HB_LOST, 1);
+
+    to_idle(&r);
+    r.in.sensors_fresh = false;
+    expect_fault(&r, CTRL_F_SENSOR_STALE, 1);
+
+    to_idle(&r);
+    r.in.thermo_fresh = false;
+    expect_fault(&r, CTRL_F_SENSOR_STALE, 1);
+
+    to_idle(&r);
+    r.hz = 26.0; /* shaft driven above 25 Hz */
+    expect_fault(&r, CTRL_F_OVERSPEED, 500);
+
+    to_idle(&r);
+    r.tc[1] = 91.0f;
+    expect_fault(&r, CTRL_F_OVERTEMP_B, 20);
+
+    to_idle(&r);
+    r.in.tc_flag[0] = true;
+    expect_fault(&r, CTRL_F_TC_A, 20);
+
+    to_idle(&r);
+    r.tc[0] = 200.0f; /* implausible */
+    expect_fault(&r, CTRL_F_TC_A, 20);
+
+    to_idle(&r);
+    r.tc_still = true; /* a thermocouple stuck on one value for tc_frozen_s = 5 s */
+    expect_fault(&r, CTRL_F_TC_A | CTRL_F_TC_B, 5100);
+    assert_true(r.k > 5000);
+
+    to_idle(&r);
+    r.in.rx_errors = 25u;
+    expect_fault(&r, CTRL_F_CAN_ERRORS, 1);
+
+    to_idle(&r);
+    r.in.bus_off = true;
+    expect_fault(&r, CTRL_F_CAN_ERRORS, 1);
+}
+
+static void test_can_errors_leak_below_threshold(void **state)
+{
+    (void)state;
+    rig_t r;
+    to_idle(&r);
+    /* 5 errors every 1 s: the bucket leaks 10/s, never reaches 20 */
+    for (int s = 0; s < 10; ++s) {
+        r.in.rx_errors += 5u;
+        rig_steps(&r, 1000);
+    }
+    assert_int_equal(r.c.sup.state, CTRL_STATE_IDLE);
+    /* a burst of 19 per 0.1 s does */
+    for (int s = 0; s < 5 && r.c.sup.state != CTRL_STATE_FAULT; ++s) {
+        r.in.rx_errors += 19u;
+        rig_steps(&r, 100);
+    }
+    assert_int_equal(r.c.sup.faults, CTRL_F_CAN_ERRORS);
+}
+
+static void test_vibration_limit(void **state)
+{
+    (void)state;
+    rig_t r;
+    to_idle(&r);
+    r.hz = 10.0;
+    /* 2 deg tilt amplitude at the shaft frequency: probe 0.03 m * 0.0349 rad */
+    for (int i = 0; i < 1000 && r.c.sup.state != CTRL_STATE_FAULT; ++i) {
+        const double ph = 2.0 * 3.14159265 * r.pos / 2000.0;
+        r.in.probe_x_m = (float)(0.03 * 0.0349 * cos(ph));
+        r.in.probe_y_m = (float)(0.03 * 0.01 * sin(ph));
+        rig_step(&r);
+    }
+    assert_int_equal(r.c.sup.faults, CTRL_F_VIBRATION);
+    assert_float_equal(r.c.vib.amp_alpha_rad, 0.0349f, 0.001f);
+    assert_float_equal(r.c.vib.amp_beta_rad, 0.01f, 0.001f);
+    assert_true(r.c.vib.revs >= 1u);
+}
+
+static void test_nan_inputs_held_out(void **state)
+{
+    (void)state;
+    rig_t r;
+    to_idle(&r);
+    r.in.sp_new = true;
+    r.in.sp_enable[0] = r.in.sp_enable[1] = true;
+    r.in.sp_tref_degc[0] = r.in.sp_tref_degc[1] = 50.0f;
+    rig_steps(&r, 200);
+    const float duty = r.out.heater_duty[0];
+    assert_true(duty > 0.0f);
+    /* a few NaN thermocouple samples: duty held, counted, no fault */
+    r.tc[0] = NAN;
+    rig_steps(&r, 50); /* 5 samples */
+    assert_float_equal(r.out.heater_duty[0], duty, 0.0f);
+    assert_int_equal(r.c.ch[0].nonfinite, 5);
+    assert_int_equal(r.c.sup.state, CTRL_STATE_IDLE);
+    r.tc[0] = 25.0f;
+    rig_steps(&r, 10);
+    /* persistent NaN: thermocouple fault */
+    r.tc[0] = INFINITY;
+    expect_fault(&r, CTRL_F_TC_A, 200);
+
+    /* NaN probes: skipped and counted, INPUT_INVALID after 20 in a row */
+    to_idle(&r);
+    r.in.probe_x_m = NAN;
+    rig_steps(&r, 19);
+    assert_int_equal(r.c.sup.state, CTRL_STATE_IDLE);
+    assert_int_equal(r.c.vib.nonfinite, 19);
+    expect_fault(&r, CTRL_F_INPUT_INVALID, 2);
+
+    /* a non-finite dt rejects the whole step: outputs held */
+    to_idle(&r);
+    command(&r, CTRL_REQ_RUN, 5.0f, 5.0f);
+    rig_steps(&r, 300);
+    const ctrl_outputs_t before = r.out;
+    ctrl_outputs_t o;
+    ctrl_step(&r.c, &r.in, NAN, &o);
+    ctrl_step(&r.c, &r.in, -0.001f, &o);
+    ctrl_step(&r.c, &r.in, INFINITY, &o);
+    assert_int_equal(r.c.bad_dt, 3);
+    assert_memory_equal(&o, &before, sizeof o);
+}
+
+static void test_commands_validated(void **state)
+{
+    (void)state;
+    rig_t r;
+    to_idle(&r);
+    command(&r, CTRL_REQ_RUN, 30.0f, 1.0f); /* above max_target_hz */
+    rig_step(&r);
+    assert_int_equal(r.c.sup.state, CTRL_STATE_IDLE);
+    command(&r, CTRL_REQ_RUN, 10.0f, NAN);
+    rig_step(&r);
+    command(&r, CTRL_REQ_RUN, 10.0f, 0.0f);
+    rig_step(&r);
+    command(&r, 9, 10.0f, 1.0f); /* unknown request */
+    rig_step(&r);
+    assert_int_equal(r.c.cmd_rejected, 4);
+    assert_int_equal(r.c.sup.state, CTRL_STATE_IDLE);
+    r.in.sp_new = true;
+    r.in.sp_enable[0] = true;
+    r.in.sp_tref_degc[0] = 95.0f; /* above tref_max */
+    r.in.sp_tref_degc[1] = 40.0f;
+    rig_step(&r);
+    assert_int_equal(r.c.cmd_rejected, 5);
+    assert_false(r.c.ch[0].enabled);
+    assert_float_equal(r.c.ch[1].target_degc, 40.0f, 0.0f);
+    /* SET_SPEED in IDLE stores the target for the next RUN */
+    command(&r, CTRL_REQ_SET_SPEED, 12.0f, 3.0f);
+    rig_step(&r);
+    assert_float_equal(r.c.target_hz, 12.0f, 0.0f);
+    assert_int_equal(r.c.sup.state, CTRL_STATE_IDLE);
+}
+
+static void test_calibration_checked(void **state)
+{
+    (void)state;
+    ctrl_calib_t cal;
+    ctrl_calib_default(&cal);
+    assert_int_equal(ctrl_calib_check(&cal), 0);
+    cal.est.pole_rad_s = NAN;
+    assert_int_equal(ctrl_calib_check(&cal), -1);
+    ctrl_calib_default(&cal);
+    cal.max_target_hz = 26.0f; /* above over-speed */
+    assert_int_equal(ctrl_calib_check(&cal), -1);
+    ctrl_t c;
+    assert_int_equal(ctrl_init(&c, &cal), -1);
+    assert_float_equal(c.cal.max_target_hz, 24.0f, 0.0f);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_boot_idle_run),
+        cmocka_unit_test(test_fault_zeroes_outputs_same_step),
+        cmocka_unit_test(test_each_fault_cause),
+        cmocka_unit_test(test_can_errors_leak_below_threshold),
+        cmocka_unit_test(test_vibration_limit),
+        cmocka_unit_test(test_nan_inputs_held_out),
+        cmocka_unit_test(test_commands_validated),
+        cmocka_unit_test(test_calibration_checked),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

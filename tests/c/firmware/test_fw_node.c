@@ -1,0 +1,285 @@
+/* Unit tests of firmware/node/rig_node: frames in, steps, frames out; lockstep tick echo,
+ * transmit schedule, every kind of bad frame counted and reaching the fault logic, e-stop
+ * hold, command queue, safe shutdown frames. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "rig_node.h"
+
+#define MAX_TX 64
+
+typedef struct {
+    uint32_t id[MAX_TX];
+    uint8_t data[MAX_TX][8];
+    int n;
+    int fail; /* make the hook fail */
+} txlog_t;
+
+static int tx_hook(void *user, uint32_t id, const uint8_t *data, uint8_t dlc)
+{
+    txlog_t *t = user;
+    if (t->fail || dlc != 8u) {
+        return -1;
+    }
+    if (t->n < MAX_TX) {
+        t->id[t->n] = id;
+        memcpy(t->data[t->n], data, 8);
+        ++t->n;
+    }
+    return 0;
+}
+
+typedef struct {
+    rig_node_t node;
+    txlog_t tx;
+    uint8_t al_enc, al_acc, al_th, al_st, al_cmd, al_es;
+    uint16_t tick;
+} fix_t;
+
+/* the plant's frames of one tick, then (lockstep) the step they trigger */
+static void plant_tick(fix_t *f)
+{
+    uint8_t b[8];
+    const uint32_t now = (uint32_t)f->tick * 1000u;
+    if (f->tick % 10 == 0) {
+        const rig_thermo_t th = {.tick = f->tick,
+                                 .temp_a_degc = 25.0f + 0.01f * (float)(f->tick % 20 / 10),
+                                 .temp_b_degc = 25.0f + 0.01f * (float)(f->tick % 20 / 10)};
+        rig_pack_thermo(&th, &f->al_th, b);
+        assert_int_equal(rig_node_rx(&f->node, RIG_ID_PLANT_THERMO, b, 8, now), 0);
+    }
+    if (f->tick % 10 == 5) {
+        const rig_plant_status_t st = {.tick = f->tick};
+        rig_pack_plant_status(&st, &f->al_st, b);
+        assert_int_equal(rig_node_rx(&f->node, RIG_ID_PLANT_STATUS, b, 8, now), 0);
+    }
+    const rig_accel_t ac = {.tick = f->tick};
+    rig_pack_accel(&ac, &f->al_acc, b);
+    assert_int_equal(rig_node_rx(&f->node, RIG_ID_PLANT_ACCEL, b, 8, now), 0);
+    const rig_enc_probe_t ep = {.encoder_low = (uint16_t)(f->tick * 7u & 0xFFFu), .tick = f->tick};
+    rig_pack_enc_probe(&ep, &f->al_enc, b);
+    assert_int_equal(rig_node_rx(&f->node, RIG_ID_PLANT_ENC_PROBE, b, 8, now), RIG_NODE_TICK);
+    f->tx.n = 0;
+    rig_node_step(&f->node, rig_node_tick_time_us(&f->node), 0.001f);
+    ++f->tick;
+}
+
+static void fix_init(fix_t *f, bool lockstep)
+{
+    memset(f, 0, sizeof *f);
+    const rig_node_io_t io = {.tx = tx_hook, .user = &f->tx};
+    assert_int_equal(rig_node_init(&f->node, NULL, &io, lockstep), -1); /* NULL cal: defaults */
+    f->tick = 65000u; /* the tick wraps during the tests */
+}
+
+static void test_lockstep_boot_and_tick_echo(void **state)
+{
+    (void)state;
+    static fix_t f;
+    fix_init(&f, true);
+    for (int i = 0; i < 300; ++i) {
+        plant_tick(&f);
+    }
+    assert_int_equal(f.node.ctrl.sup.state, CTRL_STATE_IDLE);
+    assert_int_equal(rig_e2e_error_total(&f.node.rx.cnt), 0);
+    /* the last step: tick 65299 % 65536 = 65299 -> motor (and nothing else at %10 == 9) */
+    plant_tick(&f); /* tick 65300: heater before motor */
+    assert_true(f.tx.n >= 2);
+    assert_int_equal(f.tx.id[0], RIG_ID_CTRL_HEATER);
+    assert_int_equal(f.tx.id[1], RIG_ID_CTRL_MOTOR);
+    rig_motor_t m;
+    assert_int_equal(rig_unpack_motor(f.tx.data[1], &m), 0);
+    assert_int_equal(m.tick, 65300);
+    assert_false(m.drive_enable);
+    /* the plant side validates our frames */
+    static const rig_e2e_rx_spec_t spec[] = {{RIG_ID_CTRL_MOTOR, 0}, {RIG_ID_CTRL_HEATER, 0}};
+    rig_e2e_rx_t prx;
+    assert_int_equal(rig_e2e_rx_init(&prx, spec, 2), 0);
+    assert_true(rig_e2e_rx_accept(&prx, f.tx.id[1], f.tx.data[1], 8, 0) >= 0);
+    /* across the 16-bit tick wrap the extended tick keeps counting */
+    for (int i = 0; i < 300; ++i) {
+        plant_tick(&f);
+    }
+    assert_int_equal(f.node.tick_ext, 65600u);
+    assert_int_equal(f.node.tick_mismatch, 0);
+}
+
+static void test_telemetry_schedule(void **state)
+{
+    (void)state;
+    static fix_t f;
+    fix_init(&f, true);
+    f.tick = 0u; /* (65536 is no multiple of 10: the schedule skips a beat at the wrap) */
+    int seen[0x400] = {0};
+    for (int i = 0; i < 1000; ++i) {
+        plant_tick(&f);
+        for (int j = 0; j < f.tx.n; ++j) {
+            ++seen[f.tx.id[j] & 0x3FF];
+        }
+    }
+    assert_int_equal(seen[RIG_ID_CTRL_MOTOR], 1000);
+    assert_int_equal(seen[RIG_ID_CTRL_HEATER], 100);
+    assert_int_equal(seen[RIG_ID_CTRL_TELEM_SPEED], 50);
+    assert_int_equal(seen[RIG_ID_CTRL_TELEM_CHAMBER], 50);
+    assert_int_equal(seen[RIG_ID_CTRL_TELEM_VIB], 50);
+    assert_int_equal(seen[RIG_ID_CTRL_STATUS], 10);
+    assert_int_equal(seen[RIG_ID_CTRL_TELEM_TIMING], 10);
+    assert_int_equal(seen[RIG_ID_CTRL_TELEM_RXERR], 10);
+}
+
+static void test_bad_frames_counted_and_fault(void **state)
+{
+    (void)state;
+    static fix_t f;
+    fix_init(&f, true);
+    for (int i = 0; i < 200; ++i) {
+        plant_tick(&f);
+    }
+    uint8_t b[8];
+    const rig_accel_t ac = {.tick = f.tick};
+    rig_pack_accel(&ac, &f.al_acc, b);
+    assert_int_equal(rig_node_rx(&f.node, RIG_ID_PLANT_ACCEL, b, 8, 0), 0);
+    assert_int_equal(rig_node_rx(&f.node, RIG_ID_PLANT_ACCEL, b, 8, 0), RIG_E2E_ERR_REPEAT);
+    assert_int_equal(rig_node_rx(&f.node, RIG_ID_PLANT_ACCEL, b, 6, 0), RIG_E2E_ERR_DLC);
+    assert_int_equal(rig_node_rx(&f.node, 0x115, b, 8, 0), RIG_E2E_ERR_UNKNOWN);
+    b[3] ^= 1u;
+    assert_int_equal(rig_node_rx(&f.node, RIG_ID_PLANT_ACCEL, b, 8, 0), RIG_E2E_ERR_CRC);
+    /* passes E2E but out of DBC range: a set-point of 100 degC */
+    rig_setpoint_t sp = {.tref_a_degc = 50.0f, .tref_b_degc = 50.0f};
+    uint8_t al = 0;
+    rig_pack_setpoint(&sp, &al, b);
+    b[2] = 0x10;
+    b[3] = 0x27;
+    b[0] = rig_e2e_frame_crc(RIG_ID_HOST_SETPOINT, b);
+    assert_int_equal(rig_node_rx(&f.node, RIG_ID_HOST_SETPOINT, b, 8, 0), RIG_NODE_ERR_DECODE);
+    const rig_e2e_counters_t *c = &f.node.rx.cnt;
+    assert_int_equal(c->repeated, 1);
+    assert_int_equal(c->wrong_dlc, 1);
+    assert_int_equal(c->unknown_id, 1);
+    assert_int_equal(c->bad_crc, 1);
+    assert_int_equal(f.node.decode_errors, 1);
+    plant_tick(&f);
+    assert_int_equal(f.node.in.rx_errors, 5);
+    assert_int_equal(f.node.ctrl.sup.state, CTRL_STATE_IDLE); /* below the threshold */
+    /* a storm of bad CRCs trips CTRL_F_CAN_ERRORS */
+    for (int i = 0; i < 30; ++i) {
+        (void)rig_node_rx(&f.node, RIG_ID_PLANT_ACCEL, b, 8, 0);
+    }
+    plant_tick(&f);
+    assert_int_equal(f.node.ctrl.sup.state, CTRL_STATE_FAULT);
+    assert_true((f.node.ctrl.sup.faults & CTRL_F_CAN_ERRORS) != 0u);
+}
+
+static void test_stale_sensors_realtime(void **state)
+{
+    (void)state;
+    static fix_t f;
+    fix_init(&f, false);
+    for (int i = 0; i < 200; ++i) {
+        plant_tick(&f);
+    }
+    assert_int_equal(f.node.ctrl.sup.state, CTRL_STATE_IDLE);
+    /* the plant goes silent; the board keeps stepping on its own clock */
+    uint32_t now = rig_node_tick_time_us(&f.node);
+    for (int i = 0; i < 6; ++i) {
+        now += 1000u;
+        rig_node_step(&f.node, now, 0.001f);
+    }
+    assert_int_equal(f.node.ctrl.sup.state, CTRL_STATE_FAULT);
+    assert_true((f.node.ctrl.sup.faults & CTRL_F_SENSOR_STALE) != 0u);
+    assert_int_equal(f.node.rx.cnt.stale, 2); /* enc + accel */
+    for (int i = 0; i < 100; ++i) {
+        now += 1000u;
+        rig_node_step(&f.node, now, 0.001f);
+    }
+    assert_true((f.node.ctrl.sup.faults & CTRL_F_PLANT_HB_LOST) != 0u);
+}
+
+static void test_estop_hold_and_command_queue(void **state)
+{
+    (void)state;
+    static fix_t f;
+    fix_init(&f, true);
+    for (int i = 0; i < 200; ++i) {
+        plant_tick(&f);
+    }
+    uint8_t b[8];
+    /* 5 commands before one step: 4 queued, 1 dropped, applied one per step */
+    const uint8_t reqs[5] = {RIG_REQ_SET_SPEED, RIG_REQ_RUN, RIG_REQ_HOLD, RIG_REQ_RUN,
+                             RIG_REQ_STOP};
+    for (int i = 0; i < 5; ++i) {
+        const rig_host_cmd_t c = {
+            .request = reqs[i], .target_speed_hz = 3.0f, .ramp_rate_hz_s = 1.0f};
+        rig_pack_host_cmd(&c, &f.al_cmd, b);
+        assert_int_equal(rig_node_rx(&f.node, RIG_ID_HOST_CMD, b, 8, 0), 0);
+    }
+    assert_int_equal(f.node.cmd_dropped, 1);
+    plant_tick(&f);
+    assert_int_equal(f.node.ctrl.sup.state, CTRL_STATE_IDLE);
+    plant_tick(&f);
+    assert_int_equal(f.node.ctrl.sup.state, CTRL_STATE_RUN);
+    plant_tick(&f);
+    assert_int_equal(f.node.ctrl.sup.state, CTRL_STATE_HOLD);
+    plant_tick(&f);
+    assert_int_equal(f.node.ctrl.sup.state, CTRL_STATE_RUN);
+    rig_motor_t m;
+    assert_int_equal(rig_unpack_motor(f.tx.data[f.tx.id[0] == RIG_ID_CTRL_MOTOR ? 0 : 1], &m), 0);
+    assert_true(m.drive_enable);
+
+    /* e-stop: one frame asserts it for 300 ms */
+    const rig_estop_t es = {.estop = true};
+    rig_pack_estop(&es, &f.al_es, b);
+    assert_int_equal(rig_node_rx(&f.node, RIG_ID_HOST_ESTOP, b, 8, rig_node_tick_time_us(&f.node)),
+                     0);
+    plant_tick(&f);
+    assert_int_equal(f.node.ctrl.sup.state, CTRL_STATE_FAULT);
+    for (int i = 0; i < 250; ++i) {
+        plant_tick(&f);
+    }
+    assert_true(f.node.in.estop);
+    for (int i = 0; i < 60; ++i) {
+        plant_tick(&f);
+    }
+    assert_false(f.node.in.estop);
+}
+
+static void test_send_safe_and_tx_failures(void **state)
+{
+    (void)state;
+    static fix_t f;
+    fix_init(&f, true);
+    for (int i = 0; i < 10; ++i) {
+        plant_tick(&f);
+    }
+    f.tx.n = 0;
+    rig_node_send_safe(&f.node);
+    assert_int_equal(f.tx.n, 2);
+    rig_heater_t h;
+    rig_motor_t m;
+    assert_int_equal(rig_unpack_heater(f.tx.data[0], &h), 0);
+    assert_int_equal(rig_unpack_motor(f.tx.data[1], &m), 0);
+    assert_float_equal(h.duty_a, 0.0f, 0.0f);
+    assert_float_equal(m.motor_voltage_V, 0.0f, 0.0f);
+    assert_false(m.drive_enable);
+    f.tx.fail = 1;
+    rig_node_send_safe(&f.node);
+    assert_int_equal(f.node.tx_fail, 2);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_lockstep_boot_and_tick_echo),
+        cmocka_unit_test(test_telemetry_schedule),
+        cmocka_unit_test(test_bad_frames_counted_and_fault),
+        cmocka_unit_test(test_stale_sensors_realtime),
+        cmocka_unit_test(test_estop_hold_and_command_queue),
+        cmocka_unit_test(test_send_safe_and_tx_failures),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
