@@ -410,17 +410,24 @@ class RegulationStep:
     setpoint_from_degc: float
     setpoint_degc: float
     overshoot_degc: float  # beyond the set-point in the direction of the step (>= 0)
-    undershoot_min_degc: float  # lowest temperature in the segment
-    settling_time_s: float | None  # until |err| <= band for the rest of the segment
-    max_abs_err_after_settling_degc: float | None
+    min_degc: float  # lowest temperature in the segment (undershoot of a cooling step)
+    settling_time_s: float | None  # first entry into +-band after the step
+    max_abs_err_after_settling_degc: float | None  # from that entry to the segment's end
     rms_err_after_settling_degc: float | None
+    stays_in_band: bool | None  # max |err| after settling <= band
 
 
 def chamber_regulation(
-    t: np.ndarray, temp_degc: np.ndarray, setpoint_degc: np.ndarray, band_degc: float = 0.3
+    t: np.ndarray,
+    temp_degc: np.ndarray,
+    setpoint_degc: np.ndarray,
+    band_degc: float = 0.3,
+    off_below_degc: float = 1.0,
 ) -> list[RegulationStep]:
-    """Per constant-set-point segment: overshoot, settling time into +-band, and the largest
-    error after settling. The first segment's 'step' is from the starting temperature."""
+    """Per constant-set-point segment: overshoot, settling time (first entry into +-band),
+    and the largest and RMS error from then on. The first segment's 'step' is from the
+    starting temperature. Segments with a set-point below `off_below_degc` (loop off, as
+    rig_sil writes 0) are skipped."""
     t = np.asarray(t, dtype=float)
     T = np.asarray(temp_degc, dtype=float)
     sp = np.asarray(setpoint_degc, dtype=float)
@@ -430,27 +437,24 @@ def chamber_regulation(
     bounds = [0, *change.tolist(), len(t)]
     steps: list[RegulationStep] = []
     for a, b in itertools.pairwise(bounds):
-        if b - a < 2:
-            continue
         target = float(sp[a])
-        before = float(sp[a - 1]) if a > 0 else float(T[a])
+        if b - a < 2 or not math.isfinite(target) or target < off_below_degc:
+            continue
+        before = float(sp[a - 1]) if a > 0 and sp[a - 1] >= off_below_degc else float(T[a])
         sign = 1.0 if target >= before else -1.0
         err = T[a:b] - target
         overshoot = max(0.0, float(np.max(sign * err)))
-        outside = np.flatnonzero(np.abs(err) > band_degc)
-        if len(outside) == 0:
-            settle_idx: int | None = 0
-        elif outside[-1] + 1 < b - a:
-            settle_idx = int(outside[-1] + 1)
-        else:
-            settle_idx = None
-        if settle_idx is None:
+        inside = np.flatnonzero(np.abs(err) <= band_degc)
+        if len(inside) == 0:
             ts = mx = rms = None
+            stays = None
         else:
-            ts = float(t[a + settle_idx] - t[a])
-            tail = err[settle_idx:]
+            k = int(inside[0])
+            ts = float(t[a + k] - t[a])
+            tail = err[k:]
             mx = float(np.max(np.abs(tail)))
             rms = float(np.sqrt(np.mean(tail**2)))
+            stays = mx <= band_degc
         steps.append(
             RegulationStep(
                 float(t[a]),
@@ -462,6 +466,7 @@ def chamber_regulation(
                 ts,
                 mx,
                 rms,
+                stays,
             )
         )
     return steps

@@ -378,9 +378,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     d.add_argument(
         "--source",
-        choices=("sim", "csv", "cmd"),
+        choices=("sim", "sil", "csv", "cmd"),
         default="sim",
-        help="sim: build/hil_plant_sim (default); csv: --csv-dir; cmd: --runner",
+        help="sim: build/hil_plant_sim open loop (default); sil: build/rig_sil closed "
+        "loop; csv: --csv-dir; cmd: --runner",
     )
     d.add_argument("--csv-dir", help="folder with sma30.csv, sma70.csv, steel.csv")
     d.add_argument(

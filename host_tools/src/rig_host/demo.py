@@ -5,6 +5,8 @@ out/demo/report.html with the Fig. 7 envelopes and the peak table.
 Where the runs come from (`--source`):
   sim   build/hil_plant_sim, the open-loop plant runner (prescribed speed and air temperature,
         as the paper's simulations): seconds, no CAN.
+  sil   build/rig_sil, controller firmware + plant in one process, closed loop (the speed
+        ramp and the chamber loops are the firmware's): seconds, no CAN.
   csv   existing CSVs <dir>/<key>.csv (key = sma30, sma70, steel) from any runner.
   cmd   any command per run, `--runner TEMPLATE`, e.g. the HIL harness running the scenarios
         scenarios/demo_ramp_<key>.toml; placeholders {key} {config} {temp_c} {scenario}
@@ -41,6 +43,13 @@ DEMO_RUNS = (
 SIM_TEMPLATE = (
     "{root}/build/hil_plant_sim --config {config} --temp-c {temp_c} "
     "--ramp-hz 0:20:25 --duration-s 25 --seed 1 --out {out}.csv"
+)
+
+
+SIL_TEMPLATE = (
+    "{root}/build/rig_sil --config {config} --temp-c {temp_c} "
+    "--at 0.5:chambers:{temp_c}:{temp_c} --at 1:run:20:0.8 --duration-s 27 "
+    "--rate-hz 1000 --seed 1 --out {out}.csv"
 )
 
 
@@ -108,7 +117,7 @@ def run_demo(
                     f"{', '.join(d.key + '.csv' for d in DEMO_RUNS)})"
                 )
         else:
-            template = SIM_TEMPLATE if source == "sim" else runner
+            template = {"sim": SIM_TEMPLATE, "sil": SIL_TEMPLATE}.get(source, runner)
             if not template:
                 raise RigError("--source cmd needs --runner TEMPLATE")
             path = produce(r, template, out / r.key, log)

@@ -226,6 +226,7 @@ ALIASES: dict[str, tuple[str, ...]] = {
     ),
     "setpoint_a_degc": (
         "chamber_a_setpoint_degc",
+        "tset_a_degc",
         "setpoint_a_degc",
         "chamber_a_ref_degc",
         "t_ref_a_degc",
@@ -234,6 +235,7 @@ ALIASES: dict[str, tuple[str, ...]] = {
     ),
     "setpoint_b_degc": (
         "chamber_b_setpoint_degc",
+        "tset_b_degc",
         "setpoint_b_degc",
         "chamber_b_ref_degc",
         "t_ref_b_degc",

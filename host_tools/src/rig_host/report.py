@@ -270,7 +270,7 @@ def _run_section(res: RunAnalysis, figs: list[Path]) -> str:
         parts.append(
             f"<p><b>Chamber {ch.upper()}</b></p><table><tr><th>from</th><th>to</th>"
             "<th>at</th><th>overshoot</th><th>settling (±0.3 °C)</th>"
-            "<th>max |err| after</th><th>RMS after</th></tr>"
+            "<th>max |err| after</th><th>RMS after</th><th>stays in band</th></tr>"
         )
         for s in steps:
             parts.append(
@@ -278,7 +278,9 @@ def _run_section(res: RunAnalysis, figs: list[Path]) -> str:
                 f"<td>{s.t_start_s:.1f} s</td><td>{s.overshoot_degc:.2f} °C</td>"
                 f"<td>{_fmt(s.settling_time_s, ' s')}</td>"
                 f"<td>{_fmt(s.max_abs_err_after_settling_degc, ' °C')}</td>"
-                f"<td>{_fmt(s.rms_err_after_settling_degc, ' °C')}</td></tr>"
+                f"<td>{_fmt(s.rms_err_after_settling_degc, ' °C')}</td>"
+                f"<td class='{'pass' if s.stays_in_band else 'fail'}'>"
+                f"{'yes' if s.stays_in_band else 'no'}</td></tr>"
             )
         parts.append("</table>")
     if res.tracking:

@@ -172,9 +172,18 @@ def test_chamber_regulation_figures():
     err = T[t >= 100] - 70.0
     assert second.overshoot_degc == pytest.approx(max(0.0, float(err.max())), abs=1e-9)
     assert second.overshoot_degc > 1.0
-    outside = np.flatnonzero(np.abs(err) > 0.3)
-    assert second.settling_time_s == pytest.approx((outside[-1] + 1) * 0.01, abs=1e-9)
-    assert second.max_abs_err_after_settling_degc <= 0.3
+    inside = np.flatnonzero(np.abs(err) <= 0.3)
+    assert second.settling_time_s == pytest.approx(inside[0] * 0.01, abs=1e-9)
+    # the overshoot leaves the band again after the first entry: reported, not hidden
+    assert second.stays_in_band is False
+    assert second.max_abs_err_after_settling_degc == pytest.approx(second.overshoot_degc)
+    # a well-behaved step stays in the band; a zero set-point (loop off) is skipped
+    T2 = np.where(t < 100, 30.0, 70.0 - 40.0 * np.exp(-s / 10.0))
+    sp2 = np.where(t < 50, 0.0, sp)
+    steps2 = A.chamber_regulation(t, T2, sp2)
+    assert [st.setpoint_degc for st in steps2] == [30.0, 70.0]
+    assert steps2[1].stays_in_band is True
+    assert steps2[1].settling_time_s == pytest.approx(10.0 * math.log(40 / 0.3), abs=0.011)
 
 
 def test_speed_tracking_error():
