@@ -72,3 +72,12 @@ $(B)/rig_sil: $(B)/firmware/sil/rig_sil.o $(B)/libfirmware_core.a $(B)/libfirmwa
     $(B)/libhil_plant.a
 	$(link_c)
 BINS += $(B)/rig_sil
+
+# ---- rig_ctrl: the Linux/SocketCAN board ----
+$(B)/firmware/boards/linux/%.o: INCLUDES += -Ifirmware/boards/linux
+$(B)/firmware/boards/linux/rig_ctrl.o: | $(FW_GEN_H)
+$(B)/rig_ctrl: $(B)/firmware/boards/linux/rig_ctrl.o $(B)/firmware/boards/linux/can_linux.o \
+    $(B)/libfirmware_core.a $(B)/libfirmware_protocol.a
+	$(link_c)
+BINS += $(B)/rig_ctrl
+firmware: $(B)/rig_ctrl $(B)/rig_sil
