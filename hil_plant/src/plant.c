@@ -3,6 +3,7 @@
 #include "hil_plant/plant.h"
 #include "hil_plant/rng.h"
 #include "hil_plant/spring.h"
+#include "spring_impl.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -102,6 +103,41 @@ static double contact_force(const plant_params_t *p, double xr, double yr, doubl
     return fn;
 }
 
+/* One spring: tension, force on the housing and (SMA) the hysteretic-force rate. */
+#if defined(__GNUC__)
+#define ALWAYS_INLINE inline __attribute__((always_inline))
+#else
+#define ALWAYS_INLINE inline
+#endif
+
+static ALWAYS_INLINE void spring_one(const plant_t *pl, int i, bool sma, const double *x,
+                                     double *dx, aux_t *a, double *fsx, double *fsy)
+{
+    const plant_params_t *p = &pl->p;
+    plant_spring_geom_t g;
+    sp_geometry(i, p->spring_hp_m, x[2], x[3], x[6], x[7], &g);
+    const double u = g.h_m - p->spring_h0_m;
+    double N;
+    if (sma) {
+        plant_sma_coef_t c;
+        sp_sma_coef(p, &pl->sma_k, x[PLANT_X_TSPRING + i], &c);
+        const double z = x[PLANT_X_Z + i];
+        N = sp_sma_backbone(&pl->sma_k, &c, u) + z;
+        dx[PLANT_X_Z + i] = sp_sma_zdot(p, &c, z, g.hd_m_s);
+    } else {
+        N = sp_steel_tension(p, u);
+        dx[PLANT_X_Z + i] = 0.0;
+    }
+    double fx, fy;
+    sp_force(&g, p->spring_r_m, N, &fx, &fy);
+    *fsx += fx;
+    *fsy += fy;
+    a->tension_N[i] = N;
+    a->fx_N[i] = fx;
+    a->fy_N[i] = fy;
+    a->defl_m[i] = u;
+}
+
 /* dx/dt of the whole plant. */
 static void deriv(const plant_t *pl, const inputs_t *in, const double *x, double *dx, aux_t *a)
 {
@@ -174,30 +210,11 @@ static void deriv(const plant_t *pl, const inputs_t *in, const double *x, double
         }
     } else {
         const bool sma = (p->spring_model == PLANT_SPRING_SMA);
-        for (int i = 0; i < PLANT_N_SPRINGS; i++) {
-            plant_spring_geom_t g;
-            plant_spring_geometry(i, p->spring_hp_m, hx, hy, hxd, hyd, &g);
-            const double u = g.h_m - p->spring_h0_m;
-            double N;
-            if (sma) {
-                plant_sma_coef_t c;
-                plant_sma_coef(p, x[PLANT_X_TSPRING + i], &c);
-                const double z = x[PLANT_X_Z + i];
-                N = plant_sma_backbone(p, &c, u) + z;
-                dx[PLANT_X_Z + i] = plant_sma_zdot(p, &c, z, g.hd_m_s);
-            } else {
-                N = plant_steel_tension(p, u);
-                dx[PLANT_X_Z + i] = 0.0;
-            }
-            double fx, fy;
-            plant_spring_force(&g, p->spring_r_m, N, &fx, &fy);
-            fsx += fx;
-            fsy += fy;
-            a->tension_N[i] = N;
-            a->fx_N[i] = fx;
-            a->fy_N[i] = fy;
-            a->defl_m[i] = u;
-        }
+        /* four calls with literal faces: the geometry tables constant-fold */
+        spring_one(pl, PLANT_SPRING_NEG_X, sma, x, dx, a, &fsx, &fsy);
+        spring_one(pl, PLANT_SPRING_POS_X, sma, x, dx, a, &fsx, &fsy);
+        spring_one(pl, PLANT_SPRING_NEG_Y, sma, x, dx, a, &fsx, &fsy);
+        spring_one(pl, PLANT_SPRING_POS_Y, sma, x, dx, a, &fsx, &fsy);
     }
 
     /* generalised forces: linear forcing (with omega_dot terms), cubic PMB, springs,
@@ -337,6 +354,7 @@ void plant_init(plant_t *pl, const plant_params_t *p, double initial_temp_degc, 
     }
     pl->substeps = (int)lround(1e-3 / p->physics_dt_s);
     pl->dt_s = p->physics_dt_s;
+    sp_sma_k(p, &pl->sma_k);
     pl->ambient_degc = p->ambient_degc;
     pl->J_kg_m2 = p->Ip_kg_m2 + p->motor_J_extra_kg_m2;
     pl->C_ch_J_K = p->chamber_tau_s * p->chamber_G_W_K;
@@ -409,6 +427,13 @@ void plant_init(plant_t *pl, const plant_params_t *p, double initial_temp_degc, 
 
 static bool check_finite(plant_t *pl, const double *x)
 {
+    double sum = 0.0; /* NaN or Inf anywhere makes the sum non-finite (Inf - Inf = NaN) */
+    for (int i = 0; i < PLANT_NX; i++) {
+        sum += x[i] * 0.0;
+    }
+    if (sum == 0.0) {
+        return true;
+    }
     for (int i = 0; i < PLANT_NX; i++) {
         if (!isfinite(x[i])) {
             char msg[PLANT_ERR_MSG_SIZE];

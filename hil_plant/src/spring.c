@@ -1,113 +1,49 @@
-/* Spring geometry (eqs. 16-17), steel law and the reduced hysteretic SMA law. */
+/* Spring geometry (eqs. 16-17), steel law and the reduced hysteretic SMA law: the public
+ * functions; the bodies are in spring_impl.h. */
 #include "hil_plant/spring.h"
+#include "spring_impl.h"
 
 #include <math.h>
 
 double plant_spring_cs(double h_m, double r_m)
 {
-    const double hr = h_m / r_m;
-    const double e = exp(0.80 * hr);
-    const double inv = 0.55 * hr * (e + 1.0) / (e - 1.0) - 1.0;
-    return 1.0 / inv;
+    return sp_cs(h_m, r_m);
 }
 
 void plant_spring_geometry(int face, double hp_m, double x_m, double y_m, double xd_m_s,
                            double yd_m_s, plant_spring_geom_t *g)
 {
-    /* stretching direction a and lateral direction l per face */
-    static const double A[PLANT_N_SPRINGS][4] = {
-        [PLANT_SPRING_NEG_X] = {1.0, 0.0, 0.0, 1.0},
-        [PLANT_SPRING_POS_X] = {-1.0, 0.0, 0.0, 1.0},
-        [PLANT_SPRING_NEG_Y] = {0.0, 1.0, 1.0, 0.0},
-        [PLANT_SPRING_POS_Y] = {0.0, -1.0, 1.0, 0.0},
-    };
-    const double *d = A[face];
-    const double s = hp_m + d[0] * x_m + d[1] * y_m;
-    const double w = d[2] * x_m + d[3] * y_m;
-    const double sd = d[0] * xd_m_s + d[1] * yd_m_s;
-    const double wd = d[2] * xd_m_s + d[3] * yd_m_s;
-    const double h = sqrt(s * s + w * w);
-    g->h_m = h;
-    g->hd_m_s = (s * sd + w * wd) / h;
-    g->phi0_rad = atan(w / s);
-    g->ax = d[0];
-    g->ay = d[1];
-    g->lx = d[2];
-    g->ly = d[3];
-    /* cos and sin of phi0 without trigonometry, used by plant_spring_force */
-    g->cphi = s / h;
-    g->sphi = w / h;
+    sp_geometry(face, hp_m, x_m, y_m, xd_m_s, yd_m_s, g);
 }
 
 void plant_spring_force(const plant_spring_geom_t *g, double r_m, double N_N, double *fx_N,
                         double *fy_N)
 {
-    const double S = g->phi0_rad * N_N * plant_spring_cs(g->h_m, r_m);
-    const double fa = -(N_N * g->cphi - S * g->sphi);
-    const double fl = -(N_N * g->sphi + S * g->cphi);
-    *fx_N = fa * g->ax + fl * g->lx;
-    *fy_N = fa * g->ay + fl * g->ly;
+    sp_force(g, r_m, N_N, fx_N, fy_N);
 }
 
 double plant_steel_tension(const plant_params_t *p, double u_m)
 {
-    if (u_m >= 0.0) {
-        return p->steel_Ft0_N + p->steel_Kt_N_m * u_m;
-    }
-    return p->steel_Ft0_N + p->spring_Ksolid_N_m * u_m;
-}
-
-/* Piecewise-linear interpolation through three nodes, held constant outside. */
-static double interp3(double T, double T0, double T1, double T2, double v0, double v1, double v2)
-{
-    if (T <= T0) {
-        return v0;
-    }
-    if (T >= T2) {
-        return v2;
-    }
-    if (T <= T1) {
-        return v0 + (v1 - v0) * (T - T0) / (T1 - T0);
-    }
-    return v1 + (v2 - v1) * (T - T1) / (T2 - T1);
+    return sp_steel_tension(p, u_m);
 }
 
 void plant_sma_coef(const plant_params_t *p, double T_degc, plant_sma_coef_t *c)
 {
-    const double T0 = p->sma_T_lo_degc, T1 = p->sma_T_mid_degc, T2 = p->sma_T_hi_degc;
-    c->F0_N = interp3(T_degc, T0, T1, T2, p->sma_F0_lo_N, p->sma_F0_mid_N, p->sma_F0_hi_N);
-    c->kb_N_m = interp3(T_degc, T0, T1, T2, p->sma_kb_lo_N_m, p->sma_kb_mid_N_m, p->sma_kb_hi_N_m);
-    c->kh_N_m = interp3(T_degc, T0, T1, T2, p->sma_kh_lo_N_m, p->sma_kh_mid_N_m, p->sma_kh_hi_N_m);
-    c->zs_N = interp3(T_degc, T0, T1, T2, p->sma_zs_lo_N, p->sma_zs_mid_N, p->sma_zs_hi_N);
-    const double u0 = p->sma_u0_m, lam = p->sma_lambda_m;
-    const double E = exp(-u0 / lam);
-    c->D_N = (c->F0_N - c->kb_N_m * u0) / ((1.0 - E) - u0 * E / lam);
-    c->kinf_N_m = c->kb_N_m - c->D_N * E / lam;
+    sp_sma_k_t k;
+    sp_sma_k(p, &k);
+    sp_sma_coef(p, &k, T_degc, c);
 }
 
 double plant_sma_backbone(const plant_params_t *p, const plant_sma_coef_t *c, double u_m)
 {
-    const double lam = p->sma_lambda_m;
-    if (u_m < 0.0) {
-        return (c->kinf_N_m + c->D_N / lam) * u_m;
-    }
-    return c->kinf_N_m * u_m + c->D_N * (1.0 - exp(-u_m / lam));
+    sp_sma_k_t k;
+    sp_sma_k(p, &k);
+    return sp_sma_backbone(&k, c, u_m);
 }
 
 double plant_sma_zdot(const plant_params_t *p, const plant_sma_coef_t *c, double z_N, double ud_m_s)
 {
-    const double r = fabs(z_N) / c->zs_N;
-    double rn;
-    if (p->sma_bw_n == 0.5) {
-        rn = sqrt(r);
-    } else if (p->sma_bw_n == 1.0) {
-        rn = r;
-    } else {
-        rn = pow(r, p->sma_bw_n);
-    }
-    const double zu = z_N * ud_m_s;
-    const double sg = (zu > 0.0) ? 1.0 : ((zu < 0.0) ? -1.0 : 0.0);
-    return c->kh_N_m * ud_m_s * (1.0 - rn * (p->sma_bw_beta * sg + 1.0 - p->sma_bw_beta));
+    return sp_sma_zdot(p, c, z_N, ud_m_s);
 }
 
 double plant_spring_lateral_stiffness(const plant_params_t *p, double T_degc)

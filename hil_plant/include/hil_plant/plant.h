@@ -285,6 +285,14 @@ enum {
     PLANT_NX = 24
 };
 
+/* Parameter-only constants of the SMA law, precomputed at init (private). */
+typedef struct {
+    double inv_lam;   /* 1 / lambda [1/m] */
+    double E_lam;     /* exp(-u0 / lambda) / lambda [1/m] */
+    double inv_den;   /* 1 / ((1 - E) - u0 E / lambda) [-] */
+    double inv_dT[2]; /* 1 / (T_mid - T_lo), 1 / (T_hi - T_mid) [1/K] */
+} plant_sma_const_t;
+
 typedef struct {
     /* public, read-only for callers */
     plant_params_t p; /* copy of the parameters given to plant_init */
@@ -310,6 +318,7 @@ typedef struct {
     double J_kg_m2;                        /* shaft inertia for the motor model [kg m^2] */
     double C_ch_J_K;                       /* chamber heat capacity [J/K] */
     double tau_spring_s;                   /* spring thermal time constant [s] */
+    plant_sma_const_t sma_k;               /* SMA backbone constants */
     uint64_t rng[4];                       /* xoshiro256** state */
     bool gauss_have;                       /* Box-Muller spare available */
     double gauss_next;                     /* Box-Muller spare */

@@ -1,0 +1,135 @@
+/* Inline implementation of the spring module (hil_plant/spring.h), shared by spring.c (the
+ * public functions) and plant.c (the hot loop, where inlining matters). Internal header. */
+#ifndef HIL_PLANT_SPRING_IMPL_H
+#define HIL_PLANT_SPRING_IMPL_H
+
+#include "hil_plant/spring.h"
+
+#include <math.h>
+
+static inline double sp_cs(double h_m, double r_m)
+{
+    const double hr = h_m / r_m;
+    const double e = exp(0.80 * hr);
+    /* coth(0.4 h/r) = (e + 1) / (e - 1) = 1 + 2 / (e - 1) */
+    const double inv = 0.55 * hr * (1.0 + 2.0 / (e - 1.0)) - 1.0;
+    return 1.0 / inv;
+}
+
+static inline void sp_geometry(int face, double hp_m, double x_m, double y_m, double xd_m_s,
+                               double yd_m_s, plant_spring_geom_t *g)
+{
+    /* stretching direction a and lateral direction l per face (constant-folded when face is
+     * a literal) */
+    static const double A[PLANT_N_SPRINGS][4] = {
+        [PLANT_SPRING_NEG_X] = {1.0, 0.0, 0.0, 1.0},
+        [PLANT_SPRING_POS_X] = {-1.0, 0.0, 0.0, 1.0},
+        [PLANT_SPRING_NEG_Y] = {0.0, 1.0, 1.0, 0.0},
+        [PLANT_SPRING_POS_Y] = {0.0, -1.0, 1.0, 0.0},
+    };
+    const double *d = A[face];
+    const double s = hp_m + d[0] * x_m + d[1] * y_m;
+    const double w = d[2] * x_m + d[3] * y_m;
+    const double sd = d[0] * xd_m_s + d[1] * yd_m_s;
+    const double wd = d[2] * xd_m_s + d[3] * yd_m_s;
+    const double h = sqrt(s * s + w * w);
+    const double ih = 1.0 / h;
+    g->h_m = h;
+    g->hd_m_s = (s * sd + w * wd) * ih;
+    g->phi0_rad = atan(w / s);
+    g->ax = d[0];
+    g->ay = d[1];
+    g->lx = d[2];
+    g->ly = d[3];
+    /* cos and sin of phi0 without trigonometry, used by sp_force */
+    g->cphi = s * ih;
+    g->sphi = w * ih;
+}
+
+static inline void sp_force(const plant_spring_geom_t *g, double r_m, double N_N, double *fx_N,
+                            double *fy_N)
+{
+    const double S = g->phi0_rad * N_N * sp_cs(g->h_m, r_m);
+    const double fa = -(N_N * g->cphi - S * g->sphi);
+    const double fl = -(N_N * g->sphi + S * g->cphi);
+    *fx_N = fa * g->ax + fl * g->lx;
+    *fy_N = fa * g->ay + fl * g->ly;
+}
+
+static inline double sp_steel_tension(const plant_params_t *p, double u_m)
+{
+    if (u_m >= 0.0) {
+        return p->steel_Ft0_N + p->steel_Kt_N_m * u_m;
+    }
+    return p->steel_Ft0_N + p->spring_Ksolid_N_m * u_m;
+}
+
+typedef plant_sma_const_t sp_sma_k_t;
+
+static inline void sp_sma_k(const plant_params_t *p, sp_sma_k_t *k)
+{
+    const double u0 = p->sma_u0_m, lam = p->sma_lambda_m;
+    const double E = exp(-u0 / lam);
+    k->inv_lam = 1.0 / lam;
+    k->E_lam = E / lam;
+    k->inv_den = 1.0 / ((1.0 - E) - u0 * E / lam);
+    k->inv_dT[0] = 1.0 / (p->sma_T_mid_degc - p->sma_T_lo_degc);
+    k->inv_dT[1] = 1.0 / (p->sma_T_hi_degc - p->sma_T_mid_degc);
+}
+
+/* Piecewise-linear interpolation through three nodes, held constant outside: one segment
+ * and weight for all four coefficients. */
+static inline void sp_sma_coef(const plant_params_t *p, const sp_sma_k_t *k, double T,
+                               plant_sma_coef_t *c)
+{
+    int seg; /* node pair: 0 = lo-mid, 1 = mid-hi */
+    double w;
+    if (T <= p->sma_T_lo_degc) {
+        seg = 0;
+        w = 0.0;
+    } else if (T <= p->sma_T_mid_degc) {
+        seg = 0;
+        w = (T - p->sma_T_lo_degc) * k->inv_dT[0];
+    } else if (T < p->sma_T_hi_degc) {
+        seg = 1;
+        w = (T - p->sma_T_mid_degc) * k->inv_dT[1];
+    } else {
+        seg = 1;
+        w = 1.0;
+    }
+#define SP_LERP(lo, mid, hi) (seg == 0 ? (lo) + ((mid) - (lo)) * w : (mid) + ((hi) - (mid)) * w)
+    c->F0_N = SP_LERP(p->sma_F0_lo_N, p->sma_F0_mid_N, p->sma_F0_hi_N);
+    c->kb_N_m = SP_LERP(p->sma_kb_lo_N_m, p->sma_kb_mid_N_m, p->sma_kb_hi_N_m);
+    c->kh_N_m = SP_LERP(p->sma_kh_lo_N_m, p->sma_kh_mid_N_m, p->sma_kh_hi_N_m);
+    c->zs_N = SP_LERP(p->sma_zs_lo_N, p->sma_zs_mid_N, p->sma_zs_hi_N);
+#undef SP_LERP
+    c->D_N = (c->F0_N - c->kb_N_m * p->sma_u0_m) * k->inv_den;
+    c->kinf_N_m = c->kb_N_m - c->D_N * k->E_lam;
+}
+
+static inline double sp_sma_backbone(const sp_sma_k_t *k, const plant_sma_coef_t *c, double u_m)
+{
+    if (u_m < 0.0) {
+        return (c->kinf_N_m + c->D_N * k->inv_lam) * u_m;
+    }
+    return c->kinf_N_m * u_m + c->D_N * (1.0 - exp(-u_m * k->inv_lam));
+}
+
+static inline double sp_sma_zdot(const plant_params_t *p, const plant_sma_coef_t *c, double z_N,
+                                 double ud_m_s)
+{
+    const double r = fabs(z_N) / c->zs_N;
+    double rn;
+    if (p->sma_bw_n == 0.5) {
+        rn = sqrt(r);
+    } else if (p->sma_bw_n == 1.0) {
+        rn = r;
+    } else {
+        rn = pow(r, p->sma_bw_n);
+    }
+    const double zu = z_N * ud_m_s;
+    const double sg = (zu > 0.0) ? 1.0 : ((zu < 0.0) ? -1.0 : 0.0);
+    return c->kh_N_m * ud_m_s * (1.0 - rn * (p->sma_bw_beta * sg + 1.0 - p->sma_bw_beta));
+}
+
+#endif /* HIL_PLANT_SPRING_IMPL_H */
