@@ -81,3 +81,69 @@ $(B)/rig_ctrl: $(B)/firmware/boards/linux/rig_ctrl.o $(B)/firmware/boards/linux/
 	$(link_c)
 BINS += $(B)/rig_ctrl
 firmware: $(B)/rig_ctrl $(B)/rig_sil
+
+# ---- cross builds ------------------------------------------------------------------------
+# The same portable sources (core, node, protocol, generated codec) for other targets.
+FW_PORTABLE_SRC := $(FW_CORE_SRC) $(FW_PROTOCOL_SRC)
+FW_CROSS_CFLAGS := -std=c11 -Wall -Wextra -Werror $(FW_WARN) -Ifirmware/core -Ifirmware/node \
+    -Ifirmware/protocol -I$(FW_GEN) -MMD -MP
+
+# PowerPC (32-bit big-endian, the DS1103's processor family): the core and codec unit tests,
+# static, run under qemu-ppc by `make test`. cmocka comes from Debian's source package.
+PPC_CC    := powerpc-linux-gnu-gcc
+PPC_DIR   := $(B)/ppc
+PPC_CMOCKA := $(PPC_DIR)/cmocka/lib/libcmocka.a
+PPC_CFLAGS := $(FW_CROSS_CFLAGS) -O2 -g -I$(PPC_DIR)/cmocka/include
+PPC_FW_OBJ := $(FW_PORTABLE_SRC:%.c=$(PPC_DIR)/%.o) $(PPC_DIR)/gen/firmware/rigcan.o
+FW_PPC_TESTS := $(patsubst tests/c/firmware/%.c,$(PPC_DIR)/tests/firmware/%,$(FW_TEST_SRC))
+
+$(PPC_CMOCKA): scripts/cross/cmocka_ppc.sh
+	scripts/cross/cmocka_ppc.sh $(B)
+
+$(PPC_DIR)/%.o: %.c | $(FW_GEN_H)
+	@mkdir -p $(@D)
+	$(PPC_CC) $(PPC_CFLAGS) -c $< -o $@
+$(PPC_DIR)/gen/firmware/rigcan.o: $(FW_GEN_C)
+	@mkdir -p $(@D)
+	$(PPC_CC) $(PPC_CFLAGS) -c $< -o $@
+$(PPC_DIR)/tests/c/firmware/%.o: tests/c/firmware/%.c $(PPC_CMOCKA) | $(FW_GEN_H)
+	@mkdir -p $(@D)
+	$(PPC_CC) $(PPC_CFLAGS) -c $< -o $@
+$(PPC_DIR)/tests/firmware/%: $(PPC_DIR)/tests/c/firmware/%.o $(PPC_FW_OBJ) $(PPC_CMOCKA)
+	@mkdir -p $(@D)
+	$(PPC_CC) -static -o $@ $(filter %.o,$^) $(PPC_CMOCKA) -lm
+
+.PHONY: cross cross-ppc cross-m4f
+## cross-ppc: the firmware unit tests for big-endian PowerPC (run: qemu-ppc FILE)
+cross-ppc: $(FW_PPC_TESTS)
+TEST_EXTRA_TARGETS += $(FW_PPC_TESTS)
+TEST_RUNNER_ARGS += --ppc-tests "$(FW_PPC_TESTS)"
+
+# Cortex-M4F (hard float, newlib-nano): core + node + codec + a minimal board, linked into
+# an ELF whose flash/RAM use `make cross` prints.
+M4_CC     := arm-none-eabi-gcc
+M4_SIZE   := arm-none-eabi-size
+M4_DIR    := $(B)/cortex-m4f
+M4_ARCH   := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
+M4_CFLAGS := $(FW_CROSS_CFLAGS) $(M4_ARCH) -Os -g -ffunction-sections -fdata-sections
+M4_LD     := firmware/boards/cortex_m4f/rig_m4f.ld
+M4_OBJ    := $(FW_PORTABLE_SRC:%.c=$(M4_DIR)/%.o) $(M4_DIR)/gen/firmware/rigcan.o \
+    $(patsubst %.c,$(M4_DIR)/%.o,$(wildcard firmware/boards/cortex_m4f/*.c))
+
+$(M4_DIR)/%.o: %.c | $(FW_GEN_H)
+	@mkdir -p $(@D)
+	$(M4_CC) $(M4_CFLAGS) -c $< -o $@
+$(M4_DIR)/gen/firmware/rigcan.o: $(FW_GEN_C)
+	@mkdir -p $(@D)
+	$(M4_CC) $(M4_CFLAGS) -c $< -o $@
+$(M4_DIR)/rig_fw.elf: $(M4_OBJ) $(M4_LD)
+	$(M4_CC) $(M4_ARCH) -nostartfiles --specs=nano.specs --specs=nosys.specs -T $(M4_LD) \
+	    -Wl,--gc-sections -Wl,-Map=$(M4_DIR)/rig_fw.map -o $@ $(M4_OBJ) -lm
+
+## cross-m4f: the Cortex-M4F firmware image and its size
+cross-m4f: $(M4_DIR)/rig_fw.elf
+	@$(M4_SIZE) $<
+	@$(PYTHON) scripts/cross/m4f_size.py $< --flash-goal 20480 --ram-goal 4096
+
+## cross: both cross builds (Cortex-M4F image + PowerPC tests)
+cross: cross-m4f cross-ppc

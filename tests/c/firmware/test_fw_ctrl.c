@@ -219,11 +219,14 @@ static void test_vibration_limit(void **state)
     rig_t r;
     to_idle(&r);
     r.hz = 10.0;
-    /* 2 deg tilt amplitude at the shaft frequency: probe 0.03 m * 0.0349 rad */
+    /* 2 deg tilt amplitude once per revolution: probe 0.03 m * 0.0349 rad */
     for (int i = 0; i < 1000 && r.c.sup.state != CTRL_STATE_FAULT; ++i) {
-        const double ph = 2.0 * 3.14159265 * r.pos / 2000.0;
-        r.in.probe_x_m = (float)(0.03 * 0.0349 * cos(ph));
-        r.in.probe_y_m = (float)(0.03 * 0.01 * sin(ph));
+        /* a triangle wave once per revolution (no libm trig: glibc's static cos() hits an
+         * instruction qemu-ppc 7.2 does not emulate; the monitor only sees max and min) */
+        const double ph = fmod(r.pos, 2000.0) / 2000.0;
+        const double tri = 4.0 * fabs(ph - 0.5) - 1.0;
+        r.in.probe_x_m = (float)(0.03 * 0.0349 * tri);
+        r.in.probe_y_m = (float)(0.03 * 0.01 * -tri);
         rig_step(&r);
     }
     assert_int_equal(r.c.sup.faults, CTRL_F_VIBRATION);
