@@ -392,8 +392,12 @@ class Bridge:
         drops = getattr(self.bus, "kernel_drops", None)
         if isinstance(drops, int):
             self.stats.kernel_drops = max(self.stats.kernel_drops, drops)
-        while self.lc.handle_timeout(0) > 0:
-            pass
+        while True:
+            try:
+                if self.lc.handle_timeout(0) <= 0:
+                    break
+            except OSError:  # EINTR from a signal: its handler decides whether to stop
+                break
         return n
 
     def stats_message(self) -> Any:

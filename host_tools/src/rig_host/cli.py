@@ -43,9 +43,14 @@ class _StopFlag:
 
     def __init__(self, sigint: bool) -> None:
         self.stop = False
-        signal.signal(signal.SIGTERM, self._set)
+        self._old = {signal.SIGTERM: signal.signal(signal.SIGTERM, self._set)}
         if sigint:
-            signal.signal(signal.SIGINT, self._set)
+            self._old[signal.SIGINT] = signal.signal(signal.SIGINT, self._set)
+
+    def restore(self) -> None:
+        """Put back the handlers that were there before."""
+        for sig, handler in self._old.items():
+            signal.signal(sig, handler)
 
     def _set(self, signum: int, frame: object) -> None:
         self.stop = True
@@ -90,6 +95,7 @@ def cmd_bridge(args: argparse.Namespace) -> int:
     try:
         stats = bridge.run(should_stop, stats_period_s=args.stats_period)
     finally:
+        stop.restore()
         if can_log is not None:
             can_log.stop()
         bridge.bus.shutdown()
@@ -119,12 +125,17 @@ def cmd_run(args: argparse.Namespace) -> int:
     (out_dir / "scenario.toml").write_bytes(Path(args.scenario).read_bytes())
     show = sys.stderr if (args.progress or sys.stderr.isatty()) else None
     runner = ScenarioRunner(sc, lc, run_id, progress=Progress(sc.duration_s, show))
-    signal.signal(signal.SIGTERM, lambda s, f: (_ for _ in ()).throw(KeyboardInterrupt()))
+
+    def on_term(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt  # SIGTERM ends a run like Ctrl-C: stop sent, logs closed
+
+    old_term = signal.signal(signal.SIGTERM, on_term)
     if rec:
         rec.start()
     try:
         result = runner.run()
     finally:
+        signal.signal(signal.SIGTERM, old_term)
         if rec:
             rec.stop()
     (out_dir / "run.json").write_text(
@@ -150,7 +161,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_log(args: argparse.Namespace) -> int:
-    from rig_host.runner import Recorder
+    from rig_host.runner import Recorder, handle
 
     url = _lcm_url(args.lcm)
     lc = _lcm(url)
@@ -160,8 +171,9 @@ def cmd_log(args: argparse.Namespace) -> int:
     rec.start()
     try:
         while not stop() and (deadline is None or time.monotonic() < deadline):
-            lc.handle_timeout(100)
+            handle(lc, 0.1)
     finally:
+        stop.restore()
         rec.stop()
     print(f"rig log: {rec.lcm_path}" + (f", {rec.can_path}" if args.can else ""), file=sys.stderr)
     return 0

@@ -38,6 +38,17 @@ def lcm_logger_path() -> str:
     return found
 
 
+def handle(lc: Any, timeout_s: float) -> int:
+    """lc.handle_timeout that survives signals: a signal interrupts LCM's select (the binding
+    raises OSError for EINTR); the signal's own handler (Ctrl-C -> KeyboardInterrupt) then runs
+    in the caller, where it belongs. Returns 1 if a message was handled, else 0."""
+    try:
+        return 1 if lc.handle_timeout(max(0, int(timeout_s * 1000))) > 0 else 0
+    except OSError:
+        time.sleep(min(timeout_s, 0.01))
+        return 0
+
+
 class Recorder:
     """The run's LCM log (and optionally its CAN log) for as long as it is open."""
 
@@ -105,7 +116,7 @@ class Recorder:
                 self._proc.wait()
             self._proc = None
         if self._log is not None:
-            while self.lc.handle_timeout(0) > 0:
+            while handle(self.lc, 0.0):
                 pass
             self.lc.unsubscribe(self._sub)
             self._log.close()
@@ -211,7 +222,7 @@ class ScenarioRunner:
             remaining = t_s - now
             if remaining <= 0:
                 return
-            self.lc.handle_timeout(int(max(1, min(100, remaining * 1000))))
+            handle(self.lc, min(0.1, remaining))
 
     def run(self) -> RunResult:
         sc = self.sc
@@ -264,6 +275,6 @@ class ScenarioRunner:
         finally:
             if self.progress:
                 self.progress.done()
-            while self.lc.handle_timeout(0) > 0:
+            while handle(self.lc, 0.0):
                 pass
         return RunResult(self.run_id, completed, len(self.sent), self.clock() - t0, self.sent)

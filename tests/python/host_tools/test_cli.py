@@ -222,3 +222,94 @@ def test_sweep_table_judged_against_table3(tmp_path: Path, capsys):
     rows = json.loads((out / "report.json").read_text())["rows"]
     assert [r["status"] for r in rows] == ["fail"] * 4
     assert "fail" in capsys.readouterr().out
+
+
+def test_bridge_command_runs_and_reports_counters(capsys):
+    assert (
+        main(
+            [
+                "bridge",
+                "--can",
+                "virtual:rig-cli-test",
+                "--lcm",
+                "memq://",
+                "--duration",
+                "0.2",
+                "--stats-period",
+                "0.05",
+            ]
+        )
+        == 0
+    )
+    stats = json.loads(capsys.readouterr().err.strip().splitlines()[-1])
+    assert stats["can_rx_frames"] == 0 and stats["bus_errors"] == 0
+
+
+def test_bridge_bad_dbc_and_bad_interface(tmp_path: Path, capsys):
+    assert (
+        main(
+            [
+                "bridge",
+                "--can",
+                "virtual:x",
+                "--lcm",
+                "memq://",
+                "--dbc",
+                str(tmp_path / "none.dbc"),
+            ]
+        )
+        == 2
+    )
+    assert "none.dbc: no such DBC file" in capsys.readouterr().err
+    bad = tmp_path / "bad.dbc"
+    bad.write_text("BO_ this is not a dbc\n")
+    assert main(["bridge", "--can", "virtual:x", "--lcm", "memq://", "--dbc", str(bad)]) == 2
+    assert "cannot parse DBC" in capsys.readouterr().err
+    # no such python-can interface type: a clear message, not a traceback
+    assert main(["bridge", "--can", "nosuchbus:0", "--lcm", "memq://"]) == 3
+    assert "cannot open CAN 'nosuchbus:0'" in capsys.readouterr().err
+
+
+def test_rig_run_process_interrupted_by_sigint(tmp_path: Path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    sc_path = tmp_path / "long.toml"
+    sc_path.write_text('[[step]]\nkind = "ramp"\nto_hz = 10\nrate_hz_s = 0.1\n')
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "rig_host.cli",
+            "run",
+            str(sc_path),
+            "--lcm",
+            "memq://",
+            "--out",
+            str(tmp_path),
+            "--name",
+            "cc",
+        ],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    log_path = tmp_path / "cc" / "run.lcmlog"
+    for _ in range(100):  # wait until the run has started writing
+        if log_path.exists() and log_path.stat().st_size > 0:
+            break
+        time.sleep(0.05)
+    time.sleep(0.3)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=20)
+    assert proc.returncode == 130, err
+    assert "INTERRUPTED (stop sent)" in err
+    log = read_lcm_log(log_path)
+    assert not log.issues  # closed cleanly: no truncated event
+    _, cmds = decode_channel(log, "HOST_CMD")
+    H = lcmtypes.rig().host_command_t
+    assert [c.command for c in cmds] == [H.CMD_RUN, H.CMD_STOP]
+    _, marks = decode_channel(log, "RUN_MARKER")
+    assert marks[-1].event == lcmtypes.rig().run_marker_t.EVENT_RUN_ABORT
+    assert json.loads((tmp_path / "cc" / "run.json").read_text())["completed"] is False
