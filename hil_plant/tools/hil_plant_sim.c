@@ -28,6 +28,8 @@ static const char USAGE[] =
     "  --ramp-hz F0:F1:S        constant acceleration from F0 to F1 Hz in S s, then hold F1\n"
     "  --release-alpha-deg A    no rotation; release from alpha = A deg at rest\n"
     "  --release-beta-deg B     no rotation; release from beta = B deg at rest\n"
+    "  --dump-params            print every parameter as a config file (field = value) and\n"
+    "                           exit (after --config, --params, --set)\n"
     "  --linearise              print the Jacobian of the state derivative at the initial\n"
     "                           state (speed --speed-hz, default 0) as CSV, one row per\n"
     "                           state, header = state names (plant.h PLANT_X_* layout)\n"
@@ -76,6 +78,7 @@ typedef struct {
     double release_deg;
     int release_axis; /* 0 alpha, 1 beta */
     bool linearise;
+    bool dump;
     segment_t seg[MAX_SEGMENTS];
     int n_seg;
     double dwell_s, measure_s, step_ramp_s, settle_s;
@@ -140,6 +143,10 @@ static int parse_args(int argc, char **argv, args_t *a)
         }
         if (strcmp(o, "--linearise") == 0) {
             a->linearise = true;
+            continue;
+        }
+        if (strcmp(o, "--dump-params") == 0) {
+            a->dump = true;
             continue;
         }
         if (i + 1 >= argc) {
@@ -268,7 +275,7 @@ static int parse_args(int argc, char **argv, args_t *a)
         }
         a->sc = SC_LINEARISE;
     }
-    if (a->sc == SC_NONE) {
+    if (a->sc == SC_NONE && !a->dump) {
         return fail("no scenario: give --speed-hz, --ramp-hz, --release-alpha-deg or "
                     "--sweep-hz%s%s",
                     "", "");
@@ -546,6 +553,16 @@ int main(int argc, char **argv)
     rc = setup_params(&a, &p);
     if (rc != 0) {
         return rc;
+    }
+    if (a.dump) {
+        printf("# hil_plant parameters (config file format, hil_plant/README.md)\n");
+        for (size_t i = 0; i < PLANT_N_PARAMS; i++) {
+            double v = 0.0;
+            (void)plant_params_get(&p, plant_param_name(i), &v);
+            printf("%-24s = %.17g  # [%s] %s\n", plant_param_name(i), v, plant_param_unit(i),
+                   plant_param_doc(i));
+        }
+        return 0;
     }
     static plant_t pl;
     plant_init(&pl, &p, a.temp_c, a.seed);
