@@ -119,7 +119,6 @@ static int on_heater(hil_node_t *node, const uint8_t *data)
     node->cmd.heater_duty_a = a / 100.0;
     node->cmd.heater_duty_b = b / 100.0;
     node->last_heater_tick = h.tick;
-    node->heard_controller = true;
     node->cnt.accepted_heater++;
     return HIL_NODE_OK;
 }
@@ -133,7 +132,6 @@ static int on_status(hil_node_t *node, const uint8_t *data)
     }
     node->ctrl_state = s.state;
     node->ctrl_faults = s.faults;
-    node->heard_controller = true;
     node->cnt.accepted_status++;
     return HIL_NODE_OK;
 }

@@ -29,7 +29,8 @@
  * the tick is a miss: the last command is held and `misses` grows. After cfg.lost_after_misses
  * consecutive misses the controller is declared lost: the node applies its safe state (motor
  * voltage 0, both heaters off), counts `lost_events` and stays safe until an accepted
- * CTRL_MOTOR arrives. Misses are only counted once the controller has been heard at least once.
+ * CTRL_MOTOR arrives. Misses are only counted after the first accepted CTRL_MOTOR; until
+ * then the node applies the safe state.
  */
 #ifndef HIL_NODE_NODE_H
 #define HIL_NODE_NODE_H
@@ -103,7 +104,7 @@ typedef struct {
     plant_actuators_t cmd;     /* last accepted command (voltage already 0 if drive disabled) */
     bool drive_enable;         /* DriveEnable of the last accepted CTRL_MOTOR */
     bool motor_this_tick;      /* an acceptable CTRL_MOTOR arrived for this tick */
-    bool heard_controller;     /* any frame from the controller was ever accepted */
+    bool heard_controller;     /* a CTRL_MOTOR was ever accepted */
     bool lost;                 /* controller declared lost: safe state applied */
     uint32_t consecutive_miss; /* misses in a row */
     int32_t last_motor_tick;   /* wire tick of the last accepted CTRL_MOTOR (-1 none) */

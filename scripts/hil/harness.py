@@ -180,6 +180,9 @@ def qemu_command(vmlinuz: Path, initrd: Path, job_rel: str, memory_mb: int, cpus
         # A stock Debian guest kernel hangs under KVM here; TCG boots it in ~10 s.
         "-accel",
         "tcg,thread=multi",
+        # numpy needs x86-64-v2+ instructions; the default qemu64 model lacks them.
+        "-cpu",
+        "max",
         "-m",
         str(memory_mb),
         "-smp",

@@ -35,7 +35,16 @@ done
 
 opts=trans=virtio,version=9p2000.L,msize=512000
 /bin/busybox mount -t 9p -o "$opts,ro,cache=loose" hostroot /newroot || fail "cannot mount hostroot"
+# The venv is only read: serve it from the cached read-only view (Python imports over an
+# uncached 9p mount cost seconds each); everything else of the project is live and writable.
+/bin/busybox mount -t tmpfs -o mode=0755 tmpfs /newroot/run || fail "cannot mount /run"
+/bin/busybox mkdir -p /newroot/run/hil-ro
+/bin/busybox mount --bind "/newroot$root" /newroot/run/hil-ro || fail "cannot bind project"
 /bin/busybox mount -t 9p -o "$opts,cache=none" project "/newroot$root" || fail "cannot mount project"
+if [ -d "/newroot$root/.venv" ]; then
+    /bin/busybox mount --bind "/newroot/run/hil-ro/.venv" "/newroot$root/.venv" ||
+        fail "cannot bind the venv"
+fi
 /bin/busybox mount --move /proc /newroot/proc
 /bin/busybox mount --move /sys /newroot/sys
 /bin/busybox mount --move /dev /newroot/dev

@@ -1,0 +1,409 @@
+#!/usr/bin/env python3
+"""One HIL rig session on a SocketCAN bus: loggers, controller, plant node, bridge.
+
+Runs INSIDE the rig environment (scripts/hil/harness.py: vcan0 up, LCM multicast on lo).
+:class:`Rig` starts, in this order,
+
+  can     ``candump -l`` on the interface (16 MiB receive buffer, drop monitor) -> can.log
+  lcm     ``lcm-logger`` (16 MiB UDP buffer)                                   -> run.lcmlog
+  ctrl    ``build/rig_ctrl --can IFACE [--lockstep]``      (when built)         -> ctrl.log
+  plant   ``build/hil_plant_node --can IFACE ...``          (when built)        -> plant.log
+  bridge  ``rig bridge --can IFACE``                        (when installed)    -> bridge.log
+
+and stops them in reverse (SIGINT, then SIGKILL after a grace time). Every file of the run is
+in its out folder; ``rig.json`` records the command lines, what was missing and exit codes.
+:class:`Host` is the third node of the tests: it sends HOST_CMD / HOST_SETPOINT / HOST_ESTOP
+frames with the E2E protection of firmware/rig.dbc.
+
+As a program (what ``scripts/hil/run --rig`` calls): start the rig, run the scenario
+(``rig run FILE``) or the given command, stop the rig; exit with the command's status
+(or 3 when a rig node failed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shlex
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import canraw
+import rigbus
+
+ROOT = Path(__file__).resolve().parent.parent.parent
+BUILD = ROOT / "build"
+VENV_BIN = ROOT / ".venv" / "bin"
+LCM_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=16777216"
+BIG = 16 * 1024 * 1024
+
+
+def lcm_tool(name: str) -> Path:
+    """An LCM program of the pinned wheel, the ELF itself (the .venv/bin entry is a Python
+    wrapper: its pid would not own the socket, and it delays signals)."""
+    import lcm
+
+    return Path(lcm.__file__).resolve().parent.parent / "bin" / name
+
+
+@dataclass
+class Node:
+    name: str
+    argv: list[str]
+    log: Path
+    proc: subprocess.Popen[bytes] | None = None
+    started_s: float = 0.0
+    stopped_s: float = 0.0
+    returncode: int | None = None
+    killed_by_test: bool = False
+    history: list[dict[str, Any]] = field(default_factory=list)
+
+
+def _socket_count(pid: int) -> int:
+    try:
+        return sum(
+            1 for fd in Path(f"/proc/{pid}/fd").iterdir() if os.readlink(fd).startswith("socket:")
+        )
+    except OSError:
+        return 0
+
+
+class Rig:
+    """A rig session writing into ``out_dir``; use as a context manager or start()/stop()."""
+
+    def __init__(
+        self,
+        out_dir: Path,
+        *,
+        config: str = "sma",
+        mode: str = "lockstep",
+        seed: int = 1,
+        temp_degc: float = 30.0,
+        iface: str = "vcan0",
+        duration_s: float = 0.0,
+        plant_args: tuple[str, ...] = (),
+        ctrl_args: tuple[str, ...] = (),
+        with_ctrl: bool = True,
+        with_plant: bool = True,
+        with_bridge: bool | None = None,
+        lcm_url: str = LCM_URL,
+    ) -> None:
+        if mode not in ("lockstep", "realtime"):
+            raise ValueError(f"mode must be lockstep or realtime, not {mode!r}")
+        self.out = Path(out_dir)
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.iface = iface
+        self.mode = mode
+        self.lcm_url = lcm_url
+        self.env = dict(os.environ, LCM_DEFAULT_URL=lcm_url)
+        self.env["PATH"] = f"{VENV_BIN}:{self.env.get('PATH', '/usr/bin:/bin')}"
+        self.nodes: dict[str, Node] = {}
+        self.missing: list[str] = []
+        self.can_log = self.out / "can.log"
+        self.lcm_log = self.out / "run.lcmlog"
+        self.plant_stats = self.out / "plant_stats.json"
+
+        candump = shutil.which("candump")
+        if candump is None:
+            raise RuntimeError("candump (can-utils) is not installed")
+        self._add("can", [candump, "-l", "-d", "-r", str(BIG), iface], "candump.out")
+        logger = lcm_tool("lcm-logger")
+        if not logger.exists():
+            raise RuntimeError(f"{logger} missing: run scripts/bootstrap.sh")
+        self._add("lcm", [str(logger), "-q", "-f", f"--lcm-url={lcm_url}", str(self.lcm_log)])
+
+        ctrl = BUILD / "rig_ctrl"
+        if with_ctrl:
+            if ctrl.exists():
+                argv = [str(ctrl), "--can", iface]
+                if mode == "lockstep":
+                    argv.append("--lockstep")
+                self._add("ctrl", argv + list(ctrl_args))
+            else:
+                self.missing.append(f"controller {ctrl} (firmware: make build/rig_ctrl)")
+        plant = BUILD / "hil_plant_node"
+        if with_plant:
+            if plant.exists():
+                argv = [
+                    str(plant),
+                    "--can",
+                    iface,
+                    "--config",
+                    config,
+                    "--mode",
+                    mode,
+                    "--seed",
+                    str(seed),
+                    "--temp-degc",
+                    str(temp_degc),
+                    "--duration-s",
+                    str(duration_s),
+                    "--stats",
+                    str(self.plant_stats),
+                    "--lcm",
+                    lcm_url,
+                ]
+                self._add("plant", argv + list(plant_args))
+            else:
+                self.missing.append(f"plant node {plant} (make build/hil_plant_node)")
+        rig_cli = VENV_BIN / "rig"
+        if with_bridge is None:
+            with_bridge = rig_cli.exists() and self._has_bridge(rig_cli)
+            if not with_bridge:
+                self.missing.append("bridge `rig bridge` (host_tools)")
+        if with_bridge:
+            self._add("bridge", [str(rig_cli), "bridge", "--can", iface, "--lcm", lcm_url])
+
+    @staticmethod
+    def _has_bridge(rig_cli: Path) -> bool:
+        try:
+            res = subprocess.run(
+                [str(rig_cli), "bridge", "--help"], capture_output=True, timeout=60
+            )
+        except (OSError, subprocess.TimeoutExpired):
+            return False
+        return res.returncode == 0
+
+    def _add(self, name: str, argv: list[str], log: str | None = None) -> None:
+        self.nodes[name] = Node(name, argv, self.out / (log or f"{name}.log"))
+
+    # -- processes ------------------------------------------------------------------------
+
+    def start_node(self, name: str) -> Node:
+        node = self.nodes[name]
+        if node.proc is not None and node.proc.poll() is None:
+            raise RuntimeError(f"{name} is already running")
+        with node.log.open("ab") as log:
+            log.write(f"--- {time.time():.6f} start: {shlex.join(node.argv)}\n".encode())
+            log.flush()
+            node.proc = subprocess.Popen(
+                node.argv,
+                cwd=self.out if name == "can" else ROOT,
+                env=self.env,
+                stdin=subprocess.DEVNULL,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+            )
+        node.started_s = time.time()
+        node.returncode = None
+        node.killed_by_test = False
+        if name in ("can", "lcm", "ctrl", "bridge"):
+            self._wait_socket(node)
+        return node
+
+    def _wait_socket(self, node: Node, timeout_s: float = 20.0) -> None:
+        """Wait until the process has opened its socket(s), so no early frame is missed."""
+        assert node.proc is not None
+        want = 2 if node.name == "bridge" else 1
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if node.proc.poll() is not None:
+                raise RuntimeError(
+                    f"{node.name} exited with {node.proc.returncode} at start; see {node.log}:\n"
+                    + node.log.read_text(errors="replace")[-2000:]
+                )
+            if _socket_count(node.proc.pid) >= want:
+                time.sleep(0.2)  # socket() to bind() and the receive loop
+                return
+            time.sleep(0.05)
+        if node.name in ("can", "lcm"):
+            raise RuntimeError(f"{node.name} did not open its socket within {timeout_s} s")
+
+    def start(self) -> Rig:
+        for name in ("can", "lcm", "ctrl", "plant", "bridge"):
+            if name in self.nodes:
+                self.start_node(name)
+        return self
+
+    def running(self, name: str) -> bool:
+        node = self.nodes.get(name)
+        return node is not None and node.proc is not None and node.proc.poll() is None
+
+    def kill(self, name: str, sig: int = signal.SIGKILL) -> float:
+        """Send ``sig`` to a node (default SIGKILL); return the wall time it was sent."""
+        node = self.nodes[name]
+        assert node.proc is not None
+        t = time.time()
+        node.proc.send_signal(sig)
+        node.killed_by_test = True
+        node.returncode = node.proc.wait(30)
+        node.stopped_s = time.time()
+        node.history.append({"event": f"signal {sig}", "t": t, "returncode": node.returncode})
+        return t
+
+    def wait(self, name: str, timeout_s: float) -> int:
+        """Wait for a node to exit by itself (e.g. the plant at --duration-s)."""
+        node = self.nodes[name]
+        assert node.proc is not None
+        node.returncode = node.proc.wait(timeout_s)
+        node.stopped_s = time.time()
+        return node.returncode
+
+    def stop_node(self, name: str, grace_s: float = 10.0) -> int | None:
+        node = self.nodes[name]
+        if node.proc is None:
+            return None
+        if node.proc.poll() is None:
+            node.proc.send_signal(signal.SIGINT)
+            try:
+                node.proc.wait(grace_s)
+            except subprocess.TimeoutExpired:
+                node.proc.kill()
+                node.proc.wait()
+                with node.log.open("ab") as log:
+                    log.write(f"--- killed: no exit {grace_s} s after SIGINT\n".encode())
+            node.stopped_s = time.time()
+            node.returncode = node.proc.returncode
+        elif node.returncode is None:
+            node.returncode = node.proc.returncode
+        return node.returncode
+
+    def stop(self) -> dict[str, int | None]:
+        for name in ("bridge", "ctrl", "plant"):
+            if name in self.nodes:
+                self.stop_node(name)
+        time.sleep(0.3)  # let the loggers take the last frames and messages
+        for name in ("lcm", "can"):
+            if name in self.nodes:
+                self.stop_node(name)
+        self._collect_can_log()
+        codes = {n: node.returncode for n, node in self.nodes.items()}
+        summary = {
+            "iface": self.iface,
+            "mode": self.mode,
+            "lcm_url": self.lcm_url,
+            "missing": self.missing,
+            "nodes": {
+                n: {
+                    "argv": node.argv,
+                    "returncode": node.returncode,
+                    "killed_by_test": node.killed_by_test,
+                    "history": node.history,
+                }
+                for n, node in self.nodes.items()
+            },
+        }
+        (self.out / "rig.json").write_text(json.dumps(summary, indent=1))
+        return codes
+
+    def _collect_can_log(self) -> None:
+        logs = sorted(self.out.glob("candump-*.log"))
+        if not logs:
+            return
+        with self.can_log.open("ab") as dst:
+            for src in logs:
+                dst.write(src.read_bytes())
+                src.unlink()
+
+    def failed_nodes(self) -> list[str]:
+        """Nodes that exited with an error and were not killed on purpose."""
+        bad = []
+        for name, node in self.nodes.items():
+            if node.killed_by_test or node.returncode is None:
+                continue
+            if node.returncode not in (0, -signal.SIGINT, 130):
+                bad.append(f"{name} (exit {node.returncode}, log {node.log})")
+        return bad
+
+    def __enter__(self) -> Rig:
+        try:
+            return self.start()
+        except BaseException:
+            self.stop()
+            raise
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def stats(self) -> dict[str, Any]:
+        """The plant node's exit statistics (after it stopped)."""
+        return json.loads(self.plant_stats.read_text())
+
+
+class Host:
+    """The host node: commands to the controller over CAN, E2E-protected."""
+
+    def __init__(self, iface: str = "vcan0") -> None:
+        self.bus = canraw.RawCan(iface, rcvbuf=0, loopback=False)
+        self.enc = rigbus.Encoder()
+
+    def close(self) -> None:
+        self.bus.close()
+
+    def send(self, name: str, **signals: float) -> None:
+        can_id, data = self.enc.encode(name, **signals)
+        self.bus.send(can_id, data)
+
+    def command(self, request: str, target_hz: float = 0.0, ramp_hz_s: float = 0.0) -> None:
+        self.send(
+            "HOST_CMD",
+            Request=rigbus.REQUESTS[request],
+            TargetSpeed=target_hz,
+            RampRate=ramp_hz_s,
+        )
+
+    def setpoints(self, tref_a: float, tref_b: float, enable: bool = True) -> None:
+        self.send(
+            "HOST_SETPOINT",
+            EnableA=int(enable),
+            EnableB=int(enable),
+            TrefA=tref_a,
+            TrefB=tref_b,
+        )
+
+    def estop(self, on: bool = True) -> None:
+        self.send("HOST_ESTOP", EStop=int(on))
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", required=True, help="run folder (relative to the project)")
+    parser.add_argument("--config", default="sma")
+    parser.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"))
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--temp-degc", type=float, default=30.0)
+    parser.add_argument("--iface", default="vcan0")
+    parser.add_argument("--scenario", default=None, help="scenario file for `rig run`")
+    parser.add_argument("command", nargs=argparse.REMAINDER)
+    args = parser.parse_args()
+    command = args.command[1:] if args.command[:1] == ["--"] else args.command
+    out = (ROOT / args.out).resolve()
+    if args.scenario:
+        rig_cli = VENV_BIN / "rig"
+        if not rig_cli.exists():
+            print("rig: --scenario needs the host tools' `rig` command", file=sys.stderr)
+            return 2
+        command = [str(rig_cli), "run", args.scenario, "--can", args.iface, *command]
+    if not command:
+        print("rig: nothing to run (give --scenario FILE or -- COMMAND)", file=sys.stderr)
+        return 2
+    rig = Rig(
+        out,
+        config=args.config,
+        mode=args.mode,
+        seed=args.seed,
+        temp_degc=args.temp_degc,
+        iface=args.iface,
+    )
+    for what in rig.missing:
+        print(f"rig: not started, missing: {what}", file=sys.stderr)
+    with rig:
+        env = dict(rig.env, HIL_RUN_DIR=str(out))
+        rc = subprocess.run(command, cwd=ROOT, env=env).returncode
+    bad = rig.failed_nodes()
+    for what in bad:
+        print(f"rig: node failed: {what}", file=sys.stderr)
+    print(f"rig: CAN log {rig.can_log}, LCM log {rig.lcm_log}", file=sys.stderr)
+    return rc if rc != 0 else (3 if bad else 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

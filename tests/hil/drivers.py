@@ -1,0 +1,83 @@
+"""Test drivers for the HIL tests: a scripted stand-in for the controller's side of the bus.
+
+Used to test the plant node on its own (its rejection counters, lockstep timeouts, safe
+state) with exactly known traffic. It is a test driver, not a controller: it sends whatever
+the test scripts, including deliberately bad frames.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import canraw
+import rigbus
+
+ENC_PROBE = 0x110
+CTRL_MOTOR = 0x100
+CTRL_HEATER = 0x108
+
+
+def wire_tick(data: bytes, bit: int) -> int:
+    return (int.from_bytes(data, "little") >> bit) & 0xFFFF
+
+
+def enc_probe_tick(data: bytes) -> int:
+    return wire_tick(data, 24)
+
+
+def reprotect(can_id: int, data: bytes) -> bytes:
+    """Recompute the CRC after patching a payload (so only the patched field is wrong)."""
+    raw = bytearray(data)
+    raw[0] = rigbus.frame_crc(can_id, raw)
+    return bytes(raw)
+
+
+@dataclass
+class ScriptedController:
+    """Answers each PLANT_ENC_PROBE (tick n) by calling ``answer(n, self)``."""
+
+    iface: str = "vcan0"
+    enc: rigbus.Encoder = field(default_factory=rigbus.Encoder)
+    last_motor: tuple[int, bytes] | None = None
+
+    def __post_init__(self) -> None:
+        self.bus = canraw.RawCan(self.iface, rcvbuf=canraw.BIG_BUFFER, loopback=False)
+
+    def close(self) -> None:
+        self.bus.close()
+
+    def motor(self, tick: int, volts: float, enable: int = 1) -> None:
+        can_id, data = self.enc.encode(
+            "CTRL_MOTOR", Tick=tick & 0xFFFF, MotorVoltage=volts, DriveEnable=enable
+        )
+        self.bus.send(can_id, data)
+        self.last_motor = (can_id, data)
+
+    def heater(self, tick: int, duty_a_pct: float, duty_b_pct: float) -> None:
+        can_id, data = self.enc.encode(
+            "CTRL_HEATER", Tick=tick & 0xFFFF, DutyA=duty_a_pct, DutyB=duty_b_pct
+        )
+        self.bus.send(can_id, data)
+
+    def raw(self, can_id: int, data: bytes, dlc: int | None = None) -> None:
+        self.bus.send(can_id, data, dlc)
+
+    def run(
+        self, answer: Callable[[int, ScriptedController], None], until_tick: int, timeout_s: float
+    ) -> list[int]:
+        """Serve ENC_PROBE frames until one with tick >= until_tick; return the ticks seen."""
+        seen: list[int] = []
+        while True:
+            fr = self.bus.recv(timeout_s)
+            if fr is None:
+                raise TimeoutError(f"no PLANT_ENC_PROBE for {timeout_s} s (last ticks {seen[-3:]})")
+            if fr.can_id != ENC_PROBE:
+                continue
+            tick = enc_probe_tick(fr.data)
+            if seen and tick == seen[-1]:
+                continue  # the plant resent a tick it had no answer for yet: answer once
+            seen.append(tick)
+            if tick >= until_tick:
+                return seen
+            answer(tick, self)

@@ -1,0 +1,188 @@
+"""The plant node (build/hil_plant_node) on a real SocketCAN bus, driven by scripted traffic.
+
+A scripted controller (tests/hil/drivers.py) answers the plant's frames so every frame on the
+bus is known: the plant must follow good commands, publish its ground truth on LCM every
+tick, reject and count every bad frame by reason without ever applying one, hold the last
+command on lockstep timeouts and apply its safe state after --lost-after misses.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import defaultdict
+from pathlib import Path
+
+import lcmlog
+import numpy as np
+import pytest
+import rigbus
+from drivers import ScriptedController, reprotect
+from rigsession import Rig
+
+VOLTS = 4.0  # 2 A at standstill: below the 3 A drive limit, so applied == commanded
+
+
+def start_plant(run_dir: Path, *plant_args: str, ticks: int) -> Rig:
+    rig = Rig(
+        run_dir,
+        config="sma",
+        mode="lockstep",
+        duration_s=ticks / 1000.0,
+        with_ctrl=False,
+        with_bridge=False,
+        plant_args=plant_args,
+    )
+    assert "plant" in rig.nodes, f"plant node not built: {rig.missing}"
+    return rig
+
+
+def good_answer(tick: int, c: ScriptedController) -> None:
+    if tick % 10 == 0:
+        c.heater(tick, 40.0, 60.0)
+    c.motor(tick, VOLTS)
+
+
+def finish(rig: Rig, ctl: ScriptedController) -> dict:
+    rc = rig.wait("plant", 60)
+    ctl.close()
+    rig.stop()
+    assert rc == 0, (rig.out / "plant.log").read_text()
+    return rig.stats()
+
+
+def test_plant_follows_commands_publishes_truth_and_sends_frames_in_order(run_dir: Path) -> None:
+    ticks = 600
+    ctl = ScriptedController()
+    rig = start_plant(run_dir, ticks=ticks).start()
+    seen = ctl.run(good_answer, ticks, timeout_s=30)
+    stats = finish(rig, ctl)
+    assert seen[-1] == ticks and seen == sorted(seen)
+    assert stats["misses"] == 0 and stats["lost_events"] == 0
+    assert stats["accepted_motor"] == ticks and stats["accepted_heater"] == ticks // 10
+    assert stats["rxq_drops"] == 0
+    rejected = sum(v for k, v in stats.items() if k.startswith("rej_"))
+    assert rejected == 0, json.dumps(stats)
+
+    tr = lcmlog.truth(rig.lcm_log)
+    assert list(tr["tick"]) == list(range(ticks + 1)), "one PLANT_TRUTH per tick, none lost"
+    after = tr["tick"] >= 2
+    np.testing.assert_allclose(tr["motor_voltage_V"][after], VOLTS, atol=1e-3)
+    np.testing.assert_allclose(tr["heater_duty_a"][tr["tick"] >= 2], 0.40, atol=1e-4)
+    np.testing.assert_allclose(tr["heater_duty_b"][tr["tick"] >= 2], 0.60, atol=1e-4)
+    omega = tr["omega_rad_s"]
+    assert omega[-1] > 1.0 and np.all(np.diff(omega[after]) >= -1e-9), "shaft spins up"
+    np.testing.assert_allclose(tr["t_s"], (tr["tick"] + 1) * 1e-3, atol=1e-9)
+
+    # Bus order per tick: THERMO (n%10==0) / STATUS (n%10==5), ACCEL, ENC_PROBE closes it.
+    per_tick: dict[int, list[int]] = defaultdict(list)
+    for fr in rigbus.read_candump(rig.can_log):
+        if fr.can_id in rigbus.PLANT_IDS:
+            assert rigbus.crc_ok(fr.can_id, fr.data), fr
+            sig = rigbus.decode(fr.can_id, fr.data)
+            assert sig is not None
+            per_tick[int(sig["Tick"])].append(fr.can_id)
+    for n in range(1, ticks):
+        head = [0x118] if n % 10 == 0 else [0x030] if n % 10 == 5 else []
+        assert per_tick[n] == [*head, 0x111, 0x110], (n, per_tick[n])
+
+
+def test_plant_rejects_and_counts_bad_frames_and_never_applies_them(run_dir: Path) -> None:
+    """Out-of-range voltage and duty, frames for past and future ticks, wrong DLC, bad CRC,
+    replayed alive counters: each kind injected a known number of times, each counted under
+    its reason, none applied. (A NaN voltage cannot be put on the wire: the DBC field is a
+    scaled int16; the node still checks the decoded value for finiteness.)"""
+    ticks = 700
+    injected: dict[str, int] = defaultdict(int)
+
+    def answer(tick: int, c: ScriptedController) -> None:
+        kind = ("range_v", "range_duty", "past", "future", "dlc", "crc", "repeat", None)[tick % 8]
+        if tick < 20 or kind is None:
+            good_answer(tick, c)
+            return
+        if kind == "range_v":
+            can_id, data = c.enc.encode("CTRL_MOTOR", Tick=tick, MotorVoltage=1.0, DriveEnable=1)
+            raw = bytearray(data)
+            raw[4:6] = (30000).to_bytes(2, "little", signed=True)  # 30 V > 24 V
+            c.raw(can_id, reprotect(can_id, bytes(raw)))
+            injected["rej_range"] += 1
+        elif kind == "range_duty":
+            can_id, data = c.enc.encode("CTRL_HEATER", Tick=tick, DutyA=10.0, DutyB=10.0)
+            raw = bytearray(data)
+            raw[4:6] = (10001).to_bytes(2, "little")  # 100.01 %
+            c.raw(can_id, reprotect(can_id, bytes(raw)))
+            injected["rej_range"] += 1
+        elif kind == "past":
+            c.motor(tick - 1, 20.0)
+            injected["rej_past"] += 1
+        elif kind == "future":
+            c.motor(tick + 1, 20.0)
+            injected["rej_future"] += 1
+        elif kind == "dlc":
+            can_id, data = c.enc.encode("CTRL_MOTOR", Tick=tick, MotorVoltage=20.0, DriveEnable=1)
+            c.raw(can_id, data[:6], dlc=6)
+            injected["rej_dlc"] += 1
+        elif kind == "crc":
+            can_id, data = c.enc.encode("CTRL_MOTOR", Tick=tick, MotorVoltage=20.0, DriveEnable=1)
+            c.raw(can_id, bytes([data[0] ^ 0xFF]) + data[1:])
+            injected["rej_crc"] += 1
+        elif kind == "repeat":
+            assert c.last_motor is not None
+            c.raw(*c.last_motor)  # the previous good frame again: same alive counter
+            injected["rej_repeat"] += 1
+        good_answer(tick, c)
+
+    ctl = ScriptedController()
+    rig = start_plant(run_dir, ticks=ticks).start()
+    ctl.run(answer, ticks, timeout_s=30)
+    stats = finish(rig, ctl)
+    for key in ("rej_range", "rej_past", "rej_future", "rej_dlc", "rej_crc", "rej_repeat"):
+        assert stats[key] == injected[key], (key, stats[key], injected[key])
+    assert stats["rej_unknown"] == 0
+    assert stats["accepted_motor"] == ticks and stats["misses"] == 0
+
+    tr = lcmlog.truth(rig.lcm_log)
+    after = tr["tick"] >= 2
+    np.testing.assert_allclose(tr["motor_voltage_V"][after], VOLTS, atol=1e-3)
+    np.testing.assert_allclose(tr["heater_duty_a"][after], 0.40, atol=1e-4)
+    assert tr["rx_rejected"][-1] == sum(injected.values())
+
+
+def test_lockstep_timeout_holds_command_then_safe_state_then_recovers(run_dir: Path) -> None:
+    """Silence for ticks 200..214 with --lost-after 3: ticks 200 and 201 are held misses, the
+    third miss applies the safe state (0 V, heaters off); the first answer after the silence
+    restores the motor command, the heaters only with the next heater frame."""
+    ticks, quiet = 300, range(200, 215)
+
+    def answer(tick: int, c: ScriptedController) -> None:
+        if tick not in quiet:
+            good_answer(tick, c)
+
+    ctl = ScriptedController()
+    rig = start_plant(
+        run_dir, "--lockstep-timeout-ms", "30", "--lost-after", "3", ticks=ticks
+    ).start()
+    ctl.run(answer, ticks, timeout_s=30)
+    stats = finish(rig, ctl)
+    assert stats["misses"] == len(quiet)
+    assert stats["lost_events"] == 1
+    assert stats["safe_ticks"] == len(quiet) - 2
+
+    tr = lcmlog.truth(rig.lcm_log)
+    by_tick = {int(t): i for i, t in enumerate(tr["tick"])}
+
+    def volts(t: int) -> float:
+        return float(tr["motor_voltage_V"][by_tick[t]])
+
+    def duty(t: int) -> float:
+        return float(tr["heater_duty_a"][by_tick[t]])
+
+    # truth of tick t shows the command decided at the end of tick t-1
+    assert volts(200) == pytest.approx(VOLTS, abs=1e-3)
+    assert volts(201) == pytest.approx(VOLTS, abs=1e-3)  # miss 1: held
+    assert volts(202) == pytest.approx(VOLTS, abs=1e-3)  # miss 2: held
+    for t in range(203, 216):  # miss 3 .. 15: safe state
+        assert volts(t) == 0.0 and duty(t) == 0.0, t
+    assert volts(216) == pytest.approx(VOLTS, abs=1e-3)  # answer to tick 215
+    assert duty(216) == 0.0  # heaters wait for the next CTRL_HEATER (tick 220)
+    assert duty(221) == pytest.approx(0.40, abs=1e-4)
+    assert int(tr["lockstep_misses"][-1]) == len(quiet)
