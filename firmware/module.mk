@@ -147,3 +147,13 @@ cross-m4f: $(M4_DIR)/rig_fw.elf
 
 ## cross: both cross builds (Cortex-M4F image + PowerPC tests)
 cross: cross-m4f cross-ppc
+
+# ---- benchmark: callgrind instructions per 1 kHz tick (prints figures; not a test) ----
+$(B)/firmware/bench/bench_fw.o: | $(FW_GEN_H)
+$(B)/firmware/bench/bench_fw: $(B)/firmware/bench/bench_fw.o $(B)/libfirmware_core.a \
+    $(B)/libfirmware_protocol.a
+	$(link_c)
+.PHONY: bench-firmware
+## bench-firmware: instructions per controller tick (valgrind callgrind), goal <= 5000
+bench-firmware: $(B)/firmware/bench/bench_fw | $(BOOTSTRAP_STAMP)
+	@$(PYTHON) firmware/bench/bench_fw.py --build $(B)

@@ -34,6 +34,36 @@ static void test_crc8_check_value(void **state)
     assert_int_equal(rig_e2e_crc8(zeros, sizeof zeros), 0x59);
 }
 
+/* the bitwise definition of the CRC, independent of the library's table */
+static uint8_t crc8_bitwise(const uint8_t *d, size_t n)
+{
+    uint8_t crc = 0xFFu;
+    for (size_t i = 0; i < n; ++i) {
+        crc = (uint8_t)(crc ^ d[i]);
+        for (int b = 0; b < 8; ++b) {
+            const int top = (crc & 0x80u) != 0u;
+            crc = (uint8_t)(crc << 1);
+            if (top) {
+                crc = (uint8_t)(crc ^ 0x1Du);
+            }
+        }
+    }
+    return (uint8_t)(crc ^ 0xFFu);
+}
+
+static void test_crc8_table_matches_definition(void **state)
+{
+    (void)state;
+    uint8_t buf[3];
+    for (unsigned a = 0; a < 256u; ++a) {
+        buf[0] = (uint8_t)a;
+        buf[1] = (uint8_t)(a * 7u + 3u);
+        buf[2] = (uint8_t)~a;
+        assert_int_equal(rig_e2e_crc8(buf, 1), crc8_bitwise(buf, 1));
+        assert_int_equal(rig_e2e_crc8(buf, 3), crc8_bitwise(buf, 3));
+    }
+}
+
 static void test_frame_crc_covers_id_and_bytes_1_to_7(void **state)
 {
     (void)state;
@@ -202,6 +232,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_crc8_check_value),
+        cmocka_unit_test(test_crc8_table_matches_definition),
         cmocka_unit_test(test_frame_crc_covers_id_and_bytes_1_to_7),
         cmocka_unit_test(test_protect_writes_counter_and_wraps),
         cmocka_unit_test(test_init_rejects_bad_tables),

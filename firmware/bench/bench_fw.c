@@ -1,0 +1,150 @@
+/*
+ * bench_fw: the workload of one 1 kHz controller tick, for `make bench-firmware`
+ * (callgrind counts the instructions; this program only runs the work).
+ *
+ * A synthetic plant (shaft at 10 Hz, noisy probes, thermocouples near 30/70 degC) feeds the
+ * controller node the frames of each tick in lockstep: every tick PLANT_ACCEL +
+ * PLANT_ENC_PROBE, every 10th PLANT_THERMO, every 10th PLANT_STATUS; the node validates,
+ * decodes, steps the core (RUN, both chambers on) and packs its frames. The plant's frames
+ * are generated outside the measured functions: node_ticks() (the controller's full tick:
+ * rx + step + tx) and core_steps() (ctrl_step only).
+ */
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+#include "rig_node.h"
+
+static uint32_t sink;
+
+static int tx_hook(void *user, uint32_t id, const uint8_t *data, uint8_t dlc)
+{
+    (void)user;
+    sink += id + data[0] + dlc;
+    return 0;
+}
+
+typedef struct {
+    uint8_t al_enc, al_acc, al_th, al_st;
+    uint16_t tick;
+    double pos;
+    uint32_t rng;
+} plant_t;
+
+static float noise(plant_t *p)
+{
+    p->rng = p->rng * 1664525u + 1013904223u;
+    return (float)((int32_t)(p->rng >> 8) - (1 << 23)) * (1.0f / (float)(1 << 23));
+}
+
+typedef struct {
+    uint32_t id;
+    uint8_t data[8];
+} frame_t;
+
+#define MAX_TICKS 50000
+static frame_t frames[4 * MAX_TICKS];
+
+/* the plant's frames of `ticks` ticks (not measured: the plant is another node) */
+static size_t plant_frames(plant_t *p, int ticks)
+{
+    size_t n = 0;
+    for (int i = 0; i < ticks; ++i) {
+        p->pos += 20.0;
+        if (p->tick % 10 == 0) {
+            const rig_thermo_t th = {.tick = p->tick,
+                                     .temp_a_degc = 30.0f + 0.03f * noise(p),
+                                     .temp_b_degc = 70.0f + 0.03f * noise(p)};
+            frames[n].id = RIG_ID_PLANT_THERMO;
+            rig_pack_thermo(&th, &p->al_th, frames[n++].data);
+        }
+        if (p->tick % 10 == 5) {
+            const rig_plant_status_t st = {.tick = p->tick};
+            frames[n].id = RIG_ID_PLANT_STATUS;
+            rig_pack_plant_status(&st, &p->al_st, frames[n++].data);
+        }
+        const rig_accel_t ac = {
+            .tick = p->tick, .accel_x_m_s2 = noise(p), .accel_y_m_s2 = noise(p)};
+        frames[n].id = RIG_ID_PLANT_ACCEL;
+        rig_pack_accel(&ac, &p->al_acc, frames[n++].data);
+        const uint32_t count = (uint32_t)(uint64_t)p->pos;
+        const rig_enc_probe_t ep = {.encoder_low = (uint16_t)(count & RIG_ENC_WIRE_MASK),
+                                    .tick = p->tick,
+                                    .probe_x_m = 1e-4f * noise(p),
+                                    .probe_y_m = 1e-4f * noise(p)};
+        frames[n].id = RIG_ID_PLANT_ENC_PROBE;
+        rig_pack_enc_probe(&ep, &p->al_enc, frames[n++].data);
+        ++p->tick;
+    }
+    return n;
+}
+
+__attribute__((noinline)) void node_ticks(rig_node_t *n, size_t n_frames);
+__attribute__((noinline)) void core_steps(ctrl_t *c, ctrl_inputs_t *in, int steps);
+
+/* the controller's whole work per tick: validate + decode the frames, step, pack + send */
+void node_ticks(rig_node_t *n, size_t n_frames)
+{
+    for (size_t i = 0; i < n_frames; ++i) {
+        if (rig_node_rx(n, frames[i].id, frames[i].data, 8, rig_node_tick_time_us(n)) ==
+            RIG_NODE_TICK) {
+            rig_node_step(n, rig_node_tick_time_us(n), 0.001f);
+        }
+    }
+}
+
+void core_steps(ctrl_t *c, ctrl_inputs_t *in, int steps)
+{
+    ctrl_outputs_t o;
+    for (int i = 0; i < steps; ++i) {
+        in->encoder_count += 20u;
+        in->enc_new = true;
+        in->tc_new = (i % 10) == 0;
+        ctrl_step(c, in, 0.001f, &o);
+        sink += (uint32_t)o.drive_enable;
+    }
+}
+
+static void run_ticks(plant_t *p, rig_node_t *n, int ticks)
+{
+    while (ticks > 0) {
+        const int chunk = ticks > MAX_TICKS ? MAX_TICKS : ticks;
+        node_ticks(n, plant_frames(p, chunk));
+        ticks -= chunk;
+    }
+}
+
+int main(int argc, char **argv)
+{
+    const int ticks = argc > 1 ? atoi(argv[1]) : 10000;
+    static rig_node_t node;
+    static plant_t plant = {.rng = 12345u};
+    const rig_node_io_t io = {.tx = tx_hook, .user = NULL};
+    (void)rig_node_init(&node, NULL, &io, true);
+    run_ticks(&plant, &node, 300); /* boot */
+    uint8_t b[8];
+    uint8_t al = 0;
+    const rig_host_cmd_t cmd = {
+        .request = RIG_REQ_RUN, .target_speed_hz = 10.0f, .ramp_rate_hz_s = 5.0f};
+    rig_pack_host_cmd(&cmd, &al, b);
+    (void)rig_node_rx(&node, RIG_ID_HOST_CMD, b, 8, 0);
+    const rig_setpoint_t sp = {
+        .enable_a = true, .enable_b = true, .tref_a_degc = 30.0f, .tref_b_degc = 70.0f};
+    rig_pack_setpoint(&sp, &al, b);
+    (void)rig_node_rx(&node, RIG_ID_HOST_SETPOINT, b, 8, 0);
+    run_ticks(&plant, &node, 3000); /* spin up */
+    if (node.ctrl.sup.state != CTRL_STATE_RUN) {
+        fprintf(stderr, "bench_fw: controller not in RUN (state %u, faults 0x%x)\n",
+                (unsigned)node.ctrl.sup.state, (unsigned)node.ctrl.sup.faults);
+        return 1;
+    }
+    run_ticks(&plant, &node, ticks);
+    static ctrl_t c2;
+    c2 = node.ctrl;
+    ctrl_inputs_t in = node.in;
+    in.cmd_new = false;
+    in.sp_new = false;
+    core_steps(&c2, &in, ticks);
+    printf("ticks %d state %u sink %u\n", ticks, (unsigned)node.ctrl.sup.state, (unsigned)sink);
+    return 0;
+}
