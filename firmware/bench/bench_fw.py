@@ -57,7 +57,7 @@ def main() -> int:
     core = (c2 - c1) / a.ticks
     verdict = "ok" if node <= GOAL else "OVER GOAL"
     print(f"bench-firmware: {node:.0f} instructions per 1 kHz tick, goal <= {GOAL}: {verdict}")
-    print("                (controller node: validate + decode ~2.2 frames, ctrl_step, pack + send 1-3)")
+    print("                (node: validate + decode ~2.2 frames, ctrl_step, pack + send 1-3)")
     print(f"                {core:.0f} instructions per ctrl_step (core only)")
     return 0
 
