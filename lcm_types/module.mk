@@ -71,3 +71,13 @@ lcm-types: $(B)/liblcm_types.a $(LCM_PY_STAMP)
 
 LIBS += $(B)/liblcm_types.a
 TEST_EXTRA_TARGETS += $(LCM_PY_STAMP)
+
+# C/Python agreement: a C program prints encodings that tests/python/host_tools compares with
+# the Python encoding of the same values (built before pytest runs).
+$(B)/tests/c/lcm_types/%.o: INCLUDES += -I$(B)/gen/lcm -isystem $(LCM_PREFIX)/include
+$(B)/tests/c/lcm_types/lcm_vectors.o: | $(B)/gen/lcm/.stamp
+$(B)/tests/lcm_types/lcm_vectors: $(B)/tests/c/lcm_types/lcm_vectors.o $(B)/liblcm_types.a
+	@mkdir -p $(@D)
+	$(CC) $(BASE_LDFLAGS) -o $@ $(filter %.o %.a,$^) -L$(LCM_PREFIX)/lib \
+	    -Wl,-rpath,$(LCM_PREFIX)/lib -llcm $(LDLIBS)
+TEST_EXTRA_TARGETS += build/tests/lcm_types/lcm_vectors
