@@ -71,6 +71,7 @@ def sweeps() -> dict[tuple[str, float, str], np.ndarray]:
         *("--config", "steel", "--temp-c", "25", "--sweep-hz", steel_grid),
         *("--dwell-s", "8", "--measure-s", "3"),
     ]
+    jobs[("steel", 25.0, "up")] = ["--config", "steel", *SWEEP_34_UP]
     for t in (30.0, 50.0, 70.0):
         base = ["--config", "sma", "--temp-c", str(t)]
         jobs[("sma", t, "12")] = base + SWEEP_12
@@ -116,6 +117,22 @@ def test_table3_sma(sweeps, temp_c):
         if not ok:
             bad.append(m + 1)
     assert not bad, f"modes out of tolerance: {bad}"
+
+
+def test_contact_only_with_steel_through_modes_34(sweeps):
+    """The paper saw impacts only with steel springs sweeping up through modes 3-4."""
+    steel = sweeps[("steel", 25.0, "up")]
+    print("steel up-sweep contact at (Hz):", steel["speed_hz"][steel["contact"] > 0])
+    for t in (30.0, 50.0, 70.0):
+        for k in ("up", "down"):
+            d = sweeps[("sma", t, k)]
+            print(
+                f"SMA {t:.0f} degC {k}: max bearing-b radius {1e3 * d['rel_b_max_m'].max():.2f} mm"
+            )
+    assert steel["contact"].sum() >= 3
+    for t in (50.0, 70.0):
+        for k in ("up", "down"):
+            assert sweeps[("sma", t, k)]["contact"].sum() == 0
 
 
 def _hysteresis(up: np.ndarray, down: np.ndarray) -> float:
