@@ -157,3 +157,10 @@ $(B)/firmware/bench/bench_fw: $(B)/firmware/bench/bench_fw.o $(B)/libfirmware_co
 ## bench-firmware: instructions per controller tick (valgrind callgrind), goal <= 5000
 bench-firmware: $(B)/firmware/bench/bench_fw | $(BOOTSTRAP_STAMP)
 	@$(PYTHON) firmware/bench/bench_fw.py --build $(B)
+
+# ---- codec vector tool for tests/python/firmware/test_codec_vectors.py ----
+$(B)/tests/c/firmware/fw_vectors.o: | $(FW_GEN_H)
+$(B)/tests/firmware/fw_vectors: $(B)/tests/c/firmware/fw_vectors.o $(B)/libfirmware_protocol.a
+	$(link_c)
+TEST_EXTRA_TARGETS += build/tests/firmware/fw_vectors build/rig_sil
+firmware: $(B)/tests/firmware/fw_vectors
