@@ -117,12 +117,24 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"{sc.duration_s:9.2f} s  end ({len(sc.commands)} commands)")
         return 0
     run_id = args.name or f"{Path(args.scenario).stem}-{time.strftime('%Y%m%d-%H%M%S')}"
-    out_dir = Path(args.out) / run_id
+    session = os.environ.get("HIL_RUN_DIR")
+    logger = args.logger
+    if session and args.out is None and args.name is None:
+        # Inside a HIL rig session (scripts/hil/rigsession.py): its candump and lcm-logger
+        # already write can.log and run.lcmlog into that folder; add run.json beside them.
+        out_dir = Path(session)
+        run_id = out_dir.name
+        if logger == "auto":
+            logger = "none"
+    else:
+        out_dir = Path(args.out or "out") / run_id
     url = _lcm_url(args.lcm)
     lc = _lcm(url)
-    rec = None if args.logger == "none" else Recorder(out_dir, url, lc, args.can, args.logger)
+    rec = None if logger == "none" else Recorder(out_dir, url, lc, args.can, logger)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "scenario.toml").write_bytes(Path(args.scenario).read_bytes())
+    if rec is None and session:
+        print(f"rig run: logging left to the rig session in {out_dir}", file=sys.stderr)
     show = sys.stderr if (args.progress or sys.stderr.isatty()) else None
     runner = ScenarioRunner(sc, lc, run_id, progress=Progress(sc.duration_s, show))
 
@@ -151,7 +163,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             indent=1,
         )
     )
-    where = f"{out_dir}/run.lcmlog" if rec else str(out_dir)
+    where = f"{out_dir}/run.lcmlog" if rec or session else str(out_dir)
     print(
         f"rig run: {'completed' if result.completed else 'INTERRUPTED (stop sent)'}; "
         f"{result.commands_sent} commands; log {where}",
@@ -324,7 +336,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("scenario", metavar="SCENARIO", help="scenario file (.toml)")
     r.add_argument("--lcm", metavar="URL", help=lcm_help)
     r.add_argument("--can", metavar="IFACE", help="also log this CAN bus to can.log")
-    r.add_argument("--out", default="out", help="output folder (default out/)")
+    r.add_argument(
+        "--out",
+        help="output folder (default out/; inside a HIL rig session, "
+        "$HIL_RUN_DIR, whose own loggers then write the logs)",
+    )
     r.add_argument("--name", help="run name (default <scenario>-<date>-<time>)")
     r.add_argument(
         "--logger",

@@ -313,3 +313,19 @@ def test_rig_run_process_interrupted_by_sigint(tmp_path: Path):
     _, marks = decode_channel(log, "RUN_MARKER")
     assert marks[-1].event == lcmtypes.rig().run_marker_t.EVENT_RUN_ABORT
     assert json.loads((tmp_path / "cc" / "run.json").read_text())["completed"] is False
+
+
+def test_run_inside_a_hil_session_leaves_logging_to_it(tmp_path: Path, monkeypatch, capsys):
+    session = tmp_path / "session"
+    session.mkdir()
+    (session / "can.log").write_text("(candump's)\n")
+    monkeypatch.setenv("HIL_RUN_DIR", str(session))
+    sc_path = tmp_path / "q.toml"
+    sc_path.write_text(
+        '[[step]]\nkind = "clear_faults"\n[[step]]\nkind = "dwell"\nduration_s = 0.05\n'
+    )
+    assert main(["run", str(sc_path), "--lcm", "memq://", "--can", "virtual:s"]) == 0
+    assert (session / "can.log").read_text() == "(candump's)\n"  # not overwritten
+    assert not (session / "run.lcmlog").exists()  # the session's lcm-logger writes it
+    assert json.loads((session / "run.json").read_text())["completed"] is True
+    assert "logging left to the rig session" in capsys.readouterr().err
