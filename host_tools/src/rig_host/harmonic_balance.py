@@ -34,6 +34,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import subprocess
 import sys
 import time
 from dataclasses import asdict, dataclass
@@ -61,11 +62,15 @@ from rig_host.sma_modulus import ModulusTable, ModulusTableError
 SCALE = np.array([100.0, 100.0, 1000.0, 1000.0] * 2)  # z_scaled = SCALE * z_physical
 RAD2DEG = 180.0 / math.pi
 HILL_UNSTABLE_1_S = 1e-6  # a Hill exponent with real part above this is growing [1/s]
-DEFAULT_TABLE_CANDIDATES = (
-    "build/hil_plant/sma_modulus.csv",
-    "build/sma_modulus.csv",
-    "build/hil_plant_sma_modulus.csv",
+# The plant's complex-modulus tool (hil_plant/tools/hil_plant_sma_modulus.c) and the grid
+# the CLI measures with it when no table is given.
+MODULUS_TOOL = "build/hil_plant_sma_modulus"
+MODULUS_GRID = (
+    ("--temps-c", "25,30,35,40,45,50,55,60,65,70,75"),
+    ("--amps-mm", "0.05,0.1,0.2,0.35,0.5,0.75,1,1.25,1.5,1.75,2,2.5,3,4,5"),
+    ("--freqs-hz", "5,10,15"),
 )
+REPO_ROOT = Path(__file__).resolve().parents[3]
 
 
 def cubic_fundamental(p: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -165,8 +170,11 @@ class RotorHB:
             return z, z
         ax = np.hypot(qc[:, 2], qs[:, 2])
         ay = np.hypot(qc[:, 3], qs[:, 3])
-        fs0_x, ks_x, eta_x = self.modulus.lookup(self.temp_c, ax, f_hz)
-        fs0_y, ks_y, eta_y = self.modulus.lookup(self.temp_c, ay, f_hz)
+        n = ax.shape[0]
+        f2 = np.concatenate([np.broadcast_to(f_hz, ax.shape), np.broadcast_to(f_hz, ay.shape)])
+        fs0, ks, eta = self.modulus.lookup(self.temp_c, np.concatenate([ax, ay]), f2)
+        fs0_x, ks_x, eta_x = fs0[:n], ks[:n], eta[:n]
+        fs0_y, ks_y, eta_y = fs0[n:], ks[n:], eta[n:]
         kt = sma_lateral_transverse_stiffness_n_m
         k_re = np.stack([2.0 * ks_x + kt(fs0_y), 2.0 * ks_y + kt(fs0_x)], axis=-1)
         k_im = np.stack([2.0 * ks_x * eta_x, 2.0 * ks_y * eta_y], axis=-1)
@@ -401,16 +409,22 @@ def solve_response(
 
 
 # -- the command line ------------------------------------------------------------------------
-def find_modulus_table(explicit: str | None) -> ModulusTable:
+def find_modulus_table(explicit: str | None, out_dir: Path) -> ModulusTable:
+    """The table given, else one measured now with the plant's tool (written to out_dir)."""
     if explicit:
         return ModulusTable.from_csv(explicit)
-    for cand in DEFAULT_TABLE_CANDIDATES:
-        if Path(cand).is_file():
-            return ModulusTable.from_csv(cand)
+    for tool in (Path(MODULUS_TOOL), REPO_ROOT / MODULUS_TOOL):
+        if tool.is_file():
+            out_dir.mkdir(parents=True, exist_ok=True)
+            csv_path = out_dir / "sma_modulus.csv"
+            cmd = [str(tool), *(x for pair in MODULUS_GRID for x in pair), "--out", str(csv_path)]
+            proc = subprocess.run(cmd, capture_output=True, text=True)
+            if proc.returncode != 0:
+                raise ModulusTableError(f"{' '.join(cmd)}: {proc.stderr.strip()}")
+            return ModulusTable.from_csv(csv_path)
     raise ModulusTableError(
-        "no SMA complex-modulus table found (looked for "
-        + ", ".join(DEFAULT_TABLE_CANDIDATES)
-        + "); build the plant's modulus table, pass --modulus-table PATH, or --fallback-bands"
+        f"no SMA complex-modulus table: pass --modulus-table CSV or build the plant's tool "
+        f"({MODULUS_TOOL}, `make {MODULUS_TOOL}`); --fallback-bands is for tests only"
     )
 
 
@@ -509,7 +523,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", required=True, help="output directory")
     ap.add_argument("--f-start-hz", type=float, default=5.0)
     ap.add_argument("--f-end-hz", type=float, default=15.0)
-    ap.add_argument("--modulus-table", help="SMA complex-modulus CSV (default: plant's table)")
+    ap.add_argument(
+        "--modulus-table",
+        help=f"SMA complex-modulus CSV (default: measure one with {MODULUS_TOOL})",
+    )
     ap.add_argument(
         "--fallback-bands",
         action="store_true",
@@ -531,7 +548,7 @@ def main(argv: list[str] | None = None) -> int:
             modulus = (
                 ModulusTable.fallback_bands()
                 if args.fallback_bands
-                else find_modulus_table(args.modulus_table)
+                else find_modulus_table(args.modulus_table, Path(args.out))
             )
         model = RotorHB(params, args.config, args.temp_c, modulus)
         result = solve_response(model, args.f_start_hz, args.f_end_hz, hill=not args.no_hill)

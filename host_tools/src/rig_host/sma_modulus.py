@@ -64,7 +64,11 @@ def _match_columns(header: list[str], path: Path) -> dict[str, tuple[int, float]
 
 @dataclass
 class ModulusTable:
-    """Complex modulus on a regular grid: arrays of shape (nT, nA, nf), SI units."""
+    """Complex modulus on a regular grid: arrays of shape (nT, nA, nf), SI units.
+
+    Treat the arrays as read-only once `lookup` has been called (it caches the table
+    interpolated at each temperature it is asked for).
+    """
 
     t_degc: np.ndarray
     a_m: np.ndarray
@@ -192,18 +196,26 @@ class ModulusTable:
         a = np.asarray(a_m, dtype=float)
         f = np.broadcast_to(np.asarray(f_hz, dtype=float), a.shape)
         self.clamped_lookups += int(np.count_nonzero(self.outside(t_degc, a, f)))
-        wt, it = _weights(self.t_degc, np.asarray(t_degc, dtype=float))
+        plane = self._plane(float(t_degc))  # (nA, nf, 3), interpolated in T once
         wa, ia = _weights(self.a_m, a)
         wf, jf = _weights(self.f_hz, f)
-        res = []
-        for arr in (self.fs0_n, self.ks_n_m, self.eta):
-            acc = np.zeros(a.shape)
-            for dt_, wt_ in ((0, 1.0 - wt), (1, wt)):
-                for da, wa_ in ((0, 1.0 - wa), (1, wa)):
-                    for df, wf_ in ((0, 1.0 - wf), (1, wf)):
-                        acc = acc + wt_ * wa_ * wf_ * arr[it + dt_, ia + da, jf + df]
-            res.append(acc)
-        return res[0], res[1], res[2]
+        wa = wa[..., None]
+        wf = wf[..., None]
+        res = (1.0 - wa) * ((1.0 - wf) * plane[ia, jf] + wf * plane[ia, jf + 1]) + wa * (
+            (1.0 - wf) * plane[ia + 1, jf] + wf * plane[ia + 1, jf + 1]
+        )
+        return res[..., 0], res[..., 1], res[..., 2]
+
+    def _plane(self, t_degc: float) -> np.ndarray:
+        """The table at one temperature (linear in T, clamped), cached: (nA, nf, 3)."""
+        cache: dict[float, np.ndarray] = self.__dict__.setdefault("_planes", {})
+        plane = cache.get(t_degc)
+        if plane is None:
+            w, i = _weights(self.t_degc, np.asarray(t_degc, dtype=float))
+            stack = np.stack([self.fs0_n, self.ks_n_m, self.eta], axis=-1)
+            plane = (1.0 - w) * stack[i] + w * stack[i + 1]
+            cache[t_degc] = plane
+        return plane
 
 
 def _weights(axis: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -147,8 +147,27 @@ def test_cli_writes_json_and_png(tmp_path, monkeypatch, capsys):
     assert len(doc["folds"]) >= 2
     assert len(doc["branch"]["f_hz"]) == doc["points"]
     assert doc["branch"]["f_hz"][-1] == pytest.approx(15.0)
-    # An SMA run without any table is an error that says what to do.
+    # An SMA run without any table (and without the plant's tool) says what to do.
+    monkeypatch.setattr(hb, "MODULUS_TOOL", "no/such/tool")
     assert hb.main(["--config", "sma", "--temp-c", "50", "--out", "o"]) == 2
     assert "no SMA complex-modulus table" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         hb.main(["--config", "brass", "--out", "o"])
+
+
+PLANT_TOOL = hb.REPO_ROOT / hb.MODULUS_TOOL
+PAPER_TABLE3_SMA_50 = {"mode1": (0.70, 6.6), "mode2": (0.39, 7.5), "mode3": (0.77, 12.8),
+                       "mode4": (0.68, 13.3)}  # fmt: skip
+
+
+@pytest.mark.skipif(not PLANT_TOOL.is_file(), reason=f"{hb.MODULUS_TOOL} not built")
+def test_cli_with_the_plant_sma_law_lands_near_table_3(tmp_path):
+    """HB with the modulus the plant's tool measures on its own SMA law, at 50 degC."""
+    assert hb.main(["--config", "sma", "--temp-c", "50", "--out", str(tmp_path), "--no-hill"]) == 0
+    doc = json.loads((tmp_path / "hb_sma_50C.json").read_text())
+    assert doc["modulus_source"] == str(tmp_path / "sma_modulus.csv")
+    assert doc["modulus_branch_points_outside_table"] == 0
+    for mode, (amp, f) in PAPER_TABLE3_SMA_50.items():
+        got = doc["peaks"]["up"][mode]
+        assert got["amp_deg"] == pytest.approx(amp, rel=0.3), mode
+        assert got["f_hz"] == pytest.approx(f, abs=0.5), mode
