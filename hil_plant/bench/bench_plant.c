@@ -1,6 +1,7 @@
 /* bench_plant: speed of the plant library (driven by hil_plant/bench/bench_plant.py).
  *
- *   bench_plant time CONFIG SCENARIO SIM_SECONDS   -> "steps_per_s rt_factor wall_s"
+ *   bench_plant time CONFIG SCENARIO SIM_SECONDS
+ *       -> "steps_per_cpu_s rt_factor_cpu cpu_s rt_factor_wall"
  *   bench_plant state CONFIG TEMP_C SPEED_HZ MS    -> final q, qd, z (one per line)
  *
  * CONFIG: steel, sma, linear (steel with the lumped eq.-18 springs).
@@ -15,10 +16,10 @@
 #include <string.h>
 #include <time.h>
 
-static double now_s(void)
+static double clock_s(clockid_t id)
 {
     struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
+    clock_gettime(id, &t);
     return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
@@ -53,16 +54,20 @@ int main(int argc, char **argv)
             plant_prescribe_air(&pl, PLANT_CHAMBER_B, 30.0);
         }
         plant_sensors_t y;
-        const double t0 = now_s();
+        const double t0 = clock_s(CLOCK_MONOTONIC), c0 = clock_s(CLOCK_PROCESS_CPUTIME_ID);
         for (long k = 0; k < ms; k++) {
             if (plant_step_1ms(&pl, &u, &y) != 0) {
                 fprintf(stderr, "bench_plant: %s\n", plant_last_error(&pl));
                 return 3;
             }
         }
-        const double wall = now_s() - t0;
+        const double wall = clock_s(CLOCK_MONOTONIC) - t0;
+        const double cpu = clock_s(CLOCK_PROCESS_CPUTIME_ID) - c0;
         const double steps = (double)ms * (double)pl.substeps;
-        printf("%.0f %.1f %.4f\n", steps / wall, (double)ms * 1e-3 / wall, wall);
+        /* per CPU second (what one core does) and per wall second (includes time lost to
+         * other processes on a shared machine) */
+        printf("%.0f %.1f %.4f %.1f\n", steps / cpu, (double)ms * 1e-3 / cpu, cpu,
+               (double)ms * 1e-3 / wall);
         return 0;
     }
     if (argc == 6 && strcmp(argv[1], "state") == 0) {

@@ -31,8 +31,10 @@ from numpy_plant import NumpyPlant, load_params  # noqa: E402
 REAL_TIME_GOAL = 200.0
 
 
-def c_time(bench: Path, config: str, scenario: str, sim_s: float) -> tuple[float, float]:
-    best = (0.0, 0.0)
+def c_time(bench: Path, config: str, scenario: str, sim_s: float) -> tuple[float, float, float]:
+    """Best of 3: physics steps per CPU second, real-time factor per CPU second and per wall
+    second (the wall figure suffers when other processes share the cores)."""
+    best = (0.0, 0.0, 0.0)
     for _ in range(3):
         out = subprocess.run(
             [str(bench), "time", config, scenario, str(sim_s)],
@@ -40,9 +42,9 @@ def c_time(bench: Path, config: str, scenario: str, sim_s: float) -> tuple[float
             text=True,
             check=True,
         ).stdout.split()
-        steps, rt = float(out[0]), float(out[1])
+        steps, rt, rt_wall = float(out[0]), float(out[1]), float(out[3])
         if steps > best[0]:
-            best = (steps, rt)
+            best = (steps, rt, rt_wall)
     return best
 
 
@@ -106,7 +108,9 @@ def main() -> int:
     sim = build / "hil_plant_sim"
 
     print("== hil_plant benchmark (one core; physics at 10 kHz, RK4)")
-    res: dict[tuple[str, str], tuple[float, float]] = {}
+    res: dict[tuple[str, str], tuple[float, float, float]] = {}
+    load = os.getloadavg()[0]
+    print(f"  (per CPU second of one core; load average now {load:.1f} on {os.cpu_count()} CPUs)")
     for config, scenario in (
         ("linear", "open"),
         ("steel", "open"),
@@ -114,10 +118,10 @@ def main() -> int:
         ("sma", "full"),
     ):
         res[(config, scenario)] = c_time(bench, config, scenario, args.sim_s)
-        steps, rt = res[(config, scenario)]
+        steps, rt, rt_wall = res[(config, scenario)]
         print(
             f"  {config:6s} {scenario:4s}: {steps / 1e6:6.3f} M physics steps/s, "
-            f"{rt:6.1f} x real time"
+            f"{rt:6.1f} x real time ({rt_wall:.1f} x per wall second)"
         )
     full_rt = res[("sma", "full")][1]
     verdict = "meets" if full_rt >= REAL_TIME_GOAL else "BELOW"

@@ -129,7 +129,7 @@ static ALWAYS_INLINE void spring_one(const plant_t *pl, int i, bool sma, const d
         dx[PLANT_X_Z + i] = 0.0;
     }
     double fx, fy;
-    sp_force(&g, p->spring_r_m, N, &fx, &fy);
+    sp_force(&g, pl->inv_r, N, &fx, &fy);
     *fsx += fx;
     *fsy += fy;
     a->tension_N[i] = N;
@@ -252,15 +252,15 @@ static void deriv(const plant_t *pl, const inputs_t *in, const double *x, double
         dx[PLANT_X_AIR + c] =
             pl->air_prescribed[c]
                 ? 0.0
-                : (in->heater_W[c] - p->chamber_G_W_K * (T - pl->ambient_degc)) / pl->C_ch_J_K;
-        dx[PLANT_X_TC + c] = (T - x[PLANT_X_TC + c]) / p->tc_tau_s;
+                : (in->heater_W[c] - p->chamber_G_W_K * (T - pl->ambient_degc)) * pl->inv_C_ch;
+        dx[PLANT_X_TC + c] = (T - x[PLANT_X_TC + c]) * pl->inv_tc_tau;
     }
     for (int i = 0; i < PLANT_N_SPRINGS; i++) {
         dx[PLANT_X_TSPRING + i] =
-            (x[PLANT_X_AIR + SPRING_CHAMBER[i]] - x[PLANT_X_TSPRING + i]) / pl->tau_spring_s;
+            (x[PLANT_X_AIR + SPRING_CHAMBER[i]] - x[PLANT_X_TSPRING + i]) * pl->inv_tau_spring;
     }
     dx[PLANT_X_TMAG] =
-        (0.5 * (x[PLANT_X_AIR] + x[PLANT_X_AIR + 1]) - x[PLANT_X_TMAG]) / p->mag_tau_s;
+        (0.5 * (x[PLANT_X_AIR] + x[PLANT_X_AIR + 1]) - x[PLANT_X_TMAG]) * pl->inv_mag_tau;
 
     a->omega_dot = omd;
     a->v_eff_V = v_eff;
@@ -358,8 +358,13 @@ void plant_init(plant_t *pl, const plant_params_t *p, double initial_temp_degc, 
     pl->ambient_degc = p->ambient_degc;
     pl->J_kg_m2 = p->Ip_kg_m2 + p->motor_J_extra_kg_m2;
     pl->C_ch_J_K = p->chamber_tau_s * p->chamber_G_W_K;
+    pl->inv_C_ch = 1.0 / pl->C_ch_J_K;
+    pl->inv_tc_tau = 1.0 / p->tc_tau_s;
+    pl->inv_mag_tau = 1.0 / p->mag_tau_s;
+    pl->inv_r = 1.0 / p->spring_r_m;
     pl->tau_spring_s =
         p->spring_rho_kg_m3 * p->spring_cp_J_kgK * p->spring_wire_c_m / (2.0 * p->spring_h_W_m2K);
+    pl->inv_tau_spring = 1.0 / pl->tau_spring_s;
     pl->kK_const = p->kc_N_m_rad - p->lg_m * p->mr_kg * p->g_m_s2 + p->fz1_N * p->l1_m +
                    p->k1_N_m * p->l1_m * p->l1_m;
     const double phis[3] = {p->phi_u_rad, p->phi1_rad, p->phi2_rad};

@@ -7,7 +7,7 @@
 
 double plant_spring_cs(double h_m, double r_m)
 {
-    return sp_cs(h_m, r_m);
+    return sp_cs(h_m, 1.0 / r_m);
 }
 
 void plant_spring_geometry(int face, double hp_m, double x_m, double y_m, double xd_m_s,
@@ -19,7 +19,7 @@ void plant_spring_geometry(int face, double hp_m, double x_m, double y_m, double
 void plant_spring_force(const plant_spring_geom_t *g, double r_m, double N_N, double *fx_N,
                         double *fy_N)
 {
-    sp_force(g, r_m, N_N, fx_N, fy_N);
+    sp_force(g, 1.0 / r_m, N_N, fx_N, fy_N);
 }
 
 double plant_steel_tension(const plant_params_t *p, double u_m)

@@ -7,9 +7,9 @@
 
 #include <math.h>
 
-static inline double sp_cs(double h_m, double r_m)
+static inline double sp_cs(double h_m, double inv_r)
 {
-    const double hr = h_m / r_m;
+    const double hr = h_m * inv_r;
     const double e = exp(0.80 * hr);
     /* coth(0.4 h/r) = (e + 1) / (e - 1) = 1 + 2 / (e - 1) */
     const double inv = 0.55 * hr * (1.0 + 2.0 / (e - 1.0)) - 1.0;
@@ -46,10 +46,10 @@ static inline void sp_geometry(int face, double hp_m, double x_m, double y_m, do
     g->sphi = w * ih;
 }
 
-static inline void sp_force(const plant_spring_geom_t *g, double r_m, double N_N, double *fx_N,
+static inline void sp_force(const plant_spring_geom_t *g, double inv_r, double N_N, double *fx_N,
                             double *fy_N)
 {
-    const double S = g->phi0_rad * N_N * sp_cs(g->h_m, r_m);
+    const double S = g->phi0_rad * N_N * sp_cs(g->h_m, inv_r);
     const double fa = -(N_N * g->cphi - S * g->sphi);
     const double fl = -(N_N * g->sphi + S * g->cphi);
     *fx_N = fa * g->ax + fl * g->lx;

@@ -318,10 +318,13 @@ typedef struct {
     double J_kg_m2;                        /* shaft inertia for the motor model [kg m^2] */
     double C_ch_J_K;                       /* chamber heat capacity [J/K] */
     double tau_spring_s;                   /* spring thermal time constant [s] */
-    plant_sma_const_t sma_k;               /* SMA backbone constants */
-    uint64_t rng[4];                       /* xoshiro256** state */
-    bool gauss_have;                       /* Box-Muller spare available */
-    double gauss_next;                     /* Box-Muller spare */
+    double inv_tau_spring, inv_tc_tau, inv_mag_tau; /* reciprocals of the lags [1/s] */
+    double inv_C_ch;                                /* 1 / chamber heat capacity [K/J] */
+    double inv_r;                                   /* 1 / coil radius [1/m] */
+    plant_sma_const_t sma_k;                        /* SMA backbone constants */
+    uint64_t rng[4];                                /* xoshiro256** state */
+    bool gauss_have;                                /* Box-Muller spare available */
+    double gauss_next;                              /* Box-Muller spare */
     bool contact_in_period;
     double contact_max_in_period_N;
     uint64_t contact_steps; /* sub-steps in contact since init */
