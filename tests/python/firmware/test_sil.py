@@ -153,3 +153,22 @@ def test_bad_arguments_are_refused(tmp_path: Path) -> None:
         )
         assert proc.returncode == 2, bad
         assert "rig_sil:" in proc.stderr
+
+
+def test_contact_fault_stops_the_rig_or_warns_when_masked(tmp_path: Path) -> None:
+    # steel springs sweeping slowly through modes 3-4 touch the bearing (MODEL: 7.0 mm peak
+    # relative displacement vs 6.5 mm clearance); the plant reports contact
+    args = ("--config", "steel", "--duration-s", "36", "--rate-hz", "1000")
+    d = run_sil(tmp_path, "contact", *args, "--at", "0.5:run:15:0.5")
+    faulted = d["state"] == 5
+    assert faulted.any()
+    i = int(np.argmax(faulted))
+    assert int(d["faults"][i]) == 1 << 9  # CONTACT only
+    assert 12.0 < d["speed_hz"][i] < 14.5
+    assert np.all(d["motor_voltage_V"][i:] == 0.0)
+    assert d["speed_hz"][-1] < d["speed_hz"][i]  # coasting down
+    # the same run with CONTACT masked: a sticky warning, the ramp goes on to 15 Hz
+    w = run_sil(tmp_path, "contact_masked", *args, "--fault-mask", "0dff", "--at", "0.5:run:15:0.5")
+    assert np.all(w["state"] != 5)
+    assert int(w["warnings"][-1]) == 1 << 9
+    assert w["speed_hz"][-1] == pytest.approx(15.0, abs=0.05)
