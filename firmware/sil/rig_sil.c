@@ -291,7 +291,7 @@ static void header(FILE *f)
     for (int i = 0; i < PLANT_N_SPRINGS; i++) {
         fprintf(f, ",spring_%s_degc", FACE[i]);
     }
-    fprintf(f, ",magnet_degc,rel_b_m,contact_force_N,contact,probe_x_m,probe_y_m,"
+    fprintf(f, ",magnet_degc,rel_b_m,contact_force_N,contact_flag,probe_x_m,probe_y_m,"
                "accel_x_m_s2,accel_y_m_s2");
     fprintf(f, ",state,faults,warnings,speed_est_hz,speed_ref_hz,speed_target_hz,"
                "motor_voltage_V,motor_ff_V,duty_a,duty_b,tset_a_degc,tset_b_degc,tref_a_degc,"

@@ -172,3 +172,20 @@ def test_contact_fault_stops_the_rig_or_warns_when_masked(tmp_path: Path) -> Non
     assert np.all(w["state"] != 5)
     assert int(w["warnings"][-1]) == 1 << 9
     assert w["speed_hz"][-1] == pytest.approx(15.0, abs=0.05)
+
+
+def test_csv_starts_with_the_plant_runner_columns(tmp_path: Path) -> None:
+    plant_sim = ROOT / "build" / "hil_plant_sim"
+    if not plant_sim.exists():
+        pytest.fail(f"{plant_sim} not built")
+    out = tmp_path / "plant.csv"
+    subprocess.run(
+        [str(plant_sim), "--speed-hz", "1", "--duration-s", "0.01", "--out", str(out)],
+        check=True,
+        capture_output=True,
+    )
+    plant_cols = out.read_text().splitlines()[0].split(",")
+    sil = run_sil(tmp_path, "cols", "--duration-s", "0.01")
+    sil_cols = list(sil.dtype.names or ())
+    assert sil_cols[: len(plant_cols)] == plant_cols
+    assert {"state", "faults", "speed_est_hz", "duty_a", "vib_beta_amp_rad"} <= set(sil_cols)
