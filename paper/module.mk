@@ -5,6 +5,8 @@
 #                     sweeps of the C plant for SMA 30/50/70 degC, SMA 50 degC without the
 #                     cubic PMB terms and steel; writes $(PAPER_HB_OUT)/summary.md, summary.json,
 #                     fig11_<case>.png, hb_<case>.json/png (about 2-3 min on 2 cores)
+#   make paper-schedule  speed -> chamber set-point tables (rig_host.schedule_planner) for the
+#                     25 s and 50 s ramp-ups 0-20 Hz -> $(PAPER_SCHED_OUT)/ramp{25,50}/
 #   make bench-hb     speed-up of continuation over time-domain sweeps (prints the ratio;
 #                     a benchmark, not a test)
 #
@@ -33,3 +35,15 @@ paper-hb-quick: $(B)/hil_plant_sim $(B)/hil_plant_sma_modulus | $(BOOTSTRAP_STAM
 bench-hb: $(B)/hil_plant_sim $(B)/hil_plant_sma_modulus | $(BOOTSTRAP_STAMP)
 	@$(PYTHON) paper/scripts/hb_bench.py --sim $(B)/hil_plant_sim \
 	    --modulus-tool $(B)/hil_plant_sma_modulus --out $(PAPER_HB_BENCH)
+
+# ---- speed-scheduled SMA temperature (issue 7, host side) ----
+PAPER_SCHED_OUT ?= out/paper/schedule
+# critical speeds of the SMA configuration at 30..70 degC (paper Table 3)
+PAPER_SCHED_CHECK ?= 6.1,6.6,7.0,7.1,7.5,8.1,12.8,12.9,13.3,13.4
+.PHONY: paper-schedule
+## paper-schedule: speed -> chamber set-point tables for the 25 s and 50 s ramp-ups 0-20 Hz
+paper-schedule: $(B)/hil_plant_sma_modulus | $(BOOTSTRAP_STAMP)
+	@for d in 25 50; do \
+	    $(PYTHON) -m rig_host.schedule_planner --ramp-hz 0:20:$$d \
+	        --out $(PAPER_SCHED_OUT)/ramp$$d --check-speeds-hz $(PAPER_SCHED_CHECK) || exit 1; \
+	done

@@ -149,19 +149,31 @@ def run_td_sweep(
     if proc.returncode != 0:
         raise CampaignError(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr.strip()}")
     rows = list(csv.DictReader(io.StringIO(proc.stdout)))
-    need = {"speed_hz", "alpha_amp_deg", "beta_amp_deg", "rel_b_max_m", "contact"}
-    if not rows or not need <= set(rows[0]):
-        raise CampaignError(f"{' '.join(cmd)}: CSV lacks columns {need} (got {proc.stdout[:200]})")
+    # Column names of the runner's sweep CSV (alternatives: earlier spellings).
+    names = {
+        "speed": ("speed_hz",),
+        "alpha": ("alpha_amp_deg",),
+        "beta": ("beta_amp_deg",),
+        "rel_b": ("rel_b_max_m",),
+        "contact": ("contact_flag", "contact"),
+    }
+    header = set(rows[0]) if rows else set()
+    found = {k: next((n for n in alts if n in header), None) for k, alts in names.items()}
+    missing = [names[k][0] for k, v in found.items() if v is None]
+    if missing:
+        raise CampaignError(f"{' '.join(cmd)}: CSV lacks {missing} (header {sorted(header)})")
 
-    def col(name: str) -> np.ndarray:
+    def col(key: str) -> np.ndarray:
+        name = found[key]
+        assert name is not None
         return np.array([float(r[name]) for r in rows])
 
     return Sweep(
         direction=direction,
-        speed_hz=col("speed_hz"),
-        alpha_deg=col("alpha_amp_deg"),
-        beta_deg=col("beta_amp_deg"),
-        rel_b_max_mm=col("rel_b_max_m") * 1e3,
+        speed_hz=col("speed"),
+        alpha_deg=col("alpha"),
+        beta_deg=col("beta"),
+        rel_b_max_mm=col("rel_b") * 1e3,
         contact=col("contact").astype(bool),
         seconds=seconds,
         simulated_s=simulated_seconds(spec, dwell_s, step_ramp_s, settle_s),

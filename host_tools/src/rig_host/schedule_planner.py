@@ -336,37 +336,32 @@ def static_choice(responses: ResponseSet, levels: Sequence[float]) -> np.ndarray
 
 
 def steady_schedule(
-    responses: ResponseSet, levels: Sequence[float], min_width_hz: float = 0.1
+    responses: ResponseSet, levels: Sequence[float], regret_tol: float = 0.05
 ) -> Schedule:
-    """Table of the steady-state best level per speed, segments narrower than min_width_hz
-    absorbed by the neighbour that does better there."""
+    """Table for constant-speed operation: at every speed of the response grid its level is
+    within regret_tol of the best of `levels` in steady state (worst of co-existing states),
+    with the fewest entries (greedy interval cover: from each switch, the level that stays
+    acceptable longest)."""
     f = responses.speed_hz
-    choice = static_choice(responses, levels)
-    segs = [(0.0, float(choice[0]))]
-    for i in range(1, len(f)):
-        if choice[i] != choice[i - 1]:
-            segs.append((0.5 * (f[i] + f[i - 1]), float(choice[i])))
-    while len(segs) > 1:
-        ends = [s for s, _ in segs[1:]] + [float(f[-1])]
-        widths = [e - s for (s, _), e in zip(segs, ends, strict=True)]
-        k = int(np.argmin(widths))
-        if widths[k] >= min_width_hz and len(segs) <= MAX_ENTRIES:
-            break
-        fs = np.linspace(segs[k][0], ends[k], 9)
-        cands = [j for j in (k - 1, k + 1) if 0 <= j < len(segs)]
-        j = min(
-            cands,
-            key=lambda j: float(
-                np.max(responses.amplitude(np.full_like(fs, segs[j][1]), fs, static=True))
-            ),
+    lv = np.asarray(levels, dtype=float)
+    amp = np.stack([responses.amplitude(np.full_like(f, t), f, static=True) for t in lv])
+    ok = amp <= (1.0 + regret_tol) * np.min(amp, axis=0)[None, :] + 1e-12
+    starts, temps = [], []
+    i = 0
+    while i < len(f):
+        runs = [
+            int(np.argmin(ok[k, i:])) if not ok[k, i:].all() else len(f) - i for k in range(len(lv))
+        ]
+        k = int(np.argmax(runs))
+        starts.append(0.0 if i == 0 else 0.5 * (f[i] + f[i - 1]))
+        temps.append(float(lv[k]))
+        i += max(1, runs[k])
+    if len(starts) > MAX_ENTRIES:
+        raise ScheduleError(
+            f"a steady table within {100 * regret_tol:g} % needs {len(starts)} entries "
+            f"(> {MAX_ENTRIES}); allow a larger regret or fewer levels"
         )
-        segs[k] = (segs[k][0], segs[j][1])
-        merged = [segs[0]]
-        for s0, level in segs[1:]:
-            if level != merged[-1][1]:
-                merged.append((s0, level))
-        segs = merged
-    return validate_schedule([round(s0, 6) for s0, _ in segs], [lv for _, lv in segs])
+    return validate_schedule([round(v, 6) for v in starts], temps)
 
 
 @dataclass
