@@ -628,17 +628,32 @@ const plant_truth_t *plant_truth(const plant_t *pl)
     return &pl->truth;
 }
 
+/* Re-evaluate the truth after a setter changed the state (no time passes). */
+static void refresh_truth(plant_t *pl)
+{
+    if (!pl->initialised || pl->error != 0) {
+        return;
+    }
+    const inputs_t in = {pl->motor_v_cmd_V, {pl->heater_now_W[0], pl->heater_now_W[1]}};
+    double dx[PLANT_NX];
+    aux_t a;
+    deriv(pl, &in, pl->x, dx, &a);
+    fill_truth(pl, &a);
+}
+
 void plant_prescribe_speed(plant_t *pl, double omega_rad_s, double omega_dot_rad_s2)
 {
     pl->speed_prescribed = true;
     pl->x[PLANT_X_OMEGA] = omega_rad_s;
     pl->omega_dot_cmd_rad_s2 = omega_dot_rad_s2;
+    refresh_truth(pl);
 }
 
 void plant_release_speed(plant_t *pl)
 {
     pl->speed_prescribed = false;
     pl->omega_dot_cmd_rad_s2 = 0.0;
+    refresh_truth(pl);
 }
 
 void plant_prescribe_air(plant_t *pl, int chamber, double temp_degc)
@@ -648,15 +663,18 @@ void plant_prescribe_air(plant_t *pl, int chamber, double temp_degc)
     }
     if (isnan(temp_degc)) {
         pl->air_prescribed[chamber] = false;
+        refresh_truth(pl);
         return;
     }
     pl->air_prescribed[chamber] = true;
     pl->x[PLANT_X_AIR + chamber] = temp_degc;
+    refresh_truth(pl);
 }
 
 void plant_set_ambient(plant_t *pl, double temp_degc)
 {
     pl->ambient_degc = temp_degc;
+    refresh_truth(pl);
 }
 
 void plant_set_mech_state(plant_t *pl, const double q[4], const double qd[4])
@@ -669,6 +687,7 @@ void plant_set_mech_state(plant_t *pl, const double q[4], const double qd[4])
             pl->x[PLANT_X_QD + i] = qd[i];
         }
     }
+    refresh_truth(pl);
 }
 
 double plant_mech_energy_J(const plant_t *pl)

@@ -53,7 +53,7 @@ static const char USAGE[] =
     "forces, chamber air A/B, spring and magnet temperatures, bearing-b relative radius,\n"
     "contact force and flag, probe and accelerometer readings.\n"
     "Sweep CSV columns: speed_hz, alpha_amp_deg, beta_amp_deg, x_amp_m, y_amp_m,\n"
-    "rel_b_max_m, contact, contact_steps.\n"
+    "rel_b_max_m, contact_flag, contact_substeps.\n"
     "Exit status: 0 ok, 2 bad arguments or parameters, 3 simulation error (NaN/Inf).\n";
 
 typedef enum { SC_NONE, SC_SPEED, SC_RAMP, SC_RELEASE, SC_SWEEP, SC_LINEARISE } scenario_t;
@@ -332,7 +332,7 @@ static void header(FILE *f)
     for (int i = 0; i < PLANT_N_SPRINGS; i++) {
         fprintf(f, ",spring_%s_degc", FACE[i]);
     }
-    fprintf(f, ",magnet_degc,rel_b_m,contact_force_N,contact,probe_x_m,probe_y_m,"
+    fprintf(f, ",magnet_degc,rel_b_m,contact_force_N,contact_flag,probe_x_m,probe_y_m,"
                "accel_x_m_s2,accel_y_m_s2\n");
 }
 
@@ -447,8 +447,8 @@ static int run_ms(plant_t *pl, long ms, harm_t *h, const args_t *a)
 static int run_sweep(plant_t *pl, const args_t *a, FILE *f)
 {
     const double w2pi = 2.0 * PLANT_PI;
-    fprintf(f, "speed_hz,alpha_amp_deg,beta_amp_deg,x_amp_m,y_amp_m,rel_b_max_m,contact,"
-               "contact_steps\n");
+    fprintf(f, "speed_hz,alpha_amp_deg,beta_amp_deg,x_amp_m,y_amp_m,rel_b_max_m,contact_flag,"
+               "contact_substeps\n");
     double f_now = a->seg[0].f0;
     plant_prescribe_speed(pl, w2pi * f_now, 0.0);
     int rc = run_ms(pl, lround(a->settle_s * 1000.0), NULL, a);

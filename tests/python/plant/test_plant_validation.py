@@ -122,17 +122,17 @@ def test_table3_sma(sweeps, temp_c):
 def test_contact_only_with_steel_through_modes_34(sweeps):
     """The paper saw impacts only with steel springs sweeping up through modes 3-4."""
     steel = sweeps[("steel", 25.0, "up")]
-    print("steel up-sweep contact at (Hz):", steel["speed_hz"][steel["contact"] > 0])
+    print("steel up-sweep contact at (Hz):", steel["speed_hz"][steel["contact_flag"] > 0])
     for t in (30.0, 50.0, 70.0):
         for k in ("up", "down"):
             d = sweeps[("sma", t, k)]
             print(
                 f"SMA {t:.0f} degC {k}: max bearing-b radius {1e3 * d['rel_b_max_m'].max():.2f} mm"
             )
-    assert steel["contact"].sum() >= 3
+    assert steel["contact_flag"].sum() >= 3
     for t in (50.0, 70.0):
         for k in ("up", "down"):
-            assert sweeps[("sma", t, k)]["contact"].sum() == 0
+            assert sweeps[("sma", t, k)]["contact_flag"].sum() == 0
 
 
 def _hysteresis(up: np.ndarray, down: np.ndarray) -> float:
