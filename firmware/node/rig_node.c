@@ -30,7 +30,11 @@ int rig_node_init(rig_node_t *n, const ctrl_calib_t *cal, const rig_node_io_t *i
 {
     *n = (rig_node_t){0};
     int rc = ctrl_init(&n->ctrl, cal);
-    if (rig_e2e_rx_init(&n->rx, rig_node_rx_spec, RX_N) != 0) {
+    _Static_assert(sizeof n->spec / sizeof n->spec[0] == RX_N, "receive table size");
+    for (size_t i = 0; i < RX_N; ++i) {
+        n->spec[i] = rig_node_rx_spec[i];
+    }
+    if (rig_e2e_rx_init(&n->rx, n->spec, RX_N) != 0) {
         rc = -1;
     }
     if (io == NULL || io->tx == NULL) {
@@ -277,6 +281,27 @@ void rig_node_set_timing(rig_node_t *n, uint32_t overruns, uint32_t jitter_max_u
     n->overruns = overruns;
     n->jitter_max_us = jitter_max_us;
     n->rxq_drops = rxq_drops;
+}
+
+int rig_node_set_timeouts(rig_node_t *n, uint32_t sensor_us, uint32_t thermo_us, uint32_t hb_us)
+{
+    const uint32_t v[3] = {sensor_us, thermo_us, hb_us};
+    for (int i = 0; i < 3; ++i) {
+        if (v[i] != 0u && (v[i] < 2000u || v[i] >= 0x80000000u)) {
+            return -1;
+        }
+    }
+    if (sensor_us != 0u) {
+        n->spec[RX_ENC].timeout_us = sensor_us;
+        n->spec[RX_ACCEL].timeout_us = sensor_us;
+    }
+    if (thermo_us != 0u) {
+        n->spec[RX_THERMO].timeout_us = thermo_us;
+    }
+    if (hb_us != 0u) {
+        n->spec[RX_STATUS].timeout_us = hb_us;
+    }
+    return 0;
 }
 
 void rig_node_set_bus_off(rig_node_t *n, bool bus_off)

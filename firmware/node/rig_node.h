@@ -65,8 +65,9 @@ enum {
 
 typedef struct {
     ctrl_t ctrl;
-    ctrl_inputs_t in;   /**< inputs collected since the last step */
-    ctrl_outputs_t out; /**< outputs of the last step */
+    ctrl_inputs_t in;          /**< inputs collected since the last step */
+    ctrl_outputs_t out;        /**< outputs of the last step */
+    rig_e2e_rx_spec_t spec[7]; /**< this node's receive table (rig_node_rx_spec + timeouts) */
     rig_e2e_rx_t rx;
     rig_node_io_t io;
     bool lockstep;
@@ -93,7 +94,7 @@ typedef struct {
     uint32_t tx_frames;     /**< frames handed to the hook (grows) */
 } rig_node_t;
 
-/** The node's receive table (ID, timeout), for board kernel filters and tests. */
+/** The node's default receive table (ID, timeout), for board kernel filters and tests. */
 extern const rig_e2e_rx_spec_t rig_node_rx_spec[];
 extern const size_t rig_node_rx_spec_len;
 
@@ -117,6 +118,14 @@ void rig_node_set_timing(rig_node_t *n, uint32_t overruns, uint32_t jitter_max_u
 
 /** Bus-off reported by the CAN driver (raises CTRL_F_CAN_ERRORS while set). */
 void rig_node_set_bus_off(rig_node_t *n, bool bus_off);
+
+/**
+ * Change the receive timeouts [us] (0 keeps a value): the 1 kHz sensor frames, the
+ * thermocouple frame and the plant heartbeat. For boards whose scheduling jitter exceeds the
+ * defaults (e.g. real-time mode inside an emulated VM). @retval 0 @retval -1 a timeout is
+ * >= 2^31 us or shorter than 2 ms.
+ */
+int rig_node_set_timeouts(rig_node_t *n, uint32_t sensor_us, uint32_t thermo_us, uint32_t hb_us);
 
 /** Plant time of the last closing tick [us] (lockstep clock). */
 static inline uint32_t rig_node_tick_time_us(const rig_node_t *n)

@@ -35,6 +35,8 @@ static const char USAGE[] =
     "  --duration-s S       stop after S seconds of wall time (default: run until SIGINT/TERM)\n"
     "  --fault-mask HEX     faults that stop the rig (default 0x0fff; others are warnings)\n"
     "  --rcvbuf BYTES       socket receive buffer to ask for (default 16777216)\n"
+    "  --sensor-timeout-ms T  stale timeout of the 1 kHz sensor frames (default 5); the\n"
+    "                       thermocouple and heartbeat timeouts scale with it (x10, x20)\n"
     "  --no-rt              do not try SCHED_FIFO / mlockall\n"
     "  --rt-prio N          SCHED_FIFO priority (default 80)\n"
     "  --baseline-s S       first measure the bare 1 kHz timer loop for S s (reference for\n"
@@ -64,6 +66,7 @@ typedef struct {
     int rt_prio;
     double baseline_s;
     double status_s;
+    double sensor_timeout_ms;
 } args_t;
 
 typedef struct {
@@ -118,9 +121,9 @@ static int parse_args(int argc, char **argv, args_t *a)
             a->rt = false;
             continue;
         }
-        static const char *const with_value[] = {"--can",     "--duration-s", "--fault-mask",
-                                                 "--rcvbuf",  "--rt-prio",    "--baseline-s",
-                                                 "--status-s"};
+        static const char *const with_value[] = {"--can",      "--duration-s",       "--fault-mask",
+                                                 "--rcvbuf",   "--rt-prio",          "--baseline-s",
+                                                 "--status-s", "--sensor-timeout-ms"};
         bool known = false;
         for (size_t j = 0; j < sizeof with_value / sizeof with_value[0]; ++j) {
             known = known || strcmp(o, with_value[j]) == 0;
@@ -162,6 +165,11 @@ static int parse_args(int argc, char **argv, args_t *a)
                 return bad_arg("--baseline-s needs 0..600", v);
             }
             a->baseline_s = d;
+        } else if (strcmp(o, "--sensor-timeout-ms") == 0) {
+            if (!parse_num(v, &d) || d < 2.0 || d > 10000.0) {
+                return bad_arg("--sensor-timeout-ms needs 2..10000", v);
+            }
+            a->sensor_timeout_ms = d;
         } else if (strcmp(o, "--status-s") == 0) {
             if (!parse_num(v, &d) || d < 0.0) {
                 return bad_arg("--status-s needs a number >= 0", v);
@@ -370,6 +378,10 @@ int main(int argc, char **argv)
     if (rig_node_init(&b.node, &cal, &io, a.lockstep) != 0) {
         fprintf(stderr, "rig_ctrl: controller init failed\n");
         return 3;
+    }
+    if (a.sensor_timeout_ms > 0.0) {
+        const uint32_t us = (uint32_t)(a.sensor_timeout_ms * 1000.0);
+        (void)rig_node_set_timeouts(&b.node, us, 10u * us, 20u * us);
     }
     struct sigaction sa;
     memset(&sa, 0, sizeof sa);

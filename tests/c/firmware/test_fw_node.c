@@ -200,6 +200,28 @@ static void test_stale_sensors_realtime(void **state)
     assert_true((f.node.ctrl.sup.faults & CTRL_F_PLANT_HB_LOST) != 0u);
 }
 
+static void test_custom_timeouts(void **state)
+{
+    (void)state;
+    static fix_t f;
+    fix_init(&f, false);
+    assert_int_equal(rig_node_set_timeouts(&f.node, 1000u, 0u, 0u), -1); /* < 2 ms */
+    assert_int_equal(rig_node_set_timeouts(&f.node, 20000u, 200000u, 400000u), 0);
+    for (int i = 0; i < 200; ++i) {
+        plant_tick(&f);
+    }
+    uint32_t now = rig_node_tick_time_us(&f.node);
+    for (int i = 0; i < 19; ++i) {
+        now += 1000u;
+        rig_node_step(&f.node, now, 0.001f);
+    }
+    assert_int_equal(f.node.ctrl.sup.state, CTRL_STATE_IDLE); /* 19 ms < 20 ms */
+    now += 2000u;
+    rig_node_step(&f.node, now, 0.001f);
+    assert_int_equal(f.node.ctrl.sup.state, CTRL_STATE_FAULT);
+    assert_int_equal(f.node.ctrl.sup.faults, CTRL_F_SENSOR_STALE);
+}
+
 static void test_estop_hold_and_command_queue(void **state)
 {
     (void)state;
@@ -278,6 +300,7 @@ int main(void)
         cmocka_unit_test(test_telemetry_schedule),
         cmocka_unit_test(test_bad_frames_counted_and_fault),
         cmocka_unit_test(test_stale_sensors_realtime),
+        cmocka_unit_test(test_custom_timeouts),
         cmocka_unit_test(test_estop_hold_and_command_queue),
         cmocka_unit_test(test_send_safe_and_tx_failures),
     };
