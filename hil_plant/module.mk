@@ -35,8 +35,8 @@ $(B)/tests/plant/%: $(B)/tests/c/plant/%.o $(B)/libhil_plant.a
 	$(CC) $(BASE_LDFLAGS) $(EXTRA_LDFLAGS) -o $@ $(filter %.o %.a,$^) -lcmocka $(LDLIBS)
 
 C_TESTS += $(HIL_PLANT_TESTS)
-# the pytest validation (tests/python/plant) drives the runner of the normal build
-TEST_EXTRA_TARGETS += build/hil_plant_sim build/hil_plant_sma_modulus
+# tests/python/plant drives build/hil_plant_sim and build/hil_plant_sma_modulus (in BINS, so
+# `make all`, which `make test` runs first, builds them)
 
 .PHONY: hil_plant bench-plant
 ## hil_plant: every hil_plant target of this build
