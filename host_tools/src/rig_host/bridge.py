@@ -33,6 +33,7 @@ log = logging.getLogger("rig.bridge")
 PROBE_HEIGHT_M = 0.03  # probes measure 0.03 m above the pivot (firmware DBC ProbeX/ProbeY)
 ENCODER_WRAP = 4096  # the frame carries the low 12 bits of the count
 LCM_QUEUE_CAPACITY = 100_000
+MAX_FRAMES_PER_STEP = 200
 
 
 @dataclass
@@ -74,6 +75,7 @@ class Bridge:
         clock: Callable[[], float] = time.time,
         stale_s: float = 0.1,
         can_log: can.Listener | None = None,
+        generic: bool = True,
     ) -> None:
         self.bus = bus
         self.lc = lc
@@ -81,6 +83,7 @@ class Bridge:
         self.bus_factory = bus_factory
         self.clock = clock
         self.can_log = can_log
+        self.generic = generic
         self.stats = BridgeStats()
         self.rig = lcmtypes.rig()
         self.alive = protocol.AliveChecker(stale_s)
@@ -131,16 +134,17 @@ class Bridge:
             self.stats.decode_errors += 1
             return
         utime = int(self.clock() * 1e6)
-        gen = self.rig.can_signals_t()
-        gen.utime_us = utime
-        gen.can_id = msg.arbitration_id
-        gen.name = spec.name
-        names = [n for n in values if n not in ("Crc", "AliveCounter")]
-        gen.num_signals = len(names)
-        gen.signal_names = names
-        gen.values = [float(values[n]) for n in names]
-        self._publish(f"CAN.{spec.name}", gen)
         typed = self._typed(spec.name, values, utime)
+        if self.generic or typed is None:
+            gen = self.rig.can_signals_t()
+            gen.utime_us = utime
+            gen.can_id = msg.arbitration_id
+            gen.name = spec.name
+            names = [n for n in values if n not in ("Crc", "AliveCounter")]
+            gen.num_signals = len(names)
+            gen.signal_names = names
+            gen.values = [float(values[n]) for n in names]
+            self._publish(f"CAN.{spec.name}", gen)
         if typed is not None:
             self._publish(*typed)
 
@@ -365,14 +369,26 @@ class Bridge:
         self._restart_at = 0.0
         log.info("CAN bus reopened")
 
-    def step(self, timeout_s: float = 0.001) -> int:
-        """Drain the CAN bus (waiting up to timeout_s for the first frame), then the LCM
-        queue. Returns the number of frames handled."""
+    def _handle_lcm(self) -> None:
+        while True:
+            try:
+                if self.lc.handle_timeout(0) <= 0:
+                    return
+            except OSError:  # EINTR from a signal: its handler decides whether to stop
+                return
+
+    def step(self, timeout_s: float = 0.001, max_frames: int = MAX_FRAMES_PER_STEP) -> int:
+        """Host commands first (they must not wait behind a backlog of frames), then up to
+        `max_frames` CAN frames (waiting up to timeout_s for the first). Returns the number
+        of frames handled; a backlog is taken up by the next steps, so a bridge that is
+        slower than the bus (e.g. in an emulated VM) still sends commands and stops promptly.
+        """
+        self._handle_lcm()
         self._maybe_restart()
         n = 0
         if self._restart_at == 0.0:
             wait: float = timeout_s
-            while True:
+            while n < max_frames:
                 try:
                     msg = self.bus.recv(timeout=wait)
                 except can.CanError as exc:
@@ -392,12 +408,7 @@ class Bridge:
         drops = getattr(self.bus, "kernel_drops", None)
         if isinstance(drops, int):
             self.stats.kernel_drops = max(self.stats.kernel_drops, drops)
-        while True:
-            try:
-                if self.lc.handle_timeout(0) <= 0:
-                    break
-            except OSError:  # EINTR from a signal: its handler decides whether to stop
-                break
+        self._handle_lcm()
         return n
 
     def stats_message(self) -> Any:

@@ -80,7 +80,7 @@ def cmd_bridge(args: argparse.Namespace) -> int:
     except (can.CanError, OSError, ValueError) as exc:
         raise RigError(f"cannot open CAN {args.can!r}: {exc}", exit_code=3) from None
     can_log = can.Logger(args.can_log) if args.can_log else None
-    bridge = Bridge(bus, lc, db, bus_factory=factory, can_log=can_log)
+    bridge = Bridge(bus, lc, db, bus_factory=factory, can_log=can_log, generic=args.generic)
     stop = _StopFlag(sigint=True)
     deadline = time.monotonic() + args.duration if args.duration else None
 
@@ -316,6 +316,13 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--lcm", metavar="URL", help=lcm_help)
     b.add_argument("--dbc", metavar="PATH", help="DBC file (default firmware/rig.dbc)")
     b.add_argument("--can-log", metavar="PATH", help="also log every frame (candump .log)")
+    b.add_argument(
+        "--no-generic",
+        dest="generic",
+        action="store_false",
+        help="publish CAN.<Message> only for frames without a typed channel (one "
+        "LCM message per frame either way; halves the work for slow hosts)",
+    )
     b.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
     b.add_argument(
         "--stats-period",
@@ -406,17 +413,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     d.add_argument(
         "--source",
-        choices=("sim", "sil", "csv", "cmd"),
+        choices=("sim", "sil", "hil", "csv", "cmd"),
         default="sim",
         help="sim: build/hil_plant_sim open loop (default); sil: build/rig_sil closed "
-        "loop; csv: --csv-dir; cmd: --runner",
+        "loop; hil: scripts/hil/run --rig (SocketCAN, VM if needed); csv: --csv-dir; "
+        "cmd: --runner",
     )
     d.add_argument("--csv-dir", help="folder with sma30.csv, sma70.csv, steel.csv")
     d.add_argument(
         "--runner",
         metavar="TEMPLATE",
         help="command per run; placeholders {key} {config} {temp_c} {scenario} "
-        "{out} {root}; must leave {out}.csv or {out}/run.lcmlog",
+        "{scenario_rel} {out} {out_rel} {root}; must leave {out}.csv or {out}/run.lcmlog",
     )
     d.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
     d.add_argument("--strict", action="store_true", help="exit 1 when a check fails")

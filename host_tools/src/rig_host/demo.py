@@ -7,6 +7,8 @@ Where the runs come from (`--source`):
         as the paper's simulations): seconds, no CAN.
   sil   build/rig_sil, controller firmware + plant in one process, closed loop (the speed
         ramp and the chamber loops are the firmware's): seconds, no CAN.
+  hil   the HIL rig over SocketCAN (scripts/hil/run --rig: host vcan or the VM), lockstep,
+        one session per run, scenario scenarios/demo_ramp_<key>.toml.
   csv   existing CSVs <dir>/<key>.csv (key = sma30, sma70, steel) from any runner.
   cmd   any command per run, `--runner TEMPLATE`, e.g. the HIL harness running the scenarios
         scenarios/demo_ramp_<key>.toml; placeholders {key} {config} {temp_c} {scenario}
@@ -53,6 +55,12 @@ SIL_TEMPLATE = (
 )
 
 
+HIL_TEMPLATE = (
+    "{root}/scripts/hil/run --rig --quiet --run {out_rel} --config {config} "
+    "--temp-degc {temp_c} --mode lockstep --scenario {scenario_rel}"
+)
+
+
 def _root() -> Path:
     root = repo_root()
     if root is None:
@@ -64,14 +72,24 @@ def produce(run: DemoRun, template: str, out_base: Path, log: TextIO) -> Path:
     """Run one template command; return the CSV or LCM log it produced."""
     root = _root()
     scenario = root / "scenarios" / f"demo_ramp_{run.key}.toml"
-    cmd = template.format(
-        key=run.key,
-        config=run.config,
-        temp_c=f"{run.temp_c:g}",
-        scenario=scenario,
-        out=out_base,
-        root=root,
-    )
+    out_abs = out_base if out_base.is_absolute() else root / out_base
+    try:
+        out_rel = out_abs.relative_to(root / "out")  # scripts/hil/run --run is under out/
+    except ValueError:
+        out_rel = out_abs
+    try:
+        cmd = template.format(
+            key=run.key,
+            config=run.config,
+            temp_c=f"{run.temp_c:g}",
+            scenario=scenario,
+            scenario_rel=scenario.relative_to(root),
+            out=out_base,
+            out_rel=out_rel,
+            root=root,
+        )
+    except (KeyError, IndexError, ValueError) as exc:
+        raise RigError(f"--runner template {template!r}: bad placeholder {exc}") from None
     log.write(f"demo: {run.key}: {cmd}\n")
     log.flush()
     t0 = time.monotonic()
@@ -117,7 +135,9 @@ def run_demo(
                     f"{', '.join(d.key + '.csv' for d in DEMO_RUNS)})"
                 )
         else:
-            template = {"sim": SIM_TEMPLATE, "sil": SIL_TEMPLATE}.get(source, runner)
+            template = {"sim": SIM_TEMPLATE, "sil": SIL_TEMPLATE, "hil": HIL_TEMPLATE}.get(
+                source, runner
+            )
             if not template:
                 raise RigError("--source cmd needs --runner TEMPLATE")
             path = produce(r, template, out / r.key, log)

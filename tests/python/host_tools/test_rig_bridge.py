@@ -256,3 +256,37 @@ def test_ancillary_parsing_reads_kernel_drop_counter():
     ts, drops = parse_ancillary(anc)
     assert ts == pytest.approx(12.5) and drops == 722
     assert parse_ancillary([]) == (None, None)
+
+
+def test_backlog_of_frames_does_not_delay_commands(rig_bus):
+    db = protocol.load_dbc()
+    node_bus = rig_bus()
+    node = Node(node_bus, db)
+    lc = lcm.LCM("memq://")
+    bridge = Bridge(rig_bus(), lc, db)
+    for tick in range(1000):
+        node.send("PLANT_ACCEL", Tick=tick, AccelX=0.0, AccelY=0.0)
+    H = lcmtypes.rig().host_command_t
+    cmd = H()
+    cmd.command = H.CMD_STOP
+    lc.publish("HOST_CMD", cmd.encode())
+    handled = bridge.step(timeout_s=0.0)
+    assert handled == 200  # one bounded batch...
+    sent = node_bus.recv(timeout=0.1)  # ...but the command went out first
+    assert sent is not None and sent.arbitration_id == db.get_message_by_name("HOST_CMD").frame_id
+    drain(bridge)
+    assert bridge.stats.can_rx_frames == 1000
+
+
+def test_without_generic_channels_each_frame_is_still_one_message(rig_bus):
+    db = protocol.load_dbc()
+    node = Node(rig_bus(), db)
+    lc = lcm.LCM("memq://")
+    got: list[str] = []
+    lc.subscribe(".*", lambda ch, data: got.append(ch))
+    bridge = Bridge(rig_bus(), lc, db, generic=False)
+    node.send("PLANT_ENC_PROBE", EncoderCount=1, Tick=1, ProbeX=0.0, ProbeY=0.0)
+    node.send("PLANT_STATUS", Contact=0, Tick=1)  # no typed channel: generic
+    node.send("CTRL_TELEM_SPEED", State=2, SpeedEst=1.0, SpeedRef=1.0, MotorVoltage=0.0)
+    drain(bridge)
+    assert sorted(got) == ["CAN.PLANT_STATUS", "CTRL_TELEMETRY", "SENSORS"]
