@@ -115,7 +115,7 @@ def c_sources() -> list[str]:
 
 
 def python_sources() -> list[str]:
-    return [d for d in ("host_tools", "tests", "scripts") if (ROOT / d).exists()]
+    return [d for d in ("host_tools", "tests", "scripts", "paper") if (ROOT / d).exists()]
 
 
 def main() -> int:
