@@ -108,7 +108,7 @@ def cmd_bridge(args: argparse.Namespace) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from rig_host import scenario
-    from rig_host.runner import Progress, Recorder, ScenarioRunner
+    from rig_host.runner import PlantClock, Progress, Recorder, ScenarioRunner
 
     sc = scenario.load(args.scenario)
     if args.dry_run:
@@ -136,7 +136,21 @@ def cmd_run(args: argparse.Namespace) -> int:
     if rec is None and session:
         print(f"rig run: logging left to the rig session in {out_dir}", file=sys.stderr)
     show = sys.stderr if (args.progress or sys.stderr.isatty()) else None
-    runner = ScenarioRunner(sc, lc, run_id, progress=Progress(sc.duration_s, show))
+    clock: Any = time.monotonic
+    plant_clock = None
+    # memq:// exists inside this process only: no plant can publish there, unless asked.
+    if args.clock == "plant" or (args.clock == "auto" and not url.startswith("memq")):
+        plant_clock = PlantClock(lc, stall_s=args.stall_s)
+        if plant_clock.wait_first(3.0):
+            clock = plant_clock
+            print("rig run: scenario time = plant time (PLANT_TRUTH.t_s)", file=sys.stderr)
+        elif args.clock == "plant":
+            raise RigError("--clock plant: no PLANT_TRUTH on LCM within 3 s", exit_code=3)
+        else:
+            plant_clock.close()
+            plant_clock = None
+            print("rig run: no plant on LCM: scenario time = wall clock", file=sys.stderr)
+    runner = ScenarioRunner(sc, lc, run_id, clock=clock, progress=Progress(sc.duration_s, show))
 
     def on_term(signum: int, frame: object) -> None:
         raise KeyboardInterrupt  # SIGTERM ends a run like Ctrl-C: stop sent, logs closed
@@ -148,6 +162,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         result = runner.run()
     finally:
         signal.signal(signal.SIGTERM, old_term)
+        if plant_clock is not None:
+            plant_clock.close()
         if rec:
             rec.stop()
     (out_dir / "run.json").write_text(
@@ -157,6 +173,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                 "scenario": str(args.scenario),
                 "lcm_url": url,
                 "completed": result.completed,
+                "reason": result.reason,
                 "elapsed_s": result.elapsed_s,
                 "commands": result.sent,
             },
@@ -165,11 +182,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     )
     where = f"{out_dir}/run.lcmlog" if rec or session else str(out_dir)
     print(
-        f"rig run: {'completed' if result.completed else 'INTERRUPTED (stop sent)'}; "
+        f"rig run: {'completed' if result.completed else f'ABORTED: {result.reason} (stop sent)'}; "
         f"{result.commands_sent} commands; log {where}",
         file=sys.stderr,
     )
-    return 0 if result.completed else 130
+    if result.completed:
+        return 0
+    return 130 if result.reason == "interrupted" else 3
 
 
 def cmd_log(args: argparse.Namespace) -> int:
@@ -354,6 +373,21 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("auto", "lcm-logger", "inproc", "none"),
         default="auto",
         help="LCM logging: lcm-logger process, in-process (memq://), or none",
+    )
+    r.add_argument(
+        "--clock",
+        choices=("auto", "wall", "plant"),
+        default="auto",
+        help="scenario time: the plant's simulated time from PLANT_TRUTH (lockstep "
+        "HIL), the wall clock, or auto: plant time if PLANT_TRUTH arrives within 3 s "
+        "(never for memq://)",
+    )
+    r.add_argument(
+        "--stall-s",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="with plant time: abort (stop sent) if it stands still for S seconds",
     )
     r.add_argument("--dry-run", action="store_true", help="print the command schedule, exit")
     r.add_argument("--progress", action="store_true", help="progress bar even without a tty")

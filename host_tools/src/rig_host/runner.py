@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import shutil
 import signal
+import struct
 import subprocess
 import sys
 import time
@@ -123,6 +124,53 @@ class Recorder:
             self._log = None
 
 
+class PlantStalled(Exception):
+    """The plant's simulated time stopped advancing (plant or controller gone)."""
+
+
+class PlantClock:
+    """Scenario time from the plant's simulated time, PLANT_TRUTH.t_s: in lockstep the plant
+    runs at whatever pace the bus allows (0.16x real time in the TCG VM, faster on a host),
+    so a scenario timed by the wall clock would be compressed or stretched. Raises
+    PlantStalled when no new plant time arrives for `stall_s` of wall time."""
+
+    T_S_OFFSET = 24  # fingerprint, utime_us, tick: t_s is the 4th 8-byte field (big-endian)
+
+    def __init__(self, lc: Any, stall_s: float = 10.0) -> None:
+        self.lc = lc
+        self.stall_s = stall_s
+        self.t_s: float | None = None
+        self._last_change = time.monotonic()
+        self._fp = lcmtypes.rig().plant_truth_t._get_packed_fingerprint()
+        self._sub = lc.subscribe("PLANT_TRUTH", self._on)
+        self._sub.set_queue_capacity(LCM_QUEUE_CAPACITY)
+
+    def _on(self, channel: str, data: bytes) -> None:
+        if len(data) >= self.T_S_OFFSET + 8 and data[:8] == self._fp:
+            (t,) = struct.unpack_from(">d", data, self.T_S_OFFSET)
+            if self.t_s is None or t != self.t_s:
+                self.t_s = t
+                self._last_change = time.monotonic()
+
+    def wait_first(self, timeout_s: float) -> bool:
+        """Pump LCM until the first plant time arrives (True) or timeout_s passes."""
+        end = time.monotonic() + timeout_s
+        while self.t_s is None and time.monotonic() < end:
+            handle(self.lc, 0.05)
+        self._last_change = time.monotonic()
+        return self.t_s is not None
+
+    def __call__(self) -> float:
+        if self.t_s is None or time.monotonic() - self._last_change > self.stall_s:
+            raise PlantStalled(
+                f"plant time has not advanced for {self.stall_s:.0f} s (last t = {self.t_s} s)"
+            )
+        return self.t_s
+
+    def close(self) -> None:
+        self.lc.unsubscribe(self._sub)
+
+
 @dataclass
 class RunResult:
     run_id: str
@@ -130,6 +178,7 @@ class RunResult:
     commands_sent: int
     elapsed_s: float
     sent: list[dict[str, Any]] = field(default_factory=list)
+    reason: str = ""
 
 
 class Progress:
@@ -233,6 +282,7 @@ class ScenarioRunner:
         seg_iter = iter(sc.segments)
         next_seg = next(seg_iter, None)
         completed = False
+        reason = ""
         label = ""
         try:
             events: list[tuple[float, int, Command | None]] = [
@@ -269,12 +319,23 @@ class ScenarioRunner:
             self._wait_until(t0, sc.duration_s, label)
             completed = True
             self._marker(R.EVENT_RUN_STOP, -1, "completed", self.clock() - t0, {})
-        except KeyboardInterrupt:
+        except (KeyboardInterrupt, PlantStalled) as exc:
+            reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else str(exc)
             self.command("stop")
-            self._marker(R.EVENT_RUN_ABORT, -1, "interrupted", self.clock() - t0, {})
+            try:
+                t_abort = self.clock() - t0
+            except PlantStalled:
+                t_abort = -1.0
+            self._marker(R.EVENT_RUN_ABORT, -1, reason, t_abort, {})
         finally:
             if self.progress:
                 self.progress.done()
             while handle(self.lc, 0.0):
                 pass
-        return RunResult(self.run_id, completed, len(self.sent), self.clock() - t0, self.sent)
+        try:
+            elapsed = self.clock() - t0
+        except PlantStalled:
+            elapsed = -1.0
+        return RunResult(
+            self.run_id, completed, len(self.sent), elapsed, self.sent, "" if completed else reason
+        )

@@ -304,7 +304,7 @@ def test_rig_run_process_interrupted_by_sigint(tmp_path: Path):
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=20)
     assert proc.returncode == 130, err
-    assert "INTERRUPTED (stop sent)" in err
+    assert "ABORTED: interrupted (stop sent)" in err
     log = read_lcm_log(log_path)
     assert not log.issues  # closed cleanly: no truncated event
     _, cmds = decode_channel(log, "HOST_CMD")
@@ -329,3 +329,48 @@ def test_run_inside_a_hil_session_leaves_logging_to_it(tmp_path: Path, monkeypat
     assert not (session / "run.lcmlog").exists()  # the session's lcm-logger writes it
     assert json.loads((session / "run.json").read_text())["completed"] is True
     assert "logging left to the rig session" in capsys.readouterr().err
+
+
+def test_plant_clock_drives_the_scenario_and_a_stalled_plant_aborts(tmp_path: Path):
+    import threading
+    import time
+
+    from rig_host.runner import PlantClock
+
+    sc_path = tmp_path / "p.toml"
+    sc_path.write_text(
+        '[[step]]\nkind = "dwell"\nduration_s = 0.3\n[[step]]\nkind = "stop"\nduration_s = 5.0\n'
+    )
+    sc = scenario.load(sc_path)
+    lc = lcm.LCM("memq://")
+    rig = lcmtypes.rig()
+    stop_at = 0.5  # the "plant" dies at t = 0.5 s of simulated time
+
+    def plant() -> None:  # simulated time runs at 4x the wall clock, then stops
+        t = 100.0
+        while t < 100.0 + stop_at:
+            m = rig.plant_truth_t()
+            m.t_s = t
+            lc.publish("PLANT_TRUTH", m.encode())
+            t += 0.004
+            time.sleep(0.001)
+
+    clock = PlantClock(lc, stall_s=0.3)
+    th = threading.Thread(target=plant)
+    th.start()
+    assert clock.wait_first(2.0)
+    got: list[tuple[float, int]] = []
+    lc.subscribe(
+        "HOST_CMD", lambda ch, d: got.append((clock.t_s, rig.host_command_t.decode(d).command))
+    )
+    started: list[float] = []
+    lc.subscribe("RUN_MARKER", lambda ch, d: started.append(clock.t_s) if not started else None)
+    t_wall = time.monotonic()
+    result = ScenarioRunner(sc, lc, "p", clock=clock).run()
+    th.join()
+    assert not result.completed and "not advanced" in result.reason
+    H = rig.host_command_t
+    assert [c for _, c in got] == [H.CMD_STOP, H.CMD_STOP]  # scenario's stop, then abort's
+    # the scenario's stop went out at 0.3 s of plant time (0.075 s of wall time at 4x)
+    assert got[0][0] - started[0] == pytest.approx(0.3, abs=0.02)
+    assert time.monotonic() - t_wall < 2.0
