@@ -123,7 +123,12 @@ def main() -> int:
     parser.add_argument("--build", default="build", help="normal build folder")
     parser.add_argument("--asan-build", default="build/asan", help="sanitizer build folder")
     parser.add_argument("--c-tests", default="", help="space-separated cmocka executables")
-    parser.add_argument("--ppc-tests", default="", help="space-separated PowerPC executables")
+    parser.add_argument(
+        "--ppc-tests",
+        action="append",
+        default=[],
+        help="space-separated PowerPC executables (may be given several times)",
+    )
     parser.add_argument("--only", default="", help="comma-separated suites to run (default all)")
     parser.add_argument("pytest_args", nargs="*", help="extra arguments for pytest")
     args = parser.parse_args()
@@ -154,11 +159,12 @@ def main() -> int:
         for test in c_tests:
             run_cmocka(Path(args.asan_build) / test.relative_to(build), s, [])
         s.seconds = time.monotonic() - t0
-    if wanted("c-ppc") and args.ppc_tests.split():
+    ppc_tests = " ".join(args.ppc_tests).split()
+    if wanted("c-ppc") and ppc_tests:
         s = suite("c-ppc")
         t0 = time.monotonic()
         qemu = shutil.which("qemu-ppc") or shutil.which("qemu-ppc-static") or "qemu-ppc"
-        for test in args.ppc_tests.split():
+        for test in ppc_tests:
             run_cmocka(Path(test), s, [qemu])
         s.seconds = time.monotonic() - t0
     if wanted("format"):
