@@ -103,43 +103,83 @@ static double contact_force(const plant_params_t *p, double xr, double yr, doubl
     return fn;
 }
 
-/* One spring: tension, force on the housing and (SMA) the hysteretic-force rate. */
 #if defined(__GNUC__)
 #define ALWAYS_INLINE inline __attribute__((always_inline))
 #else
 #define ALWAYS_INLINE inline
 #endif
 
-static ALWAYS_INLINE void spring_one(const plant_t *pl, int i, bool sma, const double *x,
-                                     double *dx, aux_t *a, double *fsx, double *fsy)
+/* The four springs (eqs. 16-17 and the spring laws) in three passes over the springs:
+ * geometry, then every libm call (nothing else is live across them, so no spills), then the
+ * laws and forces. Faces: local stretching coordinate s = hp + X, lateral w = W, with
+ * X = {x, -x, y, -y}, W = {y, y, x, x} for -X, +X, -Y, +Y (the unit vectors of
+ * plant_spring_geometry, written out). */
+static ALWAYS_INLINE void springs(const plant_t *restrict pl, const double *restrict x,
+                                  double *restrict dx, aux_t *restrict a, const bool full,
+                                  double *fsx, double *fsy)
 {
     const plant_params_t *p = &pl->p;
-    plant_spring_geom_t g;
-    sp_geometry(i, p->spring_hp_m, x[2], x[3], x[6], x[7], &g);
-    const double u = g.h_m - p->spring_h0_m;
-    double N;
-    if (sma) {
-        plant_sma_coef_t c;
-        sp_sma_coef(p, &pl->sma_k, x[PLANT_X_TSPRING + i], &c);
-        const double z = x[PLANT_X_Z + i];
-        N = sp_sma_backbone(&pl->sma_k, &c, u) + z;
-        dx[PLANT_X_Z + i] = sp_sma_zdot(p, &c, z, g.hd_m_s);
-    } else {
-        N = sp_steel_tension(p, u);
-        dx[PLANT_X_Z + i] = 0.0;
+    const sp_sma_k_t *k = &pl->sma_k;
+    const bool sma = (p->spring_model == PLANT_SPRING_SMA);
+    const double hx = x[2], hy = x[3], hxd = x[6], hyd = x[7];
+    const double X[4] = {hx, -hx, hy, -hy}, W[4] = {hy, hy, hx, hx};
+    const double Xd[4] = {hxd, -hxd, hyd, -hyd}, Wd[4] = {hyd, hyd, hxd, hxd};
+    const double hp = p->spring_hp_m, h0 = p->spring_h0_m, inv_r = pl->inv_r;
+    double cphi[4], sphi[4], hd[4], t[4], hr[4], u[4], arg_bb[4];
+    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+        const double s = hp + X[i], w = W[i];
+        const double h = sqrt(s * s + w * w);
+        const double ih = 1.0 / h;
+        hd[i] = (s * Xd[i] + w * Wd[i]) * ih;
+        t[i] = w / s;
+        cphi[i] = s * ih;
+        sphi[i] = w * ih;
+        hr[i] = h * inv_r;
+        u[i] = h - h0;
+        arg_bb[i] = sp_sma_backbone_arg(k, u[i]);
     }
-    double fx, fy;
-    sp_force(&g, pl->inv_r, N, &fx, &fy);
-    *fsx += fx;
-    *fsy += fy;
-    a->tension_N[i] = N;
-    a->fx_N[i] = fx;
-    a->fy_N[i] = fy;
-    a->defl_m[i] = u;
+    double phi[4], e_cs[4], e_bb[4];
+    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+        phi[i] = atan(t[i]);
+        e_cs[i] = exp(0.80 * hr[i]);
+        e_bb[i] = (sma && u[i] >= 0.0) ? exp(arg_bb[i]) : 0.0;
+    }
+    double fx[4], fy[4];
+    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+        double N;
+        if (sma) {
+            plant_sma_coef_t c;
+            sp_sma_coef(k, x[PLANT_X_TSPRING + i], &c);
+            const double z = x[PLANT_X_Z + i];
+            N = sp_sma_backbone_e(k, &c, u[i], e_bb[i]) + z;
+            dx[PLANT_X_Z + i] = sp_sma_zdot(k, &c, z, hd[i]);
+        } else {
+            N = sp_steel_tension(p, u[i]);
+            dx[PLANT_X_Z + i] = 0.0;
+        }
+        double fa, fl;
+        sp_force_local(N, phi[i], cphi[i], sphi[i], sp_cs_from_exp(hr[i], e_cs[i]), &fa, &fl);
+        fx[i] = (i == 0) ? fa : ((i == 1) ? -fa : fl);
+        fy[i] = (i < 2) ? fl : ((i == 2) ? fa : -fa);
+        if (full) {
+            a->tension_N[i] = N;
+            a->defl_m[i] = u[i];
+        }
+    }
+    *fsx = fx[0] + fx[1] + fx[2] + fx[3];
+    *fsy = fy[0] + fy[1] + fy[2] + fy[3];
+    if (full) {
+        for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+            a->fx_N[i] = fx[i];
+            a->fy_N[i] = fy[i];
+        }
+    }
 }
 
-/* dx/dt of the whole plant. */
-static void deriv(const plant_t *pl, const inputs_t *in, const double *x, double *dx, aux_t *a)
+/* dx/dt of the whole plant; with `full`, also everything *a holds (truth, contact). */
+static ALWAYS_INLINE void deriv_impl(const plant_t *restrict pl, const inputs_t *restrict in,
+                                     const double *restrict x, double *restrict dx,
+                                     aux_t *restrict a, const bool full)
 {
     const plant_params_t *p = &pl->p;
     const double al = x[0], be = x[1], hx = x[2], hy = x[3];
@@ -148,6 +188,29 @@ static void deriv(const plant_t *pl, const inputs_t *in, const double *x, double
     const double cur = x[PLANT_X_CURRENT];
     const double l1 = p->l1_m, l2 = p->l2_m;
 
+    /* libm calls first, while little is live */
+    const double ct = cos(x[PLANT_X_THETA]), st = sin(x[PLANT_X_THETA]);
+    const bool motor = !pl->speed_prescribed;
+    const double th_om = motor ? tanh(om / p->motor_Tc_omega_rad_s) : 0.0;
+
+    /* springs */
+    double fsx = 0.0, fsy = 0.0;
+    if (p->spring_model == PLANT_SPRING_LINEAR) {
+        fsx = -p->linear_K_N_m * hx;
+        fsy = -p->linear_K_N_m * hy;
+        for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+            dx[PLANT_X_Z + i] = 0.0;
+            if (full) {
+                a->tension_N[i] = 0.0;
+                a->fx_N[i] = (i == 0) ? fsx : 0.0;
+                a->fy_N[i] = (i == 0) ? fsy : 0.0;
+                a->defl_m[i] = 0.0;
+            }
+        }
+    } else {
+        springs(pl, x, dx, a, full, &fsx, &fsy);
+    }
+
     /* magnets of the upper bearing */
     const double s = magnet_scale(p, x[PLANT_X_TMAG]);
     const double k1 = p->k1_N_m, k2 = p->k2_N_m * s;
@@ -155,7 +218,6 @@ static void deriv(const plant_t *pl, const inputs_t *in, const double *x, double
     const double fz1 = p->fz1_N, fz2 = p->fz2_N * s;
 
     /* shaft angle terms: cos/sin(theta + phi) by rotation of one sincos */
-    const double ct = cos(x[PLANT_X_THETA]), st = sin(x[PLANT_X_THETA]);
     const double cu = ct * pl->cphi[0] - st * pl->sphi[0];
     const double su = st * pl->cphi[0] + ct * pl->sphi[0];
     const double c1 = ct * pl->cphi[1] - st * pl->sphi[1];
@@ -169,17 +231,22 @@ static void deriv(const plant_t *pl, const inputs_t *in, const double *x, double
     const double xb = l2 * al + e2 * c2 - hx, yb = l2 * be + e2 * s2 - hy;
     const double ra = xa * xa + ya * ya, rb = xb * xb + yb * yb;
 
-    /* contact */
-    double torque_contact = 0.0;
-    double fca[2], fcb[2];
-    const double vxa = l1 * ald - e1 * s1 * om - hxd, vya = l1 * bed + e1 * c1 * om;
-    const double vxb = l2 * ald - e2 * s2 * om - hxd, vyb = l2 * bed + e2 * c2 * om - hyd;
-    const double fna = contact_force(p, xa, ya, vxa, vya, om, &fca[0], &fca[1], &torque_contact);
-    const double fnb = contact_force(p, xb, yb, vxb, vyb, om, &fcb[0], &fcb[1], &torque_contact);
+    /* contact (rare: the force routine only runs beyond the clearance) */
+    const double cl2 = p->contact_clearance_m * p->contact_clearance_m;
+    double torque_contact = 0.0, fna = 0.0, fnb = 0.0;
+    double fca[2] = {0.0, 0.0}, fcb[2] = {0.0, 0.0};
+    if (ra > cl2) {
+        const double vxa = l1 * ald - e1 * s1 * om - hxd, vya = l1 * bed + e1 * c1 * om;
+        fna = contact_force(p, xa, ya, vxa, vya, om, &fca[0], &fca[1], &torque_contact);
+    }
+    if (rb > cl2) {
+        const double vxb = l2 * ald - e2 * s2 * om - hxd, vyb = l2 * bed + e2 * c2 * om - hyd;
+        fnb = contact_force(p, xb, yb, vxb, vyb, om, &fcb[0], &fcb[1], &torque_contact);
+    }
 
     /* shaft: prescribed speed or DC motor with H-bridge */
     double omd, curd, v_eff = 0.0;
-    if (pl->speed_prescribed) {
+    if (!motor) {
         omd = pl->omega_dot_cmd_rad_s2;
         curd = 0.0;
     } else {
@@ -191,30 +258,9 @@ static void deriv(const plant_t *pl, const inputs_t *in, const double *x, double
         v_eff = fmax(v_eff, emf - R * il + kl * (-il - cur));
         v_eff = clamp(v_eff, -vs, vs);
         curd = (v_eff - R * cur - emf) / L;
-        omd = (p->motor_kt_N_m_A * cur - p->motor_b_N_m_s * om -
-               p->motor_Tc_N_m * tanh(om / p->motor_Tc_omega_rad_s) + torque_contact) /
+        omd = (p->motor_kt_N_m_A * cur - p->motor_b_N_m_s * om - p->motor_Tc_N_m * th_om +
+               torque_contact) /
               pl->J_kg_m2;
-    }
-
-    /* springs */
-    double fsx = 0.0, fsy = 0.0;
-    if (p->spring_model == PLANT_SPRING_LINEAR) {
-        fsx = -p->linear_K_N_m * hx;
-        fsy = -p->linear_K_N_m * hy;
-        for (int i = 0; i < PLANT_N_SPRINGS; i++) {
-            dx[PLANT_X_Z + i] = 0.0;
-            a->tension_N[i] = 0.0;
-            a->fx_N[i] = (i == 0) ? fsx : 0.0;
-            a->fy_N[i] = (i == 0) ? fsy : 0.0;
-            a->defl_m[i] = 0.0;
-        }
-    } else {
-        const bool sma = (p->spring_model == PLANT_SPRING_SMA);
-        /* four calls with literal faces: the geometry tables constant-fold */
-        spring_one(pl, PLANT_SPRING_NEG_X, sma, x, dx, a, &fsx, &fsy);
-        spring_one(pl, PLANT_SPRING_POS_X, sma, x, dx, a, &fsx, &fsy);
-        spring_one(pl, PLANT_SPRING_NEG_Y, sma, x, dx, a, &fsx, &fsy);
-        spring_one(pl, PLANT_SPRING_POS_Y, sma, x, dx, a, &fsx, &fsy);
     }
 
     /* generalised forces: linear forcing (with omega_dot terms), cubic PMB, springs,
@@ -232,15 +278,18 @@ static void deriv(const plant_t *pl, const inputs_t *in, const double *x, double
             ((-k1 * l1 - k2 * l2) * al + (p->kb1_N_m + k1 + k2) * hx),
         k2 * e2 * s2 + kap2 * yb * rb + fsy - fcb[1] - (-k2 * l2 * be + (p->kb2_N_m + k2) * hy),
     };
+    /* C q' with the structural zeros of C skipped: K (and so C) couples only alpha-x and
+     * beta-y (see stiffness()) */
+    const double cq[4] = {
+        pl->C[0][0] * ald + pl->C[0][2] * hxd,
+        pl->C[1][1] * bed + pl->C[1][3] * hyd,
+        pl->C[2][0] * ald + pl->C[2][2] * hxd,
+        pl->C[3][1] * bed + pl->C[3][3] * hyd,
+    };
     const double qd[4] = {ald, bed, hxd, hyd};
     for (int i = 0; i < 4; i++) {
-        double cq = 0.0;
-        for (int j = 0; j < 4; j++) {
-            cq += pl->C[i][j] * qd[j];
-        }
         dx[PLANT_X_Q + i] = qd[i];
-        dx[PLANT_X_QD + i] = (f[i] - cq) * pl->Minv[i];
-        a->qdd[i] = dx[PLANT_X_QD + i];
+        dx[PLANT_X_QD + i] = (f[i] - cq[i]) * pl->Minv[i];
     }
     dx[PLANT_X_THETA] = om;
     dx[PLANT_X_OMEGA] = omd;
@@ -262,17 +311,33 @@ static void deriv(const plant_t *pl, const inputs_t *in, const double *x, double
     dx[PLANT_X_TMAG] =
         (0.5 * (x[PLANT_X_AIR] + x[PLANT_X_AIR + 1]) - x[PLANT_X_TMAG]) * pl->inv_mag_tau;
 
-    a->omega_dot = omd;
-    a->v_eff_V = v_eff;
-    a->rel_a[0] = xa;
-    a->rel_a[1] = ya;
-    a->rel_b[0] = xb;
-    a->rel_b[1] = yb;
-    a->fn_N[0] = fna;
-    a->fn_N[1] = fnb;
-    const double cl2 = p->contact_clearance_m * p->contact_clearance_m;
-    a->contact = ra > cl2 || rb > cl2;
-    a->mag_scale = s;
+    if (full) {
+        for (int i = 0; i < 4; i++) {
+            a->qdd[i] = dx[PLANT_X_QD + i];
+        }
+        a->omega_dot = omd;
+        a->v_eff_V = v_eff;
+        a->rel_a[0] = xa;
+        a->rel_a[1] = ya;
+        a->rel_b[0] = xb;
+        a->rel_b[1] = yb;
+        a->fn_N[0] = fna;
+        a->fn_N[1] = fnb;
+        a->contact = ra > cl2 || rb > cl2;
+        a->mag_scale = s;
+    }
+}
+
+/* dx/dt and the auxiliary outputs (first RK4 stage, truth, Jacobian) */
+static void deriv(const plant_t *pl, const inputs_t *in, const double *x, double *dx, aux_t *a)
+{
+    deriv_impl(pl, in, x, dx, a, true);
+}
+
+/* dx/dt only (RK4 stages 2-4) */
+static void deriv_stage(const plant_t *pl, const inputs_t *in, const double *x, double *dx)
+{
+    deriv_impl(pl, in, x, dx, NULL, false);
 }
 
 static void fill_truth(plant_t *pl, const aux_t *a);
@@ -550,7 +615,7 @@ int plant_step_1ms(plant_t *pl, const plant_actuators_t *u, plant_sensors_t *y)
 
     const double dt = pl->dt_s;
     double k1[PLANT_NX], k2[PLANT_NX], k3[PLANT_NX], k4[PLANT_NX], xs[PLANT_NX];
-    aux_t a, scratch;
+    aux_t a;
     pl->contact_in_period = false;
     pl->contact_max_in_period_N = 0.0;
     for (int n = 0; n < pl->substeps; n++) {
@@ -565,15 +630,15 @@ int plant_step_1ms(plant_t *pl, const plant_actuators_t *u, plant_sensors_t *y)
         for (int i = 0; i < PLANT_NX; i++) {
             xs[i] = x[i] + 0.5 * dt * k1[i];
         }
-        deriv(pl, &in, xs, k2, &scratch);
+        deriv_stage(pl, &in, xs, k2);
         for (int i = 0; i < PLANT_NX; i++) {
             xs[i] = x[i] + 0.5 * dt * k2[i];
         }
-        deriv(pl, &in, xs, k3, &scratch);
+        deriv_stage(pl, &in, xs, k3);
         for (int i = 0; i < PLANT_NX; i++) {
             xs[i] = x[i] + dt * k3[i];
         }
-        deriv(pl, &in, xs, k4, &scratch);
+        deriv_stage(pl, &in, xs, k4);
         for (int i = 0; i < PLANT_NX; i++) {
             xs[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }

@@ -31,7 +31,7 @@ void plant_sma_coef(const plant_params_t *p, double T_degc, plant_sma_coef_t *c)
 {
     sp_sma_k_t k;
     sp_sma_k(p, &k);
-    sp_sma_coef(p, &k, T_degc, c);
+    sp_sma_coef(&k, T_degc, c);
 }
 
 double plant_sma_backbone(const plant_params_t *p, const plant_sma_coef_t *c, double u_m)
@@ -43,7 +43,9 @@ double plant_sma_backbone(const plant_params_t *p, const plant_sma_coef_t *c, do
 
 double plant_sma_zdot(const plant_params_t *p, const plant_sma_coef_t *c, double z_N, double ud_m_s)
 {
-    return sp_sma_zdot(p, c, z_N, ud_m_s);
+    sp_sma_k_t k;
+    sp_sma_k(p, &k);
+    return sp_sma_zdot(&k, c, z_N, ud_m_s);
 }
 
 double plant_spring_lateral_stiffness(const plant_params_t *p, double T_degc)
@@ -81,8 +83,10 @@ int plant_sma_complex_modulus(const plant_params_t *p, double T_degc, double A_m
     const double dt = 1.0 / (f_hz * (double)nc); /* integer number of steps per cycle */
     const double w = 2.0 * PLANT_PI * f_hz;
     const double u0 = p->sma_u0_m;
+    sp_sma_k_t kc;
+    sp_sma_k(p, &kc);
     plant_sma_coef_t c;
-    plant_sma_coef(p, T_degc, &c);
+    sp_sma_coef(&kc, T_degc, &c);
     double z = 0.0;
     double sum = 0.0, sum_s = 0.0, sum_c = 0.0, energy = 0.0;
     size_t n_loop = 0;
@@ -92,7 +96,7 @@ int plant_sma_complex_modulus(const plant_params_t *p, double T_degc, double A_m
             const double t = dt * (double)i; /* phase restarts every cycle: exact periodicity */
             if (last) {
                 const double s = sin(w * t), co = cos(w * t);
-                const double N = plant_sma_backbone(p, &c, u0 + A_m * s) + z;
+                const double N = sp_sma_backbone(&kc, &c, u0 + A_m * s) + z;
                 sum += N;
                 sum_s += N * s;
                 sum_c += N * co;
@@ -106,10 +110,10 @@ int plant_sma_complex_modulus(const plant_params_t *p, double T_degc, double A_m
             const double ud0 = A_m * w * cos(w * t);
             const double ud1 = A_m * w * cos(w * (t + 0.5 * dt));
             const double ud2 = A_m * w * cos(w * (t + dt));
-            const double k1 = plant_sma_zdot(p, &c, z, ud0);
-            const double k2 = plant_sma_zdot(p, &c, z + 0.5 * dt * k1, ud1);
-            const double k3 = plant_sma_zdot(p, &c, z + 0.5 * dt * k2, ud1);
-            const double k4 = plant_sma_zdot(p, &c, z + dt * k3, ud2);
+            const double k1 = sp_sma_zdot(&kc, &c, z, ud0);
+            const double k2 = sp_sma_zdot(&kc, &c, z + 0.5 * dt * k1, ud1);
+            const double k3 = sp_sma_zdot(&kc, &c, z + 0.5 * dt * k2, ud1);
+            const double k4 = sp_sma_zdot(&kc, &c, z + dt * k3, ud2);
             z += dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
         }
     }

@@ -7,13 +7,18 @@
 
 #include <math.h>
 
-static inline double sp_cs(double h_m, double inv_r)
+/* 1/cs = 0.55 (h/r) coth(0.4 h/r) - 1 (eq. 16) from hr = h/r and e = exp(0.8 hr) */
+static inline double sp_cs_from_exp(double hr, double e)
 {
-    const double hr = h_m * inv_r;
-    const double e = exp(0.80 * hr);
     /* coth(0.4 h/r) = (e + 1) / (e - 1) = 1 + 2 / (e - 1) */
     const double inv = 0.55 * hr * (1.0 + 2.0 / (e - 1.0)) - 1.0;
     return 1.0 / inv;
+}
+
+static inline double sp_cs(double h_m, double inv_r)
+{
+    const double hr = h_m * inv_r;
+    return sp_cs_from_exp(hr, exp(0.80 * hr));
 }
 
 static inline void sp_geometry(int face, double hp_m, double x_m, double y_m, double xd_m_s,
@@ -46,12 +51,21 @@ static inline void sp_geometry(int face, double hp_m, double x_m, double y_m, do
     g->sphi = w * ih;
 }
 
+/* Eq. 17 in the spring's local frame: axial (fa) and lateral (fl) force on the housing from
+ * the tension N, the clamping angle phi0, its cosine and sine and cs(h). */
+static inline void sp_force_local(double N_N, double phi0_rad, double cphi, double sphi, double cs,
+                                  double *fa, double *fl)
+{
+    const double S = phi0_rad * N_N * cs;
+    *fa = -(N_N * cphi - S * sphi);
+    *fl = -(N_N * sphi + S * cphi);
+}
+
 static inline void sp_force(const plant_spring_geom_t *g, double inv_r, double N_N, double *fx_N,
                             double *fy_N)
 {
-    const double S = g->phi0_rad * N_N * sp_cs(g->h_m, inv_r);
-    const double fa = -(N_N * g->cphi - S * g->sphi);
-    const double fl = -(N_N * g->sphi + S * g->cphi);
+    double fa, fl;
+    sp_force_local(N_N, g->phi0_rad, g->cphi, g->sphi, sp_cs(g->h_m, inv_r), &fa, &fl);
     *fx_N = fa * g->ax + fl * g->lx;
     *fy_N = fa * g->ay + fl * g->ly;
 }
@@ -75,61 +89,89 @@ static inline void sp_sma_k(const plant_params_t *p, sp_sma_k_t *k)
     k->inv_den = 1.0 / ((1.0 - E) - u0 * E / lam);
     k->inv_dT[0] = 1.0 / (p->sma_T_mid_degc - p->sma_T_lo_degc);
     k->inv_dT[1] = 1.0 / (p->sma_T_hi_degc - p->sma_T_mid_degc);
+    k->T_node[0] = p->sma_T_lo_degc;
+    k->T_node[1] = p->sma_T_mid_degc;
+    k->T_node[2] = p->sma_T_hi_degc;
+    const double lo[4] = {p->sma_F0_lo_N, p->sma_kb_lo_N_m, p->sma_kh_lo_N_m, p->sma_zs_lo_N};
+    const double mid[4] = {p->sma_F0_mid_N, p->sma_kb_mid_N_m, p->sma_kh_mid_N_m, p->sma_zs_mid_N};
+    const double hi[4] = {p->sma_F0_hi_N, p->sma_kb_hi_N_m, p->sma_kh_hi_N_m, p->sma_zs_hi_N};
+    for (int j = 0; j < 4; j++) {
+        k->node[0][j] = lo[j];
+        k->slope[0][j] = mid[j] - lo[j];
+        k->node[1][j] = mid[j];
+        k->slope[1][j] = hi[j] - mid[j];
+    }
+    k->u0 = u0;
+    k->bw_mode = (p->sma_bw_n == 0.5) ? 1 : ((p->sma_bw_n == 1.0) ? 2 : 0);
+    k->bw_n = p->sma_bw_n;
+    k->bw_beta = p->sma_bw_beta;
 }
 
 /* Piecewise-linear interpolation through three nodes, held constant outside: one segment
- * and weight for all four coefficients. */
-static inline void sp_sma_coef(const plant_params_t *p, const sp_sma_k_t *k, double T,
-                               plant_sma_coef_t *c)
+ * and weight for all four coefficients (node + (next node - node) w). */
+static inline void sp_sma_coef(const sp_sma_k_t *k, double T, plant_sma_coef_t *c)
 {
     int seg; /* node pair: 0 = lo-mid, 1 = mid-hi */
     double w;
-    if (T <= p->sma_T_lo_degc) {
+    if (T <= k->T_node[0]) {
         seg = 0;
         w = 0.0;
-    } else if (T <= p->sma_T_mid_degc) {
+    } else if (T <= k->T_node[1]) {
         seg = 0;
-        w = (T - p->sma_T_lo_degc) * k->inv_dT[0];
-    } else if (T < p->sma_T_hi_degc) {
+        w = (T - k->T_node[0]) * k->inv_dT[0];
+    } else if (T < k->T_node[2]) {
         seg = 1;
-        w = (T - p->sma_T_mid_degc) * k->inv_dT[1];
+        w = (T - k->T_node[1]) * k->inv_dT[1];
     } else {
         seg = 1;
         w = 1.0;
     }
-#define SP_LERP(lo, mid, hi) (seg == 0 ? (lo) + ((mid) - (lo)) * w : (mid) + ((hi) - (mid)) * w)
-    c->F0_N = SP_LERP(p->sma_F0_lo_N, p->sma_F0_mid_N, p->sma_F0_hi_N);
-    c->kb_N_m = SP_LERP(p->sma_kb_lo_N_m, p->sma_kb_mid_N_m, p->sma_kb_hi_N_m);
-    c->kh_N_m = SP_LERP(p->sma_kh_lo_N_m, p->sma_kh_mid_N_m, p->sma_kh_hi_N_m);
-    c->zs_N = SP_LERP(p->sma_zs_lo_N, p->sma_zs_mid_N, p->sma_zs_hi_N);
-#undef SP_LERP
-    c->D_N = (c->F0_N - c->kb_N_m * p->sma_u0_m) * k->inv_den;
+    const double *n = k->node[seg], *d = k->slope[seg];
+    c->F0_N = n[0] + d[0] * w;
+    c->kb_N_m = n[1] + d[1] * w;
+    c->kh_N_m = n[2] + d[2] * w;
+    c->zs_N = n[3] + d[3] * w;
+    c->D_N = (c->F0_N - c->kb_N_m * k->u0) * k->inv_den;
     c->kinf_N_m = c->kb_N_m - c->D_N * k->E_lam;
 }
 
-static inline double sp_sma_backbone(const sp_sma_k_t *k, const plant_sma_coef_t *c, double u_m)
+/* Argument of the backbone's exponential, exp(-u / lambda) */
+static inline double sp_sma_backbone_arg(const sp_sma_k_t *k, double u_m)
+{
+    return -u_m * k->inv_lam;
+}
+
+/* Backbone Nb(u) given E = exp(sp_sma_backbone_arg(u)) (unused for u < 0) */
+static inline double sp_sma_backbone_e(const sp_sma_k_t *k, const plant_sma_coef_t *c, double u_m,
+                                       double E)
 {
     if (u_m < 0.0) {
         return (c->kinf_N_m + c->D_N * k->inv_lam) * u_m;
     }
-    return c->kinf_N_m * u_m + c->D_N * (1.0 - exp(-u_m * k->inv_lam));
+    return c->kinf_N_m * u_m + c->D_N * (1.0 - E);
 }
 
-static inline double sp_sma_zdot(const plant_params_t *p, const plant_sma_coef_t *c, double z_N,
+static inline double sp_sma_backbone(const sp_sma_k_t *k, const plant_sma_coef_t *c, double u_m)
+{
+    const double E = (u_m < 0.0) ? 0.0 : exp(sp_sma_backbone_arg(k, u_m));
+    return sp_sma_backbone_e(k, c, u_m, E);
+}
+
+static inline double sp_sma_zdot(const sp_sma_k_t *k, const plant_sma_coef_t *c, double z_N,
                                  double ud_m_s)
 {
     const double r = fabs(z_N) / c->zs_N;
     double rn;
-    if (p->sma_bw_n == 0.5) {
+    if (k->bw_mode == 1) {
         rn = sqrt(r);
-    } else if (p->sma_bw_n == 1.0) {
+    } else if (k->bw_mode == 2) {
         rn = r;
     } else {
-        rn = pow(r, p->sma_bw_n);
+        rn = pow(r, k->bw_n);
     }
     const double zu = z_N * ud_m_s;
     const double sg = (zu > 0.0) ? 1.0 : ((zu < 0.0) ? -1.0 : 0.0);
-    return c->kh_N_m * ud_m_s * (1.0 - rn * (p->sma_bw_beta * sg + 1.0 - p->sma_bw_beta));
+    return c->kh_N_m * ud_m_s * (1.0 - rn * (k->bw_beta * sg + 1.0 - k->bw_beta));
 }
 
 #endif /* HIL_PLANT_SPRING_IMPL_H */

@@ -287,10 +287,16 @@ enum {
 
 /* Parameter-only constants of the SMA law, precomputed at init (private). */
 typedef struct {
-    double inv_lam;   /* 1 / lambda [1/m] */
-    double E_lam;     /* exp(-u0 / lambda) / lambda [1/m] */
-    double inv_den;   /* 1 / ((1 - E) - u0 E / lambda) [-] */
-    double inv_dT[2]; /* 1 / (T_mid - T_lo), 1 / (T_hi - T_mid) [1/K] */
+    double inv_lam;       /* 1 / lambda [1/m] */
+    double E_lam;         /* exp(-u0 / lambda) / lambda [1/m] */
+    double inv_den;       /* 1 / ((1 - E) - u0 E / lambda) [-] */
+    double inv_dT[2];     /* 1 / (T_mid - T_lo), 1 / (T_hi - T_mid) [1/K] */
+    double T_node[3];     /* T_lo, T_mid, T_hi [degC] */
+    double node[2][4];    /* F0, kb, kh, zs at T_lo and T_mid [N, N/m, N/m, N] */
+    double slope[2][4];   /* their differences to the next node (T_mid, T_hi) */
+    double u0;            /* sma_u0_m [m] */
+    double bw_n, bw_beta; /* Bouc-Wen n and beta [-] */
+    int bw_mode;          /* 1: n = 0.5 (sqrt), 2: n = 1, 0: pow */
 } plant_sma_const_t;
 
 typedef struct {
