@@ -574,14 +574,19 @@ def classify(t: np.ndarray, speed_hz: np.ndarray) -> str:
 
 
 def analyze(
-    run: Any, label: str = "", reference_hz: dict[int, float] | None = None, band_degc: float = 0.3
+    run: Any,
+    label: str = "",
+    reference_hz: dict[int, float] | None = None,
+    band_degc: float = 0.3,
+    kind: str | None = None,
 ) -> RunAnalysis:
-    """Everything that applies to this run (a logio.RunData)."""
+    """Everything that applies to this run (a logio.RunData); `kind` overrides `classify`
+    (or the run's metadata `kind`)."""
     if run.meta.get("table") == "sweep":
         return analyze_sweep_table(run, label, reference_hz)
     t = run.get("t_s")
     speed = run.columns.get("speed_hz", np.zeros_like(t))
-    kind = classify(t, speed)
+    kind = kind or run.meta.get("kind") or classify(t, speed)
     res = RunAnalysis(
         str(run.source),
         label or run.meta.get("label", "") or run.source.stem,

@@ -133,7 +133,10 @@ class Bridge:
         except Exception:  # cantools raises DecodeError, ValueError, KeyError...
             self.stats.decode_errors += 1
             return
-        utime = int(self.clock() * 1e6)
+        # The frame's receive time (kernel timestamp on SocketCAN), not the time the bridge got
+        # to it: a bridge that lags behind the bus must not shift the data in time.
+        stamp = msg.timestamp if msg.timestamp and msg.timestamp > 0 else self.clock()
+        utime = int(stamp * 1e6)
         typed = self._typed(spec.name, values, utime)
         if self.generic or typed is None:
             gen = self.rig.can_signals_t()

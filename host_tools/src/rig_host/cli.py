@@ -69,6 +69,8 @@ def cmd_bridge(args: argparse.Namespace) -> int:
     from rig_host.bridge import Bridge, open_bus
 
     db = protocol.load_dbc(args.dbc)
+    if args.nice:
+        os.nice(args.nice)  # a monitor: it must not take CPU from plant and controller
     url = _lcm_url(args.lcm)
     lc = _lcm(url)
 
@@ -215,7 +217,9 @@ def cmd_log(args: argparse.Namespace) -> int:
 _KEY_RE = re.compile(r"(steel|sma)[_-]?(\d+)?", re.IGNORECASE)
 
 
-def _load_and_analyze(path: str, config: str | None, temp_c: float | None) -> tuple[Any, Any]:
+def _load_and_analyze(
+    path: str, config: str | None, temp_c: float | None, kind: str | None = None
+) -> tuple[Any, Any]:
     from rig_host import analysis, logio, paper
 
     data = logio.load_run(path)
@@ -239,7 +243,7 @@ def _load_and_analyze(path: str, config: str | None, temp_c: float | None) -> tu
         if ref and len(ref) < 4:
             ref = {**analysis.NOMINAL_MODES_HZ, **ref}
     label = Path(path).stem if Path(path).stem != "run" else Path(path).parent.name
-    return analysis.analyze(data, label=label, reference_hz=ref), data
+    return analysis.analyze(data, label=label, reference_hz=ref, kind=kind), data
 
 
 def _report_issues(results: list[Any]) -> int:
@@ -258,7 +262,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
     results = []
     for i, path in enumerate(args.logs):
-        res, data = _load_and_analyze(path, args.config, args.temp_c)
+        res, data = _load_and_analyze(path, args.config, args.temp_c, args.kind)
         out = Path(args.out) if args.out else Path("out") / "analysis" / res.label
         if len(args.logs) > 1 and args.out:
             out = out / f"{i}_{res.label}"
@@ -342,6 +346,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="publish CAN.<Message> only for frames without a typed channel (one "
         "LCM message per frame either way; halves the work for slow hosts)",
     )
+    b.add_argument(
+        "--nice",
+        type=int,
+        default=10,
+        metavar="N",
+        help="lower the bridge's CPU priority by N (default 10; 0 = unchanged): on "
+        "a loaded machine plant and controller must not wait for the monitor",
+    )
     b.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
     b.add_argument(
         "--stats-period",
@@ -423,6 +435,11 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--out", help="output folder (default out/analysis/<label>)")
     a.add_argument("--config", help="steel or sma (else from the file's metadata or name)")
     a.add_argument("--temp-c", type=float, help="SMA chamber temperature of the run [degC]")
+    a.add_argument(
+        "--kind",
+        choices=("ramp", "sweep", "release", "constant"),
+        help="what the run is (default: from the speed profile)",
+    )
     a.set_defaults(func=cmd_analyze)
 
     rp = sub.add_parser(

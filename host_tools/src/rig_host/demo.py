@@ -144,7 +144,7 @@ def run_demo(
         data = logio.load_run(path)
         data.meta.setdefault("config", r.config)
         data.meta.setdefault("temp_c", f"{r.temp_c:g}")
-        res = analysis.analyze(data, label=r.key)
+        res = analysis.analyze(data, label=r.key, kind="ramp")
         for issue in res.issues:
             log.write(f"demo: {issue}\n")
         results.append((res, data))

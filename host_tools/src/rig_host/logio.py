@@ -432,8 +432,8 @@ def run_from_lcm(log: LcmLog) -> RunData:
         if len(tel):
             tt = t_of(tel.get("utime_us"))
             for src, dst in (
-                ("chamber_a_setpoint_degc", "setpoint_a_degc"),
-                ("chamber_b_setpoint_degc", "setpoint_b_degc"),
+                ("chamber_a_setpoint_degc", "ctrl_tref_a_degc"),
+                ("chamber_b_setpoint_degc", "ctrl_tref_b_degc"),
                 ("speed_ref_hz", "speed_ref_hz"),
                 ("speed_est_hz", "speed_est_hz"),
             ):
@@ -455,6 +455,35 @@ def run_from_lcm(log: LcmLog) -> RunData:
                     meta.update(
                         {k: str(v) for k, v in detail.items() if isinstance(v, str | int | float)}
                     )
+    # Chamber set-points as commanded by the host (HOST_CMD, and the SETPOINT markers in case
+    # a command did not reach the log); the controller's telemetry carries its active, ramped
+    # reference instead (ctrl_tref_*), which is no set-point to judge regulation against.
+    sp_events: dict[int, tuple[float, float]] = {}
+    if chans.get("HOST_CMD"):
+        _, cmds = decode_channel(log, "HOST_CMD")
+        for c in cmds:
+            if c.command == 6:  # host_command_t.CMD_SETPOINT
+                a = c.chamber_a_setpoint_degc if c.chamber_a_enable else 0.0
+                b = c.chamber_b_setpoint_degc if c.chamber_b_enable else 0.0
+                sp_events[c.utime_us // 10_000] = (a, b)  # 10 ms buckets merge duplicates
+    for m in markers:
+        if m.event == 3:  # run_marker_t.EVENT_SETPOINT
+            try:
+                d = json.loads(m.detail_json)
+                a = float(d["chamber_a_setpoint_degc"]) if d.get("chamber_a_enable", True) else 0.0
+                b = float(d["chamber_b_setpoint_degc"]) if d.get("chamber_b_enable", True) else 0.0
+            except (ValueError, KeyError, TypeError):
+                continue
+            key = int(np.interp(m.t_s, cols["t_s"], utime)) // 10_000 if len(utime) > 1 else 0
+            if not any(abs(k - key) <= 1 for k in sp_events):
+                sp_events[key] = (a, b)
+    if sp_events:
+        keys = sorted(sp_events)
+        t_sp = t_of(np.asarray(keys, dtype=float) * 10_000)
+        for i, dst in enumerate(("setpoint_a_degc", "setpoint_b_degc")):
+            vals = np.asarray([sp_events[k][i] for k in keys])
+            held = _zoh(t_sp, vals, cols["t_s"])
+            cols[dst] = np.where(cols["t_s"] < t_sp[0], 0.0, held)  # 0 = no set-point yet
     return RunData(
         log.path, _canonicalise(cols), meta=meta, markers=markers, issues=list(log.issues)
     )

@@ -290,3 +290,22 @@ def test_without_generic_channels_each_frame_is_still_one_message(rig_bus):
     node.send("CTRL_TELEM_SPEED", State=2, SpeedEst=1.0, SpeedRef=1.0, MotorVoltage=0.0)
     drain(bridge)
     assert sorted(got) == ["CAN.PLANT_STATUS", "CTRL_TELEMETRY", "SENSORS"]
+
+
+def test_lcm_time_is_the_frames_receive_time_not_the_bridges():
+    db = protocol.load_dbc()
+    lc = lcm.LCM("memq://")
+    got: list[bytes] = []
+    lc.subscribe("SENSORS", lambda ch, data: got.append(data))
+    bridge = Bridge(
+        can.Bus(interface="virtual", channel=uuid.uuid4().hex), lc, db, clock=lambda: 5000.0
+    )  # the bridge gets to the frame "late"
+    can_id, data = protocol.encode(db, "PLANT_ACCEL", {"Tick": 1}, 0)
+    # SocketCAN stamps each frame in the kernel (SO_TIMESTAMPNS): that time is kept
+    bridge.on_frame(
+        can.Message(arbitration_id=can_id, data=data, is_extended_id=False, timestamp=1234.5)
+    )
+    lc.handle_timeout(0)
+    msg = lcmtypes.rig().sensor_data_t.decode(got[0])
+    assert msg.utime_us == 1_234_500_000
+    bridge.bus.shutdown()

@@ -360,17 +360,23 @@ def test_plant_clock_drives_the_scenario_and_a_stalled_plant_aborts(tmp_path: Pa
     th.start()
     assert clock.wait_first(2.0)
     got: list[tuple[float, int]] = []
-    lc.subscribe(
-        "HOST_CMD", lambda ch, d: got.append((clock.t_s, rig.host_command_t.decode(d).command))
-    )
-    started: list[float] = []
-    lc.subscribe("RUN_MARKER", lambda ch, d: started.append(clock.t_s) if not started else None)
+    readings: list[float] = []
+
+    class Runner(ScenarioRunner):  # records the scenario time at which each command goes out
+        def command(self, name, args=None):
+            got.append((readings[-1], {"stop": rig.host_command_t.CMD_STOP}.get(name, -1)))
+            return super().command(name, args)
+
+    def recording_clock() -> float:
+        readings.append(clock())
+        return readings[-1]
+
     t_wall = time.monotonic()
-    result = ScenarioRunner(sc, lc, "p", clock=clock).run()
+    result = Runner(sc, lc, "p", clock=recording_clock).run()
     th.join()
     assert not result.completed and "not advanced" in result.reason
     H = rig.host_command_t
     assert [c for _, c in got] == [H.CMD_STOP, H.CMD_STOP]  # scenario's stop, then abort's
     # the scenario's stop went out at 0.3 s of plant time (0.075 s of wall time at 4x)
-    assert got[0][0] - started[0] == pytest.approx(0.3, abs=0.02)
+    assert got[0][0] - readings[0] == pytest.approx(0.3, abs=0.02)
     assert time.monotonic() - t_wall < 2.0

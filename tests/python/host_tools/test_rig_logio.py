@@ -110,3 +110,25 @@ def test_csv_without_time_column_names_the_line(tmp_path: Path):
     path.write_text("# c\nfoo,bar\n1,2\n")
     with pytest.raises(RigError, match=r"nohdr.csv:2: header has no time column"):
         read_csv(path)
+
+
+def test_setpoints_come_from_host_commands_not_controller_reference(tmp_path: Path):
+    rig = lcmtypes.rig()
+    t0 = 1_700_000_000_000_000
+    events = list(truth_events(3000, t0))
+    tel = rig.controller_telemetry_t()
+    tel.utime_us, tel.chamber_a_setpoint_degc = t0 + 100_000, 27.3  # ramped reference
+    events.append((tel.utime_us, "CTRL_TELEMETRY", tel.encode()))
+    cmd = rig.host_command_t()
+    cmd.utime_us, cmd.command = t0 + 1_000_000, rig.host_command_t.CMD_SETPOINT
+    cmd.chamber_a_enable = cmd.chamber_b_enable = True
+    cmd.chamber_a_setpoint_degc, cmd.chamber_b_setpoint_degc = 30.0, 70.0
+    events.append((cmd.utime_us, "HOST_CMD", cmd.encode()))
+    events.sort(key=lambda e: e[0])
+    path = tmp_path / "sp.lcmlog"
+    write_lcm_log(path, events)
+    run = run_from_lcm(read_lcm_log(path))
+    t, a, b = run.t, run.get("setpoint_a_degc"), run.get("setpoint_b_degc")
+    assert np.all(a[t < 0.999] == 0.0) and np.all(a[t >= 1.0] == 30.0)
+    assert np.all(b[t >= 1.0] == 70.0)
+    assert run.get("ctrl_tref_a_degc")[-1] == pytest.approx(27.3)
