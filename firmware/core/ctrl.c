@@ -52,6 +52,8 @@ void ctrl_calib_default(ctrl_calib_t *cal)
         .boot_min_s = 0.1f,
         .nonfinite_limit = 20u,
         .fault_mask = CTRL_F_ALL,
+        .sched_speed_max_hz = 50.0f,
+        .sched_hyst_hz = 0.05f, /* ~5x the estimator's noise; below the planner's 0.08 Hz step */
     };
 }
 
@@ -60,9 +62,18 @@ static bool pos(float v)
     return ctrl_finite(v) && v > 0.0f;
 }
 
+tsched_cfg_t ctrl_sched_cfg(const ctrl_calib_t *cal)
+{
+    return (tsched_cfg_t){.speed_max_hz = cal->sched_speed_max_hz,
+                          .hyst_hz = cal->sched_hyst_hz,
+                          .sp_min_degc = cal->chamber.tref_min_degc,
+                          .sp_max_degc = cal->chamber.tref_max_degc};
+}
+
 int ctrl_calib_check(const ctrl_calib_t *c)
 {
     const chamber_cfg_t *h = &c->chamber;
+    const tsched_cfg_t sc = ctrl_sched_cfg(c);
     const bool ok =
         pos(c->est.counts_per_rev) && pos(c->est.pole_rad_s) && c->est.pole_rad_s < 300.0f &&
         pos(c->est.resync_counts) && pos(c->vib.probe_height_m) && pos(c->vib.counts_per_rev) &&
@@ -80,7 +91,8 @@ int ctrl_calib_check(const ctrl_calib_t *c)
         c->max_target_hz < c->overspeed_hz && pos(c->max_ramp_hz_s) && pos(c->stop_rate_hz_s) &&
         pos(c->stopped_hz) && pos(c->overtemp_degc) && pos(c->vib_limit_rad) &&
         pos(c->can_err_limit) && ctrl_finite(c->can_err_leak_1_s) && c->can_err_leak_1_s >= 0.0f &&
-        ctrl_finite(c->boot_min_s) && c->boot_min_s >= 0.0f && c->nonfinite_limit > 0u;
+        ctrl_finite(c->boot_min_s) && c->boot_min_s >= 0.0f && c->nonfinite_limit > 0u &&
+        tsched_cfg_check(&sc) == 0;
     return ok ? 0 : -1;
 }
 
@@ -97,6 +109,7 @@ int ctrl_init(ctrl_t *c, const ctrl_calib_t *cal)
     supervisor_init(&c->sup);
     speed_est_reset(&c->est);
     vibmon_init(&c->vib);
+    tsched_init(&c->sched);
     for (int i = 0; i < CTRL_N_CHAMBERS; ++i) {
         chamber_init(&c->ch[i]);
     }
@@ -145,6 +158,62 @@ static void take_setpoints(ctrl_t *c, const ctrl_inputs_t *in)
     for (int i = 0; i < CTRL_N_CHAMBERS; ++i) {
         if (chamber_set(&c->ch[i], &c->cal.chamber, in->sp_enable[i], in->sp_tref_degc[i]) != 0) {
             ctrl_inc(&c->cmd_rejected);
+        }
+    }
+}
+
+int ctrl_sched_entry(ctrl_t *c, uint8_t table, uint8_t index, uint8_t count, float speed_hz,
+                     float setpoint_degc)
+{
+    return tsched_entry(&c->sched, table, index, count, speed_hz, setpoint_degc);
+}
+
+int ctrl_sched_op(ctrl_t *c, uint8_t op, uint8_t table, uint8_t count, uint16_t checksum,
+                  bool follow_a, bool follow_b)
+{
+    switch (op) {
+    case TSCHED_OP_COMMIT: {
+        const tsched_cfg_t sc = ctrl_sched_cfg(&c->cal);
+        return tsched_commit(&c->sched, &sc, table, count, checksum);
+    }
+    case TSCHED_OP_ON:
+        return tsched_on(&c->sched, follow_a, follow_b);
+    case TSCHED_OP_OFF:
+        tsched_off(&c->sched);
+        return 0;
+    case TSCHED_OP_CLEAR:
+        tsched_clear(&c->sched);
+        return 0;
+    default:
+        ctrl_inc(&c->sched.rejected);
+        c->sched.last_error = TSCHED_E_OP;
+        c->sched.rejected_flag = true;
+        return -TSCHED_E_OP;
+    }
+}
+
+void ctrl_sched_bad_frame(ctrl_t *c)
+{
+    tsched_bad_frame(&c->sched);
+}
+
+/* 3b: the schedule drives the set-points of the chambers that follow it. The phase comes
+ * from the ramp generator (its state of the previous step): accelerating, or at rest with
+ * a zero reference (the next motion is a ramp-up) -> ramp table; otherwise steady. */
+static void apply_schedule(ctrl_t *c)
+{
+    const tsched_cfg_t sc = ctrl_sched_cfg(&c->cal);
+    const bool at_rest = c->ramp.out == 0.0f && c->ramp.acc == 0.0f;
+    const bool ramp_phase = c->ramp.acc > 0.0f || at_rest;
+    if (!tsched_step(&c->sched, &sc, c->speed_hz, ramp_phase)) {
+        return;
+    }
+    const float sp = c->sched.setpoint_degc;
+    for (int i = 0; i < CTRL_N_CHAMBERS; ++i) {
+        if (c->sched.follow[i] && (c->ch[i].target_degc != sp || !c->ch[i].enabled)) {
+            if (chamber_set(&c->ch[i], &c->cal.chamber, true, sp) != 0) {
+                ctrl_inc(&c->cmd_rejected); /* not reachable: tables are range-checked */
+            }
         }
     }
 }
@@ -238,7 +307,11 @@ void ctrl_step(ctrl_t *c, const ctrl_inputs_t *in, float dt_s, ctrl_outputs_t *o
 
     /* 3: commands */
     uint8_t req = take_command(c, in);
+    if (in->sp_new) {
+        tsched_off(&c->sched); /* a host set-point takes the chambers back */
+    }
     take_setpoints(c, in);
+    apply_schedule(c);
 
     /* 4: chambers on each new thermocouple sample (state from the previous step; FAULT
      * below overrides the duty in this same step) */
@@ -267,6 +340,9 @@ void ctrl_step(ctrl_t *c, const ctrl_inputs_t *in, float dt_s, ctrl_outputs_t *o
     };
     const uint8_t prev = c->sup.state;
     const uint8_t st = supervisor_step(&c->sup, &si, k->fault_mask);
+    if (st == CTRL_STATE_FAULT) {
+        tsched_off(&c->sched);
+    }
 
     /* 6: outputs */
     if (st == CTRL_STATE_RUN || st == CTRL_STATE_HOLD || st == CTRL_STATE_STOP) {

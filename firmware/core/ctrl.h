@@ -10,6 +10,9 @@
  *   2. vibration monitor (vibmon.h) from the probes
  *   3. host commands and set-points (validated: non-finite or out-of-range values are refused
  *      and counted in cmd_rejected)
+ *   3b. set-point schedule (tsched.h): while it is on, the set-points of the following
+ *      chambers are the table's entry for the estimated speed; a host set-point frame
+ *      (sp_new) turns it off first
  *   4. chamber loops A and B (chamber.h) on each new thermocouple sample
  *   5. fault causes -> supervisor (supervisor.h) -> state
  *   6. outputs for that state: in BOOT, IDLE and FAULT the motor voltage is 0 and the drive
@@ -18,6 +21,12 @@
  * NaN/Inf: a non-finite dt_s rejects the whole step (outputs held, `bad_dt` grows); non-finite
  * sensor values are rejected by the module that gets them (last output held, counted) and
  * after `nonfinite_limit` consecutive bad samples raise CTRL_F_INPUT_INVALID.
+ *
+ * FAULT also turns the schedule off (after CLEAR_FAULTS the host must turn it on again).
+ *
+ * Schedule transfer: a table is many frames, so it does not go through ctrl_inputs_t; the
+ * board calls ctrl_sched_entry / ctrl_sched_op / ctrl_sched_bad_frame for each received
+ * schedule frame, serialised with ctrl_step (the same rule as for filling the inputs).
  *
  * Speed loop: V = V_ff + PI(ref - est) with V_ff = ke w_ref + R/kt (J dw_ref/dt + b w_ref +
  * Tc w_ref / (|w_ref| + w0)), clamped to +/- v_max_V with conditional integration.
@@ -33,6 +42,7 @@
 #include "ramp.h"
 #include "speed_est.h"
 #include "supervisor.h"
+#include "tsched.h"
 #include "vibmon.h"
 
 #define CTRL_N_CHAMBERS 2
@@ -65,6 +75,8 @@ typedef struct {
     float boot_min_s;         /**< [s] shortest BOOT (estimator settles) */
     uint32_t nonfinite_limit; /**< [steps] consecutive non-finite samples -> INPUT_INVALID */
     uint16_t fault_mask;      /**< [-] causes that force FAULT (others are warnings) */
+    float sched_speed_max_hz; /**< [Hz] highest schedule entry speed accepted */
+    float sched_hyst_hz;      /**< [Hz] schedule: step down only this far below a break */
 } ctrl_calib_t;
 
 /** What the board collected since the last step. *_new flags mark fresh samples. */
@@ -109,6 +121,7 @@ typedef struct {
     speed_est_t est;
     vibmon_t vib;
     chamber_t ch[CTRL_N_CHAMBERS];
+    tsched_t sched;
     ramp_t ramp;
     pi_t speed_pi;
     ctrl_outputs_t out;
@@ -142,6 +155,22 @@ int ctrl_init(ctrl_t *c, const ctrl_calib_t *cal);
 
 /** One control period. See the file comment. */
 void ctrl_step(ctrl_t *c, const ctrl_inputs_t *in, float dt_s, ctrl_outputs_t *out);
+
+/** A received schedule entry (HOST_SCHED_ENTRY). @return 0 or -TSCHED_E_* (counted). */
+int ctrl_sched_entry(ctrl_t *c, uint8_t table, uint8_t index, uint8_t count, float speed_hz,
+                     float setpoint_degc);
+
+/** A schedule operation (HOST_SCHED_COMMIT): TSCHED_OP_COMMIT validates and installs the
+ * open transfer of `table` (count, checksum), _ON (follow_a/_b), _OFF, _CLEAR.
+ * @return 0 or -TSCHED_E_* (counted). */
+int ctrl_sched_op(ctrl_t *c, uint8_t op, uint8_t table, uint8_t count, uint16_t checksum,
+                  bool follow_a, bool follow_b);
+
+/** A schedule frame that failed to decode: counted, the open transfer is closed. */
+void ctrl_sched_bad_frame(ctrl_t *c);
+
+/** The schedule's configuration derived from the calibration. */
+tsched_cfg_t ctrl_sched_cfg(const ctrl_calib_t *cal);
 
 /** Milliseconds since init (wraps after 49 days). */
 uint32_t ctrl_uptime_ms(const ctrl_t *c);

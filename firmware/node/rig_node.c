@@ -6,7 +6,18 @@ _Static_assert((int)CTRL_REQ_RUN == (int)RIG_REQ_RUN && (int)CTRL_REQ_HOLD == (i
                    (int)CTRL_REQ_SET_SPEED == (int)RIG_REQ_SET_SPEED,
                "core requests must match HOST_CMD.Request");
 
-enum { RX_ENC, RX_ACCEL, RX_THERMO, RX_STATUS, RX_ESTOP, RX_CMD, RX_SETPOINT, RX_N };
+enum {
+    RX_ENC,
+    RX_ACCEL,
+    RX_THERMO,
+    RX_STATUS,
+    RX_ESTOP,
+    RX_CMD,
+    RX_SETPOINT,
+    RX_SCHED_ENTRY,
+    RX_SCHED_COMMIT,
+    RX_N
+};
 
 const rig_e2e_rx_spec_t rig_node_rx_spec[RX_N] = {
     [RX_ENC] = {RIG_ID_PLANT_ENC_PROBE, RIG_NODE_SENSOR_TMO_US},
@@ -16,6 +27,8 @@ const rig_e2e_rx_spec_t rig_node_rx_spec[RX_N] = {
     [RX_ESTOP] = {RIG_ID_HOST_ESTOP, 0u},
     [RX_CMD] = {RIG_ID_HOST_CMD, 0u},
     [RX_SETPOINT] = {RIG_ID_HOST_SETPOINT, 0u},
+    [RX_SCHED_ENTRY] = {RIG_ID_HOST_SCHED_ENTRY, 0u},
+    [RX_SCHED_COMMIT] = {RIG_ID_HOST_SCHED_COMMIT, 0u},
 };
 const size_t rig_node_rx_spec_len = RX_N;
 
@@ -71,9 +84,13 @@ int rig_node_rx(rig_node_t *n, uint32_t can_id, const uint8_t *data, size_t dlc,
         in->probe_y_m = m.probe_y_m;
         in->enc_new = true;
         if (n->tick_have) {
-            n->tick_ext += (uint32_t)rig_tick_diff(m.tick, n->tick);
+            const int32_t d = rig_tick_diff(m.tick, n->tick);
+            n->tick_ext += (uint32_t)d;
+            /* schedule phase = extended tick mod 100, so no beat is lost at the 16-bit wrap */
+            n->tick_phase = (uint8_t)(((int32_t)n->tick_phase + d % 100 + 100) % 100);
         } else {
             n->tick_ext = m.tick;
+            n->tick_phase = (uint8_t)(m.tick % 100u);
         }
         n->tick = m.tick;
         n->tick_have = true;
@@ -149,6 +166,24 @@ int rig_node_rx(rig_node_t *n, uint32_t can_id, const uint8_t *data, size_t dlc,
         in->sp_tref_degc[1] = m.tref_b_degc;
         return 0;
     }
+    case RX_SCHED_ENTRY: {
+        rig_sched_entry_t m;
+        if (rig_unpack_sched_entry(data, &m) != 0) {
+            ctrl_sched_bad_frame(&n->ctrl);
+            return decode_failed(n);
+        }
+        (void)ctrl_sched_entry(&n->ctrl, m.table, m.index, m.count, m.speed_hz, m.setpoint_degc);
+        return 0;
+    }
+    case RX_SCHED_COMMIT: {
+        rig_sched_commit_t m;
+        if (rig_unpack_sched_commit(data, &m) != 0) {
+            ctrl_sched_bad_frame(&n->ctrl);
+            return decode_failed(n);
+        }
+        (void)ctrl_sched_op(&n->ctrl, m.op, m.table, m.count, m.checksum, m.follow_a, m.follow_b);
+        return 0;
+    }
     default:
         return 0;
     }
@@ -217,6 +252,23 @@ static void send_telemetry(rig_node_t *n, uint32_t s)
         rig_pack_telem_timing(&m, &n->alive[RIG_NODE_TX_TIMING], buf);
         send(n, RIG_ID_CTRL_TELEM_TIMING, buf);
     }
+    if (s % 100u == 33u) {
+        const tsched_t *t = &c->sched;
+        const rig_telem_sched_t m = {.on = t->on,
+                                     .active_table = t->active,
+                                     .ramp_valid = t->tab[TSCHED_RAMP].n > 0u,
+                                     .steady_valid = t->tab[TSCHED_STEADY].n > 0u,
+                                     .rejected = t->rejected_flag,
+                                     .follow_a = t->follow[0],
+                                     .follow_b = t->follow[1],
+                                     .last_error = t->last_error,
+                                     .index = t->index,
+                                     .reject_count = rig_e2e_sat8(t->rejected),
+                                     .entry_errors = rig_e2e_sat8(t->entry_errors),
+                                     .setpoint_degc = t->setpoint_degc};
+        rig_pack_telem_sched(&m, &n->alive[RIG_NODE_TX_SCHED], buf);
+        send(n, RIG_ID_CTRL_TELEM_SCHED, buf);
+    }
     if (s % 100u == 83u) {
         const rig_e2e_counters_t *k = &n->rx.cnt;
         const rig_telem_rxerr_t m = {.dlc = rig_e2e_sat8(k->wrong_dlc),
@@ -263,10 +315,11 @@ void rig_node_step(rig_node_t *n, uint32_t now_us, float dt_s)
     in->cmd_new = false;
     in->sp_new = false;
 
-    const uint32_t s = n->lockstep ? (uint32_t)n->tick : n->sched;
+    const uint32_t s = n->lockstep ? n->tick_phase : n->sched_phase;
     send_actuators(n, s % 10u == 0u, &n->out);
     send_telemetry(n, s);
     ++n->sched;
+    n->sched_phase = (uint8_t)((n->sched_phase + 1u) % 100u);
 }
 
 void rig_node_send_safe(rig_node_t *n)

@@ -19,10 +19,16 @@
  * applied per step, overflow counted); HOST_SETPOINT keeps the newest. HOST_ESTOP with EStop=1
  * asserts the e-stop for RIG_NODE_ESTOP_HOLD_US after the last such frame.
  *
- * Transmit per step (schedule s = the plant tick in lockstep, the step count otherwise):
+ * HOST_SCHED_ENTRY / HOST_SCHED_COMMIT go straight to the core's schedule (ctrl_sched_entry,
+ * ctrl_sched_op); one that fails to decode is counted there too (ctrl_sched_bad_frame).
+ *
+ * Transmit per step (schedule s = the extended plant tick mod 100 in lockstep, the step count
+ * mod 100 otherwise; kept modulo 100 so the 10/20/100-step cycles never skip a beat when the
+ * 16-bit wire tick wraps, as 65536 is no multiple of 10):
  *   CTRL_MOTOR every step (Tick = last closing tick), CTRL_HEATER when s % 10 == 0 (before
  *   the motor frame), CTRL_TELEM_SPEED/CHAMBER/VIB when s % 20 == 0/7/14, CTRL_STATUS when
- *   s % 100 == 3, CTRL_TELEM_TIMING when s % 100 == 53, CTRL_TELEM_RXERR when s % 100 == 83.
+ *   s % 100 == 3, CTRL_TELEM_SCHED when s % 100 == 33, CTRL_TELEM_TIMING when s % 100 == 53,
+ *   CTRL_TELEM_RXERR when s % 100 == 83.
  */
 #ifndef RIG_NODE_H
 #define RIG_NODE_H
@@ -60,6 +66,7 @@ enum {
     RIG_NODE_TX_VIB,
     RIG_NODE_TX_TIMING,
     RIG_NODE_TX_RXERR,
+    RIG_NODE_TX_SCHED,
     RIG_NODE_N_TX
 };
 
@@ -67,7 +74,7 @@ typedef struct {
     ctrl_t ctrl;
     ctrl_inputs_t in;          /**< inputs collected since the last step */
     ctrl_outputs_t out;        /**< outputs of the last step */
-    rig_e2e_rx_spec_t spec[7]; /**< this node's receive table (rig_node_rx_spec + timeouts) */
+    rig_e2e_rx_spec_t spec[9]; /**< this node's receive table (rig_node_rx_spec + timeouts) */
     rig_e2e_rx_t rx;
     rig_node_io_t io;
     bool lockstep;
@@ -79,10 +86,12 @@ typedef struct {
     bool tick_have;
     uint16_t tick;       /**< [ms] last closing plant tick */
     uint32_t tick_ext;   /**< [ms] extended plant tick */
+    uint8_t tick_phase;  /**< extended plant tick mod 100 (lockstep transmit schedule) */
     uint16_t accel_tick; /**< [ms] tick of the last accel frame */
     bool estop_active;
     uint32_t estop_last_us;
-    uint32_t sched;           /**< steps done (schedule in real-time mode) */
+    uint32_t sched;           /**< steps done */
+    uint8_t sched_phase;      /**< steps done mod 100 (real-time transmit schedule) */
     rig_plant_status_t plant; /**< last plant status */
     uint32_t overruns;        /**< board timing, set by rig_node_set_timing */
     uint32_t jitter_max_us;

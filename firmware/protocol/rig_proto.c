@@ -15,11 +15,19 @@ _Static_assert(RIG_ID_PLANT_ACCEL == RIGCAN_PLANT_ACCEL_FRAME_ID, "DBC ID");
 _Static_assert(RIG_ID_PLANT_THERMO == RIGCAN_PLANT_THERMO_FRAME_ID, "DBC ID");
 _Static_assert(RIG_ID_HOST_CMD == RIGCAN_HOST_CMD_FRAME_ID, "DBC ID");
 _Static_assert(RIG_ID_HOST_SETPOINT == RIGCAN_HOST_SETPOINT_FRAME_ID, "DBC ID");
+_Static_assert(RIG_ID_HOST_SCHED_ENTRY == RIGCAN_HOST_SCHED_ENTRY_FRAME_ID, "DBC ID");
+_Static_assert(RIG_ID_HOST_SCHED_COMMIT == RIGCAN_HOST_SCHED_COMMIT_FRAME_ID, "DBC ID");
+_Static_assert(RIG_ID_CTRL_TELEM_SCHED == RIGCAN_CTRL_TELEM_SCHED_FRAME_ID, "DBC ID");
 _Static_assert(RIG_ID_CTRL_TELEM_SPEED == RIGCAN_CTRL_TELEM_SPEED_FRAME_ID, "DBC ID");
 _Static_assert(RIG_ID_CTRL_TELEM_CHAMBER == RIGCAN_CTRL_TELEM_CHAMBER_FRAME_ID, "DBC ID");
 _Static_assert(RIG_ID_CTRL_TELEM_VIB == RIGCAN_CTRL_TELEM_VIB_FRAME_ID, "DBC ID");
 _Static_assert(RIG_ID_CTRL_TELEM_TIMING == RIGCAN_CTRL_TELEM_TIMING_FRAME_ID, "DBC ID");
 _Static_assert(RIG_ID_CTRL_TELEM_RXERR == RIGCAN_CTRL_TELEM_RXERR_FRAME_ID, "DBC ID");
+
+static uint8_t clamp_u8(uint8_t v, uint8_t lo, uint8_t hi)
+{
+    return v < lo ? lo : (v > hi ? hi : v);
+}
 
 #define DEG_PER_RAD 57.29577951f
 #define M_PER_UM    1.0e-6f
@@ -251,6 +259,96 @@ int rig_unpack_setpoint(const uint8_t in[8], rig_setpoint_t *m)
     m->enable_b = s.enable_b != 0u;
     m->tref_a_degc = DEC(host_setpoint, tref_a, s.tref_a);
     m->tref_b_degc = DEC(host_setpoint, tref_b, s.tref_b);
+    return 0;
+}
+
+void rig_pack_sched_entry(const rig_sched_entry_t *m, uint8_t *alive, uint8_t out[8])
+{
+    struct rigcan_host_sched_entry_t s = {0};
+    s.table = (uint8_t)(m->table & 0x01u);
+    s.index = (uint8_t)(m->index & 0x0Fu);
+    s.count = clamp_u8(m->count, 1u, 16u);
+    s.speed_hz = ENC(host_sched_entry, speed_hz, m->speed_hz, 0.0f, 50.0f);
+    s.setpoint_degc = ENC(host_sched_entry, setpoint_degc, m->setpoint_degc, 20.0f, 100.0f);
+    FINISH(host_sched_entry, RIG_ID_HOST_SCHED_ENTRY);
+}
+
+int rig_unpack_sched_entry(const uint8_t in[8], rig_sched_entry_t *m)
+{
+    START_UNPACK(host_sched_entry);
+    if (!INRANGE(host_sched_entry, count, s.count) ||
+        !INRANGE(host_sched_entry, speed_hz, s.speed_hz) ||
+        !INRANGE(host_sched_entry, setpoint_degc, s.setpoint_degc)) {
+        return RIG_PROTO_ERR_RANGE;
+    }
+    m->table = s.table;
+    m->index = s.index;
+    m->count = s.count;
+    m->speed_hz = DEC(host_sched_entry, speed_hz, s.speed_hz);
+    m->setpoint_degc = DEC(host_sched_entry, setpoint_degc, s.setpoint_degc);
+    return 0;
+}
+
+void rig_pack_sched_commit(const rig_sched_commit_t *m, uint8_t *alive, uint8_t out[8])
+{
+    struct rigcan_host_sched_commit_t s = {0};
+    s.op = (uint8_t)(m->op & 0x03u);
+    s.table = (uint8_t)(m->table & 0x01u);
+    s.follow_a = m->follow_a ? 1u : 0u;
+    s.follow_b = m->follow_b ? 1u : 0u;
+    s.count = clamp_u8(m->count, 0u, 16u);
+    s.checksum = m->checksum;
+    FINISH(host_sched_commit, RIG_ID_HOST_SCHED_COMMIT);
+}
+
+int rig_unpack_sched_commit(const uint8_t in[8], rig_sched_commit_t *m)
+{
+    START_UNPACK(host_sched_commit);
+    if (!INRANGE(host_sched_commit, count, s.count)) {
+        return RIG_PROTO_ERR_RANGE;
+    }
+    m->op = s.op;
+    m->table = s.table;
+    m->follow_a = s.follow_a != 0u;
+    m->follow_b = s.follow_b != 0u;
+    m->count = s.count;
+    m->checksum = s.checksum;
+    return 0;
+}
+
+void rig_pack_telem_sched(const rig_telem_sched_t *m, uint8_t *alive, uint8_t out[8])
+{
+    struct rigcan_ctrl_telem_sched_t s = {0};
+    s.on = m->on ? 1u : 0u;
+    s.active_table = (uint8_t)(m->active_table & 0x01u);
+    s.ramp_valid = m->ramp_valid ? 1u : 0u;
+    s.steady_valid = m->steady_valid ? 1u : 0u;
+    s.rejected = m->rejected ? 1u : 0u;
+    s.follow_a = m->follow_a ? 1u : 0u;
+    s.follow_b = m->follow_b ? 1u : 0u;
+    s.last_error = (uint8_t)(m->last_error & 0x0Fu);
+    s.index = (uint8_t)(m->index & 0x0Fu);
+    s.reject_count = m->reject_count;
+    s.entry_errors = m->entry_errors;
+    s.setpoint = ENC(ctrl_telem_sched, setpoint, m->setpoint_degc, 0.0f, 655.35f);
+    FINISH(ctrl_telem_sched, RIG_ID_CTRL_TELEM_SCHED);
+}
+
+int rig_unpack_telem_sched(const uint8_t in[8], rig_telem_sched_t *m)
+{
+    START_UNPACK(ctrl_telem_sched);
+    m->on = s.on != 0u;
+    m->active_table = s.active_table;
+    m->ramp_valid = s.ramp_valid != 0u;
+    m->steady_valid = s.steady_valid != 0u;
+    m->rejected = s.rejected != 0u;
+    m->follow_a = s.follow_a != 0u;
+    m->follow_b = s.follow_b != 0u;
+    m->last_error = s.last_error;
+    m->index = s.index;
+    m->reject_count = s.reject_count;
+    m->entry_errors = s.entry_errors;
+    m->setpoint_degc = DEC(ctrl_telem_sched, setpoint, s.setpoint);
     return 0;
 }
 

@@ -38,11 +38,14 @@ extern "C" {
 #define RIG_ID_PLANT_THERMO       0x118u
 #define RIG_ID_HOST_CMD           0x200u
 #define RIG_ID_HOST_SETPOINT      0x201u
+#define RIG_ID_HOST_SCHED_ENTRY   0x202u
+#define RIG_ID_HOST_SCHED_COMMIT  0x203u
 #define RIG_ID_CTRL_TELEM_SPEED   0x300u
 #define RIG_ID_CTRL_TELEM_CHAMBER 0x301u
 #define RIG_ID_CTRL_TELEM_VIB     0x302u
 #define RIG_ID_CTRL_TELEM_TIMING  0x303u
 #define RIG_ID_CTRL_TELEM_RXERR   0x304u
+#define RIG_ID_CTRL_TELEM_SCHED   0x305u
 
 /** Encoder counts carried on the wire (low bits of the 32-bit count). */
 #define RIG_ENC_WIRE_BITS 12u
@@ -123,6 +126,41 @@ typedef struct {
     float tref_b_degc; /**< [degC] 20..85 */
 } rig_setpoint_t;
 
+/** One entry of a chamber set-point schedule table (HOST_SCHED_ENTRY). */
+typedef struct {
+    uint8_t table;       /**< [-] 0 ramp, 1 steady */
+    uint8_t index;       /**< [-] 0..15 */
+    uint8_t count;       /**< [-] entries in the table, 1..16 */
+    float speed_hz;      /**< [Hz] 0..50, 0.001 steps */
+    float setpoint_degc; /**< [degC] 20..100, 0.01 steps */
+} rig_sched_entry_t;
+
+/** Schedule control (HOST_SCHED_COMMIT). */
+typedef struct {
+    uint8_t op;        /**< [-] 0 COMMIT, 1 ON, 2 OFF, 3 CLEAR */
+    uint8_t table;     /**< [-] COMMIT: 0 ramp, 1 steady */
+    bool follow_a;     /**< [-] ON: chamber A follows */
+    bool follow_b;     /**< [-] ON: chamber B follows */
+    uint8_t count;     /**< [-] COMMIT: entries sent, 0..16 */
+    uint16_t checksum; /**< [-] COMMIT: CRC-16/CCITT-FALSE of the table (tsched.h) */
+} rig_sched_commit_t;
+
+/** Schedule status (CTRL_TELEM_SCHED). */
+typedef struct {
+    bool on;              /**< [-] set-points follow the schedule */
+    uint8_t active_table; /**< [-] 0 ramp, 1 steady */
+    bool ramp_valid;      /**< [-] */
+    bool steady_valid;    /**< [-] */
+    bool rejected;        /**< [-] status bit: last transfer rejected */
+    bool follow_a;        /**< [-] */
+    bool follow_b;        /**< [-] */
+    uint8_t last_error;   /**< [-] TSCHED_E_* */
+    uint8_t index;        /**< [-] entry in use */
+    uint8_t reject_count; /**< [-] saturating */
+    uint8_t entry_errors; /**< [-] saturating */
+    float setpoint_degc;  /**< [degC] 0..655.35 */
+} rig_telem_sched_t;
+
 typedef struct {
     uint8_t state;         /**< [-] */
     float speed_est_hz;    /**< [Hz] */
@@ -163,6 +201,9 @@ void rig_pack_accel(const rig_accel_t *m, uint8_t *alive, uint8_t out[8]);
 void rig_pack_thermo(const rig_thermo_t *m, uint8_t *alive, uint8_t out[8]);
 void rig_pack_host_cmd(const rig_host_cmd_t *m, uint8_t *alive, uint8_t out[8]);
 void rig_pack_setpoint(const rig_setpoint_t *m, uint8_t *alive, uint8_t out[8]);
+void rig_pack_sched_entry(const rig_sched_entry_t *m, uint8_t *alive, uint8_t out[8]);
+void rig_pack_sched_commit(const rig_sched_commit_t *m, uint8_t *alive, uint8_t out[8]);
+void rig_pack_telem_sched(const rig_telem_sched_t *m, uint8_t *alive, uint8_t out[8]);
 void rig_pack_telem_speed(const rig_telem_speed_t *m, uint8_t *alive, uint8_t out[8]);
 void rig_pack_telem_chamber(const rig_telem_chamber_t *m, uint8_t *alive, uint8_t out[8]);
 void rig_pack_telem_vib(const rig_telem_vib_t *m, uint8_t *alive, uint8_t out[8]);
@@ -179,6 +220,9 @@ int rig_unpack_accel(const uint8_t in[8], rig_accel_t *m);
 int rig_unpack_thermo(const uint8_t in[8], rig_thermo_t *m);
 int rig_unpack_host_cmd(const uint8_t in[8], rig_host_cmd_t *m);
 int rig_unpack_setpoint(const uint8_t in[8], rig_setpoint_t *m);
+int rig_unpack_sched_entry(const uint8_t in[8], rig_sched_entry_t *m);
+int rig_unpack_sched_commit(const uint8_t in[8], rig_sched_commit_t *m);
+int rig_unpack_telem_sched(const uint8_t in[8], rig_telem_sched_t *m);
 int rig_unpack_telem_speed(const uint8_t in[8], rig_telem_speed_t *m);
 int rig_unpack_telem_chamber(const uint8_t in[8], rig_telem_chamber_t *m);
 int rig_unpack_telem_vib(const uint8_t in[8], rig_telem_vib_t *m);

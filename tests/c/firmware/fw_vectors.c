@@ -182,6 +182,40 @@ int main(void)
             }
             break;
         }
+        case RIG_ID_HOST_SCHED_ENTRY: {
+            rig_sched_entry_t m;
+            if ((rc = rig_unpack_sched_entry(in, &m)) == 0) {
+                rig_pack_sched_entry(&m, &alive, out);
+                snprintf(vals, sizeof vals,
+                         "Table=%u Index=%u Count=%u SpeedHz=%.9g SetpointDegc=%.9g", m.table,
+                         m.index, m.count, (double)m.speed_hz, (double)m.setpoint_degc);
+            }
+            break;
+        }
+        case RIG_ID_HOST_SCHED_COMMIT: {
+            rig_sched_commit_t m;
+            if ((rc = rig_unpack_sched_commit(in, &m)) == 0) {
+                rig_pack_sched_commit(&m, &alive, out);
+                snprintf(vals, sizeof vals,
+                         "Op=%u Table=%u FollowA=%d FollowB=%d Count=%u Checksum=%u", m.op, m.table,
+                         m.follow_a, m.follow_b, m.count, m.checksum);
+            }
+            break;
+        }
+        case RIG_ID_CTRL_TELEM_SCHED: {
+            rig_telem_sched_t m;
+            if ((rc = rig_unpack_telem_sched(in, &m)) == 0) {
+                rig_pack_telem_sched(&m, &alive, out);
+                snprintf(vals, sizeof vals,
+                         "On=%d ActiveTable=%u RampValid=%d SteadyValid=%d Rejected=%d "
+                         "FollowA=%d FollowB=%d LastError=%u Index=%u RejectCount=%u "
+                         "EntryErrors=%u Setpoint=%.9g",
+                         m.on, m.active_table, m.ramp_valid, m.steady_valid, m.rejected, m.follow_a,
+                         m.follow_b, m.last_error, m.index, m.reject_count, m.entry_errors,
+                         (double)m.setpoint_degc);
+            }
+            break;
+        }
         default:
             break;
         }

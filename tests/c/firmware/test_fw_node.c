@@ -37,7 +37,7 @@ static int tx_hook(void *user, uint32_t id, const uint8_t *data, uint8_t dlc)
 typedef struct {
     rig_node_t node;
     txlog_t tx;
-    uint8_t al_enc, al_acc, al_th, al_st, al_cmd, al_es;
+    uint8_t al_enc, al_acc, al_th, al_st, al_cmd, al_es, al_se, al_sc;
     uint16_t tick;
 } fix_t;
 
@@ -114,7 +114,7 @@ static void test_telemetry_schedule(void **state)
     (void)state;
     static fix_t f;
     fix_init(&f, true);
-    f.tick = 0u; /* (65536 is no multiple of 10: the schedule skips a beat at the wrap) */
+    f.tick = 0u;
     int seen[0x400] = {0};
     for (int i = 0; i < 1000; ++i) {
         plant_tick(&f);
@@ -270,6 +270,135 @@ static void test_estop_hold_and_command_queue(void **state)
     assert_false(f.node.in.estop);
 }
 
+static void test_transmit_cadence_across_tick_wrap(void **state)
+{
+    (void)state;
+    static fix_t f;
+    fix_init(&f, true); /* starts at tick 65000: the wire tick wraps after 536 ticks */
+    long last_heater = -1, last_status = -1, last_sched = -1;
+    int n_heater = 0, n_status = 0;
+    for (long k = 0; k < 1500; ++k) {
+        plant_tick(&f);
+        for (int j = 0; j < f.tx.n; ++j) {
+            if (f.tx.id[j] == RIG_ID_CTRL_HEATER) {
+                if (last_heater >= 0) {
+                    assert_int_equal(k - last_heater, 10); /* no beat lost at the wrap */
+                }
+                last_heater = k;
+                ++n_heater;
+            } else if (f.tx.id[j] == RIG_ID_CTRL_STATUS) {
+                if (last_status >= 0) {
+                    assert_int_equal(k - last_status, 100);
+                }
+                last_status = k;
+                ++n_status;
+            } else if (f.tx.id[j] == RIG_ID_CTRL_TELEM_SCHED) {
+                if (last_sched >= 0) {
+                    assert_int_equal(k - last_sched, 100);
+                }
+                last_sched = k;
+            }
+        }
+    }
+    assert_int_equal(n_heater, 150);
+    assert_int_equal(n_status, 15);
+    /* the phase is the extended tick's: heater on ticks whose 32-bit value is a multiple of 10 */
+    assert_int_equal(f.node.tick_ext % 100u, f.node.tick_phase);
+}
+
+static void send_entry(fix_t *f, uint8_t table, uint8_t i, uint8_t n, float hz, float degc)
+{
+    uint8_t b[8];
+    const rig_sched_entry_t e = {
+        .table = table, .index = i, .count = n, .speed_hz = hz, .setpoint_degc = degc};
+    rig_pack_sched_entry(&e, &f->al_se, b);
+    assert_int_equal(rig_node_rx(&f->node, RIG_ID_HOST_SCHED_ENTRY, b, 8, 0), 0);
+}
+
+static void send_op(fix_t *f, uint8_t op, uint8_t table, uint8_t n, uint16_t csum)
+{
+    uint8_t b[8];
+    const rig_sched_commit_t c = {
+        .op = op, .table = table, .count = n, .checksum = csum, .follow_a = true, .follow_b = true};
+    rig_pack_sched_commit(&c, &f->al_sc, b);
+    assert_int_equal(rig_node_rx(&f->node, RIG_ID_HOST_SCHED_COMMIT, b, 8, 0), 0);
+}
+
+static bool last_sched_telem(fix_t *f, rig_telem_sched_t *m)
+{
+    for (int i = 0; i < 100; ++i) {
+        plant_tick(f);
+        for (int j = 0; j < f->tx.n; ++j) {
+            if (f->tx.id[j] == RIG_ID_CTRL_TELEM_SCHED) {
+                return rig_unpack_telem_sched(f->tx.data[j], m) == 0;
+            }
+        }
+    }
+    return false;
+}
+
+static void test_schedule_over_frames(void **state)
+{
+    (void)state;
+    static fix_t f;
+    fix_init(&f, true);
+    for (int i = 0; i < 200; ++i) {
+        plant_tick(&f);
+    }
+    const uint16_t mhz[3] = {0u, 4000u, 12300u}, cdeg[3] = {3000u, 7000u, 5000u};
+    for (uint8_t i = 0; i < 3; ++i) {
+        send_entry(&f, 0, i, 3, 0.001f * (float)mhz[i], 0.01f * (float)cdeg[i]);
+    }
+    send_op(&f, TSCHED_OP_COMMIT, 0, 3, tsched_checksum(0, 3, mhz, cdeg));
+    send_op(&f, TSCHED_OP_ON, 0, 0, 0);
+    rig_telem_sched_t m;
+    assert_true(last_sched_telem(&f, &m));
+    assert_true(m.on && m.ramp_valid && m.follow_a && m.follow_b);
+    assert_false(m.steady_valid || m.rejected);
+    assert_float_equal(m.setpoint_degc, 30.0f, 1e-3f);
+    assert_float_equal(f.node.ctrl.ch[0].target_degc, 30.0f, 1e-4f); /* standing: 0 Hz entry */
+    assert_true(f.node.ctrl.ch[1].enabled);
+
+    /* a steady table with a bad checksum: rejected, counted, status bit; ramp table kept */
+    send_entry(&f, 1, 0, 2, 0.0f, 40.0f);
+    send_entry(&f, 1, 1, 2, 9.0f, 60.0f);
+    send_op(&f, TSCHED_OP_COMMIT, 1, 2, 0x1234u);
+    assert_true(last_sched_telem(&f, &m));
+    assert_true(m.rejected && m.ramp_valid && m.on);
+    assert_false(m.steady_valid);
+    assert_int_equal(m.reject_count, 1);
+    assert_int_equal(m.last_error, TSCHED_E_CHECKSUM);
+
+    /* an entry that passes E2E but is out of its DBC range (Count 0): a decode error, and
+     * the schedule counts a refused entry (its transfer is closed) */
+    uint8_t b[8];
+    const rig_sched_entry_t e = {.table = 1, .index = 0, .count = 2, .setpoint_degc = 40.0f};
+    rig_pack_sched_entry(&e, &f.al_se, b);
+    b[2] = (uint8_t)(b[2] & 0x0Fu); /* Count bits 20..24 -> 0 */
+    b[3] = (uint8_t)(b[3] & 0xFEu);
+    b[0] = rig_e2e_frame_crc(RIG_ID_HOST_SCHED_ENTRY, b);
+    assert_int_equal(rig_node_rx(&f.node, RIG_ID_HOST_SCHED_ENTRY, b, 8, 0), RIG_NODE_ERR_DECODE);
+    assert_int_equal(f.node.decode_errors, 1);
+    assert_int_equal(f.node.ctrl.sched.entry_errors, 1);
+    assert_int_equal(f.node.ctrl.sched.last_error, TSCHED_E_DECODE);
+    /* a corrupted frame never reaches the schedule: rejected by its CRC */
+    send_entry(&f, 1, 0, 2, 0.0f, 40.0f);
+    rig_pack_sched_entry(&e, &f.al_se, b);
+    b[6] ^= 0x01u;
+    assert_int_equal(rig_node_rx(&f.node, RIG_ID_HOST_SCHED_ENTRY, b, 8, 0), RIG_E2E_ERR_CRC);
+    assert_true(f.node.ctrl.sched.st_open);
+    assert_int_equal(f.node.ctrl.sched.st_next, 1);
+
+    /* a host set-point frame turns the schedule off */
+    const rig_setpoint_t sp = {
+        .enable_a = true, .enable_b = true, .tref_a_degc = 40.0f, .tref_b_degc = 40.0f};
+    rig_pack_setpoint(&sp, &f.al_cmd, b);
+    assert_int_equal(rig_node_rx(&f.node, RIG_ID_HOST_SETPOINT, b, 8, 0), 0);
+    assert_true(last_sched_telem(&f, &m));
+    assert_false(m.on);
+    assert_float_equal(f.node.ctrl.ch[0].target_degc, 40.0f, 1e-4f);
+}
+
 static void test_send_safe_and_tx_failures(void **state)
 {
     (void)state;
@@ -303,6 +432,8 @@ int main(void)
         cmocka_unit_test(test_custom_timeouts),
         cmocka_unit_test(test_estop_hold_and_command_queue),
         cmocka_unit_test(test_send_safe_and_tx_failures),
+        cmocka_unit_test(test_transmit_cadence_across_tick_wrap),
+        cmocka_unit_test(test_schedule_over_frames),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -177,6 +177,75 @@ static void test_status_and_telemetry_round_trip(void **state)
     assert_float_equal(chd.duty_a, 0.25f, 0.0002f);
 }
 
+static void test_schedule_frames_round_trip(void **state)
+{
+    (void)state;
+    uint8_t alive = 0u;
+    uint8_t buf[8];
+    const rig_sched_entry_t e = {
+        .table = 1, .index = 15, .count = 16, .speed_hz = 12.345f, .setpoint_degc = 69.99f};
+    rig_pack_sched_entry(&e, &alive, buf);
+    assert_int_equal(buf[0], rig_e2e_frame_crc(RIG_ID_HOST_SCHED_ENTRY, buf));
+    /* layout: SpeedHz raw 12345 at bits 32..47, SetpointDegc raw 6999 at bits 48..63 */
+    assert_int_equal(buf[4] | (buf[5] << 8), 12345);
+    assert_int_equal(buf[6] | (buf[7] << 8), 6999);
+    rig_sched_entry_t d;
+    assert_int_equal(rig_unpack_sched_entry(buf, &d), 0);
+    assert_int_equal(d.table, 1);
+    assert_int_equal(d.index, 15);
+    assert_int_equal(d.count, 16);
+    assert_float_equal(d.speed_hz, 12.345f, 1e-6f);
+    assert_float_equal(d.setpoint_degc, 69.99f, 1e-5f);
+    /* clamped to the DBC range on packing; NaN goes out as the low end */
+    const rig_sched_entry_t big = {.count = 40, .speed_hz = NAN, .setpoint_degc = 500.0f};
+    rig_pack_sched_entry(&big, &alive, buf);
+    assert_int_equal(rig_unpack_sched_entry(buf, &d), 0);
+    assert_int_equal(d.count, 16);
+    assert_float_equal(d.speed_hz, 0.0f, 0.0f);
+    assert_float_equal(d.setpoint_degc, 100.0f, 1e-5f);
+    /* a raw set-point below 20 degC is a range error */
+    buf[6] = 0x10; /* raw 1000 = 10 degC */
+    buf[7] = 0x03;
+    assert_int_equal(rig_unpack_sched_entry(buf, &d), RIG_PROTO_ERR_RANGE);
+
+    const rig_sched_commit_t c = {
+        .op = 0, .table = 1, .follow_a = true, .follow_b = false, .count = 12, .checksum = 0xBEEF};
+    rig_pack_sched_commit(&c, &alive, buf);
+    rig_sched_commit_t dc;
+    assert_int_equal(rig_unpack_sched_commit(buf, &dc), 0);
+    assert_int_equal(dc.op, 0);
+    assert_int_equal(dc.table, 1);
+    assert_true(dc.follow_a);
+    assert_false(dc.follow_b);
+    assert_int_equal(dc.count, 12);
+    assert_int_equal(dc.checksum, 0xBEEF);
+    buf[2] = (uint8_t)(buf[2] | 0xF0u); /* Count raw 31: out of range */
+    buf[3] = (uint8_t)(buf[3] | 0x01u);
+    assert_int_equal(rig_unpack_sched_commit(buf, &dc), RIG_PROTO_ERR_RANGE);
+
+    const rig_telem_sched_t t = {.on = true,
+                                 .active_table = 1,
+                                 .steady_valid = true,
+                                 .rejected = true,
+                                 .follow_b = true,
+                                 .last_error = 11,
+                                 .index = 7,
+                                 .reject_count = 200,
+                                 .entry_errors = 3,
+                                 .setpoint_degc = 52.5f};
+    rig_pack_telem_sched(&t, &alive, buf);
+    rig_telem_sched_t dt;
+    assert_int_equal(rig_unpack_telem_sched(buf, &dt), 0);
+    assert_true(dt.on && dt.steady_valid && dt.rejected && dt.follow_b);
+    assert_false(dt.ramp_valid || dt.follow_a);
+    assert_int_equal(dt.active_table, 1);
+    assert_int_equal(dt.last_error, 11);
+    assert_int_equal(dt.index, 7);
+    assert_int_equal(dt.reject_count, 200);
+    assert_int_equal(dt.entry_errors, 3);
+    assert_float_equal(dt.setpoint_degc, 52.5f, 1e-4f);
+}
+
 static void test_enc_extend_across_wrap(void **state)
 {
     (void)state;
@@ -208,6 +277,7 @@ int main(void)
         cmocka_unit_test(test_host_frames_and_range_errors),
         cmocka_unit_test(test_status_and_telemetry_round_trip),
         cmocka_unit_test(test_enc_extend_across_wrap),
+        cmocka_unit_test(test_schedule_frames_round_trip),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -15,7 +15,7 @@ DBC = ROOT / "firmware" / "rig.dbc"
 BITRATE = 1_000_000
 WORST_CASE_BITS = 135  # 11-bit ID, 8 data bytes, worst-case stuffing, 3 bits interframe
 NOMINAL_BITS = 111
-EVENT_BUDGET_HZ = 10.0
+EVENT_BUDGET_HZ = 10.0  # event frames without a GenMsgDelayTime
 
 
 @pytest.fixture(scope="module")
@@ -52,6 +52,9 @@ def test_frame_set_complete(db: cantools.database.can.Database) -> None:
         "CTRL_TELEM_VIB",
         "CTRL_TELEM_TIMING",
         "CTRL_TELEM_RXERR",
+        "HOST_SCHED_ENTRY",
+        "HOST_SCHED_COMMIT",
+        "CTRL_TELEM_SCHED",
     ):
         assert required in names
     by_name = {m.name: m for m in db.messages}
@@ -66,6 +69,17 @@ def test_frame_set_complete(db: cantools.database.can.Database) -> None:
     assert by_name["CTRL_STATUS"].cycle_time == 100
     for name in ("PLANT_ENC_PROBE", "PLANT_ACCEL", "PLANT_THERMO", "PLANT_STATUS"):
         assert by_name[name].get_signal_by_name("Tick").length == 16
+    # schedule transfer: sporadic host frames, entries paced at >= 20 ms
+    assert by_name["HOST_SCHED_ENTRY"].cycle_time is None
+    assert by_name["HOST_SCHED_COMMIT"].cycle_time is None
+    assert event_rate_hz(by_name["HOST_SCHED_ENTRY"]) == 50.0
+    assert by_name["CTRL_TELEM_SCHED"].cycle_time == 100
+    entry = by_name["HOST_SCHED_ENTRY"]
+    assert entry.get_signal_by_name("Index").length == 4  # 16 entries
+    assert entry.get_signal_by_name("Count").maximum == 16
+    assert entry.get_signal_by_name("SpeedHz").scale == 0.001
+    assert entry.get_signal_by_name("SetpointDegc").scale == 0.01
+    assert by_name["HOST_SCHED_COMMIT"].get_signal_by_name("Checksum").length == 16
 
 
 def test_every_frame_has_e2e_fields_units_and_ranges(db: cantools.database.can.Database) -> None:
@@ -86,13 +100,23 @@ def test_every_frame_has_e2e_fields_units_and_ranges(db: cantools.database.can.D
                 assert unit == sig.unit, (msg.name, sig.name, unit, sig.unit)
 
 
+def event_rate_hz(msg: cantools.database.can.Message) -> float:
+    """Budgeted rate of an event frame: 1 / GenMsgDelayTime (the sender's minimum gap)
+    when the DBC gives one, else EVENT_BUDGET_HZ."""
+    attrs = msg.dbc.attributes if msg.dbc is not None else {}
+    delay = attrs.get("GenMsgDelayTime")
+    if delay is not None and int(delay.value) > 0:
+        return 1000.0 / int(delay.value)
+    return EVENT_BUDGET_HZ
+
+
 def bus_load(db: cantools.database.can.Database, bits: int) -> float:
     frames_per_s = 0.0
     for msg in db.messages:
         if msg.cycle_time:
             frames_per_s += 1000.0 / msg.cycle_time
         else:
-            frames_per_s += EVENT_BUDGET_HZ
+            frames_per_s += event_rate_hz(msg)
     return frames_per_s * bits / BITRATE
 
 
