@@ -1,5 +1,14 @@
 # paper/: reproduction campaign of Enemark & Santos, J. Sound Vib. 369 (2016) 29-49 (issue 7).
-# This file holds the frequency-domain part (paper section 5.1, Fig. 11):
+#
+#   make paper        the whole campaign: Figs. 6, 7, 8, 9-10, 12, 14, Table 3 and the
+#                     speed-scheduled temperature, in software in the loop / on the offline
+#                     plant (2 jobs), judged against the paper -> $(PAPER_OUT)/report.html,
+#                     campaign.json and the summary table on stdout. Runs paper-hb (its
+#                     sweeps are Table 3's) and paper-schedule (the planner's tables) first.
+#                     PAPER_HIL=1 adds one ramp-up over the HIL rig (scripts/hil/run --rig,
+#                     minutes in the VM); PAPER_STRICT=1 exits 1 if a check failed.
+#
+# The frequency-domain part (paper section 5.1, Fig. 11):
 #
 #   make paper-hb     harmonic balance (rig_host.harmonic_balance) against stepped up/down
 #                     sweeps of the C plant for SMA 30/50/70 degC, SMA 50 degC without the
@@ -47,3 +56,20 @@ paper-schedule: $(B)/hil_plant_sma_modulus | $(BOOTSTRAP_STAMP)
 	    $(PYTHON) -m rig_host.schedule_planner --ramp-hz 0:20:$$d \
 	        --out $(PAPER_SCHED_OUT)/ramp$$d --check-speeds-hz $(PAPER_SCHED_CHECK) || exit 1; \
 	done
+
+# ---- the campaign (issue 7, "Reproduce") ----
+PAPER_OUT    ?= out/paper
+PAPER_HIL    ?= 0
+PAPER_STRICT ?= 0
+PAPER_HIL_BINS := $(if $(filter 1,$(PAPER_HIL)),$(B)/hil_plant_node $(B)/rig_ctrl)
+.PHONY: paper paper-quick
+## paper: the paper's figures on the rig, judged against it -> out/paper/report.html
+paper: paper-hb paper-schedule $(B)/hil_plant_sim $(B)/rig_sil $(PAPER_HIL_BINS) | $(BOOTSTRAP_STAMP)
+	@$(PYTHON) paper/scripts/campaign.py --sim $(B)/hil_plant_sim --sil $(B)/rig_sil \
+	    --hb-dir $(PAPER_HB_OUT) --schedule-dir $(PAPER_SCHED_OUT) --out $(PAPER_OUT) --jobs 2 \
+	    $(if $(filter 1,$(PAPER_HIL)),--hil) $(if $(filter 1,$(PAPER_STRICT)),--strict)
+
+## paper-quick: the campaign's pipeline on tiny durations (seconds; what the pytest runs)
+paper-quick: $(B)/hil_plant_sim $(B)/rig_sil | $(BOOTSTRAP_STAMP)
+	@$(PYTHON) paper/scripts/campaign.py --sim $(B)/hil_plant_sim --sil $(B)/rig_sil \
+	    --out $(PAPER_OUT)-quick --quick --jobs 2

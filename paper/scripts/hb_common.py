@@ -69,6 +69,7 @@ class Sweep:
     seconds: float
     simulated_s: float
     command: list[str]
+    csv_text: str = ""  # the runner's sweep CSV as written (one row per speed)
 
 
 def make_modulus_table(tool: Path, out_csv: Path) -> tuple[ModulusTable, list[str]]:
@@ -178,4 +179,5 @@ def run_td_sweep(
         seconds=seconds,
         simulated_s=simulated_seconds(spec, dwell_s, step_ramp_s, settle_s),
         command=cmd,
+        csv_text=proc.stdout,
     )

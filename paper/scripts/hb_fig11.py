@@ -5,8 +5,9 @@ For each case (configuration, temperature, with/without the cubic PMB terms) thi
   1. the plant's SMA complex-modulus tool once (the table the harmonic balance interpolates),
   2. the harmonic-balance continuation 5-15 Hz (rig_host.harmonic_balance),
   3. stepped steady-state up- and down-sweeps of the C plant (build/hil_plant_sim --sweep-hz),
-and writes to --out: per case a figure (fig11_<case>.png) and the HB JSON, plus
-summary.json and summary.md (peaks, saddle-nodes, jumps, deviations, wall times, speed-up).
+and writes to --out: per case a figure (fig11_<case>.png), the HB JSON and the two sweep
+CSVs as the runner wrote them (td_<case>_up.csv, td_<case>_down.csv), plus summary.json
+and summary.md (peaks, saddle-nodes, jumps, deviations, wall times, speed-up).
 
 Reference: Enemark & Santos, J. Sound Vib. 369 (2016) 29-49 (section 5.1, Fig. 11, Table 3).
 """
@@ -237,6 +238,9 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         doc = result_to_json(res)
         (out / f"hb_{case.name}.json").write_text(json.dumps(doc, indent=1))
+        # the raw time-domain sweeps, for the campaign's Table 3 / Figs. 9-10 (make paper)
+        for sw, tag in ((up, "up"), (down, "down")):
+            (out / f"td_{case.name}_{tag}.csv").write_text(sw.csv_text)
         plot_result(res, out / f"hb_{case.name}.png", f"HB {case.name}")
         src = "steel (no table)" if case.config == "steel" else "plant SMA law table"
         plot_case(res, up, down, out / f"fig11_{case.name}.png",
