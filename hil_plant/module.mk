@@ -12,6 +12,12 @@ HIL_PLANT_OBJ := $(HIL_PLANT_SRC:%.c=$(B)/%.o)
 
 $(B)/hil_plant/%.o: INCLUDES += $(HIL_PLANT_INCLUDES)
 $(B)/hil_plant/%.o: EXTRA_CFLAGS += -Wshadow
+# Speed (make bench-plant), results unchanged: -O3 only adds vectorisation and unrolling (no
+# reassociation), -fno-math-errno lets sqrt be one instruction (errno is never read here).
+# Not for the sanitizer build, which keeps its -O1.
+ifneq ($(SAN),1)
+$(B)/hil_plant/%.o: EXTRA_CFLAGS += -O3 -fno-math-errno
+endif
 
 $(B)/libhil_plant.a: $(HIL_PLANT_OBJ)
 	$(archive)

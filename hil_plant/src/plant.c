@@ -11,7 +11,7 @@
 
 /* Held inputs and derived constants for one derivative evaluation. */
 typedef struct {
-    double v_cmd_V;
+    double v_cmd_V; /* clamped to the supply */
     double heater_W[PLANT_N_CHAMBERS];
 } inputs_t;
 
@@ -109,15 +109,75 @@ static double contact_force(const plant_params_t *p, double xr, double yr, doubl
 #define ALWAYS_INLINE inline
 #endif
 
+/*
+ * Transcendental values of one state that the evaluations after it reuse. RK4 stages and
+ * consecutive sub-steps differ from it by small increments, so their transcendental
+ * functions follow from it by the addition theorems
+ *   cos/sin(a + d) = cos a + (cos a (cos d - 1) - sin a sin d), sin a + (...),
+ *   exp(a + d) = exp(a) + exp(a) expm1(d),
+ *   atan(w/s) - atan(w0/s0) = atan((dw s0 - ds w0) / (s s0 + w w0)),
+ * with the small-argument functions of d as Taylor series truncated far below the rounding
+ * error (the bounds below; a larger increment falls back to libm). The reference is the first
+ * RK4 stage of each sub-step; that of the first sub-step of every 1 ms period comes from libm,
+ * so the rounding of at most ten chained increments is all that accumulates (~1e-15
+ * relative).
+ */
+typedef struct {
+    double theta, ct, st;
+    double s[PLANT_N_SPRINGS], w[PLANT_N_SPRINGS], phi[PLANT_N_SPRINGS];
+    double arg_cs[PLANT_N_SPRINGS], e_cs[PLANT_N_SPRINGS];
+    double arg_bb[PLANT_N_SPRINGS], e_bb[PLANT_N_SPRINGS];
+} stage_ref_t;
+
+/* Truncation of the series below, relative to the functions they update (so against the
+ * 1.1e-16 rounding unit): |d| <= 1/16 for the sine and cosine (next terms d^11/11! < 2e-21,
+ * d^10/10! < 3e-19), |d| <= 1/128 for expm1 (d^7/7! < 2.7e-19) and atan (e^9/9 < 2e-20). */
+#define SINCOS_SMALL (1.0 / 16.0)
+#define INCR_SMALL   (1.0 / 128.0)
+
+/* deriv_impl modes */
+enum {
+    DV_AUX = 1,   /* fill aux_t (truth, contact) */
+    DV_INCR = 2,  /* transcendental values by increments from *ref (else libm) */
+    DV_STORE = 4, /* this state's transcendental values become *ref */
+};
+
+static inline void sincos_small(double d, double *sin_d, double *cosm1_d)
+{
+    const double z = d * d;
+    *sin_d = d + d * z * (-1.0 / 6.0 + z * (1.0 / 120.0 + z * (-1.0 / 5040.0 + z / 362880.0)));
+    *cosm1_d = z * (-0.5 + z * (1.0 / 24.0 + z * (-1.0 / 720.0 + z * (1.0 / 40320.0))));
+}
+
+static inline double expm1_small(double d)
+{
+    return d * (1.0 + d * (0.5 + d * (1.0 / 6.0 +
+                                      d * (1.0 / 24.0 + d * (1.0 / 120.0 + d * (1.0 / 720.0))))));
+}
+
+static inline double atan_small(double e)
+{
+    const double z = e * e;
+    return e + e * z * (-1.0 / 3.0 + z * (1.0 / 5.0 + z * (-1.0 / 7.0)));
+}
+
+static inline double max_abs(double m, double v)
+{
+    const double a = fabs(v);
+    return a > m ? a : m;
+}
+
 /* The four springs (eqs. 16-17 and the spring laws) in three passes over the springs:
- * geometry, then every libm call (nothing else is live across them, so no spills), then the
- * laws and forces. Faces: local stretching coordinate s = hp + X, lateral w = W, with
+ * geometry, then the transcendental functions (libm on the first RK4 stage, with nothing else
+ * live across the calls; increments from the first stage on the others), then the laws and
+ * forces. Faces: local stretching coordinate s = hp + X, lateral w = W, with
  * X = {x, -x, y, -y}, W = {y, y, x, x} for -X, +X, -Y, +Y (the unit vectors of
  * plant_spring_geometry, written out). */
 static ALWAYS_INLINE void springs(const plant_t *restrict pl, const double *restrict x,
-                                  double *restrict dx, aux_t *restrict a, const bool full,
-                                  double *fsx, double *fsy)
+                                  double *restrict dx, aux_t *restrict a, stage_ref_t *restrict ref,
+                                  const int mode, double *fsx, double *fsy)
 {
+    const bool full = (mode & DV_AUX) != 0;
     const plant_params_t *p = &pl->p;
     const sp_sma_k_t *k = &pl->sma_k;
     const bool sma = (p->spring_model == PLANT_SPRING_SMA);
@@ -125,34 +185,84 @@ static ALWAYS_INLINE void springs(const plant_t *restrict pl, const double *rest
     const double X[4] = {hx, -hx, hy, -hy}, W[4] = {hy, hy, hx, hx};
     const double Xd[4] = {hxd, -hxd, hyd, -hyd}, Wd[4] = {hyd, hyd, hxd, hxd};
     const double hp = p->spring_hp_m, h0 = p->spring_h0_m, inv_r = pl->inv_r;
-    double cphi[4], sphi[4], hd[4], t[4], hr[4], u[4], arg_bb[4];
+    double sv[4], cphi[4], sphi[4], hd[4], hr[4], u[4], arg_cs[4], arg_bb[4];
     for (int i = 0; i < PLANT_N_SPRINGS; i++) {
         const double s = hp + X[i], w = W[i];
         const double h = sqrt(s * s + w * w);
         const double ih = 1.0 / h;
+        sv[i] = s;
         hd[i] = (s * Xd[i] + w * Wd[i]) * ih;
-        t[i] = w / s;
         cphi[i] = s * ih;
         sphi[i] = w * ih;
         hr[i] = h * inv_r;
+        arg_cs[i] = 0.80 * hr[i];
         u[i] = h - h0;
         arg_bb[i] = sp_sma_backbone_arg(k, u[i]);
     }
     double phi[4], e_cs[4], e_bb[4];
-    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
-        phi[i] = atan(t[i]);
-        e_cs[i] = exp(0.80 * hr[i]);
-        e_bb[i] = (sma && u[i] >= 0.0) ? exp(arg_bb[i]) : 0.0;
+    if (!(mode & DV_INCR)) {
+        for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+            phi[i] = atan(W[i] / sv[i]);
+            e_cs[i] = exp(arg_cs[i]);
+            e_bb[i] = sma ? exp(arg_bb[i]) : 0.0;
+        }
+    } else {
+        double d_cs[4], d_bb[4], e[4], m = 0.0;
+        for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+            const double s0 = ref->s[i], w0 = ref->w[i];
+            d_cs[i] = arg_cs[i] - ref->arg_cs[i];
+            d_bb[i] = sma ? arg_bb[i] - ref->arg_bb[i] : 0.0;
+            /* tangent of the change of the clamping angle */
+            e[i] = ((W[i] - w0) * s0 - (sv[i] - s0) * w0) / (sv[i] * s0 + W[i] * w0);
+            m = max_abs(max_abs(max_abs(m, d_cs[i]), d_bb[i]), e[i]);
+        }
+        if (m <= INCR_SMALL) {
+            for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+                phi[i] = ref->phi[i] + atan_small(e[i]);
+                e_cs[i] = ref->e_cs[i] + ref->e_cs[i] * expm1_small(d_cs[i]);
+                e_bb[i] = ref->e_bb[i] + ref->e_bb[i] * expm1_small(d_bb[i]);
+            }
+        } else {
+            for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+                phi[i] = atan(W[i] / sv[i]);
+                e_cs[i] = exp(arg_cs[i]);
+                e_bb[i] = sma ? exp(arg_bb[i]) : 0.0;
+            }
+        }
+    }
+    if (mode & DV_STORE) {
+        for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+            ref->s[i] = sv[i];
+            ref->w[i] = W[i];
+            ref->phi[i] = phi[i];
+            ref->arg_cs[i] = arg_cs[i];
+            ref->e_cs[i] = e_cs[i];
+            ref->arg_bb[i] = arg_bb[i];
+            ref->e_bb[i] = e_bb[i];
+        }
+    }
+    /* SMA coefficients; the two springs of a chamber usually have the same temperature (same
+     * start, same equation), then they share them */
+    plant_sma_coef_t c[4];
+    const plant_sma_coef_t *cs[4] = {&c[0], &c[1], &c[0], &c[1]};
+    if (sma) {
+        const double *T = &x[PLANT_X_TSPRING];
+        sp_sma_coef(k, T[0], &c[0]);
+        sp_sma_coef(k, T[1], &c[1]);
+        for (int i = 2; i < PLANT_N_SPRINGS; i++) {
+            if (T[i] != T[i - 2]) {
+                sp_sma_coef(k, T[i], &c[i]);
+                cs[i] = &c[i];
+            }
+        }
     }
     double fx[4], fy[4];
     for (int i = 0; i < PLANT_N_SPRINGS; i++) {
         double N;
         if (sma) {
-            plant_sma_coef_t c;
-            sp_sma_coef(k, x[PLANT_X_TSPRING + i], &c);
             const double z = x[PLANT_X_Z + i];
-            N = sp_sma_backbone_e(k, &c, u[i], e_bb[i]) + z;
-            dx[PLANT_X_Z + i] = sp_sma_zdot(k, &c, z, hd[i]);
+            N = sp_sma_backbone_e(k, cs[i], u[i], e_bb[i]) + z;
+            dx[PLANT_X_Z + i] = sp_sma_zdot(k, cs[i], z, hd[i]);
         } else {
             N = sp_steel_tension(p, u[i]);
             dx[PLANT_X_Z + i] = 0.0;
@@ -176,11 +286,12 @@ static ALWAYS_INLINE void springs(const plant_t *restrict pl, const double *rest
     }
 }
 
-/* dx/dt of the whole plant; with `full`, also everything *a holds (truth, contact). */
+/* dx/dt of the whole plant; mode: DV_* flags (DV_AUX: also everything *a holds). */
 static ALWAYS_INLINE void deriv_impl(const plant_t *restrict pl, const inputs_t *restrict in,
                                      const double *restrict x, double *restrict dx,
-                                     aux_t *restrict a, const bool full)
+                                     aux_t *restrict a, stage_ref_t *restrict ref, const int mode)
 {
+    const bool full = (mode & DV_AUX) != 0;
     const plant_params_t *p = &pl->p;
     const double al = x[0], be = x[1], hx = x[2], hy = x[3];
     const double ald = x[4], bed = x[5], hxd = x[6], hyd = x[7];
@@ -189,9 +300,25 @@ static ALWAYS_INLINE void deriv_impl(const plant_t *restrict pl, const inputs_t 
     const double l1 = p->l1_m, l2 = p->l2_m;
 
     /* libm calls first, while little is live */
-    const double ct = cos(x[PLANT_X_THETA]), st = sin(x[PLANT_X_THETA]);
+    const double theta = x[PLANT_X_THETA];
+    double ct, st;
+    const double d_theta = (mode & DV_INCR) ? theta - ref->theta : 0.0;
+    if ((mode & DV_INCR) && fabs(d_theta) <= SINCOS_SMALL) {
+        double sd, cm;
+        sincos_small(d_theta, &sd, &cm);
+        ct = ref->ct + (ref->ct * cm - ref->st * sd);
+        st = ref->st + (ref->st * cm + ref->ct * sd);
+    } else {
+        ct = cos(theta);
+        st = sin(theta);
+    }
+    if (mode & DV_STORE) {
+        ref->theta = theta;
+        ref->ct = ct;
+        ref->st = st;
+    }
     const bool motor = !pl->speed_prescribed;
-    const double th_om = motor ? tanh(om / p->motor_Tc_omega_rad_s) : 0.0;
+    const double th_om = motor ? tanh(om * pl->inv_Tc_omega) : 0.0;
 
     /* springs */
     double fsx = 0.0, fsy = 0.0;
@@ -208,7 +335,7 @@ static ALWAYS_INLINE void deriv_impl(const plant_t *restrict pl, const inputs_t 
             }
         }
     } else {
-        springs(pl, x, dx, a, full, &fsx, &fsy);
+        springs(pl, x, dx, a, ref, mode, &fsx, &fsy);
     }
 
     /* magnets of the upper bearing */
@@ -250,17 +377,20 @@ static ALWAYS_INLINE void deriv_impl(const plant_t *restrict pl, const inputs_t 
         omd = pl->omega_dot_cmd_rad_s2;
         curd = 0.0;
     } else {
-        const double R = p->motor_R_ohm, L = p->motor_L_H, il = p->motor_ilim_A;
+        /* the bridge: supply limit, and the chopper caps the voltage so that the current
+         * returns to the limit within motor_ilim_tau_s */
+        const double R = p->motor_R_ohm, il = p->motor_ilim_A, kl = pl->motor_kl_V_A;
         const double vs = p->motor_supply_V, emf = p->motor_ke_V_s_rad * om;
-        const double kl = L / p->motor_ilim_tau_s;
-        v_eff = clamp(in->v_cmd_V, -vs, vs);
-        v_eff = fmin(v_eff, emf + R * il + kl * (il - cur));
-        v_eff = fmax(v_eff, emf - R * il + kl * (-il - cur));
+        const double v_hi = emf + pl->motor_Ril_V + kl * (il - cur);
+        const double v_lo = emf - pl->motor_Ril_V + kl * (-il - cur);
+        v_eff = in->v_cmd_V;
+        v_eff = v_eff < v_hi ? v_eff : v_hi;
+        v_eff = v_eff > v_lo ? v_eff : v_lo;
         v_eff = clamp(v_eff, -vs, vs);
-        curd = (v_eff - R * cur - emf) / L;
+        curd = (v_eff - R * cur - emf) * pl->inv_L;
         omd = (p->motor_kt_N_m_A * cur - p->motor_b_N_m_s * om - p->motor_Tc_N_m * th_om +
-               torque_contact) /
-              pl->J_kg_m2;
+               torque_contact) *
+              pl->inv_J;
     }
 
     /* generalised forces: linear forcing (with omega_dot terms), cubic PMB, springs,
@@ -328,16 +458,27 @@ static ALWAYS_INLINE void deriv_impl(const plant_t *restrict pl, const inputs_t 
     }
 }
 
-/* dx/dt and the auxiliary outputs (first RK4 stage, truth, Jacobian) */
-static void deriv(const plant_t *pl, const inputs_t *in, const double *x, double *dx, aux_t *a)
+/* dx/dt and the auxiliary outputs, all with libm (first RK4 stage of a period, truth,
+ * Jacobian); the transcendental values go to *ref */
+static void deriv(const plant_t *pl, const inputs_t *in, const double *x, double *dx, aux_t *a,
+                  stage_ref_t *ref)
 {
-    deriv_impl(pl, in, x, dx, a, true);
+    deriv_impl(pl, in, x, dx, a, ref, DV_AUX | DV_STORE);
 }
 
-/* dx/dt only (RK4 stages 2-4) */
-static void deriv_stage(const plant_t *pl, const inputs_t *in, const double *x, double *dx)
+/* the same by increments from *ref, which then moves to x (first RK4 stage of the later
+ * sub-steps) */
+static void deriv_next(const plant_t *pl, const inputs_t *in, const double *x, double *dx, aux_t *a,
+                       stage_ref_t *ref)
 {
-    deriv_impl(pl, in, x, dx, NULL, false);
+    deriv_impl(pl, in, x, dx, a, ref, DV_AUX | DV_INCR | DV_STORE);
+}
+
+/* dx/dt only, by increments from *ref (RK4 stages 2-4) */
+static void deriv_stage(const plant_t *pl, const inputs_t *in, const double *x, double *dx,
+                        stage_ref_t *ref)
+{
+    deriv_impl(pl, in, x, dx, NULL, ref, DV_INCR);
 }
 
 static void fill_truth(plant_t *pl, const aux_t *a);
@@ -422,6 +563,11 @@ void plant_init(plant_t *pl, const plant_params_t *p, double initial_temp_degc, 
     sp_sma_k(p, &pl->sma_k);
     pl->ambient_degc = p->ambient_degc;
     pl->J_kg_m2 = p->Ip_kg_m2 + p->motor_J_extra_kg_m2;
+    pl->inv_J = 1.0 / pl->J_kg_m2;
+    pl->inv_L = 1.0 / p->motor_L_H;
+    pl->inv_Tc_omega = 1.0 / p->motor_Tc_omega_rad_s;
+    pl->motor_kl_V_A = p->motor_L_H / p->motor_ilim_tau_s;
+    pl->motor_Ril_V = p->motor_R_ohm * p->motor_ilim_A;
     pl->C_ch_J_K = p->chamber_tau_s * p->chamber_G_W_K;
     pl->inv_C_ch = 1.0 / pl->C_ch_J_K;
     pl->inv_tc_tau = 1.0 / p->tc_tau_s;
@@ -491,7 +637,8 @@ void plant_init(plant_t *pl, const plant_params_t *p, double initial_temp_degc, 
     inputs_t in = {0};
     double dx[PLANT_NX];
     aux_t a;
-    deriv(pl, &in, pl->x, dx, &a);
+    stage_ref_t ref;
+    deriv(pl, &in, pl->x, dx, &a, &ref);
     fill_truth(pl, &a);
 }
 
@@ -611,16 +758,22 @@ int plant_step_1ms(plant_t *pl, const plant_actuators_t *u, plant_sensors_t *y)
     if (!check_finite(pl, pl->x)) { /* state set from outside (plant_set_mech_state etc.) */
         return pl->error;
     }
-    const inputs_t in = {v_cmd, {pl->heater_now_W[0], pl->heater_now_W[1]}};
+    const double vs = p->motor_supply_V;
+    const inputs_t in = {clamp(v_cmd, -vs, vs), {pl->heater_now_W[0], pl->heater_now_W[1]}};
 
     const double dt = pl->dt_s;
     double k1[PLANT_NX], k2[PLANT_NX], k3[PLANT_NX], k4[PLANT_NX], xs[PLANT_NX];
     aux_t a;
+    stage_ref_t ref;
     pl->contact_in_period = false;
     pl->contact_max_in_period_N = 0.0;
     for (int n = 0; n < pl->substeps; n++) {
         double *x = pl->x;
-        deriv(pl, &in, x, k1, &a);
+        if (n == 0) {
+            deriv(pl, &in, x, k1, &a, &ref);
+        } else {
+            deriv_next(pl, &in, x, k1, &a, &ref);
+        }
         if (a.contact) {
             pl->contact_in_period = true;
             pl->contact_steps++;
@@ -630,15 +783,15 @@ int plant_step_1ms(plant_t *pl, const plant_actuators_t *u, plant_sensors_t *y)
         for (int i = 0; i < PLANT_NX; i++) {
             xs[i] = x[i] + 0.5 * dt * k1[i];
         }
-        deriv_stage(pl, &in, xs, k2);
+        deriv_stage(pl, &in, xs, k2, &ref);
         for (int i = 0; i < PLANT_NX; i++) {
             xs[i] = x[i] + 0.5 * dt * k2[i];
         }
-        deriv_stage(pl, &in, xs, k3);
+        deriv_stage(pl, &in, xs, k3, &ref);
         for (int i = 0; i < PLANT_NX; i++) {
             xs[i] = x[i] + dt * k3[i];
         }
-        deriv_stage(pl, &in, xs, k4);
+        deriv_stage(pl, &in, xs, k4, &ref);
         for (int i = 0; i < PLANT_NX; i++) {
             xs[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
@@ -649,7 +802,7 @@ int plant_step_1ms(plant_t *pl, const plant_actuators_t *u, plant_sensors_t *y)
         memcpy(pl->x, xs, sizeof xs);
     }
     /* state at the end of the period: truth and sensors */
-    deriv(pl, &in, pl->x, k1, &a);
+    deriv(pl, &in, pl->x, k1, &a, &ref);
     if (a.contact) {
         pl->contact_in_period = true;
     }
@@ -699,10 +852,13 @@ static void refresh_truth(plant_t *pl)
     if (!pl->initialised || pl->error != 0) {
         return;
     }
-    const inputs_t in = {pl->motor_v_cmd_V, {pl->heater_now_W[0], pl->heater_now_W[1]}};
+    const double vs = pl->p.motor_supply_V;
+    const inputs_t in = {clamp(pl->motor_v_cmd_V, -vs, vs),
+                         {pl->heater_now_W[0], pl->heater_now_W[1]}};
     double dx[PLANT_NX];
     aux_t a;
-    deriv(pl, &in, pl->x, dx, &a);
+    stage_ref_t ref;
+    deriv(pl, &in, pl->x, dx, &a, &ref);
     fill_truth(pl, &a);
 }
 
@@ -796,13 +952,14 @@ void plant_jacobian(const plant_t *pl, double J[PLANT_NX][PLANT_NX])
     const inputs_t in = {0.0, {0.0, 0.0}};
     double xp[PLANT_NX], xm[PLANT_NX], fp[PLANT_NX], fm[PLANT_NX];
     aux_t a;
+    stage_ref_t ref;
     for (int j = 0; j < PLANT_NX; j++) {
         memcpy(xp, pl->x, sizeof xp);
         memcpy(xm, pl->x, sizeof xm);
         xp[j] += H[j];
         xm[j] -= H[j];
-        deriv(pl, &in, xp, fp, &a);
-        deriv(pl, &in, xm, fm, &a);
+        deriv(pl, &in, xp, fp, &a, &ref);
+        deriv(pl, &in, xm, fm, &a, &ref);
         for (int i = 0; i < PLANT_NX; i++) {
             J[i][j] = (fp[i] - fm[i]) / (2.0 * H[j]);
         }

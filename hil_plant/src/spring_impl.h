@@ -7,12 +7,12 @@
 
 #include <math.h>
 
-/* 1/cs = 0.55 (h/r) coth(0.4 h/r) - 1 (eq. 16) from hr = h/r and e = exp(0.8 hr) */
+/* cs from 1/cs = 0.55 (h/r) coth(0.4 h/r) - 1 (eq. 16), given hr = h/r and e = exp(0.8 hr):
+ * coth(0.4 hr) = (e + 1) / (e - 1), so cs = (e - 1) / (0.55 hr (e + 1) - (e - 1)) */
 static inline double sp_cs_from_exp(double hr, double e)
 {
-    /* coth(0.4 h/r) = (e + 1) / (e - 1) = 1 + 2 / (e - 1) */
-    const double inv = 0.55 * hr * (1.0 + 2.0 / (e - 1.0)) - 1.0;
-    return 1.0 / inv;
+    const double em1 = e - 1.0;
+    return em1 / (0.55 * hr * (e + 1.0) - em1);
 }
 
 static inline double sp_cs(double h_m, double inv_r)
@@ -104,7 +104,10 @@ static inline void sp_sma_k(const plant_params_t *p, sp_sma_k_t *k)
     k->u0 = u0;
     k->bw_mode = (p->sma_bw_n == 0.5) ? 1 : ((p->sma_bw_n == 1.0) ? 2 : 0);
     k->bw_n = p->sma_bw_n;
-    k->bw_beta = p->sma_bw_beta;
+    for (int j = 0; j < 3; j++) {
+        const double sg = (double)(j - 1); /* sgn(z u') */
+        k->bw_fac[j] = p->sma_bw_beta * sg + 1.0 - p->sma_bw_beta;
+    }
 }
 
 /* Piecewise-linear interpolation through three nodes, held constant outside: one segment
@@ -170,8 +173,8 @@ static inline double sp_sma_zdot(const sp_sma_k_t *k, const plant_sma_coef_t *c,
         rn = pow(r, k->bw_n);
     }
     const double zu = z_N * ud_m_s;
-    const double sg = (zu > 0.0) ? 1.0 : ((zu < 0.0) ? -1.0 : 0.0);
-    return c->kh_N_m * ud_m_s * (1.0 - rn * (k->bw_beta * sg + 1.0 - k->bw_beta));
+    const int sg = (zu > 0.0) - (zu < 0.0);
+    return c->kh_N_m * ud_m_s * (1.0 - rn * k->bw_fac[sg + 1]);
 }
 
 #endif /* HIL_PLANT_SPRING_IMPL_H */

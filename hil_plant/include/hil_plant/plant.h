@@ -287,16 +287,17 @@ enum {
 
 /* Parameter-only constants of the SMA law, precomputed at init (private). */
 typedef struct {
-    double inv_lam;       /* 1 / lambda [1/m] */
-    double E_lam;         /* exp(-u0 / lambda) / lambda [1/m] */
-    double inv_den;       /* 1 / ((1 - E) - u0 E / lambda) [-] */
-    double inv_dT[2];     /* 1 / (T_mid - T_lo), 1 / (T_hi - T_mid) [1/K] */
-    double T_node[3];     /* T_lo, T_mid, T_hi [degC] */
-    double node[2][4];    /* F0, kb, kh, zs at T_lo and T_mid [N, N/m, N/m, N] */
-    double slope[2][4];   /* their differences to the next node (T_mid, T_hi) */
-    double u0;            /* sma_u0_m [m] */
-    double bw_n, bw_beta; /* Bouc-Wen n and beta [-] */
-    int bw_mode;          /* 1: n = 0.5 (sqrt), 2: n = 1, 0: pow */
+    double inv_lam;     /* 1 / lambda [1/m] */
+    double E_lam;       /* exp(-u0 / lambda) / lambda [1/m] */
+    double inv_den;     /* 1 / ((1 - E) - u0 E / lambda) [-] */
+    double inv_dT[2];   /* 1 / (T_mid - T_lo), 1 / (T_hi - T_mid) [1/K] */
+    double T_node[3];   /* T_lo, T_mid, T_hi [degC] */
+    double node[2][4];  /* F0, kb, kh, zs at T_lo and T_mid [N, N/m, N/m, N] */
+    double slope[2][4]; /* their differences to the next node (T_mid, T_hi) */
+    double u0;          /* sma_u0_m [m] */
+    double bw_n;        /* Bouc-Wen n [-] */
+    double bw_fac[3];   /* beta sgn + 1 - beta for sgn(z u') = -1, 0, 1 [-] */
+    int bw_mode;        /* 1: n = 0.5 (sqrt), 2: n = 1, 0: pow */
 } plant_sma_const_t;
 
 typedef struct {
@@ -322,6 +323,9 @@ typedef struct {
     double cphi[3], sphi[3];               /* cos, sin of phi_u, phi1, phi2 */
     double kK_const;                       /* kK without the upper-bearing terms [N m/rad] */
     double J_kg_m2;                        /* shaft inertia for the motor model [kg m^2] */
+    double inv_J, inv_L, inv_Tc_omega;     /* 1/J, 1/motor_L_H, 1/motor_Tc_omega_rad_s */
+    double motor_kl_V_A;                   /* current-limit gain L / motor_ilim_tau_s [V/A] */
+    double motor_Ril_V;                    /* R * motor_ilim_A [V] */
     double C_ch_J_K;                       /* chamber heat capacity [J/K] */
     double tau_spring_s;                   /* spring thermal time constant [s] */
     double inv_tau_spring, inv_tc_tau, inv_mag_tau; /* reciprocals of the lags [1/s] */
