@@ -46,9 +46,18 @@ class RawCan:
     """
 
     def __init__(
-        self, iface: str = "vcan0", rcvbuf: int = BIG_BUFFER, loopback: bool = True
+        self,
+        iface: str = "vcan0",
+        rcvbuf: int = BIG_BUFFER,
+        loopback: bool = True,
+        ids: tuple[int, ...] | None = None,
     ) -> None:
+        """``ids``: receive only these 11-bit IDs (kernel filter); None = everything."""
         self.sock = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
+        if ids is not None:
+            mask = 0x7FF | CAN_EFF_FLAG | CAN_RTR_FLAG
+            filters = b"".join(struct.pack("=II", i, mask) for i in ids)
+            self.sock.setsockopt(socket.SOL_CAN_RAW, socket.CAN_RAW_FILTER, filters)
         if rcvbuf:
             try:
                 self.sock.setsockopt(socket.SOL_SOCKET, SO_RCVBUFFORCE, rcvbuf)

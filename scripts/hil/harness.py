@@ -2,7 +2,8 @@
 
 The rig environment every HIL command sees, whichever backend provides it:
 
-- a SocketCAN interface ``vcan0`` that is up;
+- SocketCAN interfaces ``vcan0`` and ``vcan1``, up (two buses, so two rigs can run side by
+  side);
 - ``lo`` up with a multicast route (``224.0.0.0/4 dev lo``) so LCM's udpm provider works and
   its traffic never leaves the machine;
 - ``net.core.rmem_max`` / ``wmem_max`` at 16 MiB where the backend can raise them, so CAN and
@@ -17,7 +18,8 @@ Backends:
          its host path, no network device. The command's exit status comes back through a
          file on the writable share. Boot costs about 10 s, so callers batch work into one VM.
 ``host`` the host kernel has CAN (``socket(AF_CAN)`` works): as root, a private network
-         namespace with its own ``vcan0``; otherwise an existing ``vcan0`` is used as is.
+         namespace with its own ``vcan0`` and ``vcan1``; otherwise existing ``vcan0`` and
+         ``vcan1`` are used as they are.
 
 Every run keeps its files under ``out/<run>/`` (console log, job script, exit status).
 This module uses only the standard library: it must work before and without ``rig_host``.
@@ -45,7 +47,7 @@ RMEM_MAX = 16 * 1024 * 1024
 GUEST_SETUP_ERRORS = {
     201: "lo could not be brought up",
     202: "the multicast route on lo could not be added",
-    203: "vcan0 could not be created",
+    203: "vcan0/vcan1 could not be created",
     204: "the project folder is not reachable in the guest",
 }
 
@@ -96,7 +98,7 @@ def _host_can_create_vcan() -> bool:
 
 
 def _host_has_vcan0() -> bool:
-    return host_has_can() and Path("/sys/class/net/vcan0").exists()
+    return host_has_can() and all(Path(f"/sys/class/net/{b}").exists() for b in ("vcan0", "vcan1"))
 
 
 def choose_backend(requested: str = "auto") -> str:
@@ -112,8 +114,8 @@ def choose_backend(requested: str = "auto") -> str:
         raise HarnessError(
             "backend 'host' needs a kernel with vcan: as root it creates vcan0 in a private "
             "network namespace, otherwise it needs an existing vcan0 "
-            "(sudo modprobe vcan && sudo ip link add dev vcan0 type vcan && "
-            "sudo ip link set vcan0 up)"
+            "(sudo modprobe vcan, then for vcan0 and vcan1: sudo ip link add dev vcanN type "
+            "vcan && sudo ip link set vcanN up)"
         )
     return requested
 
@@ -292,6 +294,8 @@ def _run_host(
             ["ip", "-n", ns, "route", "add", "224.0.0.0/4", "dev", "lo"],
             ["ip", "-n", ns, "link", "add", "dev", "vcan0", "type", "vcan"],
             ["ip", "-n", ns, "link", "set", "vcan0", "up"],
+            ["ip", "-n", ns, "link", "add", "dev", "vcan1", "type", "vcan"],
+            ["ip", "-n", ns, "link", "set", "vcan1", "up"],
         ]
         for step in setup:
             res = subprocess.run(step, capture_output=True, text=True)

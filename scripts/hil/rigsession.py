@@ -43,6 +43,15 @@ ROOT = Path(__file__).resolve().parent.parent.parent
 BUILD = ROOT / "build"
 VENV_BIN = ROOT / ".venv" / "bin"
 LCM_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=16777216"
+
+
+def lcm_url_for(iface: str) -> str:
+    """One LCM port per bus (vcan0 -> 7667, vcan1 -> 7668, ...), so side-by-side rigs and
+    their loggers do not see each other's messages."""
+    digits = "".join(c for c in iface if c.isdigit())
+    return LCM_URL.replace(":7667?", f":{7667 + int(digits or 0)}?")
+
+
 BIG = 16 * 1024 * 1024
 
 
@@ -94,7 +103,7 @@ class Rig:
         with_ctrl: bool = True,
         with_plant: bool = True,
         with_bridge: bool | None = None,
-        lcm_url: str = LCM_URL,
+        lcm_url: str | None = None,
     ) -> None:
         if mode not in ("lockstep", "realtime"):
             raise ValueError(f"mode must be lockstep or realtime, not {mode!r}")
@@ -102,7 +111,7 @@ class Rig:
         self.out.mkdir(parents=True, exist_ok=True)
         self.iface = iface
         self.mode = mode
-        self.lcm_url = lcm_url
+        self.lcm_url = lcm_url = lcm_url or lcm_url_for(iface)
         self.env = dict(os.environ, LCM_DEFAULT_URL=lcm_url)
         self.env["PATH"] = f"{VENV_BIN}:{self.env.get('PATH', '/usr/bin:/bin')}"
         self.nodes: dict[str, Node] = {}
@@ -329,18 +338,77 @@ class Rig:
 
 
 class Host:
-    """The host node: commands to the controller over CAN, E2E-protected."""
+    """The host node: commands to the controller over CAN, E2E-protected, and the
+    controller's state from its CTRL_STATUS / CTRL_TELEM_SPEED frames (kernel-filtered)."""
 
-    def __init__(self, iface: str = "vcan0") -> None:
-        self.bus = canraw.RawCan(iface, rcvbuf=0, loopback=False)
+    def __init__(self, iface: str = "vcan0", thermo: bool = False) -> None:
+        """``thermo``: also follow the plant's thermocouple frames (temps, simulated time)."""
+        ids = (0x020, 0x300, 0x118) if thermo else (0x020, 0x300)
+        self.bus = canraw.RawCan(iface, rcvbuf=0, loopback=False, ids=())
+        self.rx = canraw.RawCan(iface, rcvbuf=1 << 20, loopback=False, ids=ids)
         self.enc = rigbus.Encoder()
+        self.state: int | None = None
+        self.faults = 0
+        self.speed_hz = 0.0
+        self.tc_degc = (float("nan"), float("nan"))
+        self.sim_s = 0.0  # plant time from the thermocouple frames' Tick (unwrapped)
+        self._tick_hi = 0
+        self._tick_last = -1
+        self.last_sent: dict[int, bytes] = {}
 
     def close(self) -> None:
         self.bus.close()
+        self.rx.close()
+
+    def poll(self, timeout_s: float = 0.0) -> None:
+        """Read the controller's state frames that are waiting (at most ``timeout_s``)."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            fr = self.rx.recv(max(0.0, deadline - time.monotonic()))
+            if fr is None:
+                return
+            sig = rigbus.decode(fr.can_id, fr.data)
+            if sig is None:
+                continue
+            if fr.can_id == 0x118:
+                self.tc_degc = (float(sig["TempA"]), float(sig["TempB"]))
+                tick = int(sig["Tick"])
+                if tick < self._tick_last:
+                    self._tick_hi += 1 << 16
+                self._tick_last = tick
+                self.sim_s = (self._tick_hi + tick) * 1e-3
+                continue
+            self.state = int(sig["State"])
+            if fr.can_id == 0x020:
+                self.faults = int(sig["Faults"])
+            else:
+                self.speed_hz = float(sig["SpeedEst"])
+
+    def wait_speed(self, target_hz: float, tol_hz: float, timeout_s: float) -> float:
+        """Block until the controller's speed estimate is within tol of the target."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            self.poll(0.05)
+            if abs(self.speed_hz - target_hz) <= tol_hz:
+                return self.speed_hz
+        raise TimeoutError(f"speed {self.speed_hz:.3f} Hz, not {target_hz} Hz, after {timeout_s} s")
+
+    def wait_state(self, wanted: set[str], timeout_s: float) -> str:
+        """Block until the controller reports one of ``wanted`` (names); return it."""
+        codes = {v: k for k, v in rigbus.STATES.items()}
+        want = {codes[w] for w in wanted}
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            self.poll(0.05)
+            if self.state in want:
+                return rigbus.STATES[self.state]
+        now = rigbus.STATES.get(self.state, "none") if self.state is not None else "none"
+        raise TimeoutError(f"controller not in {sorted(wanted)} after {timeout_s} s (is {now})")
 
     def send(self, name: str, **signals: float) -> None:
         can_id, data = self.enc.encode(name, **signals)
         self.bus.send(can_id, data)
+        self.last_sent[can_id] = data
 
     def command(self, request: str, target_hz: float = 0.0, ramp_hz_s: float = 0.0) -> None:
         self.send(

@@ -1,6 +1,6 @@
 #!/bin/sh
 # Stage 2 of the HIL VM, PID 1 on the host's root file system (read-only 9p).
-# Sets up the rig's network (vcan0, multicast on lo, large socket buffers), runs the job the
+# Sets up the rig's network (vcan0, vcan1, multicast on lo, large socket buffers), runs the job the
 # harness wrote into <project>/<hil_job>/cmd.sh with the project root as working directory,
 # writes its exit status to <hil_job>/rc and powers off. Uses only busybox and iproute2:
 # the guest has no kmod and no sysctl.
@@ -32,9 +32,12 @@ mount -t devpts devpts /dev/pts
 
 ip link set lo up || { note "lo up failed"; status 201; bye; }
 ip route add 224.0.0.0/4 dev lo || { note "multicast route failed"; status 202; bye; }
-ip link add dev vcan0 type vcan && ip link set vcan0 up || {
-    note "vcan0 failed"; status 203; bye;
-}
+# Two buses: two rigs can run side by side (one per vCPU) without seeing each other.
+for bus in vcan0 vcan1; do
+    ip link add dev $bus type vcan && ip link set $bus up || {
+        note "$bus failed"; status 203; bye;
+    }
+done
 # 16 MiB socket buffers: bursts of 1000 CAN frames or LCM messages must not be dropped.
 echo 16777216 >/proc/sys/net/core/rmem_max
 echo 16777216 >/proc/sys/net/core/wmem_max

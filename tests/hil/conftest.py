@@ -30,9 +30,10 @@ HIL_DIR = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT / "scripts" / "hil"))
 
 import harness  # noqa: E402
+import hil_drivers  # noqa: E402
 
 INSIDE = harness.inside_rig()
-SESSION_TIMEOUT_S = float(os.environ.get("HIL_SESSION_TIMEOUT_S", "1500"))
+SESSION_TIMEOUT_S = float(os.environ.get("HIL_SESSION_TIMEOUT_S", "3600"))
 
 
 def _key(path: Path, name: str) -> str:
@@ -179,7 +180,4 @@ def pytest_collection_modifyitems(session: pytest.Session, config: Any, items: l
 @pytest.fixture
 def run_dir(request: pytest.FixtureRequest) -> Iterator[Path]:
     """out/<session>/<test name>/ for this test's logs."""
-    base = Path(os.environ.get("HIL_RUN_DIR", str(ROOT / "out" / "hil-local")))
-    path = base / request.node.name.replace("/", "_")
-    path.mkdir(parents=True, exist_ok=True)
-    yield path
+    yield hil_drivers.out_dir_for(request.node.name)

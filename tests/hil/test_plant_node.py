@@ -16,7 +16,7 @@ import lcmlog
 import numpy as np
 import pytest
 import rigbus
-from drivers import ScriptedController, reprotect
+from hil_drivers import ScriptedController, reprotect
 from rigsession import Rig
 
 VOLTS = 4.0  # 2 A at standstill: below the 3 A drive limit, so applied == commanded

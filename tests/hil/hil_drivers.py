@@ -7,11 +7,24 @@ the test scripts, including deliberately bad frames.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import canraw
 import rigbus
+
+ROOT = Path(__file__).resolve().parent.parent.parent
+
+
+def out_dir_for(name: str) -> Path:
+    """out/<HIL session>/<test name>/ (created): where a test keeps its logs."""
+    base = Path(os.environ.get("HIL_RUN_DIR", str(ROOT / "out" / "hil-local")))
+    path = base / name.replace("/", "_")
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
 
 ENC_PROBE = 0x110
 CTRL_MOTOR = 0x100

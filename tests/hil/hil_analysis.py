@@ -1,0 +1,184 @@
+"""Fast readers and figures for the HIL tests (Python runs ~10x slower inside the TCG VM).
+
+- ``read_can``: a candump log as numpy arrays (one C-level regex pass, vectorised fields);
+- ``read_truth``: PLANT_TRUTH from an lcm-logger file decoded with numpy, with the record
+  layout taken from the lcm-gen Python class (so it follows lcm_types/plant_truth_t.lcm);
+- ``ctrl_summary``: rig_ctrl's exit line (counters, states) and histogram lines;
+- ``envelope`` / ``peaks``: per-revolution amplitudes and resonance peaks of a ramp-up.
+"""
+
+from __future__ import annotations
+
+import itertools
+import re
+import struct
+from dataclasses import dataclass
+from pathlib import Path
+
+import lcmlog
+import numpy as np
+
+_CAN_RE = re.compile(rb"\((\d+\.\d+)\) \S+ ([0-9A-Fa-f]{3,8})#([0-9A-Fa-f]*)")
+
+
+@dataclass
+class CanLog:
+    t: np.ndarray  # [s] CLOCK_REALTIME receive time
+    can_id: np.ndarray
+    dlc: np.ndarray
+    payload: np.ndarray  # uint64, little-endian view of the (zero-padded) data bytes
+    raw: list[bytes]
+
+    def sel(self, can_id: int) -> np.ndarray:
+        return np.flatnonzero(self.can_id == can_id)
+
+    def field(self, idx: np.ndarray, start: int, length: int, signed: bool = False) -> np.ndarray:
+        v = (self.payload[idx] >> np.uint64(start)) & np.uint64((1 << length) - 1)
+        out = v.astype(np.int64)
+        if signed:
+            out = np.where(out >= 1 << (length - 1), out - (1 << length), out)
+        return out
+
+
+def read_can(path: Path) -> CanLog:
+    rows = _CAN_RE.findall(path.read_bytes())
+    t = np.array([float(r[0]) for r in rows])
+    ids = np.array([int(r[1], 16) for r in rows], dtype=np.int64)
+    raw = [bytes.fromhex(r[2].decode()) for r in rows]
+    dlc = np.array([len(d) for d in raw], dtype=np.int64)
+    payload = np.array([int.from_bytes(d[:8].ljust(8, b"\0"), "little") for d in raw], np.uint64)
+    return CanLog(t, ids, dlc, payload, raw)
+
+
+_LCM_TYPES = {
+    "int64_t": ">i8",
+    "int32_t": ">i4",
+    "int8_t": "i1",
+    "double": ">f8",
+    "float": ">f4",
+    "boolean": "i1",
+    "int16_t": ">i2",
+}
+
+
+def _truth_dtype() -> np.dtype:
+    cls = lcmlog.types().plant_truth_t
+    fields = [("fingerprint", ">u8")]
+    for name, typ, dim in zip(cls.__slots__, cls.__typenames__, cls.__dimensions__, strict=True):
+        if dim is None:
+            fields.append((name, _LCM_TYPES[typ]))
+        else:
+            fields.append((name, _LCM_TYPES[typ], tuple(dim)))
+    return np.dtype(fields)
+
+
+def read_truth(path: Path) -> np.ndarray:
+    """Every PLANT_TRUTH event as one structured array (fields of plant_truth_t + log_us)."""
+    dt = _truth_dtype()
+    cls = lcmlog.types().plant_truth_t
+    fp = struct.unpack(">Q", cls._get_packed_fingerprint())[0]
+    data = path.read_bytes()
+    hdr = struct.Struct(">IqqII")
+    chan = b"PLANT_TRUTH"
+    blobs: list[bytes] = []
+    stamps: list[int] = []
+    pos = 0
+    n = len(data)
+    while pos + hdr.size <= n:
+        sync, _num, stamp, clen, dlen = hdr.unpack_from(data, pos)
+        if sync != 0xEDA1DA01:
+            raise ValueError(f"{path}: bad LCM log sync word at byte {pos}")
+        start = pos + hdr.size
+        end = start + clen + dlen
+        if end > n:
+            break  # truncated last event (logger killed): keep what is complete
+        if clen == len(chan) and data[start : start + clen] == chan and dlen == dt.itemsize:
+            blobs.append(data[start + clen : end])
+            stamps.append(stamp)
+        pos = end
+    arr = np.frombuffer(b"".join(blobs), dtype=dt)
+    if len(arr) and not np.all(arr["fingerprint"] == fp):
+        raise ValueError(f"{path}: PLANT_TRUTH fingerprint mismatch (stale generated types?)")
+    out = np.zeros(
+        len(arr), dtype=[*[(k, arr.dtype[k]) for k in arr.dtype.names], ("log_us", "i8")]
+    )
+    for k in arr.dtype.names or ():
+        out[k] = arr[k]
+    out["log_us"] = stamps
+    return out
+
+
+_SUMMARY = re.compile(
+    r"rig_ctrl: (\d+) steps, state (\d+), faults 0x([0-9a-f]+), warnings 0x([0-9a-f]+); "
+    r"rx accepted (\d+), wrong DLC (\d+), bad CRC (\d+), repeated (\d+), skipped (\d+) "
+    r"\(lost (\d+)\), unknown ID (\d+), stale (\d+), decode (\d+); kernel rx drops "
+    r"\(SO_RXQ_OVFL\) (\d+).*overruns (\d+)"
+)
+_HIST = re.compile(r"rig_ctrl: ([a-z -]+): n (\d+), p50 (\d+) us, p99 (\d+) us, max (\d+)(\+?) us")
+
+
+def ctrl_summary(log: Path) -> dict[str, int]:
+    """The last exit summary of rig_ctrl in its log (raises if there is none)."""
+    found = _SUMMARY.findall(log.read_text(errors="replace"))
+    if not found:
+        raise AssertionError(f"no rig_ctrl exit summary in {log}:\n{log.read_text()[-2000:]}")
+    keys = (
+        "steps",
+        "state",
+        "faults",
+        "warnings",
+        "accepted",
+        "wrong_dlc",
+        "bad_crc",
+        "repeated",
+        "skipped",
+        "lost",
+        "unknown_id",
+        "stale",
+        "decode",
+        "rxq_drops",
+        "overruns",
+    )
+    vals = found[-1]
+    return {
+        k: int(v, 16) if k in ("faults", "warnings") else int(v)
+        for k, v in zip(keys, vals, strict=True)
+    }
+
+
+def ctrl_histograms(log: Path) -> dict[str, dict[str, int | bool]]:
+    out: dict[str, dict[str, int | bool]] = {}
+    for name, n, p50, p99, mx, plus in _HIST.findall(log.read_text(errors="replace")):
+        out[name] = {
+            "n": int(n),
+            "p50": int(p50),
+            "p99": int(p99),
+            "max": int(mx),
+            "max_is_lower_bound": plus == "+",
+        }
+    return out
+
+
+def envelope(tr: np.ndarray) -> dict[str, np.ndarray]:
+    """Per-revolution half peak-to-peak of alpha and beta [deg] against the mean speed [Hz]."""
+    rev = np.floor(tr["theta_rad"] / (2 * np.pi)).astype(np.int64)
+    edges = np.flatnonzero(np.diff(rev)) + 1
+    hz, amp_a, amp_b = [], [], []
+    for lo, hi in itertools.pairwise(edges):
+        if hi - lo < 3:
+            continue
+        a = np.degrees(tr["alpha_rad"][lo:hi])
+        b = np.degrees(tr["beta_rad"][lo:hi])
+        hz.append(np.mean(tr["omega_rad_s"][lo:hi]) / (2 * np.pi))
+        amp_a.append((a.max() - a.min()) / 2)
+        amp_b.append((b.max() - b.min()) / 2)
+    return {"hz": np.array(hz), "alpha_deg": np.array(amp_a), "beta_deg": np.array(amp_b)}
+
+
+def band_peak(hz: np.ndarray, amp: np.ndarray, lo: float, hi: float) -> tuple[float, float]:
+    """(frequency, amplitude) of the largest amplitude with lo <= hz <= hi."""
+    m = (hz >= lo) & (hz <= hi)
+    if not np.any(m):
+        raise AssertionError(f"no revolutions between {lo} and {hi} Hz")
+    i = np.flatnonzero(m)[np.argmax(amp[m])]
+    return float(hz[i]), float(amp[i])

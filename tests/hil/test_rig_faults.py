@@ -1,0 +1,176 @@
+"""HIL test 3: fault reactions over the bus, timed from the candump log.
+
+- kill -9 of the plant: the controller must be in FAULT with zero actuator commands within
+  50 ms of the plant's last frame. Detection needs the controller's real-time clock (in
+  lockstep it steps only on plant frames), so this part runs the rig in real time.
+- kill -9 of the controller: the plant applies its safe state (0 V, heaters off) within
+  50 ms of the controller's last CTRL_MOTOR (lockstep, --lockstep-timeout-ms 10,
+  --lost-after 3), timed against the plant's PLANT_TRUTH publication times.
+- after a restart of the killed node nothing moves until a clear command.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import time
+from pathlib import Path
+
+import hil_analysis as ha
+import numpy as np
+from rigsession import Host, Rig
+
+REACTION_LIMIT_S = 0.050
+FAULT = 5
+
+
+def arm(host: Host, target_hz: float, tries: int = 5) -> int:
+    """Bring the controller to RUN with no faults for 1 s; return how many spurious faults
+    had to be cleared first (a real-time loop in a TCG VM on a shared host can miss its
+    5 ms sensor deadline before the test even starts)."""
+    spurious = 0
+    host.setpoints(40.0, 40.0)
+    for _ in range(tries):
+        state = host.wait_state({"IDLE", "FAULT"}, timeout_s=30)
+        if state == "FAULT":
+            spurious += 1
+            host.command("CLEAR_FAULTS")
+            continue
+        host.command("RUN", target_hz, 5.0)
+        host.wait_state({"RUN", "FAULT"}, timeout_s=10)
+        host.poll(1.0)
+        if host.state == 2:
+            return spurious
+        spurious += 1
+        host.command("CLEAR_FAULTS")
+    raise AssertionError(f"controller did not stay in RUN ({spurious} spurious faults)")
+
+
+def motor_frames(can: ha.CanLog) -> dict[str, np.ndarray]:
+    i = can.sel(0x100)
+    return {
+        "t": can.t[i],
+        "enable": can.field(i, 12, 1),
+        "volts": can.field(i, 32, 16, signed=True) * 1e-3,
+    }
+
+
+def state_frames(can: ha.CanLog) -> dict[str, np.ndarray]:
+    i = np.flatnonzero((can.can_id == 0x020) | (can.can_id == 0x300))
+    return {"t": can.t[i], "state": can.field(i, 12, 4), "id": can.can_id[i]}
+
+
+def test_kill_plant_faults_controller_with_zero_commands_within_50ms(run_dir: Path) -> None:
+    host = Host()
+    with Rig(run_dir, config="sma", mode="realtime", temp_degc=30.0, with_bridge=False) as rig:
+        spurious = arm(host, 5.0)
+        t_kill = rig.kill("plant", signal.SIGKILL)
+        host.wait_state({"FAULT"}, timeout_s=5)
+        faults_seen = host.faults
+        host.poll(0.5)
+        # restart the plant: the controller must stay in FAULT and command nothing
+        t_restart = time.time()
+        rig.start_node("plant")
+        host.poll(2.0)
+        still_fault = host.state
+        t_clear = time.time()
+        host.command("CLEAR_FAULTS")
+        host.wait_state({"IDLE"}, timeout_s=10)
+        host.command("RUN", 5.0, 5.0)
+        host.wait_state({"RUN"}, timeout_s=10)
+        host.poll(1.5)
+    host.close()
+
+    can = ha.read_can(rig.can_log)
+    plant_t = can.t[np.isin(can.can_id, [0x030, 0x110, 0x111, 0x118]) & (can.t < t_restart)]
+    t_last = float(plant_t[plant_t <= t_kill + 0.01].max())
+    m = motor_frames(can)
+    after = (m["t"] > t_last) & (m["t"] < t_restart)
+    zero = (m["enable"] == 0) & (m["volts"] == 0.0)
+    first_zero = float(m["t"][after & zero][0])
+    assert np.all(zero[after & (m["t"] >= first_zero)]), "a non-zero command after the fault"
+    s = state_frames(can)
+    first_fault = float(s["t"][(s["t"] > t_last) & (s["state"] == FAULT)][0])
+    restarted = (m["t"] > t_restart) & (m["t"] < t_clear)
+    after_clear = m["t"] > t_clear
+    figures = {
+        "spurious_faults_before_kill": spurious,
+        "plant_last_frame_to_zero_command_ms": (first_zero - t_last) * 1e3,
+        "plant_last_frame_to_fault_state_frame_ms": (first_fault - t_last) * 1e3,
+        "kill_to_plant_last_frame_ms": (t_kill - t_last) * 1e3,
+        "faults_reported": hex(faults_seen),
+        "motor_frames_between_restart_and_clear": int(np.count_nonzero(restarted)),
+        "nonzero_commands_before_clear": int(np.count_nonzero(restarted & ~zero)),
+        "max_volts_after_clear": float(m["volts"][after_clear].max()),
+    }
+    (run_dir / "figures.json").write_text(json.dumps(figures, indent=1))
+    print(json.dumps(figures, indent=1))
+    assert figures["plant_last_frame_to_zero_command_ms"] <= REACTION_LIMIT_S * 1e3, figures
+    assert figures["plant_last_frame_to_fault_state_frame_ms"] <= REACTION_LIMIT_S * 1e3, figures
+    assert faults_seen & 0b110, "PLANT_HB_LOST or SENSOR_STALE expected"
+    assert still_fault == FAULT, "the controller left FAULT without a clear command"
+    assert figures["motor_frames_between_restart_and_clear"] > 100
+    assert figures["nonzero_commands_before_clear"] == 0, figures
+    assert figures["max_volts_after_clear"] > 0.5, "RUN after the clear must drive the motor"
+
+
+def test_kill_controller_puts_plant_in_safe_state_within_50ms(run_dir: Path) -> None:
+    host = Host()
+    with Rig(
+        run_dir,
+        config="sma",
+        mode="lockstep",
+        temp_degc=30.0,
+        with_bridge=False,
+        plant_args=("--lockstep-timeout-ms", "10", "--lost-after", "3"),
+    ) as rig:
+        arm(host, 5.0)
+        host.poll(2.0)  # heaters working towards 40 degC, motor at 5 Hz
+        t_kill = rig.kill("ctrl", signal.SIGKILL)
+        host.poll(1.0)
+        t_restart = time.time()
+        rig.start_node("ctrl")
+        host.poll(3.0)  # the new controller boots; nothing may move
+        state_restarted = host.state
+        t_clear = time.time()
+        host.command("CLEAR_FAULTS")
+        host.setpoints(40.0, 40.0)
+        host.wait_state({"IDLE"}, timeout_s=10)
+        host.command("RUN", 5.0, 5.0)
+        host.wait_state({"RUN"}, timeout_s=10)
+        host.poll(1.5)
+        rig.stop_node("plant")
+    host.close()
+
+    can = ha.read_can(rig.can_log)
+    m = motor_frames(can)
+    t_last = float(m["t"][m["t"] <= t_kill + 0.01].max())
+    tr = ha.read_truth(rig.lcm_log)
+    tt = tr["utime_us"] * 1e-6
+    before = (tt < t_last) & (tt > t_last - 0.5)
+    assert np.all(tr["motor_voltage_V"][before] > 0.2), "motor must be driven before the kill"
+    assert np.all(tr["heater_duty_a"][before] > 0.0), "heater A must be on before the kill"
+    safe = (tr["motor_voltage_V"] == 0.0) & (tr["heater_duty_a"] == 0.0)
+    safe &= tr["heater_duty_b"] == 0.0
+    t_safe = float(tt[(tt > t_last) & safe][0])
+    between = (tt > t_safe) & (tt < t_clear)
+    after_clear = tt > t_clear + 0.5
+    stats = rig.stats()
+    figures = {
+        "ctrl_last_motor_frame_to_plant_safe_ms": (t_safe - t_last) * 1e3,
+        "kill_to_ctrl_last_frame_ms": (t_kill - t_last) * 1e3,
+        "plant_lost_events": stats["lost_events"],
+        "restarted_controller_state": state_restarted,
+        "max_volts_between_restart_and_clear": float(tr["motor_voltage_V"][between].max()),
+        "max_heater_between_restart_and_clear": float(
+            max(tr["heater_duty_a"][between].max(), tr["heater_duty_b"][between].max())
+        ),
+        "max_volts_after_clear": float(tr["motor_voltage_V"][after_clear].max()),
+    }
+    (run_dir / "figures.json").write_text(json.dumps(figures, indent=1))
+    print(json.dumps(figures, indent=1))
+    assert figures["ctrl_last_motor_frame_to_plant_safe_ms"] <= REACTION_LIMIT_S * 1e3, figures
+    assert stats["lost_events"] >= 1
+    assert figures["max_volts_between_restart_and_clear"] == 0.0, figures
+    assert figures["max_volts_after_clear"] > 0.5, figures
+    assert t_restart < t_clear

@@ -1,0 +1,81 @@
+"""HIL test 5: both nodes in real time for 60 s; loop jitter and overruns are reported.
+
+Real-time figures depend on the machine (a TCG VM on a shared host overruns; see
+docs/HIL.md), so this test asserts that the figures are measured and consistent, not that
+they meet a goal: the plant's wake-up lateness histogram and overruns, the controller's
+wake-up lateness and step time, the bare 1 kHz timer loop measured by the controller in the
+same run (the reference), and the controller's CTRL_TELEM_TIMING frames on the bus.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import hil_analysis as ha
+import numpy as np
+from rigsession import Host, Rig
+
+RUN_S = 60.0
+BASELINE_S = 5.0
+
+
+def test_realtime_60s_reports_jitter_and_overruns(run_dir: Path) -> None:
+    host = Host()
+    with Rig(
+        run_dir,
+        config="sma",
+        mode="realtime",
+        temp_degc=30.0,
+        with_bridge=False,
+        ctrl_args=("--baseline-s", str(BASELINE_S)),
+        plant_args=("--duration-s", str(RUN_S)),
+    ) as rig:
+        host.setpoints(30.0, 30.0)
+        host.wait_state({"IDLE", "FAULT"}, timeout_s=60)
+        host.command("CLEAR_FAULTS")
+        host.command("RUN", 10.0, 2.0)
+        rig.wait("plant", RUN_S * 20)
+    host.close()
+
+    stats = rig.stats()
+    hist = ha.ctrl_histograms(rig.nodes["ctrl"].log)
+    summary = ha.ctrl_summary(rig.nodes["ctrl"].log)
+    can = ha.read_can(rig.can_log)
+    i = can.sel(0x303)
+    telem_overruns = can.field(i, 16, 16)
+    telem_jitter_max = can.field(i, 32, 16)
+    lat = stats["latency_us"]
+    report = {
+        "backend": "see console",
+        "plant": {
+            "loop_wakeup_lateness_us": lat,
+            "overruns": stats["overruns"],
+            "sim_s": stats["sim_s"],
+            "wall_s": stats["wall_s"],
+            "sim_per_wall": stats["sim_per_wall"],
+            "misses": stats["misses"],
+        },
+        "ctrl": {
+            "bare_timer_loop_lateness_us": hist.get("bare timer loop lateness"),
+            "loop_wakeup_lateness_us": hist.get("control loop wake-up lateness"),
+            "step_execution_us": hist.get("step execution time"),
+            "overruns": summary["overruns"],
+            "faults": hex(summary["faults"]),
+            "telemetry_overruns_last": int(telem_overruns[-1]) if len(i) else None,
+            "telemetry_jitter_max_us_max": int(telem_jitter_max.max()) if len(i) else None,
+        },
+    }
+    (run_dir / "realtime_report.json").write_text(json.dumps(report, indent=1))
+    print(json.dumps(report, indent=1))
+
+    assert stats["mode"] == "realtime" and stats["ticks"] == int(RUN_S * 1000)
+    assert lat["n"] == stats["ticks"], "one lateness sample per plant period"
+    assert 0 <= lat["p50"] <= lat["p99"] <= lat["max"]
+    for name in ("bare timer loop lateness", "control loop wake-up lateness"):
+        h = hist[name]
+        assert h["n"] > 0 and 0 <= h["p50"] <= h["p99"] <= h["max"], (name, h)
+    assert hist["bare timer loop lateness"]["n"] == int(BASELINE_S * 1000)
+    assert len(i) >= 10 * (RUN_S - 5), "CTRL_TELEM_TIMING at 10 Hz"
+    assert np.all(np.diff(telem_overruns) >= 0), "overrun counter only grows"
+    assert int(telem_overruns[-1]) <= summary["overruns"]
