@@ -1,5 +1,6 @@
 /* hil_plant_sim: offline open-loop runner of the plant (the paper's simulations), CSV out. */
 #include "hil_plant/plant.h"
+#include "hil_plant/plant_csv.h"
 
 #include <errno.h>
 #include <math.h>
@@ -316,44 +317,17 @@ static int setup_params(const args_t *a, plant_params_t *p)
     return 0;
 }
 
-static const char *const FACE[PLANT_N_SPRINGS] = {"neg_x", "pos_x", "neg_y", "pos_y"};
-
+/* The plant's CSV columns come from the library (plant_csv.h), shared with rig_sil. */
 static void header(FILE *f)
 {
-    fprintf(f, "t_s,speed_hz,alpha_rad,beta_rad,x_m,y_m,alpha_dot_rad_s,beta_dot_rad_s,"
-               "x_dot_m_s,y_dot_m_s");
-    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
-        fprintf(f, ",spring_%s_tension_N,spring_%s_fx_N,spring_%s_fy_N", FACE[i], FACE[i], FACE[i]);
-    }
-    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
-        fprintf(f, ",sma_z_%s_N", FACE[i]);
-    }
-    fprintf(f, ",air_a_degc,air_b_degc");
-    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
-        fprintf(f, ",spring_%s_degc", FACE[i]);
-    }
-    fprintf(f, ",magnet_degc,rel_b_m,contact_force_N,contact_flag,probe_x_m,probe_y_m,"
-               "accel_x_m_s2,accel_y_m_s2\n");
+    (void)plant_csv_header(f);
+    fputc('\n', f);
 }
 
 static void row(FILE *f, const plant_truth_t *t, const plant_sensors_t *y)
 {
-    fprintf(f, "%.4f,%.6f,%.9e,%.9e,%.9e,%.9e,%.6e,%.6e,%.6e,%.6e", t->t_s,
-            t->omega_rad_s / (2.0 * PLANT_PI), t->q[0], t->q[1], t->q[2], t->q[3], t->qd[0],
-            t->qd[1], t->qd[2], t->qd[3]);
-    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
-        fprintf(f, ",%.6f,%.6f,%.6f", t->spring_tension_N[i], t->spring_fx_N[i], t->spring_fy_N[i]);
-    }
-    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
-        fprintf(f, ",%.6f", t->sma_z_N[i]);
-    }
-    fprintf(f, ",%.4f,%.4f", t->chamber_air_degc[0], t->chamber_air_degc[1]);
-    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
-        fprintf(f, ",%.4f", t->spring_temp_degc[i]);
-    }
-    fprintf(f, ",%.4f,%.6e,%.4f,%d,%.6e,%.6e,%.5f,%.5f\n", t->magnet_temp_degc,
-            hypot(t->rel_b_m[0], t->rel_b_m[1]), fmax(t->contact_force_N[0], t->contact_force_N[1]),
-            y->contact ? 1 : 0, y->probe_x_m, y->probe_y_m, y->accel_x_m_s2, y->accel_y_m_s2);
+    (void)plant_csv_row(f, t, y);
+    fputc('\n', f);
 }
 
 static int step(plant_t *pl, plant_sensors_t *y)
