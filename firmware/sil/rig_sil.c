@@ -4,7 +4,8 @@
  * same code rig_ctrl runs) exchange the frames of firmware/rig.dbc through memory, packed and
  * checked exactly as on the bus, in lockstep: plant step k -> sensor frames of tick k ->
  * controller step -> actuator frames for tick k -> plant step k+1. Many times faster than
- * real time; the same seed and scenario give the same bits.
+ * real time; the same seed and scenario give the same bits. --schedule sends a chamber set-point
+ * schedule (the host planner's tables) as HOST_SCHED_ENTRY/COMMIT frames.
  */
 #include <errno.h>
 #include <math.h>
@@ -13,6 +14,7 @@
 #include <string.h>
 
 #include "hil_plant/plant.h"
+#include "hil_plant/plant_csv.h"
 #include "rig_node.h"
 
 static const char USAGE[] =
@@ -31,12 +33,20 @@ static const char USAGE[] =
     "  --ambient-drift A:P      ambient = T_amb + A sin(2 pi t / P) (A degC, P s)\n"
     "controller\n"
     "  --fault-mask HEX         faults that stop the rig (default 0x0fff; others = warnings)\n"
+    "  --schedule FILE          chamber set-point schedule in rig_host.schedule_planner's\n"
+    "                           format: schedule.json (its \"schedule\" = ramp table and\n"
+    "                           \"steady_schedule\" = steady table) or a CSV speed_hz,\n"
+    "                           setpoint_degc (= ramp table). Sent from t = 1 ms as\n"
+    "                           HOST_SCHED_ENTRY/COMMIT frames 20 ms apart, then ON for both\n"
+    "                           chambers (the firmware validates it; see firmware/README.md)\n"
+    "  --steady-schedule CSV    the steady table from a CSV (steady_schedule.csv)\n"
     "events (times in s, applied before the step at that time; repeatable, any order)\n"
     "  --at T:run:F:R           RUN to F Hz at R Hz/s        --at T:speed:F:R  new target\n"
     "  --at T:hold  --at T:stop  --at T:clear  --at T:estop (pressed for 0.1 s)\n"
     "  --at T:chambers:TA:TB    both chamber loops on at TA, TB degC\n"
     "  --at T:chambers-off      both chamber loops off\n"
     "  --at T:ambient:TAMB      plant ambient temperature steps to TAMB degC\n"
+    "  --at T:schedule-on  --at T:schedule-off  --at T:schedule-clear   schedule control\n"
     "output\n"
     "  --duration-s D           simulated time (default 10)\n"
     "  --rate-hz R              CSV rows per second, divides 1000 (default 100)\n"
@@ -46,7 +56,9 @@ static const char USAGE[] =
     "Extra CSV columns: state, faults, warnings, speed_est_hz, speed_ref_hz, speed_target_hz,\n"
     "motor_voltage_V, motor_ff_V, duty_a, duty_b, tset_a_degc, tset_b_degc, tref_a_degc,\n"
     "tref_b_degc, tc_a_degc, tc_b_degc, vib_alpha_amp_rad, vib_beta_amp_rad, ambient_degc,\n"
-    "rx_errors, plant_rx_errors.\n"
+    "rx_errors, plant_rx_errors, sched_on, sched_table (0 ramp, 1 steady), sched_index,\n"
+    "sched_setpoint_degc, sched_rejected (status bit), sched_reject_count,\n"
+    "sched_entry_errors, sched_committed.\n"
     "Exit status: 0 ok, 2 bad arguments, 3 simulation error.\n";
 
 #define MAX_EVENTS 64
@@ -61,7 +73,10 @@ typedef enum {
     EV_ESTOP,
     EV_CHAMBERS,
     EV_CHAMBERS_OFF,
-    EV_AMBIENT
+    EV_AMBIENT,
+    EV_SCHED_ON,
+    EV_SCHED_OFF,
+    EV_SCHED_CLEAR
 } ev_kind_t;
 
 typedef struct {
@@ -84,6 +99,8 @@ typedef struct {
     double duration_s;
     double rate_hz;
     const char *out;
+    const char *schedule;
+    const char *steady_schedule;
 } args_t;
 
 static int bad(const char *what, const char *v)
@@ -123,11 +140,18 @@ static int parse_event(const char *s, event_t *e)
         const char *name;
         ev_kind_t kind;
         int nargs;
-    } kinds[] = {{"run", EV_RUN, 2},           {"speed", EV_SPEED, 2},
-                 {"hold", EV_HOLD, 0},         {"stop", EV_STOP, 0},
-                 {"clear", EV_CLEAR, 0},       {"estop", EV_ESTOP, 0},
-                 {"chambers", EV_CHAMBERS, 2}, {"chambers-off", EV_CHAMBERS_OFF, 0},
-                 {"ambient", EV_AMBIENT, 1}};
+    } kinds[] = {{"run", EV_RUN, 2},
+                 {"speed", EV_SPEED, 2},
+                 {"hold", EV_HOLD, 0},
+                 {"stop", EV_STOP, 0},
+                 {"clear", EV_CLEAR, 0},
+                 {"estop", EV_ESTOP, 0},
+                 {"chambers", EV_CHAMBERS, 2},
+                 {"chambers-off", EV_CHAMBERS_OFF, 0},
+                 {"ambient", EV_AMBIENT, 1},
+                 {"schedule-on", EV_SCHED_ON, 0},
+                 {"schedule-off", EV_SCHED_OFF, 0},
+                 {"schedule-clear", EV_SCHED_CLEAR, 0}};
     for (size_t i = 0; i < sizeof kinds / sizeof kinds[0]; ++i) {
         if (strcmp(f[1], kinds[i].name) == 0) {
             if (n != 2 + kinds[i].nargs) {
@@ -217,9 +241,374 @@ static int parse_args(int argc, char **argv, args_t *a)
             a->rate_hz = d;
         } else if (strcmp(o, "--out") == 0) {
             a->out = v;
+        } else if (strcmp(o, "--schedule") == 0) {
+            a->schedule = v;
+        } else if (strcmp(o, "--steady-schedule") == 0) {
+            a->steady_schedule = v;
         } else {
             --i;
             return bad("unknown option", o);
+        }
+    }
+    return 0;
+}
+
+/* ---- schedule files (rig_host.schedule_planner's output) ---- */
+
+typedef struct {
+    int n;                             /* entries, 0 = no table */
+    uint16_t mhz[TSCHED_MAX_ENTRIES];  /* [mHz] raw wire value */
+    uint16_t cdeg[TSCHED_MAX_ENTRIES]; /* [0.01 degC] raw wire value */
+} sil_table_t;
+
+static int sched_err(const char *file, const char *what)
+{
+    fprintf(stderr, "rig_sil: schedule %s: %s\n", file, what);
+    return 2;
+}
+
+/* Add one (speed, set-point) row, quantised to the wire's resolution. The wire's range is
+ * checked here (rig_sil cannot send other values); every other rule is the firmware's. */
+static int table_add(sil_table_t *t, double hz, double degc, const char *file)
+{
+    char msg[160];
+    if (t->n >= (int)TSCHED_MAX_ENTRIES) {
+        snprintf(msg, sizeof msg, "more than %u entries (the controller holds %u)",
+                 TSCHED_MAX_ENTRIES, TSCHED_MAX_ENTRIES);
+        return sched_err(file, msg);
+    }
+    if (!isfinite(hz) || hz < 0.0 || hz > 50.0 || !isfinite(degc) || degc < 20.0 || degc > 100.0) {
+        snprintf(msg, sizeof msg,
+                 "entry %d (%g Hz, %g degC) outside the wire range 0..50 Hz, 20..100 degC", t->n,
+                 hz, degc);
+        return sched_err(file, msg);
+    }
+    t->mhz[t->n] = (uint16_t)llround(hz * 1000.0);
+    t->cdeg[t->n] = (uint16_t)llround(degc * 100.0);
+    ++t->n;
+    return 0;
+}
+
+static char *read_file(const char *path, const char **err)
+{
+    FILE *f = fopen(path, "rb");
+    if (f == NULL) {
+        *err = strerror(errno);
+        return NULL;
+    }
+    size_t cap = 4096, len = 0;
+    char *buf = malloc(cap);
+    while (buf != NULL) {
+        const size_t got = fread(buf + len, 1, cap - len - 1, f);
+        len += got;
+        if (got == 0) {
+            break;
+        }
+        if (len + 1 >= cap) {
+            char *nb = cap < (1u << 24) ? realloc(buf, cap * 2) : NULL;
+            if (nb == NULL) {
+                free(buf);
+                buf = NULL;
+                break;
+            }
+            buf = nb;
+            cap *= 2;
+        }
+    }
+    const bool bad = ferror(f) != 0;
+    fclose(f);
+    if (buf == NULL || bad) {
+        free(buf);
+        *err = buf == NULL ? "file too large" : "read error";
+        return NULL;
+    }
+    buf[len] = '\0';
+    return buf;
+}
+
+/* CSV: a header naming speed_hz and setpoint_degc (any order), then one row per entry. */
+static int parse_csv(const char *file, char *text, sil_table_t *t)
+{
+    int col_s = -1, col_t = -1, ncol = 0, line_no = 0;
+    char *save = NULL;
+    for (char *line = strtok_r(text, "\n", &save); line != NULL;
+         line = strtok_r(NULL, "\n", &save)) {
+        ++line_no;
+        const size_t l = strlen(line);
+        if (l > 0 && line[l - 1] == '\r') {
+            line[l - 1] = '\0';
+        }
+        if (line[0] == '\0') {
+            continue;
+        }
+        char *cells[8];
+        int nc = 0;
+        char *save2 = NULL;
+        for (char *c = strtok_r(line, ",", &save2); c != NULL && nc < 8;
+             c = strtok_r(NULL, ",", &save2)) {
+            while (*c == ' ') {
+                ++c;
+            }
+            cells[nc++] = c;
+        }
+        if (col_s < 0) {
+            for (int i = 0; i < nc; ++i) {
+                if (strcmp(cells[i], "speed_hz") == 0) {
+                    col_s = i;
+                } else if (strcmp(cells[i], "setpoint_degc") == 0) {
+                    col_t = i;
+                }
+            }
+            if (col_s < 0 || col_t < 0) {
+                return sched_err(file, "CSV header must name speed_hz and setpoint_degc");
+            }
+            ncol = nc;
+            continue;
+        }
+        double hz, degc;
+        if (nc != ncol || !num(cells[col_s], &hz) || !num(cells[col_t], &degc)) {
+            char msg[96];
+            snprintf(msg, sizeof msg, "line %d: expected %d numeric columns", line_no, ncol);
+            return sched_err(file, msg);
+        }
+        const int rc = table_add(t, hz, degc, file);
+        if (rc != 0) {
+            return rc;
+        }
+    }
+    return t->n > 0 ? 0 : sched_err(file, "no entries");
+}
+
+/* A small JSON reader: enough to walk any document and pick out the planner's tables. */
+typedef struct {
+    const char *p;
+    int depth;
+} js_t;
+
+static void js_ws(js_t *j)
+{
+    while (*j->p == ' ' || *j->p == '\t' || *j->p == '\n' || *j->p == '\r') {
+        ++j->p;
+    }
+}
+
+static bool js_lit(js_t *j, char c)
+{
+    js_ws(j);
+    if (*j->p != c) {
+        return false;
+    }
+    ++j->p;
+    return true;
+}
+
+static bool js_string(js_t *j, char *out, size_t cap)
+{
+    if (!js_lit(j, '"')) {
+        return false;
+    }
+    size_t k = 0;
+    while (*j->p != '"') {
+        char c = *j->p;
+        if (c == '\0') {
+            return false;
+        }
+        if (c == '\\') {
+            ++j->p;
+            if (*j->p == '\0') {
+                return false;
+            }
+            c = *j->p == 'u' ? '?' : *j->p;
+            if (*j->p == 'u') {
+                for (int i = 0; i < 4; ++i) {
+                    if (j->p[1] == '\0') {
+                        return false;
+                    }
+                    ++j->p;
+                }
+            }
+        }
+        if (k + 1 < cap) {
+            out[k++] = c;
+        }
+        ++j->p;
+    }
+    ++j->p;
+    if (cap > 0) {
+        out[k] = '\0';
+    }
+    return true;
+}
+
+static bool js_number(js_t *j, double *v)
+{
+    js_ws(j);
+    char *end = NULL;
+    *v = strtod(j->p, &end);
+    if (end == j->p) {
+        return false;
+    }
+    j->p = end;
+    return true;
+}
+
+static bool js_skip(js_t *j)
+{
+    js_ws(j);
+    if (++j->depth > 64) {
+        return false;
+    }
+    bool ok = true;
+    const char c = *j->p;
+    if (c == '"') {
+        ok = js_string(j, NULL, 0);
+    } else if (c == '{' || c == '[') {
+        const char close = c == '{' ? '}' : ']';
+        ++j->p;
+        if (!js_lit(j, close)) {
+            do {
+                if (c == '{' && (!js_string(j, NULL, 0) || !js_lit(j, ':'))) {
+                    ok = false;
+                    break;
+                }
+                if (!js_skip(j)) {
+                    ok = false;
+                    break;
+                }
+            } while (js_lit(j, ','));
+            ok = ok && js_lit(j, close);
+        }
+    } else if (strncmp(j->p, "true", 4) == 0 || strncmp(j->p, "null", 4) == 0) {
+        j->p += 4;
+    } else if (strncmp(j->p, "false", 5) == 0) {
+        j->p += 5;
+    } else {
+        double v;
+        ok = js_number(j, &v);
+    }
+    --j->depth;
+    return ok;
+}
+
+/* [ {"speed_hz": F, "setpoint_degc": T, ...}, ... ] */
+static int js_table(js_t *j, sil_table_t *t, const char *file)
+{
+    if (!js_lit(j, '[')) {
+        return sched_err(file, "a table must be a JSON array");
+    }
+    if (js_lit(j, ']')) {
+        return 0;
+    }
+    do {
+        if (!js_lit(j, '{')) {
+            return sched_err(file, "a table entry must be an object");
+        }
+        double hz = NAN, degc = NAN;
+        bool have_s = false, have_t = false;
+        if (!js_lit(j, '}')) {
+            do {
+                char key[32];
+                if (!js_string(j, key, sizeof key) || !js_lit(j, ':')) {
+                    return sched_err(file, "bad JSON object");
+                }
+                if (strcmp(key, "speed_hz") == 0) {
+                    have_s = js_number(j, &hz);
+                    if (!have_s) {
+                        return sched_err(file, "speed_hz must be a number");
+                    }
+                } else if (strcmp(key, "setpoint_degc") == 0) {
+                    have_t = js_number(j, &degc);
+                    if (!have_t) {
+                        return sched_err(file, "setpoint_degc must be a number");
+                    }
+                } else if (!js_skip(j)) {
+                    return sched_err(file, "bad JSON value");
+                }
+            } while (js_lit(j, ','));
+            if (!js_lit(j, '}')) {
+                return sched_err(file, "bad JSON object");
+            }
+        }
+        if (!have_s || !have_t) {
+            return sched_err(file, "an entry needs speed_hz and setpoint_degc");
+        }
+        const int rc = table_add(t, hz, degc, file);
+        if (rc != 0) {
+            return rc;
+        }
+    } while (js_lit(j, ','));
+    return js_lit(j, ']') ? 0 : sched_err(file, "bad JSON array");
+}
+
+static int parse_json(const char *file, const char *text, sil_table_t *ramp, sil_table_t *steady)
+{
+    js_t j = {.p = text};
+    if (!js_lit(&j, '{')) {
+        return sched_err(file, "JSON document must be an object");
+    }
+    bool found = false;
+    if (!js_lit(&j, '}')) {
+        do {
+            char key[64];
+            if (!js_string(&j, key, sizeof key) || !js_lit(&j, ':')) {
+                return sched_err(file, "bad JSON object");
+            }
+            if (strcmp(key, "schedule") == 0 || strcmp(key, "steady_schedule") == 0) {
+                const int rc = js_table(&j, key[0] == 's' && key[1] == 'c' ? ramp : steady, file);
+                if (rc != 0) {
+                    return rc;
+                }
+                found = true;
+            } else if (!js_skip(&j)) {
+                return sched_err(file, "bad JSON value");
+            }
+        } while (js_lit(&j, ','));
+        if (!js_lit(&j, '}')) {
+            return sched_err(file, "bad JSON object");
+        }
+    }
+    js_ws(&j);
+    if (*j.p != '\0') {
+        return sched_err(file, "trailing data after the JSON document");
+    }
+    if (!found || (ramp->n == 0 && steady->n == 0)) {
+        return sched_err(file, "no \"schedule\" or \"steady_schedule\" table");
+    }
+    return 0;
+}
+
+static bool ends_with(const char *s, const char *suffix)
+{
+    const size_t a = strlen(s), b = strlen(suffix);
+    return a >= b && strcmp(s + a - b, suffix) == 0;
+}
+
+/* Load --schedule (JSON: both tables; CSV: ramp) and --steady-schedule (CSV). */
+static int load_schedules(const args_t *a, sil_table_t *ramp, sil_table_t *steady)
+{
+    *ramp = (sil_table_t){0};
+    *steady = (sil_table_t){0};
+    const char *files[2] = {a->schedule, a->steady_schedule};
+    for (int k = 0; k < 2; ++k) {
+        if (files[k] == NULL) {
+            continue;
+        }
+        const char *err = NULL;
+        char *text = read_file(files[k], &err);
+        if (text == NULL) {
+            return sched_err(files[k], err);
+        }
+        int rc;
+        if (k == 0 && ends_with(files[k], ".json")) {
+            rc = parse_json(files[k], text, ramp, steady);
+        } else {
+            sil_table_t *t = k == 0 ? ramp : steady;
+            *t = (sil_table_t){0};
+            rc = parse_csv(files[k], text, t);
+        }
+        free(text);
+        if (rc != 0) {
+            return rc;
         }
     }
     return 0;
@@ -240,7 +629,7 @@ typedef struct {
 static const rig_e2e_rx_spec_t PLANT_RX[] = {
     {RIG_ID_CTRL_MOTOR, 0u},        {RIG_ID_CTRL_HEATER, 0u},        {RIG_ID_CTRL_STATUS, 0u},
     {RIG_ID_CTRL_TELEM_SPEED, 0u},  {RIG_ID_CTRL_TELEM_CHAMBER, 0u}, {RIG_ID_CTRL_TELEM_VIB, 0u},
-    {RIG_ID_CTRL_TELEM_TIMING, 0u}, {RIG_ID_CTRL_TELEM_RXERR, 0u},
+    {RIG_ID_CTRL_TELEM_TIMING, 0u}, {RIG_ID_CTRL_TELEM_RXERR, 0u},   {RIG_ID_CTRL_TELEM_SCHED, 0u},
 };
 
 static int bus_tx(void *user, uint32_t id, const uint8_t *data, uint8_t dlc)
@@ -273,55 +662,27 @@ static int bus_tx(void *user, uint32_t id, const uint8_t *data, uint8_t dlc)
     return 0;
 }
 
-/* ---- CSV: the plant runner's columns, then the controller's ---- */
-
-static const char *const FACE[PLANT_N_SPRINGS] = {"neg_x", "pos_x", "neg_y", "pos_y"};
+/* ---- CSV: the plant runner's columns (plant_csv.h, shared with hil_plant_sim), then the
+ * controller's ---- */
 
 static void header(FILE *f)
 {
-    fprintf(f, "t_s,speed_hz,alpha_rad,beta_rad,x_m,y_m,alpha_dot_rad_s,beta_dot_rad_s,"
-               "x_dot_m_s,y_dot_m_s");
-    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
-        fprintf(f, ",spring_%s_tension_N,spring_%s_fx_N,spring_%s_fy_N", FACE[i], FACE[i], FACE[i]);
-    }
-    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
-        fprintf(f, ",sma_z_%s_N", FACE[i]);
-    }
-    fprintf(f, ",air_a_degc,air_b_degc");
-    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
-        fprintf(f, ",spring_%s_degc", FACE[i]);
-    }
-    fprintf(f, ",magnet_degc,rel_b_m,contact_force_N,contact_flag,probe_x_m,probe_y_m,"
-               "accel_x_m_s2,accel_y_m_s2");
+    (void)plant_csv_header(f);
     fprintf(f, ",state,faults,warnings,speed_est_hz,speed_ref_hz,speed_target_hz,"
                "motor_voltage_V,motor_ff_V,duty_a,duty_b,tset_a_degc,tset_b_degc,tref_a_degc,"
                "tref_b_degc,tc_a_degc,tc_b_degc,vib_alpha_amp_rad,vib_beta_amp_rad,ambient_degc,"
-               "rx_errors,plant_rx_errors\n");
+               "rx_errors,plant_rx_errors,sched_on,sched_table,sched_index,sched_setpoint_degc,"
+               "sched_rejected,sched_reject_count,sched_entry_errors,sched_committed\n");
 }
 
 static void row(FILE *f, const plant_truth_t *t, const plant_sensors_t *y, const rig_node_t *n,
                 const sil_bus_t *b)
 {
-    fprintf(f, "%.4f,%.6f,%.9e,%.9e,%.9e,%.9e,%.6e,%.6e,%.6e,%.6e", t->t_s,
-            t->omega_rad_s / (2.0 * PLANT_PI), t->q[0], t->q[1], t->q[2], t->q[3], t->qd[0],
-            t->qd[1], t->qd[2], t->qd[3]);
-    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
-        fprintf(f, ",%.6f,%.6f,%.6f", t->spring_tension_N[i], t->spring_fx_N[i], t->spring_fy_N[i]);
-    }
-    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
-        fprintf(f, ",%.6f", t->sma_z_N[i]);
-    }
-    fprintf(f, ",%.4f,%.4f", t->chamber_air_degc[0], t->chamber_air_degc[1]);
-    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
-        fprintf(f, ",%.4f", t->spring_temp_degc[i]);
-    }
-    fprintf(f, ",%.4f,%.6e,%.4f,%d,%.6e,%.6e,%.5f,%.5f", t->magnet_temp_degc,
-            hypot(t->rel_b_m[0], t->rel_b_m[1]), fmax(t->contact_force_N[0], t->contact_force_N[1]),
-            y->contact ? 1 : 0, y->probe_x_m, y->probe_y_m, y->accel_x_m_s2, y->accel_y_m_s2);
+    (void)plant_csv_row(f, t, y);
     const ctrl_t *c = &n->ctrl;
     fprintf(f,
             ",%u,%u,%u,%.6f,%.6f,%.4f,%.5f,%.5f,%.6f,%.6f,%.3f,%.3f,%.4f,%.4f,%.3f,%.3f,%.6e,%.6e,"
-            "%.4f,%lu,%lu\n",
+            "%.4f,%lu,%lu",
             (unsigned)c->sup.state, (unsigned)c->sup.faults, (unsigned)c->sup.warnings,
             (double)c->speed_hz, (double)c->ramp.out, (double)c->target_hz,
             (double)n->out.motor_voltage_V, (double)c->motor_ff_V, (double)n->out.heater_duty[0],
@@ -330,14 +691,95 @@ static void row(FILE *f, const plant_truth_t *t, const plant_sensors_t *y, const
             y->tc_a_degc, y->tc_b_degc, (double)c->vib.amp_alpha_rad, (double)c->vib.amp_beta_rad,
             t->ambient_degc, (unsigned long)n->in.rx_errors,
             (unsigned long)rig_e2e_error_total(&b->rx.cnt));
+    const tsched_t *s = &c->sched;
+    fprintf(f, ",%d,%u,%u,%.2f,%d,%lu,%lu,%lu\n", s->on ? 1 : 0, (unsigned)s->active,
+            (unsigned)s->index, (double)s->setpoint_degc, s->rejected_flag ? 1 : 0,
+            (unsigned long)s->rejected, (unsigned long)s->entry_errors,
+            (unsigned long)s->committed);
 }
 
 /* ---- host frames from the scenario events ---- */
 
 typedef struct {
-    uint8_t alive_estop, alive_cmd, alive_sp;
+    uint8_t alive_estop, alive_cmd, alive_sp, alive_se, alive_sc;
     long estop_until;
 } host_t;
+
+static void sched_op(rig_node_t *n, host_t *h, uint8_t op, uint8_t table, uint8_t count,
+                     uint16_t csum, uint32_t now)
+{
+    const rig_sched_commit_t c = {.op = op,
+                                  .table = table,
+                                  .follow_a = true,
+                                  .follow_b = true,
+                                  .count = count,
+                                  .checksum = csum};
+    uint8_t buf[8];
+    rig_pack_sched_commit(&c, &h->alive_sc, buf);
+    (void)rig_node_rx(n, RIG_ID_HOST_SCHED_COMMIT, buf, 8, now);
+}
+
+/* The schedule transfer: every entry of each table, its COMMIT, then ON; one frame every
+ * SCHED_PACE_MS from tick 1 (the DBC's GenMsgDelayTime of HOST_SCHED_ENTRY). */
+#define SCHED_PACE_MS 20
+
+typedef struct {
+    uint8_t kind; /* 0 entry, 1 commit, 2 on */
+    uint8_t table;
+    uint8_t index;
+} sched_msg_t;
+
+typedef struct {
+    const sil_table_t *tab[TSCHED_N_TABLES];
+    sched_msg_t msg[TSCHED_N_TABLES * (TSCHED_MAX_ENTRIES + 1u) + 1u];
+    int n, next;
+} sched_script_t;
+
+static void script_init(sched_script_t *sc, const sil_table_t *ramp, const sil_table_t *steady)
+{
+    *sc = (sched_script_t){.tab = {ramp, steady}};
+    for (uint8_t t = 0; t < TSCHED_N_TABLES; ++t) {
+        for (int i = 0; i < sc->tab[t]->n; ++i) {
+            sc->msg[sc->n++] = (sched_msg_t){.kind = 0, .table = t, .index = (uint8_t)i};
+        }
+        if (sc->tab[t]->n > 0) {
+            sc->msg[sc->n++] = (sched_msg_t){.kind = 1, .table = t};
+        }
+    }
+    if (sc->n > 0) {
+        sc->msg[sc->n++] = (sched_msg_t){.kind = 2};
+    }
+}
+
+static uint16_t table_checksum(const sil_table_t *t, uint8_t table)
+{
+    return tsched_checksum(table, (uint8_t)t->n, t->mhz, t->cdeg);
+}
+
+static void script_step(sched_script_t *sc, rig_node_t *n, host_t *h, long k)
+{
+    if (sc->next >= sc->n || k != 1 + (long)SCHED_PACE_MS * sc->next) {
+        return;
+    }
+    const sched_msg_t *m = &sc->msg[sc->next++];
+    const uint32_t now = (uint32_t)k * 1000u;
+    const sil_table_t *t = sc->tab[m->table];
+    if (m->kind == 0) {
+        /* the raw values go out exactly: decode(raw) re-encodes to raw */
+        const rig_sched_entry_t e = {.table = m->table,
+                                     .index = m->index,
+                                     .count = (uint8_t)t->n,
+                                     .speed_hz = (float)t->mhz[m->index] * 0.001f,
+                                     .setpoint_degc = (float)t->cdeg[m->index] * 0.01f};
+        uint8_t buf[8];
+        rig_pack_sched_entry(&e, &h->alive_se, buf);
+        (void)rig_node_rx(n, RIG_ID_HOST_SCHED_ENTRY, buf, 8, now);
+    } else if (m->kind == 1) {
+        sched_op(n, h, TSCHED_OP_COMMIT, m->table, (uint8_t)t->n, table_checksum(t, m->table), now);
+    } else {
+        sched_op(n, h, TSCHED_OP_ON, 0, 0, 0, now);
+    }
+}
 
 static void host_cmd(rig_node_t *n, host_t *h, uint8_t req, double f, double r, uint32_t now)
 {
@@ -387,6 +829,15 @@ static void apply_event(const event_t *e, rig_node_t *n, host_t *h, plant_t *pl,
         *amb = e->a;
         plant_set_ambient(pl, *amb);
         break;
+    case EV_SCHED_ON:
+        sched_op(n, h, TSCHED_OP_ON, 0, 0, 0, now);
+        break;
+    case EV_SCHED_OFF:
+        sched_op(n, h, TSCHED_OP_OFF, 0, 0, 0, now);
+        break;
+    case EV_SCHED_CLEAR:
+        sched_op(n, h, TSCHED_OP_CLEAR, 0, 0, 0, now);
+        break;
     }
 }
 
@@ -433,6 +884,20 @@ int main(int argc, char **argv)
     rc = setup_plant(&a, &p);
     if (rc != 0) {
         return rc;
+    }
+    static sil_table_t sched_tab[TSCHED_N_TABLES];
+    rc = load_schedules(&a, &sched_tab[TSCHED_RAMP], &sched_tab[TSCHED_STEADY]);
+    if (rc != 0) {
+        return rc;
+    }
+    static sched_script_t script;
+    script_init(&script, &sched_tab[TSCHED_RAMP], &sched_tab[TSCHED_STEADY]);
+    for (uint8_t t = 0; t < TSCHED_N_TABLES; ++t) {
+        if (sched_tab[t].n > 0) {
+            fprintf(stderr, "rig_sil: schedule %s table: %d entries, checksum 0x%04x\n",
+                    t == TSCHED_RAMP ? "ramp" : "steady", sched_tab[t].n,
+                    (unsigned)table_checksum(&sched_tab[t], t));
+        }
     }
     static plant_t pl;
     plant_init(&pl, &p, a.temp_c, (uint64_t)a.seed);
@@ -501,6 +966,7 @@ int main(int argc, char **argv)
         rig_pack_accel(&ac, &al_acc, buf);
         (void)rig_node_rx(&node, RIG_ID_PLANT_ACCEL, buf, 8, now);
 
+        script_step(&script, &node, &host, k);
         for (int i = 0; i < a.n_ev; ++i) {
             if (a.ev[i].tick == k) {
                 apply_event(&a.ev[i], &node, &host, &pl, &amb, k);
@@ -534,5 +1000,14 @@ int main(int argc, char **argv)
             n_ticks, (unsigned)node.ctrl.sup.state, (unsigned)node.ctrl.sup.faults,
             (unsigned)node.ctrl.sup.warnings, (unsigned long)node.in.rx_errors, bus.tick_errors,
             (unsigned long)rig_e2e_error_total(&bus.rx.cnt));
+    const tsched_t *ts = &node.ctrl.sched;
+    if (script.n > 0 || ts->committed > 0 || ts->rejected > 0 || ts->entry_errors > 0) {
+        fprintf(stderr,
+                "rig_sil: schedule: %lu tables committed, %lu rejected, %lu entry errors, last "
+                "error %u, %s, %lu ramp/steady switches\n",
+                (unsigned long)ts->committed, (unsigned long)ts->rejected,
+                (unsigned long)ts->entry_errors, (unsigned)ts->last_error, ts->on ? "on" : "off",
+                (unsigned long)ts->table_changes);
+    }
     return rc;
 }
