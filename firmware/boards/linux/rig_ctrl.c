@@ -360,7 +360,7 @@ int main(int argc, char **argv)
         {RIG_ID_HOST_ESTOP, 0x7FFu},
         {RIG_ID_PLANT_STATUS, 0x7FFu},
         {0x110u, 0x7F0u}, /* PLANT_ENC_PROBE, PLANT_ACCEL, PLANT_THERMO (+ unknowns 0x11x) */
-        {0x200u, 0x7F0u}, /* HOST_CMD, HOST_SETPOINT (+ unknowns 0x20x) */
+        {0x200u, 0x7F0u}, /* HOST_CMD, _SETPOINT, _SCHED_ENTRY/COMMIT (+ unknowns 0x20x) */
     };
     rc =
         can_linux_open(&b.can, a.iface, filters, sizeof filters / sizeof filters[0], (int)a.rcvbuf);
