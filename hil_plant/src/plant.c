@@ -122,11 +122,14 @@ static double contact_force(const plant_params_t *p, double xr, double yr, doubl
  * so the rounding of at most ten chained increments is all that accumulates (~1e-15
  * relative).
  */
+/* The springs are computed in pairs (-X, +X) and (-Y, +Y), one pair per two-lane vector
+ * (GCC vector extension; SSE2 on x86-64, plain scalar code elsewhere). */
+typedef double v2 __attribute__((vector_size(16)));
+typedef long long v2m __attribute__((vector_size(16))); /* lane masks of comparisons */
+
 typedef struct {
     double theta, ct, st;
-    double s[PLANT_N_SPRINGS], w[PLANT_N_SPRINGS], phi[PLANT_N_SPRINGS];
-    double arg_cs[PLANT_N_SPRINGS], e_cs[PLANT_N_SPRINGS];
-    double arg_bb[PLANT_N_SPRINGS], e_bb[PLANT_N_SPRINGS];
+    v2 s[2], w[2], phi[2], arg_cs[2], e_cs[2], arg_bb[2], e_bb[2]; /* per spring pair */
 } stage_ref_t;
 
 /* Truncation of the series below, relative to the functions they update (so against the
@@ -149,30 +152,84 @@ static inline void sincos_small(double d, double *sin_d, double *cosm1_d)
     *cosm1_d = z * (-0.5 + z * (1.0 / 24.0 + z * (-1.0 / 720.0 + z * (1.0 / 40320.0))));
 }
 
-static inline double expm1_small(double d)
+static inline v2 expm1_small(v2 d)
 {
     return d * (1.0 + d * (0.5 + d * (1.0 / 6.0 +
                                       d * (1.0 / 24.0 + d * (1.0 / 120.0 + d * (1.0 / 720.0))))));
 }
 
-static inline double atan_small(double e)
+static inline v2 atan_small(v2 e)
 {
-    const double z = e * e;
+    const v2 z = e * e;
     return e + e * z * (-1.0 / 3.0 + z * (1.0 / 5.0 + z * (-1.0 / 7.0)));
 }
 
-static inline double max_abs(double m, double v)
+static inline v2 v2_sqrt(v2 a)
 {
-    const double a = fabs(v);
-    return a > m ? a : m;
+    return (v2){sqrt(a[0]), sqrt(a[1])};
 }
 
-/* The four springs (eqs. 16-17 and the spring laws) in three passes over the springs:
- * geometry, then the transcendental functions (libm on the first RK4 stage, with nothing else
- * live across the calls; increments from the first stage on the others), then the laws and
- * forces. Faces: local stretching coordinate s = hp + X, lateral w = W, with
- * X = {x, -x, y, -y}, W = {y, y, x, x} for -X, +X, -Y, +Y (the unit vectors of
- * plant_spring_geometry, written out). */
+/* lanes of a where m is set, else of b */
+static inline v2 v2_select(v2m m, v2 a, v2 b)
+{
+    return (v2)(((v2m)a & m) | ((v2m)b & ~m));
+}
+
+static inline v2 v2_abs(v2 a)
+{
+    return (v2)((v2m)a & (v2m){INT64_MAX, INT64_MAX});
+}
+
+static inline double v2_max(v2 a)
+{
+    return a[0] > a[1] ? a[0] : a[1];
+}
+
+/* SMA coefficients of both lanes (sp_sma_coef, lane by lane) */
+typedef struct {
+    v2 kh, zs, kinf, D;
+} sma_v2_t;
+
+static inline void sma_coef_v2(const sp_sma_k_t *k, v2 T, sma_v2_t *c)
+{
+    plant_sma_coef_t c0, c1;
+    sp_sma_coef(k, T[0], &c0);
+    sp_sma_coef(k, T[1], &c1);
+    c->kh = (v2){c0.kh_N_m, c1.kh_N_m};
+    c->zs = (v2){c0.zs_N, c1.zs_N};
+    c->kinf = (v2){c0.kinf_N_m, c1.kinf_N_m};
+    c->D = (v2){c0.D_N, c1.D_N};
+}
+
+/* SMA tension (sp_sma_backbone_e + z) and dz/dt (sp_sma_zdot) of both lanes */
+static inline v2 sma_v2(const sp_sma_k_t *k, const sma_v2_t *c, v2 u, v2 E, v2 z, v2 ud, v2 *zdot)
+{
+    const v2 N_lin = (c->kinf + c->D * k->inv_lam) * u;
+    const v2 N_exp = c->kinf * u + c->D * (1.0 - E);
+    const v2 N = v2_select(u < 0.0, N_lin, N_exp) + z;
+    const v2 r = v2_abs(z) / c->zs;
+    v2 rn;
+    if (k->bw_mode == 1) {
+        rn = v2_sqrt(r);
+    } else if (k->bw_mode == 2) {
+        rn = r;
+    } else {
+        rn = (v2){pow(r[0], k->bw_n), pow(r[1], k->bw_n)};
+    }
+    const v2 zu = z * ud;
+    const v2 fac = v2_select(
+        zu > 0.0, (v2){k->bw_fac[2], k->bw_fac[2]},
+        v2_select(zu < 0.0, (v2){k->bw_fac[0], k->bw_fac[0]}, (v2){k->bw_fac[1], k->bw_fac[1]}));
+    *zdot = c->kh * ud * (1.0 - rn * fac);
+    return N;
+}
+
+/* The four springs (eqs. 16-17 and the spring laws), in the pairs (-X, +X) and (-Y, +Y), in
+ * three passes: geometry, then the transcendental functions (libm on the first RK4 stage of a
+ * period, with nothing else live across the calls; increments from the reference on the
+ * others), then the laws and forces. Local stretching coordinate s = hp + X, lateral w = W,
+ * with X = {x, -x}, W = {y, y} for the X pair and X = {y, -y}, W = {x, x} for the Y pair (the
+ * unit vectors of plant_spring_geometry, written out). */
 static ALWAYS_INLINE void springs(const plant_t *restrict pl, const double *restrict x,
                                   double *restrict dx, aux_t *restrict a, stage_ref_t *restrict ref,
                                   const int mode, double *fsx, double *fsy)
@@ -182,104 +239,113 @@ static ALWAYS_INLINE void springs(const plant_t *restrict pl, const double *rest
     const sp_sma_k_t *k = &pl->sma_k;
     const bool sma = (p->spring_model == PLANT_SPRING_SMA);
     const double hx = x[2], hy = x[3], hxd = x[6], hyd = x[7];
-    const double X[4] = {hx, -hx, hy, -hy}, W[4] = {hy, hy, hx, hx};
-    const double Xd[4] = {hxd, -hxd, hyd, -hyd}, Wd[4] = {hyd, hyd, hxd, hxd};
+    const v2 X[2] = {{hx, -hx}, {hy, -hy}}, W[2] = {{hy, hy}, {hx, hx}};
+    const v2 Xd[2] = {{hxd, -hxd}, {hyd, -hyd}}, Wd[2] = {{hyd, hyd}, {hxd, hxd}};
     const double hp = p->spring_hp_m, h0 = p->spring_h0_m, inv_r = pl->inv_r;
-    double sv[4], cphi[4], sphi[4], hd[4], hr[4], u[4], arg_cs[4], arg_bb[4];
-    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
-        const double s = hp + X[i], w = W[i];
-        const double h = sqrt(s * s + w * w);
-        const double ih = 1.0 / h;
-        sv[i] = s;
-        hd[i] = (s * Xd[i] + w * Wd[i]) * ih;
-        cphi[i] = s * ih;
-        sphi[i] = w * ih;
-        hr[i] = h * inv_r;
-        arg_cs[i] = 0.80 * hr[i];
-        u[i] = h - h0;
-        arg_bb[i] = sp_sma_backbone_arg(k, u[i]);
+    v2 sv[2], cphi[2], sphi[2], hd[2], hr[2], u[2], arg_cs[2], arg_bb[2];
+    for (int j = 0; j < 2; j++) {
+        const v2 s = hp + X[j], w = W[j];
+        const v2 h = v2_sqrt(s * s + w * w);
+        const v2 ih = 1.0 / h;
+        sv[j] = s;
+        hd[j] = (s * Xd[j] + w * Wd[j]) * ih;
+        cphi[j] = s * ih;
+        sphi[j] = w * ih;
+        hr[j] = h * inv_r;
+        arg_cs[j] = 0.80 * hr[j];
+        u[j] = h - h0;
+        arg_bb[j] = -u[j] * k->inv_lam; /* sp_sma_backbone_arg */
     }
-    double phi[4], e_cs[4], e_bb[4];
-    if (!(mode & DV_INCR)) {
-        for (int i = 0; i < PLANT_N_SPRINGS; i++) {
-            phi[i] = atan(W[i] / sv[i]);
-            e_cs[i] = exp(arg_cs[i]);
-            e_bb[i] = sma ? exp(arg_bb[i]) : 0.0;
-        }
-    } else {
-        double d_cs[4], d_bb[4], e[4], m = 0.0;
-        for (int i = 0; i < PLANT_N_SPRINGS; i++) {
-            const double s0 = ref->s[i], w0 = ref->w[i];
-            d_cs[i] = arg_cs[i] - ref->arg_cs[i];
-            d_bb[i] = sma ? arg_bb[i] - ref->arg_bb[i] : 0.0;
+    v2 phi[2], e_cs[2], e_bb[2];
+    bool exact = !(mode & DV_INCR);
+    if (!exact) {
+        v2 d_cs[2], d_bb[2], e[2];
+        double m = 0.0;
+        for (int j = 0; j < 2; j++) {
+            const v2 s0 = ref->s[j], w0 = ref->w[j];
+            d_cs[j] = arg_cs[j] - ref->arg_cs[j];
+            d_bb[j] = sma ? arg_bb[j] - ref->arg_bb[j] : (v2){0.0, 0.0};
             /* tangent of the change of the clamping angle */
-            e[i] = ((W[i] - w0) * s0 - (sv[i] - s0) * w0) / (sv[i] * s0 + W[i] * w0);
-            m = max_abs(max_abs(max_abs(m, d_cs[i]), d_bb[i]), e[i]);
+            e[j] = ((W[j] - w0) * s0 - (sv[j] - s0) * w0) / (sv[j] * s0 + W[j] * w0);
+            const double mj = v2_max(v2_abs(d_cs[j]) + v2_abs(d_bb[j]) + v2_abs(e[j]));
+            m = mj > m ? mj : m;
         }
         if (m <= INCR_SMALL) {
-            for (int i = 0; i < PLANT_N_SPRINGS; i++) {
-                phi[i] = ref->phi[i] + atan_small(e[i]);
-                e_cs[i] = ref->e_cs[i] + ref->e_cs[i] * expm1_small(d_cs[i]);
-                e_bb[i] = ref->e_bb[i] + ref->e_bb[i] * expm1_small(d_bb[i]);
+            for (int j = 0; j < 2; j++) {
+                phi[j] = ref->phi[j] + atan_small(e[j]);
+                e_cs[j] = ref->e_cs[j] + ref->e_cs[j] * expm1_small(d_cs[j]);
+                e_bb[j] = ref->e_bb[j] + ref->e_bb[j] * expm1_small(d_bb[j]);
             }
         } else {
-            for (int i = 0; i < PLANT_N_SPRINGS; i++) {
-                phi[i] = atan(W[i] / sv[i]);
-                e_cs[i] = exp(arg_cs[i]);
-                e_bb[i] = sma ? exp(arg_bb[i]) : 0.0;
+            exact = true;
+        }
+    }
+    if (exact) {
+        for (int j = 0; j < 2; j++) {
+            for (int l = 0; l < 2; l++) {
+                phi[j][l] = atan(W[j][l] / sv[j][l]);
+                e_cs[j][l] = exp(arg_cs[j][l]);
+                e_bb[j][l] = sma ? exp(arg_bb[j][l]) : 0.0;
             }
         }
     }
     if (mode & DV_STORE) {
-        for (int i = 0; i < PLANT_N_SPRINGS; i++) {
-            ref->s[i] = sv[i];
-            ref->w[i] = W[i];
-            ref->phi[i] = phi[i];
-            ref->arg_cs[i] = arg_cs[i];
-            ref->e_cs[i] = e_cs[i];
-            ref->arg_bb[i] = arg_bb[i];
-            ref->e_bb[i] = e_bb[i];
+        for (int j = 0; j < 2; j++) {
+            ref->s[j] = sv[j];
+            ref->w[j] = W[j];
+            ref->phi[j] = phi[j];
+            ref->arg_cs[j] = arg_cs[j];
+            ref->e_cs[j] = e_cs[j];
+            ref->arg_bb[j] = arg_bb[j];
+            ref->e_bb[j] = e_bb[j];
         }
     }
-    /* SMA coefficients; the two springs of a chamber usually have the same temperature (same
-     * start, same equation), then they share them */
-    plant_sma_coef_t c[4];
-    const plant_sma_coef_t *cs[4] = {&c[0], &c[1], &c[0], &c[1]};
+    /* laws: the SMA coefficients of the Y pair are those of the X pair when the two springs
+     * of each chamber have the same temperature (same start, same equation: the usual case) */
+    v2 N[2], fa[2], fl[2];
     if (sma) {
-        const double *T = &x[PLANT_X_TSPRING];
-        sp_sma_coef(k, T[0], &c[0]);
-        sp_sma_coef(k, T[1], &c[1]);
-        for (int i = 2; i < PLANT_N_SPRINGS; i++) {
-            if (T[i] != T[i - 2]) {
-                sp_sma_coef(k, T[i], &c[i]);
-                cs[i] = &c[i];
-            }
-        }
-    }
-    double fx[4], fy[4];
-    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
-        double N;
-        if (sma) {
-            const double z = x[PLANT_X_Z + i];
-            N = sp_sma_backbone_e(k, cs[i], u[i], e_bb[i]) + z;
-            dx[PLANT_X_Z + i] = sp_sma_zdot(k, cs[i], z, hd[i]);
+        const v2 T[2] = {{x[PLANT_X_TSPRING], x[PLANT_X_TSPRING + 1]},
+                         {x[PLANT_X_TSPRING + 2], x[PLANT_X_TSPRING + 3]}};
+        const v2 z[2] = {{x[PLANT_X_Z], x[PLANT_X_Z + 1]}, {x[PLANT_X_Z + 2], x[PLANT_X_Z + 3]}};
+        sma_v2_t c[2];
+        sma_coef_v2(k, T[0], &c[0]);
+        if (T[1][0] == T[0][0] && T[1][1] == T[0][1]) {
+            c[1] = c[0];
         } else {
-            N = sp_steel_tension(p, u[i]);
-            dx[PLANT_X_Z + i] = 0.0;
+            sma_coef_v2(k, T[1], &c[1]);
         }
-        double fa, fl;
-        sp_force_local(N, phi[i], cphi[i], sphi[i], sp_cs_from_exp(hr[i], e_cs[i]), &fa, &fl);
-        fx[i] = (i == 0) ? fa : ((i == 1) ? -fa : fl);
-        fy[i] = (i < 2) ? fl : ((i == 2) ? fa : -fa);
-        if (full) {
-            a->tension_N[i] = N;
-            a->defl_m[i] = u[i];
+        for (int j = 0; j < 2; j++) {
+            v2 zd;
+            N[j] = sma_v2(k, &c[j], u[j], e_bb[j], z[j], hd[j], &zd);
+            dx[PLANT_X_Z + 2 * j] = zd[0];
+            dx[PLANT_X_Z + 2 * j + 1] = zd[1];
+        }
+    } else {
+        for (int j = 0; j < 2; j++) {
+            const v2 Nt = p->steel_Ft0_N + p->steel_Kt_N_m * u[j];      /* sp_steel_tension */
+            const v2 Nc = p->steel_Ft0_N + p->spring_Ksolid_N_m * u[j]; /* coils closed */
+            N[j] = v2_select(u[j] >= 0.0, Nt, Nc);
+            dx[PLANT_X_Z + 2 * j] = 0.0;
+            dx[PLANT_X_Z + 2 * j + 1] = 0.0;
         }
     }
+    for (int j = 0; j < 2; j++) {
+        /* eq. 17 (sp_force_local) with cs(h) (sp_cs_from_exp) */
+        const v2 em1 = e_cs[j] - 1.0;
+        const v2 cs = em1 / (0.55 * hr[j] * (e_cs[j] + 1.0) - em1);
+        const v2 S = phi[j] * N[j] * cs;
+        fa[j] = -(N[j] * cphi[j] - S * sphi[j]);
+        fl[j] = -(N[j] * sphi[j] + S * cphi[j]);
+    }
+    /* housing frame: -X: (fa, fl), +X: (-fa, fl), -Y: (fl, fa), +Y: (fl, -fa) */
+    const double fx[4] = {fa[0][0], -fa[0][1], fl[1][0], fl[1][1]};
+    const double fy[4] = {fl[0][0], fl[0][1], fa[1][0], -fa[1][1]};
     *fsx = fx[0] + fx[1] + fx[2] + fx[3];
     *fsy = fy[0] + fy[1] + fy[2] + fy[3];
     if (full) {
         for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+            a->tension_N[i] = N[i / 2][i % 2];
+            a->defl_m[i] = u[i / 2][i % 2];
             a->fx_N[i] = fx[i];
             a->fy_N[i] = fy[i];
         }
