@@ -132,7 +132,39 @@ int main(int argc, char **argv)
         .enable_a = true, .enable_b = true, .tref_a_degc = 30.0f, .tref_b_degc = 70.0f};
     rig_pack_setpoint(&sp, &al, b);
     (void)rig_node_rx(&node, RIG_ID_HOST_SETPOINT, b, 8, 0);
+    run_ticks(&plant, &node, 10);
+    /* the set-point schedule on (the planner's 12-entry steady table: the look-up cost of the
+     * longest realistic table is in every figure below) */
+    static const float hz[12] = {0.0f,  6.53f,  6.85f,  7.03f,  9.15f,  9.51f,
+                                 9.93f, 10.43f, 12.77f, 12.85f, 12.97f, 13.27f};
+    static const float degc[12] = {70.0f, 30.0f, 40.0f, 30.0f, 40.0f, 50.0f,
+                                   60.0f, 70.0f, 50.0f, 60.0f, 70.0f, 50.0f};
+    uint16_t mhz[12], cdeg[12];
+    uint8_t al_e = 0, al_c = 0;
+    for (uint8_t i = 0; i < 12; ++i) {
+        mhz[i] = (uint16_t)(hz[i] * 1000.0f + 0.5f);
+        cdeg[i] = (uint16_t)(degc[i] * 100.0f + 0.5f);
+        const rig_sched_entry_t e = {.table = 1,
+                                     .index = i,
+                                     .count = 12,
+                                     .speed_hz = (float)mhz[i] * 0.001f,
+                                     .setpoint_degc = (float)cdeg[i] * 0.01f};
+        rig_pack_sched_entry(&e, &al_e, b);
+        (void)rig_node_rx(&node, RIG_ID_HOST_SCHED_ENTRY, b, 8, 0);
+    }
+    const rig_sched_commit_t commit = {
+        .op = 0, .table = 1, .count = 12, .checksum = tsched_checksum(1, 12, mhz, cdeg)};
+    rig_pack_sched_commit(&commit, &al_c, b);
+    (void)rig_node_rx(&node, RIG_ID_HOST_SCHED_COMMIT, b, 8, 0);
+    const rig_sched_commit_t on = {.op = 1, .follow_a = true, .follow_b = true};
+    rig_pack_sched_commit(&on, &al_c, b);
+    (void)rig_node_rx(&node, RIG_ID_HOST_SCHED_COMMIT, b, 8, 0);
     run_ticks(&plant, &node, 3000); /* spin up */
+    if (!node.ctrl.sched.on) {
+        fprintf(stderr, "bench_fw: schedule not on (last error %u)\n",
+                (unsigned)node.ctrl.sched.last_error);
+        return 1;
+    }
     if (node.ctrl.sup.state != CTRL_STATE_RUN) {
         fprintf(stderr, "bench_fw: controller not in RUN (state %u, faults 0x%x)\n",
                 (unsigned)node.ctrl.sup.state, (unsigned)node.ctrl.sup.faults);
