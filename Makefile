@@ -21,7 +21,7 @@ PYTHON := .venv/bin/python
 BOOTSTRAP_STAMP := .venv/.bootstrap-stamp
 
 .DEFAULT_GOAL := all
-.PHONY: all test demo format bootstrap asan clean help
+.PHONY: all test demo demo-sil demo-sim format bootstrap asan clean help
 .DELETE_ON_ERROR:
 
 include mk/rules.mk
@@ -58,6 +58,22 @@ test: bootstrap
 ## test-extra-targets: hook for component test prerequisites (cross builds etc.)
 .PHONY: test-extra-targets
 test-extra-targets: $(TEST_EXTRA_TARGETS)
+
+## demo: the main job. Three lockstep HIL ramp-ups 0->20 Hz in 25 s over real SocketCAN
+## (host vcan, or the VM when the kernel has no CAN), logs under out/demo/, report
+## out/demo/report.html. demo-sil / demo-sim: the same report from the closed-loop SIL
+## runner / the open-loop plant runner, without a bus (seconds instead of minutes).
+demo: bootstrap
+	@$(MAKE) --no-print-directory all test-extra-targets
+	@.venv/bin/rig demo --source hil --out out/demo
+
+demo-sil: bootstrap
+	@$(MAKE) --no-print-directory all test-extra-targets
+	@.venv/bin/rig demo --source sil --out out/demo-sil
+
+demo-sim: bootstrap
+	@$(MAKE) --no-print-directory all test-extra-targets
+	@.venv/bin/rig demo --source sim --out out/demo-sim
 
 format: $(BOOTSTRAP_STAMP)
 	clang-format -i $(C_FORMAT_FILES)
