@@ -33,6 +33,8 @@ static const char USAGE[] =
     "  --ambient-drift A:P      ambient = T_amb + A sin(2 pi t / P) (A degC, P s)\n"
     "controller\n"
     "  --fault-mask HEX         faults that stop the rig (default 0x0fff; others = warnings)\n"
+    "  --chamber-rate-up R      calibration: fastest rise of the chamber reference [K/s]\n"
+    "                           (default 2; for experiments, e.g. with schedules)\n"
     "  --schedule FILE          chamber set-point schedule in rig_host.schedule_planner's\n"
     "                           format: schedule.json (its \"schedule\" = ramp table and\n"
     "                           \"steady_schedule\" = steady table) or a CSV speed_hz,\n"
@@ -101,6 +103,7 @@ typedef struct {
     const char *out;
     const char *schedule;
     const char *steady_schedule;
+    double rate_up;
 } args_t;
 
 static int bad(const char *what, const char *v)
@@ -241,6 +244,10 @@ static int parse_args(int argc, char **argv, args_t *a)
             a->rate_hz = d;
         } else if (strcmp(o, "--out") == 0) {
             a->out = v;
+        } else if (strcmp(o, "--chamber-rate-up") == 0) {
+            if (!num(v, &a->rate_up) || a->rate_up <= 0.0 || a->rate_up > 100.0) {
+                return bad("--chamber-rate-up needs 0 < R <= 100 K/s", v);
+            }
         } else if (strcmp(o, "--schedule") == 0) {
             a->schedule = v;
         } else if (strcmp(o, "--steady-schedule") == 0) {
@@ -915,6 +922,9 @@ int main(int argc, char **argv)
     ctrl_calib_t cal;
     ctrl_calib_default(&cal);
     cal.fault_mask = (uint16_t)a.fault_mask;
+    if (a.rate_up > 0.0) {
+        cal.chamber.ref_rate_up = (float)a.rate_up;
+    }
     if (rig_node_init(&node, &cal, &io, true) != 0) {
         fprintf(stderr, "rig_sil: controller init failed\n");
         return 3;
