@@ -144,7 +144,14 @@ def test_sil_is_deterministic(tmp_path: Path) -> None:
 
 
 def test_bad_arguments_are_refused(tmp_path: Path) -> None:
-    for bad in (["--at", "1:warp:9"], ["--rate-hz", "7"], ["--bogus", "1"], ["--config", "x"]):
+    for bad in (
+        ["--at", "1:warp:9"],
+        ["--rate-hz", "7"],
+        ["--bogus", "1"],
+        ["--config", "x"],
+        ["--chamber-rate-up", "0"],
+        ["--at", "1:schedule-on:3"],
+    ):
         proc = subprocess.run(
             [str(RIG_SIL), "--out", str(tmp_path / "x.csv"), *bad],
             capture_output=True,
