@@ -257,7 +257,7 @@ static ALWAYS_INLINE void springs(const plant_t *restrict pl, const double *rest
         arg_bb[j] = -u[j] * k->inv_lam; /* sp_sma_backbone_arg */
     }
     v2 phi[2], e_cs[2], e_bb[2];
-    bool exact = !(mode & DV_INCR);
+    bool exact = !(mode & DV_INCR) || pl->exact_transcendentals;
     if (!exact) {
         v2 d_cs[2], d_bb[2], e[2];
         double m = 0.0;
@@ -368,8 +368,9 @@ static ALWAYS_INLINE void deriv_impl(const plant_t *restrict pl, const inputs_t 
     /* libm calls first, while little is live */
     const double theta = x[PLANT_X_THETA];
     double ct, st;
-    const double d_theta = (mode & DV_INCR) ? theta - ref->theta : 0.0;
-    if ((mode & DV_INCR) && fabs(d_theta) <= SINCOS_SMALL) {
+    const bool incr = (mode & DV_INCR) && !pl->exact_transcendentals;
+    const double d_theta = incr ? theta - ref->theta : 0.0;
+    if (incr && fabs(d_theta) <= SINCOS_SMALL) {
         double sd, cm;
         sincos_small(d_theta, &sd, &cm);
         ct = ref->ct + (ref->ct * cm - ref->st * sd);

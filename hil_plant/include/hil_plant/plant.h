@@ -337,9 +337,10 @@ typedef struct {
     double gauss_next;                              /* Box-Muller spare */
     bool contact_in_period;
     double contact_max_in_period_N;
-    uint64_t contact_steps; /* sub-steps in contact since init */
-    uint64_t steps;         /* physics sub-steps since init */
-    int error;              /* sticky error code, 0 = fine */
+    uint64_t contact_steps;     /* sub-steps in contact since init */
+    uint64_t steps;             /* physics sub-steps since init */
+    bool exact_transcendentals; /* tests: every evaluation with libm, no increments */
+    int error;                  /* sticky error code, 0 = fine */
     char error_msg[PLANT_ERR_MSG_SIZE];
 } plant_t;
 

@@ -11,6 +11,7 @@
 #include <string.h>
 
 #include "hil_plant/plant.h"
+#include "hil_plant/spring.h"
 
 static plant_params_t P;
 static plant_t PL, PL2;
@@ -118,6 +119,88 @@ static void test_determinism(void **state)
     assert_int_equal(plant_step_1ms(&PL2, &u, &y2), 0);
     assert_true(y1.probe_x_m != y2.probe_x_m);
     assert_memory_equal(&PL.truth, &PL2.truth, sizeof PL.truth); /* noise never feeds back */
+}
+
+/* Later RK4 stages and sub-steps take sin, cos, exp and atan by addition theorems from a
+ * reference evaluation (plant.c). The same run with libm everywhere must follow the same
+ * trajectory up to rounding (measured: ~1e-15 over 0.3 s; the limit is 1e-12);
+ * returns the largest difference relative to each state's largest magnitude and the largest
+ * housing speed seen. */
+static double increments_vs_libm(const char *config, double hxd_m_s, double *vmax)
+{
+    assert_int_equal(plant_params_builtin(&P, config), 0);
+    plant_init(&PL, &P, 50.0, 3);
+    plant_init(&PL2, &P, 50.0, 3);
+    PL2.exact_transcendentals = true;
+    const double q[4] = {0.004, -0.003, 1.0e-3, -0.8e-3};
+    const double qd[4] = {0.05, -0.04, hxd_m_s, -0.01};
+    plant_set_mech_state(&PL, q, qd);
+    plant_set_mech_state(&PL2, q, qd);
+    const plant_actuators_t u = {10.0, 0.3, 0.3}; /* motor, chambers, heaters all running */
+    double dmax[PLANT_NX] = {0}, xmax[PLANT_NX] = {0};
+    *vmax = 0.0;
+    for (int k = 0; k < 300; k++) {
+        assert_int_equal(plant_step_1ms(&PL, &u, NULL), 0);
+        assert_int_equal(plant_step_1ms(&PL2, &u, NULL), 0);
+        for (int i = 0; i < PLANT_NX; i++) {
+            dmax[i] = fmax(dmax[i], fabs(PL.x[i] - PL2.x[i]));
+            xmax[i] = fmax(xmax[i], fabs(PL2.x[i]));
+        }
+        *vmax = fmax(*vmax, fmax(fabs(PL2.truth.qd[2]), fabs(PL2.truth.qd[3])));
+    }
+    double worst = 0.0;
+    for (int i = 0; i < PLANT_NX; i++) {
+        if (xmax[i] > 0.0) {
+            worst = fmax(worst, dmax[i] / xmax[i]);
+        }
+    }
+    printf("%s, housing speed up to %.3f m/s: increments vs libm %.2e\n", config, *vmax, worst);
+    return worst;
+}
+
+static void test_increments_match_libm(void **state)
+{
+    (void)state;
+    double v;
+    const double sma = increments_vs_libm("sma", 0.02, &v);
+    assert_true(sma < 1e-12);
+    assert_true(sma > 0.0); /* the increments were used (they round differently) */
+    const double steel = increments_vs_libm("steel", 0.02, &v);
+    assert_true(steel < 1e-12 && steel > 0.0);
+    /* fast housing: increments of exp(-u/lambda) beyond the series bound (1/128 per step at
+     * 0.23 m/s) fall back to libm, and the run still agrees */
+    const double fast = increments_vs_libm("sma", 0.5, &v);
+    assert_true(v > 0.3);
+    assert_true(fast < 1e-12);
+}
+
+/* the plant's spring forces (vectorised in plant.c) are those of the spring module */
+static void test_spring_forces_match_spring_module(void **state)
+{
+    (void)state;
+    const char *configs[] = {"steel", "sma"};
+    for (int n = 0; n < 2; n++) {
+        assert_int_equal(plant_params_builtin(&P, configs[n]), 0);
+        plant_init(&PL, &P, 40.0, 1);
+        const double q[4] = {0.002, -0.001, 1.7e-3, -0.9e-3};
+        plant_set_mech_state(&PL, q, NULL);
+        plant_sma_coef_t c;
+        plant_sma_coef(&P, 40.0, &c);
+        for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+            plant_spring_geom_t g;
+            plant_spring_geometry(i, P.spring_hp_m, q[2], q[3], 0.0, 0.0, &g);
+            const double u = g.h_m - P.spring_h0_m;
+            const double N = (P.spring_model == PLANT_SPRING_SMA) ? plant_sma_backbone(&P, &c, u)
+                                                                  : plant_steel_tension(&P, u);
+            double fx, fy;
+            plant_spring_force(&g, P.spring_r_m, N, &fx, &fy);
+            const plant_truth_t *t = &PL.truth;
+            assert_true(fabs(t->spring_tension_N[i] - N) <= 1e-12 * fabs(N));
+            assert_true(fabs(t->spring_fx_N[i] - fx) <= 1e-12 * fabs(N));
+            assert_true(fabs(t->spring_fy_N[i] - fy) <= 1e-12 * fabs(N));
+            assert_true(fabs(t->spring_defl_m[i] - u) <= 1e-15);
+        }
+    }
 }
 
 /* a NaN in the state stops the run, names the quantity and the time, and sticks */
@@ -295,6 +378,8 @@ int main(void)
         cmocka_unit_test(test_step_halving_steel),
         cmocka_unit_test(test_step_halving_sma),
         cmocka_unit_test(test_determinism),
+        cmocka_unit_test(test_increments_match_libm),
+        cmocka_unit_test(test_spring_forces_match_spring_module),
         cmocka_unit_test(test_nonfinite),
         cmocka_unit_test(test_motor),
         cmocka_unit_test(test_thermal),
