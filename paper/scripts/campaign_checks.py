@@ -82,6 +82,7 @@ class Profile:
     sched_levels: tuple[float, ...]  # constant-temperature comparison runs [degC]
     const_dwell_s: float  # constant-speed runs: time at speed [s]
     const_measure_s: float
+    sched_dwell_s: float  # constant speed with the firmware's schedule: time at speed [s]
     max_const_speeds: int
     sweep_spec: str  # own sweeps when no paper-hb sweeps are given
     sweep_dwell_s: float
@@ -90,43 +91,45 @@ class Profile:
     @classmethod
     def full(cls) -> Profile:
         return cls(
-            False,
-            1.2,
-            12.0,
-            25.0,
-            40.0,
-            170.0,
-            50.0,
-            20.0,
-            (25.0, 50.0),
-            (30.0, 40.0, 50.0, 60.0, 70.0),
-            20.0,
-            5.0,
-            99,
-            "5:15:0.1",
-            6.0,
-            2.0,
+            quick=False,
+            release_amp_deg=1.2,
+            release_s=12.0,
+            ramp_s=25.0,
+            fig12_switch_s=40.0,
+            fig12_end_s=170.0,
+            fig14_ramp_s=50.0,
+            fig14_switch_s=20.0,
+            sched_ramps_s=(25.0, 50.0),
+            sched_levels=(30.0, 40.0, 50.0, 60.0, 70.0),
+            const_dwell_s=20.0,
+            const_measure_s=5.0,
+            sched_dwell_s=90.0,
+            max_const_speeds=99,
+            sweep_spec="5:15:0.1",
+            sweep_dwell_s=6.0,
+            sweep_measure_s=2.0,
         )
 
     @classmethod
     def quick_(cls) -> Profile:
         return cls(
-            True,
-            1.2,
-            3.0,
-            6.0,
-            7.0,
-            14.0,
-            6.0,
-            3.0,
-            (6.0,),
-            (30.0, 70.0),
-            3.0,
-            1.5,
-            1,
-            "6.0:6.3:0.3",
-            1.0,
-            0.4,
+            quick=True,
+            release_amp_deg=1.2,
+            release_s=3.0,
+            ramp_s=6.0,
+            fig12_switch_s=7.0,
+            fig12_end_s=14.0,
+            fig14_ramp_s=6.0,
+            fig14_switch_s=3.0,
+            sched_ramps_s=(6.0,),
+            sched_levels=(30.0, 70.0),
+            const_dwell_s=3.0,
+            const_measure_s=1.5,
+            sched_dwell_s=3.0,
+            max_const_speeds=1,
+            sweep_spec="6.0:6.3:0.3",
+            sweep_dwell_s=1.0,
+            sweep_measure_s=0.4,
         )
 
 
@@ -1030,7 +1033,7 @@ class Fig12Temperature:
                         "--duration-s",
                         f"{p.fig12_end_s:g}",
                         "--rate-hz",
-                        "500",
+                        "250",
                     ],
                     p.fig12_end_s,
                 )
@@ -1325,6 +1328,14 @@ def schedule_events(table: Any, t_ramp: float, rate_hz_s: float) -> list[str]:
 class Schedule:
     key = "schedule"
     T_RAMP = 1.0
+    SCHED_COLS = (
+        "sched_on",
+        "sched_table",
+        "sched_setpoint_degc",
+        "sched_reject_count",
+        "speed_est_hz",
+        "speed_ref_hz",
+    )
 
     def __init__(self, sched_dir: Path | None, sil_has_schedule: bool) -> None:
         self.dir = sched_dir
@@ -1343,6 +1354,15 @@ class Schedule:
             read_table(d / "steady_schedule.csv") if (d / "steady_schedule.csv").exists() else None
         )
         return read_table(d / "schedule.csv"), steady, doc
+
+    def table_args(self, ramp_s: float) -> list[str]:
+        """rig_sil options that load the planner's tables into the firmware (over the
+        node's CAN frames: HOST_SCHED_ENTRY/COMMIT, then ON)."""
+        d = self.dir / f"ramp{ramp_s:g}"  # type: ignore[operator]
+        args = ["--schedule", str(d / "schedule.csv")]
+        if (d / "steady_schedule.csv").exists():
+            args += ["--steady-schedule", str(d / "steady_schedule.csv")]
+        return args
 
     def const_speeds(self, p: Profile) -> list[float]:
         t = self.tables(p.sched_ramps_s[0])
@@ -1380,46 +1400,83 @@ class Schedule:
             t = self.tables(d)
             if t is None:
                 continue
-            table = t[0]
-            t0 = float(table.setpoint_degc[0])
-            if self.native:
-                csv = self.dir / f"ramp{d:g}" / "schedule.csv"  # type: ignore[operator]
-                events = ["--schedule", str(csv), "--at", "0.5:chambers:schedule:schedule"]
-            else:
-                events = schedule_events(table, self.T_RAMP, rate)
+            t0 = float(t[0].setpoint_degc[0])  # the plan assumes the chambers start there
+            events = self.table_args(d) if self.native else schedule_events(t[0], self.T_RAMP, rate)
             out.append(
                 Run(f"sched{d:g}_planned", "sil", ["--temp-c", f"{t0:g}", *events, *base], d + 2)
             )
-        # constant speeds: 30/50/70 and the planner's steady choice
+        # constant speeds: 30/50/70 °C, and the planner's steady choice
         t = self.tables(p.sched_ramps_s[0])
         steady = t[1] if t is not None else None
         for f in self.const_speeds(p):
             temps = set(SMA_TEMPS)
-            if steady is not None:
-                temps.add(float(steady.at(f)))
+            if steady is not None and not self.native:
+                temps.add(float(steady.at(f)))  # emulated: a constant run at the choice
             for T in sorted(temps):
                 out.append(
-                    Run(
+                    self._const_run(
                         f"const_{f:g}Hz_{T:g}C",
-                        "sil",
-                        [
-                            "--config",
-                            "sma",
-                            "--temp-c",
-                            f"{T:g}",
-                            "--at",
-                            f"0.5:chambers:{T:g}:{T:g}",
-                            "--at",
-                            f"1:run:{f:g}:1",
-                            "--duration-s",
-                            f"{1 + f + p.const_dwell_s:g}",
-                            "--rate-hz",
-                            "250",
-                        ],
-                        1 + f + p.const_dwell_s,
+                        f,
+                        T,
+                        p.const_dwell_s,
+                        ["--at", f"0.5:chambers:{T:g}:{T:g}"],
+                    )
+                )
+            if steady is not None and self.native:
+                # the firmware picks the set-point itself (ramp table while spinning up,
+                # steady table on target): long enough for the chambers and magnets to settle
+                out.append(
+                    self._const_run(
+                        f"const_{f:g}Hz_planner",
+                        f,
+                        float(steady.at(f)),
+                        p.sched_dwell_s,
+                        self.table_args(p.sched_ramps_s[0]),
                     )
                 )
         return out
+
+    @staticmethod
+    def _const_run(name: str, f: float, temp: float, dwell: float, extra: list[str]) -> Run:
+        return Run(
+            name,
+            "sil",
+            [
+                "--config",
+                "sma",
+                "--temp-c",
+                f"{temp:g}",
+                *extra,
+                "--at",
+                f"1:run:{f:g}:1",
+                "--duration-s",
+                f"{1 + f + dwell:g}",
+                "--rate-hz",
+                "250",
+            ],
+            1 + f + dwell,
+        )
+
+    def _followed(self, path: Path, table: Any, phase: str) -> tuple[bool, str]:
+        """Did the firmware accept the tables and follow the given one? (while the ramp
+        accelerates: its set-point = table.at(estimated speed) on every row)"""
+        d = load(path, ("t_s", *self.SCHED_COLS))
+        rejects = int(np.max(d["sched_reject_count"]))
+        on = d["sched_on"] > 0
+        if phase == "ramp":
+            sel = on & (d["speed_ref_hz"] > 0.05) & (d["speed_ref_hz"] < 19.95)
+        else:
+            sel = on & (d["t_s"] >= d["t_s"][-1] - 1.0)
+        if not np.any(sel):
+            return False, f"schedule never on ({rejects} rejected)"
+        want = table.at(d["speed_est_hz"][sel])
+        same = np.abs(d["sched_setpoint_degc"][sel] - want) <= 0.01
+        # a row on a break may still show the previous entry (one step behind, hysteresis)
+        ok = rejects == 0 and float(np.mean(same)) >= 0.995
+        return ok, (
+            f"on from {d['t_s'][np.argmax(on)]:.2f} s, {rejects} rejected, set-point = "
+            f"table at the estimated speed on {np.sum(same)}/{len(same)} rows"
+        )
 
     def analyse(self, ctx: Context) -> Section:
         p = ctx.profile
@@ -1429,43 +1486,42 @@ class Schedule:
             "The paper found the best SMA temperature depends on speed (30 °C through the "
             "first two critical speeds, 70 °C through the third and fourth) and switched it "
             "once by hand (Fig. 14). Here the planner (rig_host.schedule_planner, make "
-            "paper-schedule) computes a speed → set-point table.",
+            "paper-schedule) computes speed → set-point tables and the firmware follows them.",
             "Software in the loop (rig_sil). Ramps 0→20 Hz at constant acceleration: the "
             "planner's ramp table against constant set-points "
             f"{'/'.join(f'{t:g}' for t in p.sched_levels)} °C; the measure is the largest "
             "per-revolution envelope of α or β. "
             + (
-                "The table is loaded into the firmware (rig_sil --schedule)."
+                "The tables are sent to the firmware as on CAN (rig_sil --schedule "
+                "--steady-schedule: HOST_SCHED_ENTRY/COMMIT frames, validated on receipt); it "
+                "follows them by its estimated speed."
                 if self.native
-                else "rig_sil --schedule is not built yet: the table is applied as timed set-point "
-                "events at the speeds of its entries (the same set-points on a constant ramp)."
+                else "rig_sil --schedule is not built: the ramp table is applied as timed "
+                "set-point events at the speeds of its entries "
+                "(the same set-points on a constant ramp)."
             )
-            + f" Constant speeds: spin-up at 1 Hz/s, {p.const_dwell_s:g} s at speed, the mean "
-            f"envelope max(α, β) of the last {p.const_measure_s:g} s, for 30/50/70 °C and the "
-            "planner's steady-state table.",
+            + f" Constant speeds: spin-up at 1 Hz/s, {p.const_dwell_s:g} s at speed at a "
+            "constant 30/50/70 °C (chambers and magnets in equilibrium from the start), "
+            + (
+                f"and the firmware with the planner's tables ({p.sched_dwell_s:g} s at speed); "
+                if self.native
+                else "and a constant run at the planner's steady choice; "
+            )
+            + f"the mean envelope max(α, β) of the last {p.const_measure_s:g} s.",
         )
-        if self.native:
-            fw = Check(
-                "Schedule",
-                "firmware table (rig_sil --schedule)",
-                "used",
-                "issue 7",
-                "–",
-                "–",
-                "pass",
+        if not self.native:
+            sec.checks.append(
+                Check(
+                    "Schedule",
+                    "firmware speed → set-point table (rig_sil --schedule)",
+                    "not in this build",
+                    "issue 7",
+                    "–",
+                    "–",
+                    "pending",
+                    "emulated here by timed set-points",
+                )
             )
-        else:
-            fw = Check(
-                "Schedule",
-                "firmware speed → set-point table (rig_sil --schedule)",
-                "not in this build",
-                "issue 7",
-                "–",
-                "–",
-                "pending",
-                "the firmware engineer is adding it; emulated here by timed set-points",
-            )
-        sec.checks.append(fw)
         ramp_figs = []
         for d in p.sched_ramps_s:
             t = self.tables(d)
@@ -1475,11 +1531,6 @@ class Schedule:
                 const[T] = (r, *max_envelope_deg(r))
             best_T = min(const, key=lambda k: const[k][1])
             best = const[best_T][1]
-            base3 = (
-                min(const[T][1] for T in const if T in SMA_TEMPS)
-                if any(T in SMA_TEMPS for T in const)
-                else best
-            )
             if t is None:
                 sec.checks.append(
                     Check(
@@ -1494,7 +1545,21 @@ class Schedule:
                 )
                 continue
             table, _, doc = t
-            r, _ = analyse_ramp(ctx.csv(f"sched{d:g}_planned"), "sma30", "scheduled")
+            path = ctx.csv(f"sched{d:g}_planned")
+            if self.native:
+                ok, how = self._followed(path, table, "ramp")
+                sec.checks.append(
+                    Check(
+                        "Schedule",
+                        f"{d:g} s ramp: firmware accepted and followed the ramp table",
+                        how,
+                        "issue 7: validated on receipt",
+                        "–",
+                        "no rejection, ≥ 99.5 % of rows",
+                        status(ok),
+                    )
+                )
+            r, _ = analyse_ramp(path, "sma30", "scheduled")
             mx, where = max_envelope_deg(r)
             margin = 100.0 * (1.0 - mx / best)
             pred = doc.get("max_envelope_deg", {})
@@ -1511,12 +1576,13 @@ class Schedule:
                     "Schedule",
                     f"{d:g} s ramp: scheduled vs best constant",
                     f"{mx:.3f}° ({where}) vs {best:.3f}° at {best_T:g} °C: margin {margin:.1f} %",
-                    f"below the best constant run (planner predicted {p_sched:.3f}° vs "
+                    f"below the best constant run (the planner's model: {p_sched:.3f}° vs "
                     f"{p_const:.3f}°)",
                     fmt_pct(-margin),
                     "margin > 0",
                     "info" if p.quick else status(margin > 0.0),
-                    f"table {table_txt}; best of 30/50/70 °C {base3:.3f}°",
+                    f"table {table_txt}; constant: "
+                    + ", ".join(f"{T:g} °C {v[1]:.3f}°" for T, v in const.items()),
                 )
             )
             keyed = [
@@ -1532,6 +1598,7 @@ class Schedule:
                 "constant_deg": {f"{T:g}": v[1] for T, v in const.items()},
                 "margin_pct": margin,
                 "table": table_txt,
+                "predicted_deg": pred,
             }
         sec.figures.extend(ramp_figs)
         # constant speeds
@@ -1539,17 +1606,11 @@ class Schedule:
         steady = t[1] if t is not None else None
         rows = []
         for f in self.const_speeds(p):
-            amps = {}
-            for T in sorted({*SMA_TEMPS, *([float(steady.at(f))] if steady is not None else [])}):
-                d = load(
-                    ctx.csv(f"const_{f:g}Hz_{T:g}C"), ("t_s", "speed_hz", "alpha_rad", "beta_rad")
-                )
-                t1 = float(d["t_s"][-1])
-                amps[T] = max(
-                    steady_amp(d, s, t1 - p.const_measure_s, t1) for s in ("alpha", "beta")
-                )
-            best_T = min((T for T in amps if T in SMA_TEMPS), key=lambda k: amps[k])
-            row = {
+            amps: dict[float, float] = {}
+            for T in SMA_TEMPS:
+                amps[T] = self._amp(ctx.csv(f"const_{f:g}Hz_{T:g}C"), p.const_measure_s)
+            best_T = min(amps, key=lambda k: amps[k])
+            row: dict[str, Any] = {
                 "speed_hz": f,
                 "amps_deg": {f"{k:g}": v for k, v in amps.items()},
                 "best_degc": best_T,
@@ -1558,19 +1619,31 @@ class Schedule:
                 rows.append(row)
                 continue
             choice = float(steady.at(f))
-            regret = 100.0 * (amps[choice] / amps[best_T] - 1.0)
-            row.update({"choice_degc": choice, "regret_pct": regret})
+            if self.native:
+                path = ctx.csv(f"const_{f:g}Hz_planner")
+                a_choice = self._amp(path, p.const_measure_s)
+                ok_fw, how = self._followed(path, steady, "hold")
+                how = "firmware: " + how
+            else:
+                a_choice = (
+                    amps[choice]
+                    if choice in amps
+                    else self._amp(ctx.csv(f"const_{f:g}Hz_{choice:g}C"), p.const_measure_s)
+                )
+                ok_fw, how = True, "constant set-point at the table's value (emulated)"
+            regret = 100.0 * (a_choice / amps[best_T] - 1.0)
+            row.update({"choice_degc": choice, "choice_amp_deg": a_choice, "regret_pct": regret})
             rows.append(row)
             sec.checks.append(
                 Check(
                     "Schedule",
                     f"{f:g} Hz constant: planner's choice",
-                    f"{choice:g} °C: {amps[choice]:.3f}°",
+                    f"{choice:g} °C: {a_choice:.3f}°",
                     f"best of 30/50/70: {best_T:g} °C {amps[best_T]:.3f}°",
                     fmt_pct(regret),
                     "≤ +5 %",
-                    "info" if p.quick else status(regret <= 5.0),
-                    " / ".join(f"{k:g} °C {v:.3f}°" for k, v in sorted(amps.items())),
+                    "info" if p.quick else status(regret <= 5.0 and ok_fw),
+                    " / ".join(f"{k:g} °C {v:.3f}°" for k, v in sorted(amps.items())) + "; " + how,
                 )
             )
         if steady is None:
@@ -1587,6 +1660,12 @@ class Schedule:
             )
         sec.data["constant_speeds"] = rows
         return sec
+
+    @staticmethod
+    def _amp(path: Path, measure_s: float) -> float:
+        d = load(path, ("t_s", "speed_hz", "alpha_rad", "beta_rad"))
+        t1 = float(d["t_s"][-1])
+        return max(steady_amp(d, s, t1 - measure_s, t1) for s in ("alpha", "beta"))
 
 
 # ---------------------------------------------------------------- HIL -----
