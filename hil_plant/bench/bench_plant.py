@@ -66,6 +66,29 @@ def peak_rss_kib(cmd: list[str]) -> tuple[int, float, str]:
     return int(usage.ru_maxrss), time.perf_counter() - t0, "wait4, upper bound"
 
 
+def instructions_per_step(bench: Path, config: str, scenario: str) -> float | None:
+    """Instructions per physics step (callgrind; repeatable on a shared machine): the
+    difference of a 0.4 s and a 0.2 s run over the 2000 steps between them (10 kHz)."""
+    if shutil.which("valgrind") is None:
+        return None
+    counts = []
+    for sim_s in ("0.2", "0.4"):
+        err = subprocess.run(
+            [
+                *("valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null"),
+                *(str(bench), "time", config, scenario, sim_s),
+            ],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stderr
+        m = re.search(r"Collected : (\d+)", err)
+        if m is None:
+            return None
+        counts.append(int(m.group(1)))
+    return (counts[1] - counts[0]) / 2000.0
+
+
 def callgrind_profile(bench: Path) -> list[str]:
     if shutil.which("valgrind") is None or shutil.which("callgrind_annotate") is None:
         return ["(valgrind not installed: no instruction profile)"]
@@ -139,6 +162,10 @@ def main() -> int:
     ]
     for name, ns in parts:
         print(f"  {ns:7.1f} ns  {name}")
+    ipc = [(c, s, instructions_per_step(bench, c, s)) for c, s in res]
+    if all(n is not None for _, _, n in ipc):
+        print("  instructions per physics step (callgrind): ", end="")
+        print(", ".join(f"{c} {s} {n:.0f}" for c, s, n in ipc))
     print("  instruction profile of the SMA open-loop run (callgrind, self cost):")
     for row in callgrind_profile(bench):
         print(row)
