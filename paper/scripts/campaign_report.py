@@ -52,6 +52,34 @@ def check_table_html(checks: Sequence[Check], with_figure: bool = True) -> str:
     return "\n".join(rows)
 
 
+def overview(sections: Sequence[Section]) -> list[tuple[str, dict[str, int], list[str]]]:
+    """Per section: title, counts by status, the items that failed or are pending."""
+    out = []
+    for s in sections:
+        counts: dict[str, int] = {}
+        for c in s.checks:
+            counts[c.status] = counts.get(c.status, 0) + 1
+        open_items = [f"{c.item} ({c.status})" for c in s.checks if c.status in ("fail", "pending")]
+        out.append((s.title.split(" — ")[0], counts, open_items))
+    return out
+
+
+def overview_html(sections: Sequence[Section]) -> str:
+    rows = [
+        "<table><tr><th class='l'>figure</th><th>pass</th><th>fail</th><th>pending</th>"
+        "<th>info</th><th class='l'>failed / pending</th></tr>"
+    ]
+    for (title, counts, items), s in zip(overview(sections), sections, strict=True):
+        cls = "fail" if counts.get("fail") else ("pending" if counts.get("pending") else "pass")
+        rows.append(
+            f"<tr><td class='l {cls}'><a href='#{s.key}'>{html.escape(title)}</a></td>"
+            + "".join(f"<td>{counts.get(k, 0)}</td>" for k in ("pass", "fail", "pending", "info"))
+            + f"<td class='l'>{html.escape('; '.join(items)) or '–'}</td></tr>"
+        )
+    rows.append("</table>")
+    return "".join(rows)
+
+
 def summary_checks(sections: Sequence[Section]) -> list[Check]:
     """The top table: every judged check (pass/fail/pending); info rows stay in sections."""
     return [c for s in sections for c in s.checks if c.status != "info"]
@@ -71,6 +99,9 @@ def write(path: Path, sections: Sequence[Section], runs_html: str, meta: dict[st
         f'<div class="cards">{cards}<div class="card">campaign time<b>'
         f"{meta.get('wall_s', 0):.0f} s</b></div></div>",
         "<h2>Summary</h2>",
+        overview_html(sections),
+        "<p>Every judged check (hover a row for its detail; the sections below give the "
+        "method, the information rows and the figures):</p>",
         check_table_html(summary_checks(sections)),
         "<p class='sub'>Contents: "
         + " · ".join(
@@ -127,6 +158,10 @@ def summary_text(sections: Sequence[Section]) -> str:
             f"{c.figure:{w_fig}s}  {item:{w_item}s}  {meas:{w_meas}s}  "
             f"{c.deviation:>{w_dev}s}  {c.status}"
         )
+    lines.append("-" * len(head))
+    for title, counts, items in overview(sections):
+        c = ", ".join(f"{counts[k]} {k}" for k in STATUS_ORDER if counts.get(k))
+        lines.append(f"{title}: {c}" + (f" — open: {'; '.join(items)}" if items else ""))
     counts = all_statuses(sections)
     lines.append("-" * len(head))
     lines.append(", ".join(f"{counts.get(k, 0)} {k}" for k in STATUS_ORDER))
