@@ -53,6 +53,7 @@ def lcm_url_for(iface: str) -> str:
 
 
 BIG = 16 * 1024 * 1024
+LOCKSTEP_TIMEOUT_MS = 5000
 
 
 def lcm_tool(name: str) -> Path:
@@ -94,6 +95,7 @@ class Rig:
         *,
         config: str = "sma",
         mode: str = "lockstep",
+        ctrl_mode: str | None = None,
         seed: int = 1,
         temp_degc: float = 30.0,
         iface: str = "vcan0",
@@ -105,12 +107,15 @@ class Rig:
         with_bridge: bool | None = None,
         lcm_url: str | None = None,
     ) -> None:
-        if mode not in ("lockstep", "realtime"):
-            raise ValueError(f"mode must be lockstep or realtime, not {mode!r}")
+        ctrl_mode = ctrl_mode or mode
+        for m in (mode, ctrl_mode):
+            if m not in ("lockstep", "realtime"):
+                raise ValueError(f"mode must be lockstep or realtime, not {m!r}")
         self.out = Path(out_dir)
         self.out.mkdir(parents=True, exist_ok=True)
         self.iface = iface
         self.mode = mode
+        self.ctrl_mode = ctrl_mode
         self.lcm_url = lcm_url = lcm_url or lcm_url_for(iface)
         self.env = dict(os.environ, LCM_DEFAULT_URL=lcm_url)
         self.env["PATH"] = f"{VENV_BIN}:{self.env.get('PATH', '/usr/bin:/bin')}"
@@ -133,7 +138,7 @@ class Rig:
         if with_ctrl:
             if ctrl.exists():
                 argv = [str(ctrl), "--can", iface]
-                if mode == "lockstep":
+                if ctrl_mode == "lockstep":
                     argv.append("--lockstep")
                 self._add("ctrl", argv + list(ctrl_args))
             else:
@@ -159,6 +164,11 @@ class Rig:
                     str(self.plant_stats),
                     "--lcm",
                     lcm_url,
+                    # Deterministic lockstep: wait for a slow controller rather than move on
+                    # (a TCG VM on a busy host stalls for up to ~1 s); fault tests that
+                    # want the safe state pass a short --lockstep-timeout-ms after this.
+                    "--lockstep-timeout-ms",
+                    str(LOCKSTEP_TIMEOUT_MS),
                 ]
                 self._add("plant", argv + list(plant_args))
             else:
@@ -288,6 +298,7 @@ class Rig:
         summary = {
             "iface": self.iface,
             "mode": self.mode,
+            "ctrl_mode": self.ctrl_mode,
             "lcm_url": self.lcm_url,
             "missing": self.missing,
             "nodes": {
@@ -449,7 +460,7 @@ def main() -> int:
         if not rig_cli.exists():
             print("rig: --scenario needs the host tools' `rig` command", file=sys.stderr)
             return 2
-        command = [str(rig_cli), "run", args.scenario, "--can", args.iface, *command]
+        command = [str(rig_cli), "run", args.scenario, *command]
     if not command:
         print("rig: nothing to run (give --scenario FILE or -- COMMAND)", file=sys.stderr)
         return 2

@@ -112,9 +112,10 @@ class _Session:
             self.error = f"HIL rig could not run: {exc}"
             return
         boot = f"boot {res.boot_s:.1f} s, " if res.boot_s is not None else ""
+        load = "/".join(f"{x:.1f}" for x in os.getloadavg())
         self.summary = (
             f"HIL session on backend {res.backend}: {boot}wall {res.wall_s:.1f} s, "
-            f"inner pytest exit {res.returncode}, logs in {run_dir}"
+            f"inner pytest exit {res.returncode}, host load {load}, logs in {run_dir}"
         )
         print(self.summary)
         if not results.exists():

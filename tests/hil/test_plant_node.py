@@ -148,10 +148,11 @@ def test_plant_rejects_and_counts_bad_frames_and_never_applies_them(run_dir: Pat
 
 
 def test_lockstep_timeout_holds_command_then_safe_state_then_recovers(run_dir: Path) -> None:
-    """Silence for ticks 200..214 with --lost-after 3: ticks 200 and 201 are held misses, the
+    """Silence for ticks 200..211 with --lost-after 3: ticks 200 and 201 are held misses, the
     third miss applies the safe state (0 V, heaters off); the first answer after the silence
-    restores the motor command, the heaters only with the next heater frame."""
-    ticks, quiet = 300, range(200, 215)
+    restores the motor command, the heaters only with the next heater frame. The timeout is
+    long (400 ms) so a slow answer of the scripted driver is never taken for silence."""
+    ticks, quiet = 300, range(200, 212)
 
     def answer(tick: int, c: ScriptedController) -> None:
         if tick not in quiet:
@@ -159,7 +160,7 @@ def test_lockstep_timeout_holds_command_then_safe_state_then_recovers(run_dir: P
 
     ctl = ScriptedController()
     rig = start_plant(
-        run_dir, "--lockstep-timeout-ms", "30", "--lost-after", "3", ticks=ticks
+        run_dir, "--lockstep-timeout-ms", "400", "--lost-after", "3", ticks=ticks
     ).start()
     ctl.run(answer, ticks, timeout_s=30)
     stats = finish(rig, ctl)
@@ -180,9 +181,9 @@ def test_lockstep_timeout_holds_command_then_safe_state_then_recovers(run_dir: P
     assert volts(200) == pytest.approx(VOLTS, abs=1e-3)
     assert volts(201) == pytest.approx(VOLTS, abs=1e-3)  # miss 1: held
     assert volts(202) == pytest.approx(VOLTS, abs=1e-3)  # miss 2: held
-    for t in range(203, 216):  # miss 3 .. 15: safe state
+    for t in range(203, 213):  # miss 3 .. 12: safe state
         assert volts(t) == 0.0 and duty(t) == 0.0, t
-    assert volts(216) == pytest.approx(VOLTS, abs=1e-3)  # answer to tick 215
-    assert duty(216) == 0.0  # heaters wait for the next CTRL_HEATER (tick 220)
+    assert volts(213) == pytest.approx(VOLTS, abs=1e-3)  # answer to tick 212
+    assert duty(213) == 0.0  # heaters wait for the next CTRL_HEATER (tick 220)
     assert duty(221) == pytest.approx(0.40, abs=1e-4)
     assert int(tr["lockstep_misses"][-1]) == len(quiet)

@@ -2,7 +2,8 @@
 
 - kill -9 of the plant: the controller must be in FAULT with zero actuator commands within
   50 ms of the plant's last frame. Detection needs the controller's real-time clock (in
-  lockstep it steps only on plant frames), so this part runs the rig in real time.
+  lockstep it steps only on plant frames and has a 1 s watchdog), so the controller runs in
+  real time and the plant in lockstep, paced by the controller's commands.
 - kill -9 of the controller: the plant applies its safe state (0 V, heaters off) within
   50 ms of the controller's last CTRL_MOTOR (lockstep, --lockstep-timeout-ms 10,
   --lost-after 3), timed against the plant's PLANT_TRUTH publication times.
@@ -62,7 +63,16 @@ def state_frames(can: ha.CanLog) -> dict[str, np.ndarray]:
 
 def test_kill_plant_faults_controller_with_zero_commands_within_50ms(run_dir: Path) -> None:
     host = Host()
-    with Rig(run_dir, config="sma", mode="realtime", temp_degc=30.0, with_bridge=False) as rig:
+    # The controller in real time (its clock detects the silence); the plant in lockstep,
+    # paced by the controller's CTRL_MOTOR frames, so it cannot overrun in a slow VM.
+    with Rig(
+        run_dir,
+        config="sma",
+        mode="lockstep",
+        ctrl_mode="realtime",
+        temp_degc=30.0,
+        with_bridge=False,
+    ) as rig:
         spurious = arm(host, 5.0)
         t_kill = rig.kill("plant", signal.SIGKILL)
         host.wait_state({"FAULT"}, timeout_s=5)

@@ -283,8 +283,8 @@ def test_chamber_step_30_to_70_enters_and_holds_the_band(chamber_step: ChamberSt
 
     tr = ha.read_truth(rig.lcm_log)
     can = ha.read_can(rig.can_log)
-    i = can.sel(0x301)
-    tref_a = can.field(i, 12, 14) * 0.01
+    i = can.sel(0x201)  # HOST_SETPOINT: the step is when the host sent 70 degC
+    tref_a = can.field(i, 16, 16) * 0.01
     t_step_wall = can.t[i][np.flatnonzero(tref_a >= 69.99)[0]]
     t_sim = tr["t_s"]
     t_step = float(np.interp(t_step_wall, tr["utime_us"] * 1e-6, t_sim))
