@@ -96,6 +96,12 @@ def write(path: Path, sections: Sequence[Section], runs_html: str, meta: dict[st
         "statements the paper makes in kind are judged as stated; each row names its "
         "tolerance. <i>info</i> rows are shown for comparison only; <i>pending</i> rows wait "
         "for a part another engineer is building.</p>",
+        (
+            "<p class='fail'>Quick profile: durations and grids are far too short for the "
+            "verdicts; this page checks the pipeline only (make paper runs the real one).</p>"
+            if meta.get("profile") == "quick"
+            else ""
+        ),
         f'<div class="cards">{cards}<div class="card">campaign time<b>'
         f"{meta.get('wall_s', 0):.0f} s</b></div></div>",
         "<h2>Summary</h2>",
