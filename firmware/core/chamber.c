@@ -19,6 +19,47 @@ int chamber_set(chamber_t *c, const chamber_cfg_t *cfg, bool enable, float targe
     return 0;
 }
 
+void chamber_set_fast(chamber_t *c, bool fast)
+{
+    c->fast = fast;
+}
+
+static bool fraction(float v)
+{
+    return ctrl_finite(v) && v > 0.0f && v <= 1.0f;
+}
+
+int chamber_cfg_check_fast(const chamber_cfg_t *cfg)
+{
+    const bool ok = ctrl_finite(cfg->fast_tau_s) && cfg->fast_tau_s > 0.0f &&
+                    fraction(cfg->fast_headroom_up) && fraction(cfg->fast_headroom_dn) &&
+                    ctrl_finite(cfg->model_C_J_K) && cfg->model_C_J_K > 0.0f &&
+                    ctrl_finite(cfg->model_G_W_K) && cfg->model_G_W_K >= 0.0f;
+    return ok ? 0 : -1;
+}
+
+/* Rate of the shaped reference [K/s] at r. */
+static float ref_rate(const chamber_t *c, const chamber_cfg_t *cfg)
+{
+    const float e = c->target_degc - c->ref_degc;
+    if (!c->fast) {
+        return ctrl_clampf(e / cfg->ref_tau_s, -cfg->ref_rate_dn, cfg->ref_rate_up);
+    }
+    /* holding power at r, and the heater authority on either side of it */
+    const float hold = cfg->model_G_W_K * (c->ref_degc - cfg->ambient_degc);
+    float rdot = e / cfg->fast_tau_s;
+    if (e > 0.0f) {
+        const float cap = cfg->fast_headroom_up * (cfg->heater_max_W - hold) / cfg->model_C_J_K;
+        rdot = rdot > cap ? cap : rdot;
+        rdot = rdot < 0.0f ? 0.0f : rdot; /* no spare power: hold the reference */
+    } else {
+        const float cap = cfg->fast_headroom_dn * hold / cfg->model_C_J_K; /* free cooling */
+        rdot = rdot < -cap ? -cap : rdot;
+        rdot = rdot > 0.0f ? 0.0f : rdot; /* at or below ambient: hold */
+    }
+    return rdot;
+}
+
 static void detect_tc_fault(chamber_t *c, const chamber_cfg_t *cfg, float tc, bool flag, float dt_s)
 {
     bool fault = flag;
@@ -59,9 +100,14 @@ float chamber_step(chamber_t *c, const chamber_cfg_t *cfg, float tc_degc, bool t
         c->duty = 0.0f;
         return c->duty;
     }
-    const float d = (c->target_degc - c->ref_degc) / cfg->ref_tau_s;
-    const float rdot = ctrl_clampf(d, -cfg->ref_rate_dn, cfg->ref_rate_up);
-    c->ref_degc += rdot * dt_s;
+    float rdot = ref_rate(c, cfg);
+    const float r_new = c->ref_degc + rdot * dt_s;
+    if (c->fast && (r_new - c->target_degc) * (c->ref_degc - c->target_degc) < 0.0f) {
+        rdot = (c->target_degc - c->ref_degc) / dt_s; /* never past the target in a step */
+        c->ref_degc = c->target_degc;
+    } else {
+        c->ref_degc = r_new;
+    }
     const float a = dt_s / (cfg->meas_lag_s + dt_s);
     c->ref_lag_degc += a * (c->ref_degc - c->ref_lag_degc);
     const float ff = cfg->model_C_J_K * rdot + cfg->model_G_W_K * (c->ref_degc - cfg->ambient_degc);

@@ -23,6 +23,9 @@ void ctrl_calib_default(ctrl_calib_t *cal)
                 .ref_rate_up = 2.0f,
                 .ref_rate_dn = 1.0f,
                 .meas_lag_s = 0.7f,
+                .fast_tau_s = 1.0f,
+                .fast_headroom_up = 0.8f,
+                .fast_headroom_dn = 1.0f,
                 .tref_min_degc = 20.0f,
                 .tref_max_degc = 85.0f,
                 .tc_min_degc = -20.0f,
@@ -92,7 +95,7 @@ int ctrl_calib_check(const ctrl_calib_t *c)
         pos(c->stopped_hz) && pos(c->overtemp_degc) && pos(c->vib_limit_rad) &&
         pos(c->can_err_limit) && ctrl_finite(c->can_err_leak_1_s) && c->can_err_leak_1_s >= 0.0f &&
         ctrl_finite(c->boot_min_s) && c->boot_min_s >= 0.0f && c->nonfinite_limit > 0u &&
-        tsched_cfg_check(&sc) == 0;
+        chamber_cfg_check_fast(h) == 0 && tsched_cfg_check(&sc) == 0;
     return ok ? 0 : -1;
 }
 
@@ -205,7 +208,13 @@ static void apply_schedule(ctrl_t *c)
     const tsched_cfg_t sc = ctrl_sched_cfg(&c->cal);
     const bool at_rest = c->ramp.out == 0.0f && c->ramp.acc == 0.0f;
     const bool ramp_phase = c->ramp.acc > 0.0f || at_rest;
-    if (!tsched_step(&c->sched, &sc, c->speed_hz, ramp_phase)) {
+    const bool on = tsched_step(&c->sched, &sc, c->speed_hz, ramp_phase);
+    for (int i = 0; i < CTRL_N_CHAMBERS; ++i) {
+        /* a scheduled chamber moves by the fast rule (the planner plans around its real
+         * speed); a host set-point, or scheduling off, gives the normal shaping back */
+        chamber_set_fast(&c->ch[i], on && c->sched.follow[i]);
+    }
+    if (!on) {
         return;
     }
     const float sp = c->sched.setpoint_degc;

@@ -35,6 +35,10 @@ static const char USAGE[] =
     "  --fault-mask HEX         faults that stop the rig (default 0x0fff; others = warnings)\n"
     "  --chamber-rate-up R      calibration: fastest rise of the chamber reference [K/s]\n"
     "                           (default 2; for experiments, e.g. with schedules)\n"
+    "  --chamber-fast-tau S     calibration: time constant of the fast reference shaping\n"
+    "                           of scheduled chambers [s] (default 1)\n"
+    "  --chamber-fast-headroom U:D  calibration: fractions (0, 1] of the spare heater power\n"
+    "                           (up) and of free cooling (down) it may use (default 0.8:1)\n"
     "  --schedule FILE          chamber set-point schedule in rig_host.schedule_planner's\n"
     "                           format: schedule.json (its \"schedule\" = ramp table and\n"
     "                           \"steady_schedule\" = steady table) or a CSV speed_hz,\n"
@@ -104,6 +108,8 @@ typedef struct {
     const char *schedule;
     const char *steady_schedule;
     double rate_up;
+    double fast_tau;
+    double fast_up, fast_dn;
 } args_t;
 
 static int bad(const char *what, const char *v)
@@ -247,6 +253,20 @@ static int parse_args(int argc, char **argv, args_t *a)
         } else if (strcmp(o, "--chamber-rate-up") == 0) {
             if (!num(v, &a->rate_up) || a->rate_up <= 0.0 || a->rate_up > 100.0) {
                 return bad("--chamber-rate-up needs 0 < R <= 100 K/s", v);
+            }
+        } else if (strcmp(o, "--chamber-fast-tau") == 0) {
+            if (!num(v, &a->fast_tau) || a->fast_tau <= 0.0 || a->fast_tau > 100.0) {
+                return bad("--chamber-fast-tau needs 0 < S <= 100 s", v);
+            }
+        } else if (strcmp(o, "--chamber-fast-headroom") == 0) {
+            char hb[64];
+            char *colon = strlen(v) < sizeof hb ? strchr(strcpy(hb, v), ':') : NULL;
+            if (colon != NULL) {
+                *colon = '\0';
+            }
+            if (colon == NULL || !num(hb, &a->fast_up) || !num(colon + 1, &a->fast_dn) ||
+                a->fast_up <= 0.0 || a->fast_up > 1.0 || a->fast_dn <= 0.0 || a->fast_dn > 1.0) {
+                return bad("--chamber-fast-headroom needs U:D with 0 < U, D <= 1", v);
             }
         } else if (strcmp(o, "--schedule") == 0) {
             a->schedule = v;
@@ -924,6 +944,13 @@ int main(int argc, char **argv)
     cal.fault_mask = (uint16_t)a.fault_mask;
     if (a.rate_up > 0.0) {
         cal.chamber.ref_rate_up = (float)a.rate_up;
+    }
+    if (a.fast_tau > 0.0) {
+        cal.chamber.fast_tau_s = (float)a.fast_tau;
+    }
+    if (a.fast_up > 0.0) {
+        cal.chamber.fast_headroom_up = (float)a.fast_up;
+        cal.chamber.fast_headroom_dn = (float)a.fast_dn;
     }
     if (rig_node_init(&node, &cal, &io, true) != 0) {
         fprintf(stderr, "rig_sil: controller init failed\n");

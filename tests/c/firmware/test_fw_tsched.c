@@ -449,6 +449,9 @@ static void test_ctrl_follows_schedule(void **state)
     assert_true(r.c.ch[0].enabled);
     assert_float_equal(r.c.ch[0].target_degc, 30.0f, 1e-4f);
     assert_false(r.c.ch[1].enabled);
+    /* the scheduled chamber shapes its reference in fast mode, the other does not */
+    assert_true(r.c.ch[0].fast);
+    assert_false(r.c.ch[1].fast);
     /* RUN 0 -> 8 Hz at 2 Hz/s: accelerating, the ramp table by the estimated speed */
     r.in.cmd_new = true;
     r.in.cmd_request = CTRL_REQ_RUN;
@@ -482,14 +485,18 @@ static void test_ctrl_follows_schedule(void **state)
     rig_run(&r, 5);
     assert_false(r.c.sched.on);
     assert_float_equal(r.c.ch[0].target_degc, 45.0f, 1e-4f);
+    assert_false(r.c.ch[0].fast); /* a host set-point: the normal shaping */
     /* on again; an e-stop (FAULT) turns it off, the tables stay */
     assert_int_equal(ctrl_sched_op(&r.c, TSCHED_OP_ON, 0, 0, 0, true, true), 0);
     rig_run(&r, 2);
     assert_float_equal(r.c.ch[1].target_degc, 30.0f, 1e-4f);
+    assert_true(r.c.ch[0].fast && r.c.ch[1].fast);
     r.in.estop = true;
     rig_run(&r, 1);
     assert_int_equal(r.c.sup.state, CTRL_STATE_FAULT);
     assert_false(r.c.sched.on);
+    rig_run(&r, 1);
+    assert_false(r.c.ch[0].fast || r.c.ch[1].fast);
     assert_int_equal(r.c.sched.tab[TSCHED_RAMP].n, 3);
     /* CLEAR drops the tables */
     assert_int_equal(ctrl_sched_op(&r.c, TSCHED_OP_CLEAR, 0, 0, 0, false, false), 0);
