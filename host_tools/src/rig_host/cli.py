@@ -74,8 +74,10 @@ def cmd_bridge(args: argparse.Namespace) -> int:
     url = _lcm_url(args.lcm)
     lc = _lcm(url)
 
+    filters = protocol.slow_frame_filters(db, args.max_rate_hz) if args.max_rate_hz else None
+
     def factory() -> can.BusABC:
-        return open_bus(args.can)
+        return open_bus(args.can, can_filters=filters)
 
     try:
         bus = factory()
@@ -353,6 +355,15 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N",
         help="lower the bridge's CPU priority by N (default 10; 0 = unchanged): on "
         "a loaded machine plant and controller must not wait for the monitor",
+    )
+    b.add_argument(
+        "--max-rate-hz",
+        type=float,
+        metavar="R",
+        help="receive only frames the DBC sends at R Hz or less, and event frames "
+        "(kernel filters): on a slow host (the TCG VM) a bridge cannot take the 1 kHz "
+        "frames, which candump's CAN log and the plant's PLANT_TRUTH carry anyway; "
+        "frames outside the filter are not counted either",
     )
     b.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
     b.add_argument(

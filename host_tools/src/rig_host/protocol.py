@@ -123,3 +123,16 @@ def encode(db: Database, name: str, signals: dict[str, float], alive: int) -> tu
     data = bytearray(msg.encode(values, scaling=True, strict=True))
     protect(msg.frame_id, data, alive)
     return msg.frame_id, bytes(data)
+
+
+def slow_frame_filters(db: Database, max_rate_hz: float) -> list[dict[str, int | bool]]:
+    """python-can filters for the DBC frames sent at `max_rate_hz` or less (by their cycle
+    time) and for every event frame (no cycle time)."""
+    if not max_rate_hz > 0:
+        raise RigError(f"--max-rate-hz must be positive, not {max_rate_hz}")
+    min_cycle_ms = 1000.0 / max_rate_hz
+    return [
+        {"can_id": m.frame_id, "can_mask": 0x7FF, "extended": False}
+        for m in db.messages
+        if not m.cycle_time or m.cycle_time >= min_cycle_ms - 1e-9
+    ]

@@ -23,6 +23,7 @@ SO_TIMESTAMPNS = 35
 SO_RCVBUFFORCE = 33
 CAN_RAW = 1
 SOL_CAN_RAW = 101
+CAN_RAW_FILTER = 1
 CAN_RAW_ERR_FILTER = 2
 CAN_ERR_MASK = 0x1FFFFFFF
 CAN_EFF_FLAG = 0x80000000
@@ -83,6 +84,21 @@ class RigSocketcanBus(can.BusABC):
 
     def fileno(self) -> int:
         return self.socket.fileno()
+
+    def _apply_filters(self, filters: can.typechecking.CanFilters | None) -> None:
+        """Install `can_filters` as kernel filters (CAN_RAW_FILTER): frames that match none
+        never wake this process. python-can still checks them again in software."""
+        if not filters:
+            return
+        packed = b"".join(
+            struct.pack(
+                "=II",
+                f["can_id"] | (CAN_EFF_FLAG if f.get("extended") else 0),
+                f["can_mask"] | (CAN_EFF_FLAG if "extended" in f else 0),
+            )
+            for f in filters
+        )
+        self.socket.setsockopt(SOL_CAN_RAW, CAN_RAW_FILTER, packed)
 
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
         try:

@@ -309,3 +309,23 @@ def test_lcm_time_is_the_frames_receive_time_not_the_bridges():
     msg = lcmtypes.rig().sensor_data_t.decode(got[0])
     assert msg.utime_us == 1_234_500_000
     bridge.bus.shutdown()
+
+
+def test_max_rate_filter_keeps_slow_and_event_frames_only(rig_bus):
+    db = protocol.load_dbc()
+    filters = protocol.slow_frame_filters(db, 100.0)
+    kept = {f["can_id"] for f in filters}
+    by_name = {m.name: m.frame_id for m in db.messages}
+    assert by_name["PLANT_ENC_PROBE"] not in kept  # 1 kHz
+    assert by_name["CTRL_MOTOR"] not in kept  # 1 kHz
+    assert by_name["PLANT_THERMO"] in kept  # 100 Hz
+    assert by_name["HOST_ESTOP"] in kept  # event frame
+    node = Node(rig_bus(), db)
+    bus = rig_bus()
+    bus.set_filters(filters)
+    node.send("PLANT_ENC_PROBE", EncoderCount=1, Tick=1, ProbeX=0.0, ProbeY=0.0)
+    node.send("PLANT_THERMO", Tick=1, TempA=30.0, TempB=30.0)
+    received = [bus.recv(timeout=0.2), bus.recv(timeout=0.05)]
+    assert [m.arbitration_id for m in received if m is not None] == [by_name["PLANT_THERMO"]]
+    with pytest.raises(protocol.RigError):
+        protocol.slow_frame_filters(db, 0.0)
