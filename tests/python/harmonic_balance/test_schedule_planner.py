@@ -1,4 +1,5 @@
-"""Speed-scheduled SMA temperature planner: thermal model, table contract, planning."""
+"""Speed-scheduled SMA temperature planner: thermal model (the firmware's chamber shaping),
+table contract (the firmware's limits), planning, the closed-loop refinement's search."""
 
 import json
 import math
@@ -27,10 +28,42 @@ def test_heating_is_power_limited_and_settles_on_the_set_point():
     assert np.all(air[t < 0.3 - 1e-9] == pytest.approx(30.0))  # transport delay
     i = np.searchsorted(t, 0.5)
     slope = (air[i + 1] - air[i - 1]) / (t[i + 1] - t[i - 1])
-    assert slope == pytest.approx((450.0 - 5.0 * 5.0) / 40.0, rel=0.03)  # full heater
-    assert air[-1] == pytest.approx(70.0, abs=0.05)
-    assert spring[-1] == pytest.approx(70.0, abs=0.05)
+    # the firmware's fast mode: 80 % of the heater power above the holding power at ~31 degC
+    assert slope == pytest.approx(0.8 * (450.0 - 5.0 * 6.5) / 40.0, rel=0.03)
+    # and 1 s time constant on the last kelvins: within 0.3 K of 70 degC about 9 s after
+    t_in = t[np.argmax(air > 69.7)]
+    assert 7.0 < t_in < 10.0
+    assert air[-1] == pytest.approx(70.0, abs=0.01)
+    assert spring[-1] == pytest.approx(70.0, abs=0.01)
     assert np.all(spring <= air + 1e-9)
+    assert np.all(np.diff(air) >= -1e-12) and air.max() <= 70.0 + 1e-9  # no overshoot
+
+
+def test_normal_mode_is_the_host_set_point_shaping():
+    t = np.arange(0.0, 60.0, 0.05)
+    normal = sp.ThermalModel(fast=False)
+    air, _ = normal.simulate(t, np.full_like(t, 70.0), 30.0)
+    i = np.searchsorted(t, 3.0)
+    slope = (air[i + 1] - air[i - 1]) / (t[i + 1] - t[i - 1])
+    assert slope == pytest.approx(2.0, rel=0.01)  # the +2 K/s limit, then tau 8 s
+    assert 69.0 < air[np.searchsorted(t, 45.0)] < 69.8
+    fast_air, _ = TH.simulate(t, np.full_like(t, 70.0), 30.0)
+    assert fast_air[np.searchsorted(t, 10.0)] > 69.7 > air[np.searchsorted(t, 10.0)]
+    # downward the normal mode falls at 1 K/s, the fast one at free cooling
+    air_n, _ = normal.simulate(t, np.full_like(t, 30.0), 70.0)
+    air_f, _ = TH.simulate(t, np.full_like(t, 30.0), 70.0)
+    k = np.searchsorted(t, 5.3)
+    assert air_n[k] == pytest.approx(65.0, abs=0.1)
+    assert air_f[k] == pytest.approx(25.0 + 45.0 * math.exp(-5.0 / 8.0), abs=0.1)
+    assert air_f.min() >= 30.0 - 1e-9 and air_n.min() >= 30.0 - 1e-9
+
+
+def test_magnets_follow_the_air_with_their_30_s_lag():
+    t = np.arange(0.0, 120.0, 0.05)
+    _, spring, mag = TH.simulate_all(t, np.where(t > 1.0, 70.0, 30.0), 30.0)
+    k = np.searchsorted(t, 31.0)
+    assert 30.0 + 40.0 * 0.55 < mag[k] < 30.0 + 40.0 * 0.63  # ~ 1 - exp(-(30 - lag) / 30)
+    assert np.all(mag <= spring + 1e-9)
 
 
 def test_equilibrium_holds_and_batches_match_single_runs():
@@ -57,6 +90,10 @@ def test_table_contract():
         ([0.0, 8.0], [30.0, 170.0], "outside"),
         ([0.0, 80.0], [30.0, 70.0], "outside"),
         (list(range(17)), [30.0] * 17, "holds"),
+        ([0.0, 8.0], [30.0, 90.0], "outside 20.0..85.0"),  # the firmware's chamber limit
+        ([0.0, 8.0], [19.9, 70.0], "outside"),
+        ([0.0, 8.0, 8.0004], [30.0, 70.0, 50.0], "at the wire's 1 mHz"),
+        ([0.0006, 8.0], [30.0, 70.0], "start at 0"),  # 1 mHz on the wire
     ]
     for speeds, temps, msg in bad:
         with pytest.raises(sp.ScheduleError, match=msg):
@@ -123,7 +160,8 @@ def test_plan_from_harmonic_balance_responses():
 def test_cli(tmp_path):
     rc = sp.main(
         ["--ramp-hz", "0:20:50", "--temps-c", "30,70", "--fallback-bands", "--out",
-         str(tmp_path), "--max-segments", "2", "--grid-hz", "0.5", "--check-speeds-hz", "7.0,12.9"]
+         str(tmp_path), "--max-segments", "2", "--grid-hz", "0.5", "--check-speeds-hz", "7.0,12.9",
+         "--sil", "none", "--magnet-temps-c", ""]
     )  # fmt: skip
     assert rc == 0
     doc = json.loads((tmp_path / "schedule.json").read_text())
@@ -132,4 +170,92 @@ def test_cli(tmp_path):
     assert doc["max_envelope_deg"]["scheduled"] < doc["max_envelope_deg"]["constant_70C"]
     assert (tmp_path / "schedule.csv").read_text().startswith("speed_hz,setpoint_degc\n")
     assert (tmp_path / "schedule.png").stat().st_size > 10_000
+    assert doc["sil"] == {"status": "not run (--sil none)"}
+    assert doc["simulated_max_envelope_deg"] is None
+    steady = sp.read_schedule_csv(tmp_path / "steady_schedule.csv")
+    assert steady.to_rows() == doc["steady_schedule"]
     assert sp.main(["--ramp-hz", "0:20", "--out", str(tmp_path), "--fallback-bands"]) == 2
+    bad_sil = ["--ramp-hz", "0:20:25", "--out", str(tmp_path), "--fallback-bands", "--sil"]
+    assert sp.main([*bad_sil, str(tmp_path / "no_such_rig_sil")]) == 2
+
+
+def test_magnet_axis_interpolates_and_defaults_to_the_diagonal():
+    f = np.arange(0.0, 20.0001, 0.5)
+    temps = np.array([30.0, 70.0])
+    mags = np.array([30.0, 70.0])
+    diag = np.stack([np.full_like(f, 1.0), np.full_like(f, 3.0)])
+    full = np.empty((2, 2, len(f)))
+    for i, ts in enumerate(temps):
+        for m, tm in enumerate(mags):
+            full[i, m] = ts / 10.0 + tm / 100.0 + 0.01 * f  # linear: interpolation is exact
+    resp = sp.ResponseSet(temps, f, diag, diag, "synthetic", mags, full)
+    ts, tm, ff = np.array([40.0, 65.0]), np.array([55.0, 35.0]), np.array([3.2, 12.7])
+    got = resp.amplitude(ts, ff, magnet_degc=tm)
+    assert got == pytest.approx(ts / 10.0 + tm / 100.0 + 0.01 * ff, abs=1e-12)
+    # clamped outside the grid; without magnets (or static) the (T, f) table
+    assert resp.amplitude(np.array([90.0]), np.array([1.0]), magnet_degc=np.array([10.0]))[
+        0
+    ] == pytest.approx(7.0 + 0.3 + 0.01)
+    assert resp.amplitude(ts, ff) == pytest.approx([1.5, 2.75])
+    assert resp.amplitude(ts, ff, static=True, magnet_degc=tm) == pytest.approx([1.5, 2.75])
+
+
+def test_neighbour_moves_respect_the_table_rules():
+    s = sp.validate_schedule([0.0, 0.1, 6.0], [70.0, 30.0, 70.0])
+    moves = sp._neighbours(s, 0.5, [30.0, 50.0, 70.0], 20.0)
+    rows = [m.to_rows() for m in moves]
+    assert len({json.dumps(r) for r in rows}) == len(rows)  # no duplicates, not s itself
+    assert s.to_rows() not in rows
+    for m in moves:
+        sp.validate_schedule(list(m.speed_hz), list(m.setpoint_degc))
+        assert all(b >= sp.RAMP_START_HZ for b in m.speed_hz[1:])
+    texts = {m.describe() for m in moves}
+    assert "0 Hz -> 70 degC, 0.6 Hz -> 30 degC, 6 Hz -> 70 degC" in texts  # a switch later
+    assert "0 Hz -> 70 degC, 0.1 Hz -> 30 degC, 5.5 Hz -> 70 degC" in texts  # one earlier
+    assert "0 Hz -> 70 degC, 0.1 Hz -> 50 degC, 6 Hz -> 70 degC" in texts  # a level up
+    assert "0 Hz -> 70 degC, 0.1 Hz -> 30 degC, 6 Hz -> 50 degC" in texts  # one down
+    assert "0 Hz -> 70 degC, 0.1 Hz -> 30 degC, 6 Hz -> 30 degC" not in texts  # never merged
+    # a table without a ramp-start entry may get one (another level at rest)
+    pre = {m.describe() for m in sp._neighbours(sp.validate_schedule([0.0, 7.0], [30.0, 70.0]),
+                                                 0.5, [30.0, 50.0], 20.0)}  # fmt: skip
+    assert "0 Hz -> 50 degC, 0.1 Hz -> 30 degC, 7 Hz -> 70 degC" in pre
+
+
+class FakeSil:
+    """Stands in for SilRunner: a known objective of the ramp table (best: 70 at rest, 30
+    from the ramp's start, 70 from 6.3 Hz)."""
+
+    def __init__(self):
+        self.runs = 0
+
+    def ramps(self, tables, ramp, steady=None):
+        out = []
+        for t in tables:
+            self.runs += 1
+            s, lv = t.speed_hz, t.setpoint_degc
+            cost = 1.0 + 0.01 * abs(lv[0] - 70.0)
+            if len(s) == 3:
+                cost = 0.5 + 0.05 * abs(s[2] - 6.3) + 0.001 * abs(lv[1] - 30.0) + 0.01 * s[1]
+                cost += 0.01 * abs(lv[2] - 70.0) + 0.01 * abs(lv[0] - 70.0)
+            out.append(sp.SilResult(cost, 7.0, "alpha", np.zeros(1), np.zeros(1)))
+        return out
+
+
+def test_closed_loop_refinement_finds_the_objectives_optimum():
+    fake = FakeSil()
+    seed = sp.validate_schedule([0.0, 0.1, 4.0], [70.0, 50.0, 70.0])
+    steady = sp.validate_schedule([0.0], [50.0])
+    best, res, history = sp._sil_refine(
+        fake, sp.Ramp(0.0, 20.0, 25.0), steady, [seed], [30.0, 50.0, 70.0], budget=200
+    )
+    assert best.setpoint_degc == (70.0, 30.0, 70.0)
+    assert best.speed_hz[1] == sp.RAMP_START_HZ
+    assert best.speed_hz[2] == pytest.approx(6.3, abs=0.051)
+    assert res.max_deg == min(d for _, d in history)
+    assert fake.runs == len(history) <= 200
+    # the budget is a hard limit
+    fake2 = FakeSil()
+    _, _, h2 = sp._sil_refine(
+        fake2, sp.Ramp(0.0, 20.0, 25.0), steady, [seed], [30.0, 50.0, 70.0], budget=7
+    )
+    assert fake2.runs == len(h2) == 7
