@@ -50,6 +50,30 @@ def read_can(path: Path) -> CanLog:
     return CanLog(t, ids, dlc, payload, raw)
 
 
+def closing_ticks(can: CanLog, idx: np.ndarray) -> np.ndarray:
+    """For frames ``idx``, the plant tick of the last PLANT_ENC_PROBE before each of them in
+    the log (unwrapped from 16 bits). In lockstep that is the tick the controller computed
+    from, exactly: the log order is the bus order, unlike wall-clock stamps of two processes
+    whose vCPUs a busy host may preempt between sending a frame and stamping a message."""
+    e = can.sel(0x110)
+    if len(e) == 0:
+        raise AssertionError("no PLANT_ENC_PROBE frames in the CAN log")
+    tick = can.field(e, 24, 16)
+    tick = tick + 65536 * np.cumsum(np.r_[0, np.diff(tick) < -30000])
+    pos = np.searchsorted(e, idx) - 1
+    return np.where(pos >= 0, tick[np.maximum(pos, 0)], -1)
+
+
+def truth_at_ticks(tr: np.ndarray, field: str, ticks: np.ndarray) -> np.ndarray:
+    """Truth ``field`` at plant ticks (NaN where that tick was not published)."""
+    by_tick = np.full(int(tr["tick"].max()) + 2, np.nan)
+    by_tick[tr["tick"]] = tr[field]
+    ok = (ticks >= 0) & (ticks < len(by_tick))
+    out = np.full(len(ticks), np.nan)
+    out[ok] = by_tick[ticks[ok]]
+    return out
+
+
 _LCM_TYPES = {
     "int64_t": ">i8",
     "int32_t": ">i4",

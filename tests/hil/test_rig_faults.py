@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import json
+import os
 import signal
 import time
 from pathlib import Path
@@ -25,10 +26,10 @@ REACTION_LIMIT_S = 0.050
 FAULT = 5
 
 
-def arm(host: Host, target_hz: float, tries: int = 5) -> int:
-    """Bring the controller to RUN with no faults for 1 s; return how many spurious faults
+def arm(host: Host, target_hz: float, tries: int = 10, hold_s: float = 0.5) -> int:
+    """Bring the controller to RUN with no faults for hold_s; return how many spurious faults
     had to be cleared first (a real-time loop in a TCG VM on a shared host can miss its
-    5 ms sensor deadline before the test even starts)."""
+    5 ms sensor deadline before the test even starts; each is reported in the figures)."""
     spurious = 0
     host.setpoints(40.0, 40.0)
     for _ in range(tries):
@@ -39,12 +40,16 @@ def arm(host: Host, target_hz: float, tries: int = 5) -> int:
             continue
         host.command("RUN", target_hz, 5.0)
         host.wait_state({"RUN", "FAULT"}, timeout_s=10)
-        host.poll(1.0)
+        host.poll(hold_s)
         if host.state == 2:
             return spurious
         spurious += 1
         host.command("CLEAR_FAULTS")
-    raise AssertionError(f"controller did not stay in RUN ({spurious} spurious faults)")
+    raise AssertionError(
+        f"controller did not stay in RUN for {hold_s} s in {tries} tries ({spurious} spurious "
+        f"faults, last 0x{host.faults:04x}): the real-time loop misses its deadlines on this "
+        f"machine now (host load {os.getloadavg()[0]:.1f})"
+    )
 
 
 def motor_frames(can: ha.CanLog) -> dict[str, np.ndarray]:

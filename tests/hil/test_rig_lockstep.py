@@ -37,6 +37,7 @@ def telemetry(can: ha.CanLog) -> dict[str, np.ndarray]:
     i = can.sel(0x300)
     return {
         "t": can.t[i],
+        "tick": ha.closing_ticks(can, i),
         "state": can.field(i, 12, 4),
         "est_hz": can.field(i, 16, 16, signed=True) * 1e-3,
         "ref_hz": can.field(i, 32, 16, signed=True) * 1e-3,
@@ -62,11 +63,11 @@ def test_lockstep_ramp_up_tracks_speed_and_shows_four_resonance_peaks(
     tr = ha.read_truth(rig.lcm_log)
     can = ha.read_can(rig.can_log)
     tel = telemetry(can)
-    speed_true = np.interp(tel["t"], tr["utime_us"] * 1e-6, tr["omega_rad_s"] / (2 * np.pi))
+    speed_true = ha.truth_at_ticks(tr, "omega_rad_s", tel["tick"]) / (2 * np.pi)
     ramp = (tel["ref_hz"] > RAMP_HZ_S * 1.0) & (tel["ref_hz"] < 20.0 - 1e-6)
     assert np.count_nonzero(ramp) > 20 * 25 * 0.8, "ramp segment missing from telemetry"
     lag = tel["ref_hz"][ramp] - speed_true[ramp]
-    end = (tel["ref_hz"] >= 20.0 - 1e-6) & (tel["t"] > tel["t"][ramp][-1] + 1.0)
+    end = (tel["ref_hz"] >= 20.0 - 1e-6) & (tel["tick"] > tel["tick"][ramp][-1] + 1000)
     figures = {
         "ramp_lag_max_hz": float(np.max(np.abs(lag))),
         "ramp_lag_rms_hz": float(np.sqrt(np.mean(lag**2))),
@@ -168,7 +169,7 @@ def test_bad_traffic_from_a_third_node_is_rejected_and_counted(
         )
         assert flood.returncode in (0, 124, 130), flood.stderr
         host.poll(2.0)
-        state_after = host.state
+        state_after, faults_after = host.state, host.faults
         rig.stop_node("plant")
     host.close()
     assert "DROPCOUNT" not in (rig.out / "candump.out").read_text(), "candump lost frames"
@@ -178,14 +179,18 @@ def test_bad_traffic_from_a_third_node_is_rejected_and_counted(
     summary = ha.ctrl_summary(rig.nodes["ctrl"].log)
     stats = rig.stats()
     tr = ha.read_truth(rig.lcm_log)
-    flood_t = can.t[can.can_id == 0x20F]
-    in_flood = (tr["utime_us"] * 1e-6 >= flood_t[0]) & (tr["utime_us"] * 1e-6 <= flood_t[-1])
+    flood_i = can.sel(0x20F)
+    flood_t = can.t[flood_i]
+    flood_ticks = ha.closing_ticks(can, flood_i[[0, -1]])
+    in_flood = (tr["tick"] >= flood_ticks[0]) & (tr["tick"] <= flood_ticks[1])
     speed = tr["omega_rad_s"][in_flood] / (2 * np.pi)
     figures = {
         "injected": injected,
         "flood_frames": n_flood,
         "flood_rate_frames_s": n_flood / max(1e-9, float(flood_t[-1] - flood_t[0])),
         "ctrl": summary,
+        "flood_sim_s": float(flood_ticks[1] - flood_ticks[0]) * 1e-3,
+        "faults_after_flood": faults_after,
         "speed_during_flood_min_hz": float(speed.min()),
         "speed_during_flood_max_hz": float(speed.max()),
         "plant_sim_s": stats["sim_s"],
@@ -195,7 +200,8 @@ def test_bad_traffic_from_a_third_node_is_rejected_and_counted(
     assert summary["rxq_drops"] == 0, "kernel dropped frames: counters cannot match"
     for key, n in injected.items():
         assert summary[key] == n, (key, summary[key], n, figures)
-    assert summary["faults"] == 0, f"controller faulted: 0x{summary['faults']:04x}"
+    # (the exit summary is taken after the plant stopped, when faults are expected)
+    assert faults_after == 0, f"controller faulted: 0x{faults_after:04x}"
     assert summary["warnings"] & (1 << 10), "the flood must raise the CAN_ERRORS warning"
     assert state_after == 2, f"controller left RUN: {state_after}"
     assert abs(float(speed.min()) - 10.0) < 0.1 and abs(float(speed.max()) - 10.0) < 0.1
@@ -285,9 +291,9 @@ def test_chamber_step_30_to_70_enters_and_holds_the_band(chamber_step: ChamberSt
     can = ha.read_can(rig.can_log)
     i = can.sel(0x201)  # HOST_SETPOINT: the step is when the host sent 70 degC
     tref_a = can.field(i, 16, 16) * 0.01
-    t_step_wall = can.t[i][np.flatnonzero(tref_a >= 69.99)[0]]
+    step_tick = ha.closing_ticks(can, i[np.flatnonzero(tref_a >= 69.99)[:1]])[0]
     t_sim = tr["t_s"]
-    t_step = float(np.interp(t_step_wall, tr["utime_us"] * 1e-6, t_sim))
+    t_step = (float(step_tick) + 1.0) * 1e-3
     figures: dict[str, float] = {"t_step_s": t_step, "sim_end_s": float(t_sim[-1])}
     for ch in ("a", "b"):
         temp = tr[f"chamber_{ch}_air_degc"]

@@ -10,6 +10,7 @@ same run (the reference), and the controller's CTRL_TELEM_TIMING frames on the b
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import hil_analysis as ha
@@ -47,7 +48,7 @@ def test_realtime_60s_reports_jitter_and_overruns(run_dir: Path) -> None:
     telem_jitter_max = can.field(i, 32, 16)
     lat = stats["latency_us"]
     report = {
-        "backend": "see console",
+        "backend": os.environ.get("HIL_INSIDE", "unknown"),
         "plant": {
             "loop_wakeup_lateness_us": lat,
             "overruns": stats["overruns"],
