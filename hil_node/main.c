@@ -12,6 +12,10 @@
  *                     then step; on timeout hold the last command and count a miss; after
  *                     --lost-after misses in a row apply the safe state (0 V, heaters off)
  *
+ * It also subscribes to LCM channel HOST_CMD for the one plant-side command, CMD_RELEASE
+ * (release test: the rotor is set to tilt release_alpha_rad at rest, |alpha| <= 5 deg);
+ * every other command is for the controller and ignored here.
+ *
  * Exit status: 0 clean stop (duration reached or SIGINT/SIGTERM), 1 run-time error (CAN
  * interface gone, plant non-finite), 2 bad arguments or setup. A summary goes to stderr and,
  * with --stats FILE, as JSON to FILE.
@@ -30,6 +34,7 @@
 
 #include "can_linux.h"
 #include "hil_plant/plant.h"
+#include "lcm_types/rig_host_command_t.h"
 #include "lcm_types/rig_plant_truth_t.h"
 #include "node.h"
 #include "rigcan.h"
@@ -309,7 +314,54 @@ typedef struct {
     bool was_lost;
     int64_t t_start_ns;
     int64_t first_answer_ns;
+    uint64_t releases;         /* CMD_RELEASE applied */
+    uint64_t release_rejected; /* CMD_RELEASE with a non-finite or too large tilt */
+    double pending_release_rad;
+    bool release_pending;
 } run_t;
+
+#define RELEASE_MAX_RAD (5.0 * PLANT_PI / 180.0)
+
+static void on_host_cmd(const lcm_recv_buf_t *rbuf, const char *channel,
+                        const rig_host_command_t *msg, void *user)
+{
+    (void)rbuf;
+    (void)channel;
+    run_t *r = user;
+    if (msg->command != RIG_HOST_COMMAND_T_CMD_RELEASE) {
+        return;
+    }
+    if (!isfinite(msg->release_alpha_rad) || fabs(msg->release_alpha_rad) > RELEASE_MAX_RAD) {
+        r->release_rejected++;
+        fprintf(stderr, "hil_plant_node: CMD_RELEASE rejected: alpha %g rad not within +/-5 deg\n",
+                msg->release_alpha_rad);
+        return;
+    }
+    r->pending_release_rad = msg->release_alpha_rad;
+    r->release_pending = true;
+}
+
+/* Handle waiting LCM messages without blocking; apply a release between two steps. */
+static void poll_lcm(run_t *r)
+{
+    if (r->lcm == NULL) {
+        return;
+    }
+    for (int guard = 0; guard < 100; guard++) {
+        if (lcm_handle_timeout(r->lcm, 0) <= 0) {
+            break;
+        }
+    }
+    if (r->release_pending) {
+        const double q[4] = {r->pending_release_rad, 0.0, 0.0, 0.0};
+        const double qd[4] = {0.0, 0.0, 0.0, 0.0};
+        plant_set_mech_state(&g_plant, q, qd);
+        r->release_pending = false;
+        r->releases++;
+        fprintf(stderr, "hil_plant_node: release at tick %u: alpha %.4f deg\n", r->node.tick,
+                r->pending_release_rad * 180.0 / PLANT_PI);
+    }
+}
 
 static int drain_rx(run_t *r)
 {
@@ -362,6 +414,7 @@ static void report_lost_change(run_t *r)
 /* Close the current tick, step the plant, send the next tick's frames. */
 static int advance(run_t *r)
 {
+    poll_lcm(r);
     (void)hil_node_end_tick(&r->node, now_us32(), &r->u);
     report_lost_change(r);
     int rc = plant_step_1ms(&g_plant, &r->u, &r->y);
@@ -506,7 +559,7 @@ static void write_stats(const run_t *r, double wall_s)
                 "\"rej_unknown\": %llu, \"rej_range\": %llu, \"rej_past\": %llu, "
                 "\"rej_future\": %llu, \"seq_skipped\": %llu,\n"
                 " \"rxq_drops\": %u, \"rcvbuf_bytes\": %d, \"tx_errors\": %llu, "
-                "\"exit_code\": %d}\n",
+                "\"releases\": %llu, \"release_rejected\": %llu, \"exit_code\": %d}\n",
                 r->opt.mode == HIL_NODE_REALTIME ? "realtime" : "lockstep", r->node.tick, sim_s,
                 wall_s, wall_s > 0.0 ? sim_s / wall_s : 0.0,
                 r->opt.mode == HIL_NODE_REALTIME ? "wakeup_lateness" : "sensor_to_command",
@@ -521,7 +574,9 @@ static void write_stats(const run_t *r, double wall_s)
                 (unsigned long long)c->rej_unknown, (unsigned long long)c->rej_range,
                 (unsigned long long)c->rej_past, (unsigned long long)c->rej_future,
                 (unsigned long long)c->seq_skipped, r->can.rxq_drops, r->can.rcvbuf_bytes,
-                (unsigned long long)(r->can.tx_errors + r->can_errors), r->exit_code);
+                (unsigned long long)(r->can.tx_errors + r->can_errors),
+                (unsigned long long)r->releases, (unsigned long long)r->release_rejected,
+                r->exit_code);
     }
     if (f != NULL) {
         fclose(f);
@@ -583,6 +638,14 @@ int main(int argc, char **argv)
         if (r.lcm == NULL) {
             fprintf(stderr, "hil_plant_node: cannot create LCM (%s); --no-lcm to run without\n",
                     r.opt.lcm_url != NULL ? r.opt.lcm_url : "default URL");
+            can_linux_close(&r.can);
+            return 2;
+        }
+        rig_host_command_t_subscription_t *sub =
+            rig_host_command_t_subscribe(r.lcm, "HOST_CMD", on_host_cmd, &r);
+        if (sub == NULL || rig_host_command_t_subscription_set_queue_capacity(sub, 1000) != 0) {
+            fprintf(stderr, "hil_plant_node: cannot subscribe to HOST_CMD on LCM\n");
+            lcm_destroy(r.lcm);
             can_linux_close(&r.can);
             return 2;
         }

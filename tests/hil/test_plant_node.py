@@ -12,6 +12,7 @@ import json
 from collections import defaultdict
 from pathlib import Path
 
+import lcm
 import lcmlog
 import numpy as np
 import pytest
@@ -51,11 +52,29 @@ def finish(rig: Rig, ctl: ScriptedController) -> dict:
 
 
 def test_plant_follows_commands_publishes_truth_and_sends_frames_in_order(run_dir: Path) -> None:
+    """Also the one plant-side host command: CMD_RELEASE on LCM HOST_CMD sets the rotor tilt
+    (release test); one beyond +/-5 deg is rejected and counted."""
     ticks = 600
     ctl = ScriptedController()
     rig = start_plant(run_dir, ticks=ticks).start()
-    seen = ctl.run(good_answer, ticks, timeout_s=30)
+    types = lcmlog.types()
+    lc = lcm.LCM(rig.lcm_url)
+
+    def release(alpha_deg: float) -> None:
+        msg = types.host_command_t()
+        msg.command = types.host_command_t.CMD_RELEASE
+        msg.release_alpha_rad = np.radians(alpha_deg)
+        lc.publish("HOST_CMD", msg.encode())
+
+    def answer(tick: int, c: ScriptedController) -> None:
+        if tick == 300:
+            release(10.0)  # rejected
+            release(1.0)
+        good_answer(tick, c)
+
+    seen = ctl.run(answer, ticks, timeout_s=30)
     stats = finish(rig, ctl)
+    assert stats["releases"] == 1 and stats["release_rejected"] == 1, stats
     assert seen[-1] == ticks and seen == sorted(seen)
     assert stats["misses"] == 0 and stats["lost_events"] == 0
     assert stats["accepted_motor"] == ticks and stats["accepted_heater"] == ticks // 10
@@ -69,6 +88,9 @@ def test_plant_follows_commands_publishes_truth_and_sends_frames_in_order(run_di
     np.testing.assert_allclose(tr["motor_voltage_V"][after], VOLTS, atol=1e-3)
     np.testing.assert_allclose(tr["heater_duty_a"][tr["tick"] >= 2], 0.40, atol=1e-4)
     np.testing.assert_allclose(tr["heater_duty_b"][tr["tick"] >= 2], 0.60, atol=1e-4)
+    after_release = (tr["tick"] > 300) & (tr["tick"] < 320)
+    np.testing.assert_allclose(np.degrees(np.max(tr["alpha_rad"][after_release])), 1.0, atol=0.05)
+    assert np.degrees(np.max(np.abs(tr["alpha_rad"][tr["tick"] < 300]))) < 0.5
     omega = tr["omega_rad_s"]
     assert omega[-1] > 1.0 and np.all(np.diff(omega[after]) >= -1e-9), "shaft spins up"
     np.testing.assert_allclose(tr["t_s"], (tr["tick"] + 1) * 1e-3, atol=1e-9)
