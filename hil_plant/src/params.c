@@ -81,6 +81,11 @@ static const param_desc_t PARAMS[] = {
     P(sma_zs_hi_N, "N", "hysteretic saturation force, high node"),
     P(sma_bw_n, "-", "Bouc-Wen exponent n"),
     P(sma_bw_beta, "0, 1", "Bouc-Wen beta / (beta + gamma), in"),
+    P(sma_zs2_lo_N, "N", "wide hysteretic element strength, low node"),
+    P(sma_zs2_mid_N, "N", "wide hysteretic element strength, middle node"),
+    P(sma_zs2_hi_N, "N", "wide hysteretic element strength, high node"),
+    P(sma_uy2_m, "m", "wide hysteretic element yield deflection"),
+    P(sma_bw2_n, "-", "wide hysteretic element Bouc-Wen exponent"),
     P(spring_rho_kg_m3, "kg/m^3", "wire density (eq. 4)"),
     P(spring_cp_J_kgK, "J/(kg K)", "wire specific heat (eq. 4)"),
     P(spring_h_W_m2K, "W/(m^2 K)", "convection coefficient h^ (eq. 4), gives tau ~ 1.7 s"),
@@ -240,17 +245,22 @@ static void set_common(plant_params_t *p)
     p->sma_F0_lo_N = 5.3;
     p->sma_F0_mid_N = 7.7;
     p->sma_F0_hi_N = 9.5;
-    p->sma_kb_lo_N_m = 676.0;
-    p->sma_kb_mid_N_m = 820.0;
-    p->sma_kb_hi_N_m = 1220.0;
-    p->sma_kh_lo_N_m = 225.0;
+    p->sma_kb_lo_N_m = 487.0;
+    p->sma_kb_mid_N_m = 739.0;
+    p->sma_kb_hi_N_m = 1302.0;
+    p->sma_kh_lo_N_m = 212.5;
     p->sma_kh_mid_N_m = 225.0;
-    p->sma_kh_hi_N_m = 225.0;
-    p->sma_zs_lo_N = 0.30;
-    p->sma_zs_mid_N = 0.475;
-    p->sma_zs_hi_N = 0.35;
+    p->sma_kh_hi_N_m = 155.0;
+    p->sma_zs_lo_N = 0.276;
+    p->sma_zs_mid_N = 0.473;
+    p->sma_zs_hi_N = 0.11;
     p->sma_bw_n = 0.5;
     p->sma_bw_beta = 1.0;
+    p->sma_zs2_lo_N = 0.60;
+    p->sma_zs2_mid_N = 0.24;
+    p->sma_zs2_hi_N = 0.0;
+    p->sma_uy2_m = 3e-3;
+    p->sma_bw2_n = 2.0;
     /* DC motor + H-bridge [assumption] */
     p->motor_R_ohm = 2.0;
     p->motor_L_H = 1.0e-3;
@@ -490,6 +500,8 @@ static const char *const POSITIVE[] = {
     "sma_zs_mid_N",
     "sma_zs_hi_N",
     "sma_bw_n",
+    "sma_uy2_m",
+    "sma_bw2_n",
     "motor_R_ohm",
     "motor_L_H",
     "motor_supply_V",
@@ -525,6 +537,9 @@ static const char *const NONNEG[] = {
     "sma_kh_lo_N_m",
     "sma_kh_mid_N_m",
     "sma_kh_hi_N_m",
+    "sma_zs2_lo_N",
+    "sma_zs2_mid_N",
+    "sma_zs2_hi_N",
     "motor_J_extra_kg_m2",
     "motor_b_N_m_s",
     "motor_Tc_N_m",

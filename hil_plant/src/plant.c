@@ -24,6 +24,7 @@ typedef struct {
     double fx_N[PLANT_N_SPRINGS];
     double fy_N[PLANT_N_SPRINGS];
     double defl_m[PLANT_N_SPRINGS];
+    double z2_N[PLANT_N_SPRINGS]; /* SMA wide-element force zs2 y */
     double rel_a[2], rel_b[2];
     double fn_N[2];
     bool contact;
@@ -62,6 +63,10 @@ static const char *const STATE_NAMES[PLANT_NX] = {
     "sma_z_pos_y",
     "thermocouple_a",
     "thermocouple_b",
+    "sma_y2_neg_x",
+    "sma_y2_pos_x",
+    "sma_y2_neg_y",
+    "sma_y2_pos_y",
 };
 
 static double clamp(double v, double lo, double hi)
@@ -187,7 +192,7 @@ static inline double v2_max(v2 a)
 
 /* SMA coefficients of both lanes (sp_sma_coef, lane by lane) */
 typedef struct {
-    v2 kh, zs, kinf, D;
+    v2 kh, zs, zs2, kinf, D;
 } sma_v2_t;
 
 static inline void sma_coef_v2(const sp_sma_k_t *k, v2 T, sma_v2_t *c)
@@ -197,30 +202,46 @@ static inline void sma_coef_v2(const sp_sma_k_t *k, v2 T, sma_v2_t *c)
     sp_sma_coef(k, T[1], &c1);
     c->kh = (v2){c0.kh_N_m, c1.kh_N_m};
     c->zs = (v2){c0.zs_N, c1.zs_N};
+    c->zs2 = (v2){c0.zs2_N, c1.zs2_N};
     c->kinf = (v2){c0.kinf_N_m, c1.kinf_N_m};
     c->D = (v2){c0.D_N, c1.D_N};
 }
 
-/* SMA tension (sp_sma_backbone_e + z) and dz/dt (sp_sma_zdot) of both lanes */
-static inline v2 sma_v2(const sp_sma_k_t *k, const sma_v2_t *c, v2 u, v2 E, v2 z, v2 ud, v2 *zdot)
+/* r^n of both lanes (sp_bw_pow) */
+static inline v2 bw_pow_v2(int mode, double n, v2 r)
+{
+    if (mode == 1) {
+        return v2_sqrt(r);
+    }
+    if (mode == 2) {
+        return r;
+    }
+    if (mode == 3) {
+        return r * r;
+    }
+    return (v2){pow(r[0], n), pow(r[1], n)};
+}
+
+/* beta sgn(a b) + 1 - beta of both lanes */
+static inline v2 bw_fac_v2(const sp_sma_k_t *k, v2 ab)
+{
+    return v2_select(
+        ab > 0.0, (v2){k->bw_fac[2], k->bw_fac[2]},
+        v2_select(ab < 0.0, (v2){k->bw_fac[0], k->bw_fac[0]}, (v2){k->bw_fac[1], k->bw_fac[1]}));
+}
+
+/* SMA tension (sp_sma_backbone_e + z + zs2 y), dz/dt (sp_sma_zdot) and dy/dt (sp_sma_y2dot)
+ * of both lanes */
+static inline v2 sma_v2(const sp_sma_k_t *k, const sma_v2_t *c, v2 u, v2 E, v2 z, v2 y, v2 ud,
+                        v2 *zdot, v2 *ydot)
 {
     const v2 N_lin = (c->kinf + c->D * k->inv_lam) * u;
     const v2 N_exp = c->kinf * u + c->D * (1.0 - E);
-    const v2 N = v2_select(u < 0.0, N_lin, N_exp) + z;
-    const v2 r = v2_abs(z) / c->zs;
-    v2 rn;
-    if (k->bw_mode == 1) {
-        rn = v2_sqrt(r);
-    } else if (k->bw_mode == 2) {
-        rn = r;
-    } else {
-        rn = (v2){pow(r[0], k->bw_n), pow(r[1], k->bw_n)};
-    }
-    const v2 zu = z * ud;
-    const v2 fac = v2_select(
-        zu > 0.0, (v2){k->bw_fac[2], k->bw_fac[2]},
-        v2_select(zu < 0.0, (v2){k->bw_fac[0], k->bw_fac[0]}, (v2){k->bw_fac[1], k->bw_fac[1]}));
-    *zdot = c->kh * ud * (1.0 - rn * fac);
+    const v2 N = v2_select(u < 0.0, N_lin, N_exp) + z + c->zs2 * y;
+    const v2 rn = bw_pow_v2(k->bw_mode, k->bw_n, v2_abs(z) / c->zs);
+    *zdot = c->kh * ud * (1.0 - rn * bw_fac_v2(k, z * ud));
+    const v2 rn2 = bw_pow_v2(k->bw2_mode, k->bw2_n, v2_abs(y));
+    *ydot = k->inv_uy2 * ud * (1.0 - rn2 * bw_fac_v2(k, y * ud));
     return N;
 }
 
@@ -307,6 +328,8 @@ static ALWAYS_INLINE void springs(const plant_t *restrict pl, const double *rest
         const v2 T[2] = {{x[PLANT_X_TSPRING], x[PLANT_X_TSPRING + 1]},
                          {x[PLANT_X_TSPRING + 2], x[PLANT_X_TSPRING + 3]}};
         const v2 z[2] = {{x[PLANT_X_Z], x[PLANT_X_Z + 1]}, {x[PLANT_X_Z + 2], x[PLANT_X_Z + 3]}};
+        const v2 y[2] = {{x[PLANT_X_Y2], x[PLANT_X_Y2 + 1]},
+                         {x[PLANT_X_Y2 + 2], x[PLANT_X_Y2 + 3]}};
         sma_v2_t c[2];
         sma_coef_v2(k, T[0], &c[0]);
         if (T[1][0] == T[0][0] && T[1][1] == T[0][1]) {
@@ -315,10 +338,17 @@ static ALWAYS_INLINE void springs(const plant_t *restrict pl, const double *rest
             sma_coef_v2(k, T[1], &c[1]);
         }
         for (int j = 0; j < 2; j++) {
-            v2 zd;
-            N[j] = sma_v2(k, &c[j], u[j], e_bb[j], z[j], hd[j], &zd);
+            v2 zd, yd;
+            N[j] = sma_v2(k, &c[j], u[j], e_bb[j], z[j], y[j], hd[j], &zd, &yd);
             dx[PLANT_X_Z + 2 * j] = zd[0];
             dx[PLANT_X_Z + 2 * j + 1] = zd[1];
+            dx[PLANT_X_Y2 + 2 * j] = yd[0];
+            dx[PLANT_X_Y2 + 2 * j + 1] = yd[1];
+            if (full) {
+                const v2 z2 = c[j].zs2 * y[j];
+                a->z2_N[2 * j] = z2[0];
+                a->z2_N[2 * j + 1] = z2[1];
+            }
         }
     } else {
         for (int j = 0; j < 2; j++) {
@@ -327,6 +357,12 @@ static ALWAYS_INLINE void springs(const plant_t *restrict pl, const double *rest
             N[j] = v2_select(u[j] >= 0.0, Nt, Nc);
             dx[PLANT_X_Z + 2 * j] = 0.0;
             dx[PLANT_X_Z + 2 * j + 1] = 0.0;
+            dx[PLANT_X_Y2 + 2 * j] = 0.0;
+            dx[PLANT_X_Y2 + 2 * j + 1] = 0.0;
+            if (full) {
+                a->z2_N[2 * j] = 0.0;
+                a->z2_N[2 * j + 1] = 0.0;
+            }
         }
     }
     for (int j = 0; j < 2; j++) {
@@ -394,7 +430,9 @@ static ALWAYS_INLINE void deriv_impl(const plant_t *restrict pl, const inputs_t 
         fsy = -p->linear_K_N_m * hy;
         for (int i = 0; i < PLANT_N_SPRINGS; i++) {
             dx[PLANT_X_Z + i] = 0.0;
+            dx[PLANT_X_Y2 + i] = 0.0;
             if (full) {
+                a->z2_N[i] = 0.0;
                 a->tension_N[i] = 0.0;
                 a->fx_N[i] = (i == 0) ? fsx : 0.0;
                 a->fy_N[i] = (i == 0) ? fsy : 0.0;
@@ -752,6 +790,7 @@ static void fill_truth(plant_t *pl, const aux_t *a)
         t->spring_defl_m[i] = a->defl_m[i];
         t->spring_temp_degc[i] = x[PLANT_X_TSPRING + i];
         t->sma_z_N[i] = x[PLANT_X_Z + i];
+        t->sma_z2_N[i] = a->z2_N[i];
     }
     for (int c = 0; c < PLANT_N_CHAMBERS; c++) {
         t->chamber_air_degc[c] = x[PLANT_X_AIR + c];
@@ -1013,8 +1052,8 @@ void plant_jacobian(const plant_t *pl, double J[PLANT_NX][PLANT_NX])
 {
     /* perturbation per state, scaled to its typical size */
     static const double H[PLANT_NX] = {
-        1e-7, 1e-7, 1e-8, 1e-8, 1e-6, 1e-6, 1e-7, 1e-7, 1e-6, 1e-5, 1e-6, 1e-4,
-        1e-4, 1e-4, 1e-4, 1e-4, 1e-4, 1e-4, 1e-7, 1e-7, 1e-7, 1e-7, 1e-4, 1e-4,
+        1e-7, 1e-7, 1e-8, 1e-8, 1e-6, 1e-6, 1e-7, 1e-7, 1e-6, 1e-5, 1e-6, 1e-4, 1e-4, 1e-4,
+        1e-4, 1e-4, 1e-4, 1e-4, 1e-7, 1e-7, 1e-7, 1e-7, 1e-4, 1e-4, 1e-7, 1e-7, 1e-7, 1e-7,
     };
     const inputs_t in = {0.0, {0.0, 0.0}};
     double xp[PLANT_NX], xm[PLANT_NX], fp[PLANT_NX], fm[PLANT_NX];

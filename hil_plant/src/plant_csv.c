@@ -17,6 +17,9 @@ int plant_csv_header(FILE *f)
     for (int i = 0; i < PLANT_N_SPRINGS; i++) {
         bad |= fprintf(f, ",sma_z_%s_N", FACE[i]) < 0;
     }
+    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+        bad |= fprintf(f, ",sma_z2_%s_N", FACE[i]) < 0;
+    }
     bad |= fprintf(f, ",air_a_degc,air_b_degc") < 0;
     for (int i = 0; i < PLANT_N_SPRINGS; i++) {
         bad |= fprintf(f, ",spring_%s_degc", FACE[i]) < 0;
@@ -38,6 +41,9 @@ int plant_csv_row(FILE *f, const plant_truth_t *t, const plant_sensors_t *y)
     }
     for (int i = 0; i < PLANT_N_SPRINGS; i++) {
         bad |= fprintf(f, ",%.6f", t->sma_z_N[i]) < 0;
+    }
+    for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+        bad |= fprintf(f, ",%.6f", t->sma_z2_N[i]) < 0;
     }
     bad |= fprintf(f, ",%.4f,%.4f", t->chamber_air_degc[0], t->chamber_air_degc[1]) < 0;
     for (int i = 0; i < PLANT_N_SPRINGS; i++) {

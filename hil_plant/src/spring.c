@@ -48,6 +48,13 @@ double plant_sma_zdot(const plant_params_t *p, const plant_sma_coef_t *c, double
     return sp_sma_zdot(&k, c, z_N, ud_m_s);
 }
 
+double plant_sma_y2dot(const plant_params_t *p, double y, double ud_m_s)
+{
+    sp_sma_k_t k;
+    sp_sma_k(p, &k);
+    return sp_sma_y2dot(&k, y, ud_m_s);
+}
+
 double plant_spring_lateral_stiffness(const plant_params_t *p, double T_degc)
 {
     const double hp = p->spring_hp_m;
@@ -60,7 +67,8 @@ double plant_spring_lateral_stiffness(const plant_params_t *p, double T_degc)
         plant_sma_coef_t c;
         plant_sma_coef(p, T_degc, &c);
         F0 = plant_sma_backbone(p, &c, u);
-        K = c.kinf_N_m + c.D_N / p->sma_lambda_m * exp(-u / p->sma_lambda_m) + c.kh_N_m;
+        K = c.kinf_N_m + c.D_N / p->sma_lambda_m * exp(-u / p->sma_lambda_m) + c.kh_N_m +
+            c.zs2_N / p->sma_uy2_m;
     } else {
         F0 = plant_steel_tension(p, u);
         K = p->steel_Kt_N_m;
@@ -87,7 +95,7 @@ int plant_sma_complex_modulus(const plant_params_t *p, double T_degc, double A_m
     sp_sma_k(p, &kc);
     plant_sma_coef_t c;
     sp_sma_coef(&kc, T_degc, &c);
-    double z = 0.0;
+    double z = 0.0, y = 0.0;
     double sum = 0.0, sum_s = 0.0, sum_c = 0.0, energy = 0.0;
     size_t n_loop = 0;
     for (int k = 0; k < cycles; k++) {
@@ -96,7 +104,7 @@ int plant_sma_complex_modulus(const plant_params_t *p, double T_degc, double A_m
             const double t = dt * (double)i; /* phase restarts every cycle: exact periodicity */
             if (last) {
                 const double s = sin(w * t), co = cos(w * t);
-                const double N = sp_sma_backbone(&kc, &c, u0 + A_m * s) + z;
+                const double N = sp_sma_backbone(&kc, &c, u0 + A_m * s) + z + c.zs2_N * y;
                 sum += N;
                 sum_s += N * s;
                 sum_c += N * co;
@@ -114,7 +122,12 @@ int plant_sma_complex_modulus(const plant_params_t *p, double T_degc, double A_m
             const double k2 = sp_sma_zdot(&kc, &c, z + 0.5 * dt * k1, ud1);
             const double k3 = sp_sma_zdot(&kc, &c, z + 0.5 * dt * k2, ud1);
             const double k4 = sp_sma_zdot(&kc, &c, z + dt * k3, ud2);
+            const double m1 = sp_sma_y2dot(&kc, y, ud0);
+            const double m2 = sp_sma_y2dot(&kc, y + 0.5 * dt * m1, ud1);
+            const double m3 = sp_sma_y2dot(&kc, y + 0.5 * dt * m2, ud1);
+            const double m4 = sp_sma_y2dot(&kc, y + dt * m3, ud2);
             z += dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+            y += dt / 6.0 * (m1 + 2.0 * m2 + 2.0 * m3 + m4);
         }
     }
     const double n = (double)nc;

@@ -80,6 +80,26 @@ static inline double sp_steel_tension(const plant_params_t *p, double u_m)
 
 typedef plant_sma_const_t sp_sma_k_t;
 
+/* fast paths of r^n: 1 n = 0.5 (sqrt), 2 n = 1, 3 n = 2, 0 pow */
+static inline int sp_bw_mode(double n)
+{
+    return (n == 0.5) ? 1 : ((n == 1.0) ? 2 : ((n == 2.0) ? 3 : 0));
+}
+
+static inline double sp_bw_pow(int mode, double n, double r)
+{
+    if (mode == 1) {
+        return sqrt(r);
+    }
+    if (mode == 2) {
+        return r;
+    }
+    if (mode == 3) {
+        return r * r;
+    }
+    return pow(r, n);
+}
+
 static inline void sp_sma_k(const plant_params_t *p, sp_sma_k_t *k)
 {
     const double u0 = p->sma_u0_m, lam = p->sma_lambda_m;
@@ -92,18 +112,24 @@ static inline void sp_sma_k(const plant_params_t *p, sp_sma_k_t *k)
     k->T_node[0] = p->sma_T_lo_degc;
     k->T_node[1] = p->sma_T_mid_degc;
     k->T_node[2] = p->sma_T_hi_degc;
-    const double lo[4] = {p->sma_F0_lo_N, p->sma_kb_lo_N_m, p->sma_kh_lo_N_m, p->sma_zs_lo_N};
-    const double mid[4] = {p->sma_F0_mid_N, p->sma_kb_mid_N_m, p->sma_kh_mid_N_m, p->sma_zs_mid_N};
-    const double hi[4] = {p->sma_F0_hi_N, p->sma_kb_hi_N_m, p->sma_kh_hi_N_m, p->sma_zs_hi_N};
-    for (int j = 0; j < 4; j++) {
+    const double lo[5] = {p->sma_F0_lo_N, p->sma_kb_lo_N_m, p->sma_kh_lo_N_m, p->sma_zs_lo_N,
+                          p->sma_zs2_lo_N};
+    const double mid[5] = {p->sma_F0_mid_N, p->sma_kb_mid_N_m, p->sma_kh_mid_N_m, p->sma_zs_mid_N,
+                           p->sma_zs2_mid_N};
+    const double hi[5] = {p->sma_F0_hi_N, p->sma_kb_hi_N_m, p->sma_kh_hi_N_m, p->sma_zs_hi_N,
+                          p->sma_zs2_hi_N};
+    for (int j = 0; j < 5; j++) {
         k->node[0][j] = lo[j];
         k->slope[0][j] = mid[j] - lo[j];
         k->node[1][j] = mid[j];
         k->slope[1][j] = hi[j] - mid[j];
     }
     k->u0 = u0;
-    k->bw_mode = (p->sma_bw_n == 0.5) ? 1 : ((p->sma_bw_n == 1.0) ? 2 : 0);
+    k->bw_mode = sp_bw_mode(p->sma_bw_n);
     k->bw_n = p->sma_bw_n;
+    k->bw2_mode = sp_bw_mode(p->sma_bw2_n);
+    k->bw2_n = p->sma_bw2_n;
+    k->inv_uy2 = 1.0 / p->sma_uy2_m;
     for (int j = 0; j < 3; j++) {
         const double sg = (double)(j - 1); /* sgn(z u') */
         k->bw_fac[j] = p->sma_bw_beta * sg + 1.0 - p->sma_bw_beta;
@@ -134,6 +160,7 @@ static inline void sp_sma_coef(const sp_sma_k_t *k, double T, plant_sma_coef_t *
     c->kb_N_m = n[1] + d[1] * w;
     c->kh_N_m = n[2] + d[2] * w;
     c->zs_N = n[3] + d[3] * w;
+    c->zs2_N = n[4] + d[4] * w;
     c->D_N = (c->F0_N - c->kb_N_m * k->u0) * k->inv_den;
     c->kinf_N_m = c->kb_N_m - c->D_N * k->E_lam;
 }
@@ -163,18 +190,19 @@ static inline double sp_sma_backbone(const sp_sma_k_t *k, const plant_sma_coef_t
 static inline double sp_sma_zdot(const sp_sma_k_t *k, const plant_sma_coef_t *c, double z_N,
                                  double ud_m_s)
 {
-    const double r = fabs(z_N) / c->zs_N;
-    double rn;
-    if (k->bw_mode == 1) {
-        rn = sqrt(r);
-    } else if (k->bw_mode == 2) {
-        rn = r;
-    } else {
-        rn = pow(r, k->bw_n);
-    }
+    const double rn = sp_bw_pow(k->bw_mode, k->bw_n, fabs(z_N) / c->zs_N);
     const double zu = z_N * ud_m_s;
     const int sg = (zu > 0.0) - (zu < 0.0);
     return c->kh_N_m * ud_m_s * (1.0 - rn * k->bw_fac[sg + 1]);
+}
+
+/* the wide element: dy/dt = (ud / uy2) [1 - |y|^n2 (beta sgn(y ud) + 1 - beta)] */
+static inline double sp_sma_y2dot(const sp_sma_k_t *k, double y, double ud_m_s)
+{
+    const double rn = sp_bw_pow(k->bw2_mode, k->bw2_n, fabs(y));
+    const double yu = y * ud_m_s;
+    const int sg = (yu > 0.0) - (yu < 0.0);
+    return k->inv_uy2 * ud_m_s * (1.0 - rn * k->bw_fac[sg + 1]);
 }
 
 #endif /* HIL_PLANT_SPRING_IMPL_H */

@@ -500,6 +500,10 @@ static int run_linearise(plant_t *pl, const args_t *a, FILE *f)
         "z_pos_y",
         "tc_a",
         "tc_b",
+        "y2_neg_x",
+        "y2_pos_x",
+        "y2_neg_y",
+        "y2_pos_y",
     };
     plant_prescribe_speed(pl, 2.0 * PLANT_PI * a->speed_hz, 0.0);
     plant_jacobian(pl, J);

@@ -111,10 +111,12 @@ typedef struct {
     double spring_Ksolid_N_m; /* axial stiffness for u < 0 (coils closed) [N/m] [A] */
     double linear_K_N_m; /* PLANT_SPRING_LINEAR: lateral stiffness per axis (2 springs) [N/m] */
 
-    /* -- reduced SMA law (hil_plant/spring.h), our design [A]: N = Nb(u,T) + z.
+    /* -- reduced SMA law (hil_plant/spring.h), our design [A]: N = Nb(u,T) + z + zs2(T) y.
      *    Backbone Nb = kinf u + D (1 - exp(-u / lambda)) for u >= 0 (linear below 0), with
      *    kinf and D chosen so that Nb(u0) = F0(T) and Nb'(u0) = kb(T). z is a Bouc-Wen
-     *    hysteretic force, dz/du = kh(T) [1 - (|z|/zs(T))^n (beta sgn(z du) + 1 - beta)].
+     *    hysteretic force, dz/du = kh(T) [1 - (|z|/zs(T))^n (beta sgn(z du) + 1 - beta)];
+     *    y (|y| <= 1) is a second, wide Bouc-Wen element of yield deflection uy2 and strength
+     *    zs2(T), dy/du = [1 - |y|^n2 (beta sgn(y du) + 1 - beta)] / uy2.
      *    The (T) values interpolate linearly between three temperature nodes and are held
      *    constant outside [T_lo, T_hi]. -- */
     double sma_lambda_m;     /* backbone knee length lambda [m] */
@@ -135,7 +137,12 @@ typedef struct {
     double sma_zs_mid_N;     /* hysteretic saturation force, middle node [N] */
     double sma_zs_hi_N;      /* hysteretic saturation force, high node [N] */
     double sma_bw_n;         /* Bouc-Wen exponent n [-] */
-    double sma_bw_beta;      /* Bouc-Wen beta / (beta + gamma), in [0, 1] [-] */
+    double sma_bw_beta;      /* Bouc-Wen beta / (beta + gamma), in [0, 1] (both elements) [-] */
+    double sma_zs2_lo_N;     /* wide hysteretic element strength zs2, low node [N] */
+    double sma_zs2_mid_N;    /* wide hysteretic element strength zs2, middle node [N] */
+    double sma_zs2_hi_N;     /* wide hysteretic element strength zs2, high node [N] */
+    double sma_uy2_m;        /* wide element yield deflection uy2 (zs2 / initial stiffness) [m] */
+    double sma_bw2_n;        /* wide element Bouc-Wen exponent n2 [-] */
     double spring_rho_kg_m3; /* wire density (eq. 4) [kg/m^3] */
     double spring_cp_J_kgK;  /* wire specific heat (eq. 4) [J/(kg K)] */
     double spring_h_W_m2K;   /* convection coefficient h^ (eq. 4), gives tau ~ 1.7 s [W/(m^2 K)] */
@@ -255,6 +262,7 @@ typedef struct {
     double spring_defl_m[PLANT_N_SPRINGS];     /* axial deflection u = h - h0 [m] */
     double spring_temp_degc[PLANT_N_SPRINGS];  /* spring wire temperature [degC] */
     double sma_z_N[PLANT_N_SPRINGS];           /* SMA hysteretic internal force z [N] */
+    double sma_z2_N[PLANT_N_SPRINGS];          /* SMA wide-element force zs2(T) y [N] */
     double chamber_air_degc[PLANT_N_CHAMBERS]; /* chamber air temperature A, B [degC] */
     double heater_power_W[PLANT_N_CHAMBERS];   /* power reaching the air (after delay) [W] */
     double magnet_temp_degc;                   /* upper-bearing magnet temperature [degC] */
@@ -282,7 +290,8 @@ enum {
     PLANT_X_TMAG = 17,    /* magnet temperature */
     PLANT_X_Z = 18,       /* SMA hysteretic forces [4] */
     PLANT_X_TC = 22,      /* thermocouple lag states A, B */
-    PLANT_NX = 24
+    PLANT_X_Y2 = 24,      /* SMA wide-element states y [4] (dimensionless, |y| <= 1) */
+    PLANT_NX = 28
 };
 
 /* Parameter-only constants of the SMA law, precomputed at init (private). */
@@ -292,12 +301,15 @@ typedef struct {
     double inv_den;     /* 1 / ((1 - E) - u0 E / lambda) [-] */
     double inv_dT[2];   /* 1 / (T_mid - T_lo), 1 / (T_hi - T_mid) [1/K] */
     double T_node[3];   /* T_lo, T_mid, T_hi [degC] */
-    double node[2][4];  /* F0, kb, kh, zs at T_lo and T_mid [N, N/m, N/m, N] */
-    double slope[2][4]; /* their differences to the next node (T_mid, T_hi) */
+    double node[2][5];  /* F0, kb, kh, zs, zs2 at T_lo and T_mid [N, N/m, N/m, N, N] */
+    double slope[2][5]; /* their differences to the next node (T_mid, T_hi) */
     double u0;          /* sma_u0_m [m] */
     double bw_n;        /* Bouc-Wen n [-] */
     double bw_fac[3];   /* beta sgn + 1 - beta for sgn(z u') = -1, 0, 1 [-] */
-    int bw_mode;        /* 1: n = 0.5 (sqrt), 2: n = 1, 0: pow */
+    int bw_mode;        /* 1: n = 0.5 (sqrt), 2: n = 1, 3: n = 2, 0: pow */
+    double inv_uy2;     /* 1 / sma_uy2_m [1/m] */
+    double bw2_n;       /* wide element n2 [-] */
+    int bw2_mode;       /* as bw_mode, for n2 */
 } plant_sma_const_t;
 
 typedef struct {

@@ -3,10 +3,10 @@
  * (build/hil_plant_sim and the controller's build/rig_sil), so their columns cannot drift.
  *
  * Columns (units in the names): t_s, speed_hz, alpha_rad, beta_rad, x_m, y_m, alpha_dot_rad_s,
- * beta_dot_rad_s, x_dot_m_s, y_dot_m_s, spring_<face>_tension_N/_fx_N/_fy_N and sma_z_<face>_N
- * for face = neg_x, pos_x, neg_y, pos_y, air_a_degc, air_b_degc, spring_<face>_degc,
- * magnet_degc, rel_b_m, contact_force_N, contact_flag, probe_x_m, probe_y_m, accel_x_m_s2,
- * accel_y_m_s2. Other tools parse these names: do not rename them.
+ * beta_dot_rad_s, x_dot_m_s, y_dot_m_s, spring_<face>_tension_N/_fx_N/_fy_N, sma_z_<face>_N,
+ * sma_z2_<face>_N for face = neg_x, pos_x, neg_y, pos_y, air_a_degc, air_b_degc,
+ * spring_<face>_degc, magnet_degc, rel_b_m, contact_force_N, contact_flag, probe_x_m, probe_y_m,
+ * accel_x_m_s2, accel_y_m_s2. Other tools parse these names: do not rename them.
  *
  * Neither function writes the line end: a runner appends its own columns (each starting with
  * ',') and then '\n'.

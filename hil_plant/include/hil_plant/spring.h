@@ -49,22 +49,28 @@ typedef struct {
     double kb_N_m;   /* backbone slope at u0 [N/m] */
     double kh_N_m;   /* hysteretic initial stiffness [N/m] */
     double zs_N;     /* hysteretic saturation force [N] */
+    double zs2_N;    /* wide hysteretic element strength [N] (its force is zs2 y) */
     double kinf_N_m; /* backbone Nb = kinf u + D (1 - exp(-u / lambda)) [N/m] */
     double D_N;      /* [N] */
 } plant_sma_coef_t;
 
 void plant_sma_coef(const plant_params_t *p, double T_degc, plant_sma_coef_t *c);
 
-/* SMA backbone tension Nb(u) [N]; total tension is Nb + z. */
+/* SMA backbone tension Nb(u) [N]; total tension is Nb + z + zs2 y. */
 double plant_sma_backbone(const plant_params_t *p, const plant_sma_coef_t *c, double u_m);
 
 /* Rate of the hysteretic force dz/dt [N/s] for deflection rate ud [m/s]. */
 double plant_sma_zdot(const plant_params_t *p, const plant_sma_coef_t *c, double z_N,
                       double ud_m_s);
 
+/* Rate of the wide element's state dy/dt [1/s] (|y| <= 1, force zs2 y) for deflection rate
+ * ud [m/s]. */
+double plant_sma_y2dot(const plant_params_t *p, double y, double ud_m_s);
+
 /* Small-motion lateral stiffness of the four springs [N/m] at the equilibrium (x = y = 0),
  * eq. 18: 2 [K + F0/hp (1 + cs(hp))], with K the axial tangent stiffness and F0 the tension
- * at hp (SMA: backbone plus the instantaneous hysteretic stiffness kh, at T_degc). */
+ * at hp (SMA: backbone plus the instantaneous hysteretic stiffnesses kh + zs2 / uy2, at
+ * T_degc). */
 double plant_spring_lateral_stiffness(const plant_params_t *p, double T_degc);
 
 /* ---- complex modulus of the SMA law (the paper's Fig. 3 measurement) --------------------- */
@@ -79,8 +85,8 @@ typedef struct {
 
 /*
  * Drive the SMA law at constant temperature T_degc with u(t) = sma_u0_m + A sin(2 pi f t),
- * integrating z with RK4 at the plant's physics_dt_s for `cycles` cycles (>= 2; z starts at
- * 0), and evaluate the last cycle. If loop_u/loop_N are non-NULL, up to loop_cap samples of
+ * integrating z and y with RK4 at the plant's physics_dt_s for `cycles` cycles (>= 2; z and y start
+ * at 0), and evaluate the last cycle. If loop_u/loop_N are non-NULL, up to loop_cap samples of
  * the last cycle (deflection [m], tension [N]) are written and *loop_n set. Returns 0 or
  * PLANT_EINVAL.
  */

@@ -155,6 +155,11 @@ static double increments_vs_libm(const char *config, double hxd_m_s, double *vma
         }
     }
     printf("%s, housing speed up to %.3f m/s: increments vs libm %.2e\n", config, *vmax, worst);
+    if (P.spring_model == PLANT_SPRING_SMA) {
+        /* both hysteretic elements took part */
+        printf("  |z| up to %.3g N, |y| up to %.3g\n", xmax[PLANT_X_Z], xmax[PLANT_X_Y2]);
+        assert_true(xmax[PLANT_X_Z] > 1e-2 && xmax[PLANT_X_Y2] > 1e-2);
+    }
     return worst;
 }
 
@@ -183,6 +188,12 @@ static void test_spring_forces_match_spring_module(void **state)
         assert_int_equal(plant_params_builtin(&P, configs[n]), 0);
         plant_init(&PL, &P, 40.0, 1);
         const double q[4] = {0.002, -0.001, 1.7e-3, -0.9e-3};
+        /* both hysteretic states away from zero, different per spring */
+        const double z[4] = {0.11, -0.07, 0.03, -0.19}, y[4] = {0.4, -0.85, 0.2, 0.66};
+        for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+            PL.x[PLANT_X_Z + i] = z[i];
+            PL.x[PLANT_X_Y2 + i] = y[i];
+        }
         plant_set_mech_state(&PL, q, NULL);
         plant_sma_coef_t c;
         plant_sma_coef(&P, 40.0, &c);
@@ -190,8 +201,10 @@ static void test_spring_forces_match_spring_module(void **state)
             plant_spring_geom_t g;
             plant_spring_geometry(i, P.spring_hp_m, q[2], q[3], 0.0, 0.0, &g);
             const double u = g.h_m - P.spring_h0_m;
-            const double N = (P.spring_model == PLANT_SPRING_SMA) ? plant_sma_backbone(&P, &c, u)
-                                                                  : plant_steel_tension(&P, u);
+            const bool sma = (P.spring_model == PLANT_SPRING_SMA);
+            const double N = sma ? plant_sma_backbone(&P, &c, u) + z[i] + c.zs2_N * y[i]
+                                 : plant_steel_tension(&P, u);
+            assert_true(fabs(PL.truth.sma_z2_N[i] - (sma ? c.zs2_N * y[i] : 0.0)) <= 1e-15);
             double fx, fy;
             plant_spring_force(&g, P.spring_r_m, N, &fx, &fy);
             const plant_truth_t *t = &PL.truth;

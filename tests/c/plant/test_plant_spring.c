@@ -7,6 +7,7 @@
 #include <cmocka.h>
 #include <math.h>
 #include <stdio.h>
+#include <string.h>
 
 #include "hil_plant/plant.h"
 #include "hil_plant/spring.h"
@@ -132,6 +133,34 @@ static void test_sma_hysteretic_element(void **state)
     assert_true(c20.F0_N == P.sma_F0_lo_N);
 }
 
+/* the wide element: rate 1/uy2 per unit deflection rate at y = 0, saturates at |y| = 1,
+ * unloads elastically; its strength falls with temperature (gone at 70 degC) */
+static void test_sma_wide_element(void **state)
+{
+    (void)state;
+    assert_int_equal(plant_params_builtin(&P, "sma"), 0);
+    assert_true(fabs(plant_sma_y2dot(&P, 0.0, 1e-3) - 1e-3 / P.sma_uy2_m) < 1e-12);
+    assert_true(fabs(plant_sma_y2dot(&P, 1.0, 1e-3)) < 1e-12);
+    assert_true(fabs(plant_sma_y2dot(&P, -1.0, -1e-3)) < 1e-12);
+    assert_true(plant_sma_y2dot(&P, 1.0, -1e-3) < -1e-3 / P.sma_uy2_m); /* stiffer unloading */
+    assert_true(plant_sma_y2dot(&P, 0.5, 1e-3) > 0.0 && plant_sma_y2dot(&P, 0.5, 1e-3) < 1.0);
+    plant_sma_coef_t c30, c50, c70;
+    plant_sma_coef(&P, 30.0, &c30);
+    plant_sma_coef(&P, 50.0, &c50);
+    plant_sma_coef(&P, 70.0, &c70);
+    assert_true(c30.zs2_N > c50.zs2_N && c50.zs2_N > c70.zs2_N && c70.zs2_N >= 0.0);
+    assert_true(c30.zs2_N == P.sma_zs2_lo_N && c70.zs2_N == P.sma_zs2_hi_N);
+    /* a bad yield deflection or exponent is refused */
+    char err[256];
+    P.sma_uy2_m = 0.0;
+    assert_int_equal(plant_params_validate(&P, err, sizeof err), PLANT_EINVAL);
+    assert_non_null(strstr(err, "sma_uy2_m"));
+    assert_int_equal(plant_params_builtin(&P, "sma"), 0);
+    P.sma_zs2_mid_N = -0.1;
+    assert_int_equal(plant_params_validate(&P, err, sizeof err), PLANT_EINVAL);
+    assert_non_null(strstr(err, "sma_zs2_mid_N"));
+}
+
 typedef struct {
     double T, Fs0_lo, Fs0_hi, ks_lo, ks_hi, eta_lo, eta_hi;
 } band_t;
@@ -192,7 +221,24 @@ static void test_sma_trends(void **state)
     assert_int_equal(
         plant_sma_complex_modulus(&P, 70.0, 1.5e-3, 10.0, 4, &m70, NULL, NULL, 0, NULL), 0);
     printf("eta at 1.5 mm: 30 degC %.4f, 70 degC %.4f\n", m30.eta, m70.eta);
-    assert_true(m30.eta > 1.5 * m70.eta);
+    assert_true(m30.eta > 2.5 * m70.eta);
+    /* 30 degC: the loss factor keeps growing to large amplitudes (the paper: ~14 %);
+     * 70 degC: it peaks below 1 mm and falls to ~3 % at 2 mm, with a thin loop */
+    plant_sma_modulus_t e30[3], e70[3];
+    const double big_mm[3] = {1.0, 2.0, 3.0};
+    for (int i = 0; i < 3; i++) {
+        assert_int_equal(plant_sma_complex_modulus(&P, 30.0, big_mm[i] * 1e-3, 10.0, 4, &e30[i],
+                                                   NULL, NULL, 0, NULL),
+                         0);
+        assert_int_equal(plant_sma_complex_modulus(&P, 70.0, big_mm[i] * 1e-3, 10.0, 4, &e70[i],
+                                                   NULL, NULL, 0, NULL),
+                         0);
+        printf("A %.0f mm: eta 30 degC %.4f (loop %.3f mJ), 70 degC %.4f (loop %.3f mJ)\n",
+               big_mm[i], e30[i].eta, 1e3 * e30[i].energy_J, e70[i].eta, 1e3 * e70[i].energy_J);
+    }
+    assert_true(e30[2].eta > e30[1].eta && e30[1].eta > e30[0].eta && e30[1].eta > 0.11);
+    assert_true(e70[1].eta < e70[0].eta && e70[2].eta < e70[1].eta && e70[1].eta < 0.031);
+    assert_true(e70[1].energy_J < 0.5 * e30[1].energy_J);
     /* the loop area equals pi A^2 kl (consistency of the two measurements) */
     assert_true(fabs(m30.energy_J - PLANT_PI * 1.5e-3 * 1.5e-3 * m30.kl_N_m) < 0.02 * m30.energy_J);
     /* rate independence: 5 and 15 Hz give the same loss factor */
@@ -215,6 +261,7 @@ int main(void)
         cmocka_unit_test(test_symmetry),
         cmocka_unit_test(test_steel_law),
         cmocka_unit_test(test_sma_hysteretic_element),
+        cmocka_unit_test(test_sma_wide_element),
         cmocka_unit_test(test_sma_complex_modulus_bands),
         cmocka_unit_test(test_sma_trends),
     };

@@ -51,9 +51,9 @@ def jacobian(config: str, temp_c: float, extra: list[str] | None = None) -> np.n
 
 def linear_modes(config: str, temp_c: float) -> tuple[np.ndarray, np.ndarray]:
     """Natural frequencies [Hz] and damping ratios of the linearised rotor about its rest
-    state: the q, qd block of the plant's own Jacobian (plus the SMA hysteretic forces)."""
+    state: the q, qd block of the plant's own Jacobian (plus both SMA hysteretic states)."""
     J = jacobian(config, temp_c)
-    idx = list(range(8)) + ([18, 19, 20, 21] if config == "sma" else [])
+    idx = list(range(8)) + ([18, 19, 20, 21, 24, 25, 26, 27] if config == "sma" else [])
     ev = np.linalg.eigvals(J[np.ix_(idx, idx)])
     ev = ev[ev.imag > 1e-6]
     ev = ev[np.argsort(np.abs(ev))]

@@ -130,7 +130,7 @@ def test_contact_only_with_steel_through_modes_34(sweeps):
                 f"SMA {t:.0f} degC {k}: max bearing-b radius {1e3 * d['rel_b_max_m'].max():.2f} mm"
             )
     assert steel["contact_flag"].sum() >= 3
-    for t in (50.0, 70.0):
+    for t in (30.0, 50.0, 70.0):
         for k in ("up", "down"):
             assert sweeps[("sma", t, k)]["contact_flag"].sum() == 0
 
@@ -151,7 +151,8 @@ def test_modes34_jump_needs_cubic_terms(sweeps, temp_c):
     with_k = _hysteresis(sweeps[("sma", temp_c, "up")], sweeps[("sma", temp_c, "down")])
     without = _hysteresis(sweeps[("sma0", temp_c, "up")], sweeps[("sma0", temp_c, "down")])
     print(f"SMA {temp_c:.0f} degC up/down difference: {with_k:.3f}, without kappa {without:.3f}")
-    assert with_k > 0.08
+    # a clear jump (measured 0.42 at 50 degC, 0.41 at 70 degC), not a bent peak
+    assert with_k > 0.25
     assert without < 0.04
     # and the stiffening goes with them: without kappa mode 3 peaks at its linear frequency
     f_lin, _ = linear_modes("sma", temp_c)
