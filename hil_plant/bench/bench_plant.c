@@ -91,6 +91,9 @@ int main(int argc, char **argv)
         for (int i = 0; i < PLANT_N_SPRINGS; i++) {
             printf("%.17g\n", pl.x[PLANT_X_Z + i]);
         }
+        for (int i = 0; i < PLANT_N_SPRINGS; i++) {
+            printf("%.17g\n", pl.x[PLANT_X_Y2 + i]);
+        }
         return 0;
     }
     fprintf(stderr, "usage: bench_plant time CONFIG open|full SIM_S | state CONFIG T F MS\n");

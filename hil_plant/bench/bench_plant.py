@@ -197,7 +197,7 @@ def main() -> int:
         check=True,
     ).stdout.split()
     c_state = np.array([float(v) for v in out])
-    np_state = np.concatenate([npl.x[:8], npl.x[10:14]])
+    np_state = np.concatenate([npl.x[:8], npl.x[10:18]])
     scale = np.maximum(np.abs(c_state), 1e-12)
     agree = float(np.max(np.abs(c_state - np_state) / scale))
     c_rate = res[("sma", "open")][0]

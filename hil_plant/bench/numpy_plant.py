@@ -35,7 +35,8 @@ def load_params(sim: Path, config: str) -> dict[str, float]:
 
 
 class NumpyPlant:
-    """State x = [alpha, beta, x, y, their rates, theta, omega, z_-x, z_+x, z_-y, z_+y]."""
+    """State x = [alpha, beta, x, y, their rates, theta, omega, z_-x, z_+x, z_-y, z_+y,
+    y2_-x, y2_+x, y2_-y, y2_+y] (z, y2: the SMA law's narrow and wide hysteretic elements)."""
 
     def __init__(self, p: dict[str, float], temp_c: float, speed_hz: float) -> None:
         self.p = p
@@ -51,7 +52,7 @@ class NumpyPlant:
         self.C += p["cm_1_s"] * np.diag(self.M)
         self.sma = p["spring_model"] == 1.0
         self.coef = self._sma_coef(temp_c)
-        self.x = np.zeros(14)
+        self.x = np.zeros(18)
         self.x[:4] = self._equilibrium(temp_c)
         self.x[9] = 2 * np.pi * speed_hz
 
@@ -72,7 +73,7 @@ class NumpyPlant:
             ]
         )
 
-    def _sma_coef(self, T: float) -> tuple[float, float, float, float]:
+    def _sma_coef(self, T: float) -> tuple[float, float, float, float, float]:
         p = self.p
         nodes = [p["sma_T_lo_degc"], p["sma_T_mid_degc"], p["sma_T_hi_degc"]]
 
@@ -81,20 +82,20 @@ class NumpyPlant:
             return float(np.interp(T, nodes, vals))
 
         F0, kb = at("F0", "N"), at("kb", "N_m")
-        kh, zs = at("kh", "N_m"), at("zs", "N")
+        kh, zs, zs2 = at("kh", "N_m"), at("zs", "N"), at("zs2", "N")
         u0, lam = p["sma_u0_m"], p["sma_lambda_m"]
         E = np.exp(-u0 / lam)
         D = (F0 - kb * u0) / ((1 - E) - u0 * E / lam)
-        return kb - D * E / lam, D, kh, zs
+        return kb - D * E / lam, D, kh, zs, zs2
 
     def _lateral_stiffness(self) -> float:
         p = self.p
         hp, u = p["spring_hp_m"], p["spring_hp_m"] - p["spring_h0_m"]
         if self.sma:
-            kinf, D, kh, _ = self.coef
+            kinf, D, kh, _, zs2 = self.coef
             lam = p["sma_lambda_m"]
             F0 = kinf * u + D * (1 - np.exp(-u / lam))
-            K = kinf + D / lam * np.exp(-u / lam) + kh
+            K = kinf + D / lam * np.exp(-u / lam) + kh + zs2 / p["sma_uy2_m"]
         else:
             F0 = p["steel_Ft0_N"] + p["steel_Kt_N_m"] * u
             K = p["steel_Kt_N_m"]
@@ -144,6 +145,7 @@ class NumpyPlant:
         q, qd = x[:4], x[4:8]
         th, om = x[8], x[9]
         z = x[10:14]
+        y2 = x[14:18]
         l1, l2, e1, e2 = p["l1_m"], p["l2_m"], p["e1_m"], p["e2_m"]
         c1, s1 = np.cos(th + p["phi1_rad"]), np.sin(th + p["phi1_rad"])
         c2, s2 = np.cos(th + p["phi2_rad"]), np.sin(th + p["phi2_rad"])
@@ -167,13 +169,17 @@ class NumpyPlant:
         u = h - p["spring_h0_m"]
         phi = np.arctan(w / s)
         zdot = np.zeros(4)
+        y2dot = np.zeros(4)
         if self.sma:
-            kinf, D, kh, zs = self.coef
+            kinf, D, kh, zs, zs2 = self.coef
             lam = p["sma_lambda_m"]
-            N = np.where(u < 0, (kinf + D / lam) * u, kinf * u + D * (1 - np.exp(-u / lam))) + z
+            N = np.where(u < 0, (kinf + D / lam) * u, kinf * u + D * (1 - np.exp(-u / lam)))
+            N = N + z + zs2 * y2
             rn = (np.abs(z) / zs) ** p["sma_bw_n"]
             beta = p["sma_bw_beta"]
             zdot = kh * hd * (1 - rn * (beta * np.sign(z * hd) + 1 - beta))
+            rn2 = np.abs(y2) ** p["sma_bw2_n"]
+            y2dot = hd / p["sma_uy2_m"] * (1 - rn2 * (beta * np.sign(y2 * hd) + 1 - beta))
         else:
             Kt = np.where(u >= 0, p["steel_Kt_N_m"], p["spring_Ksolid_N_m"])
             N = p["steel_Ft0_N"] + Kt * u
@@ -206,7 +212,7 @@ class NumpyPlant:
             ]
         )
         qdd = (f - self.K @ q - self.C @ qd) / self.M
-        return np.concatenate([qd, qdd, [om, 0.0], zdot])
+        return np.concatenate([qd, qdd, [om, 0.0], zdot, y2dot])
 
     def step(self) -> None:
         x, dt = self.x, self.dt
