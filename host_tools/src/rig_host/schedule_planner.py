@@ -55,6 +55,7 @@ import tempfile
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
+from itertools import pairwise
 from pathlib import Path
 
 import numpy as np
@@ -881,6 +882,36 @@ def _neighbours(s: Schedule, step: float, levels: Sequence[float], f_hi: float) 
     return uniq
 
 
+def _extrapolate(
+    best: Schedule, cand: Schedule, levels: Sequence[float], f_hi: float
+) -> Schedule | None:
+    """The move from `best` to `cand` once more (switch speeds and level steps continued),
+    or None when the tables differ in shape or the move leaves the rules."""
+    if len(best.speed_hz) != len(cand.speed_hz):
+        return None
+    lvs = sorted(float(v) for v in levels)
+    speeds = [2.0 * c - b for b, c in zip(best.speed_hz, cand.speed_hz, strict=True)]
+    new_lv = []
+    for b, c in zip(best.setpoint_degc, cand.setpoint_degc, strict=True):
+        if b == c:
+            new_lv.append(c)
+            continue
+        if b not in lvs or c not in lvs:
+            return None
+        j = 2 * lvs.index(c) - lvs.index(b)
+        if not 0 <= j < len(lvs):
+            return None
+        new_lv.append(lvs[j])
+    if any(v < RAMP_START_HZ - 1e-9 or v > f_hi - MIN_INTERVAL_HZ for v in speeds[1:]):
+        return None
+    if any(b - a < MIN_INTERVAL_HZ - 1e-9 for a, b in pairwise(speeds[1:])):
+        return None
+    try:
+        return _compress(speeds[1:], new_lv)
+    except ScheduleError:
+        return None
+
+
 def _sil_refine(
     sil: SilRunner,
     ramp: Ramp,
@@ -888,11 +919,14 @@ def _sil_refine(
     seeds: Sequence[Schedule],
     levels: Sequence[float],
     budget: int,
-    steps_hz: Sequence[float] = (0.5, 0.25, 0.1),
+    steps_hz: Sequence[float] = (0.5, 0.2),
+    starts: int = 2,
 ) -> tuple[Schedule, SilResult, list[tuple[Schedule, float]]]:
-    """Coordinate search on rig_sil's largest envelope from the best of `seeds`: all tables
-    one move away are run (in parallel), the best is taken if it is 0.1 % better; the step
-    of the switch speeds shrinks when nothing improves; at most `budget` runs."""
+    """Pattern search on rig_sil's largest envelope, from the best seed of each of the
+    `starts` best levels at rest (tables resting hot and cold sit in different valleys): all
+    tables one move away are run (in parallel) and the best is taken if it is 0.1 % better,
+    then that move is repeated while it keeps improving; the step of the switch speeds
+    shrinks when no move improves; at most `budget` runs in all."""
     f_hi = max(abs(ramp.f0_hz), abs(ramp.f1_hz))
     tried: dict[str, tuple[Schedule, SilResult]] = {}
 
@@ -901,16 +935,38 @@ def _sil_refine(
         for t, r in zip(new, sil.ramps(new, ramp, steady), strict=True):
             tried[t.to_csv()] = (t, r)
 
+    def better(r: SilResult, than: SilResult) -> bool:
+        return r.max_deg < than.max_deg * (1.0 - 1e-3)
+
     run(seeds)
+    # one start per level at rest (the magnets' level): the best seed of each of the `starts`
+    # best rest levels, each searched with an equal share of the budget that is left
+    by_rest: dict[float, tuple[Schedule, SilResult]] = {}
+    for t, r in sorted(tried.values(), key=lambda x: x[1].max_deg):
+        by_rest.setdefault(t.setpoint_degc[0], (t, r))
+    origins = list(by_rest.values())[: max(1, starts)]
+    for n, (best, res) in enumerate(origins):
+        limit = len(tried) + (budget - len(tried)) // (len(origins) - n)
+        for step in steps_hz:
+            while len(tried) < limit:
+                before = set(tried)
+                run(_neighbours(best, step, levels, f_hi))
+                fresh = [tried[k] for k in tried if k not in before]
+                if not fresh:
+                    break
+                cand, cres = min(fresh, key=lambda x: x[1].max_deg)
+                if not better(cres, res):
+                    break
+                prev, best, res = best, cand, cres
+                while len(tried) < limit:  # the same move again while it pays
+                    nxt = _extrapolate(prev, best, levels, f_hi)
+                    if nxt is None or nxt.to_csv() in tried:
+                        break
+                    run([nxt])
+                    if nxt.to_csv() not in tried or not better(tried[nxt.to_csv()][1], res):
+                        break
+                    prev, (best, res) = best, tried[nxt.to_csv()]
     best, res = min(tried.values(), key=lambda x: x[1].max_deg)
-    for step in steps_hz:
-        while len(tried) < budget:
-            run(_neighbours(best, step, levels, f_hi))
-            cand, cres = min(tried.values(), key=lambda x: x[1].max_deg)
-            if cres.max_deg < res.max_deg * (1.0 - 1e-3):
-                best, res = cand, cres
-            else:
-                break
     history = [(t, r.max_deg) for t, r in tried.values()]
     return best, res, history
 
@@ -990,6 +1046,24 @@ def plan_schedule(
                 seeds.append(t)
             if len(seeds) >= sil_seeds:
                 break
+        # The magnets (30 s) cannot be heated during a ramp; only the level the rig rests at
+        # sets them, and they stiffen modes 3-4 less when hot.  The quasi-static model
+        # overrates what a warm start costs at mode 1 (a ramp passes it at a fraction of its
+        # steady peak), so each seed also runs resting at the hottest level.
+        hot = float(np.max(lv))
+        for t in list(seeds):
+            if t.setpoint_degc[0] != hot:
+                try:
+                    v = _compress(
+                        [RAMP_START_HZ, *t.speed_hz[1:]] if t.speed_hz[1] > RAMP_START_HZ
+                        else list(t.speed_hz[1:]),
+                        [hot, *t.setpoint_degc] if t.speed_hz[1] > RAMP_START_HZ
+                        else [hot, *t.setpoint_degc[1:]],
+                    )  # fmt: skip
+                except ScheduleError:
+                    continue
+                if all(v.to_csv() != s.to_csv() for s in seeds):
+                    seeds.append(v)
         const_levels = sorted({float(v) for v in lv} | {float(v) for v in sil_constants})
         const_res = dict(zip(const_levels, sil.ramps(const_levels, ramp), strict=True))
         runs0 = sil.runs

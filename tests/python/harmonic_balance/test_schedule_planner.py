@@ -259,3 +259,52 @@ def test_closed_loop_refinement_finds_the_objectives_optimum():
         fake2, sp.Ramp(0.0, 20.0, 25.0), steady, [seed], [30.0, 50.0, 70.0], budget=7
     )
     assert fake2.runs == len(h2) == 7
+
+
+def test_extrapolate_continues_a_move():
+    lv = [30.0, 50.0, 70.0]
+    a = sp.validate_schedule([0.0, 0.1, 4.0], [70.0, 50.0, 70.0])
+    b = sp.validate_schedule([0.0, 0.1, 4.5], [70.0, 30.0, 70.0])
+    c = sp._extrapolate(a, b, lv, 20.0)
+    assert c is None  # 50 -> 30 -> (below the lowest level)
+    b = sp.validate_schedule([0.0, 0.1, 4.5], [70.0, 50.0, 70.0])
+    assert sp._extrapolate(a, b, lv, 20.0).describe() == (
+        "0 Hz -> 70 degC, 0.1 Hz -> 50 degC, 5 Hz -> 70 degC"
+    )
+    # shapes differ, or the move leaves the speed range: nothing to continue
+    assert sp._extrapolate(a, sp.validate_schedule([0.0, 4.0], [50.0, 70.0]), lv, 20.0) is None
+    far = sp.validate_schedule([0.0, 0.1, 19.8], [70.0, 50.0, 70.0])
+    near = sp.validate_schedule([0.0, 0.1, 19.6], [70.0, 50.0, 70.0])
+    assert sp._extrapolate(near, far, lv, 20.0) is None
+
+
+class TwoValleys(FakeSil):
+    """Resting cold is best at first sight (the seed), resting hot has the lower valley."""
+
+    def ramps(self, tables, ramp, steady=None):
+        out = []
+        for t in tables:
+            self.runs += 1
+            s, lv = t.speed_hz, t.setpoint_degc
+            heat = s[-1] if lv[-1] == 70.0 and len(s) > 1 else 20.0
+            if lv[0] == 70.0:
+                cost = 0.45 + 0.02 * abs(heat - 6.0) + (0.0 if 30.0 in lv else 0.05)
+            else:
+                cost = 0.47 + 0.02 * abs(heat - 4.8)
+            out.append(sp.SilResult(cost, 7.0, "alpha", np.zeros(1), np.zeros(1)))
+        return out
+
+
+def test_refinement_starts_in_each_rest_level_valley():
+    seeds = [
+        sp.validate_schedule([0.0, 4.8], [30.0, 70.0]),  # 0.470: the best seed
+        sp.validate_schedule([0.0, 0.1, 3.0], [70.0, 30.0, 70.0]),  # 0.510, its valley: 0.45
+    ]
+    steady = sp.validate_schedule([0.0], [50.0])
+    ramp = sp.Ramp(0.0, 20.0, 25.0)
+    best, res, _ = sp._sil_refine(TwoValleys(), ramp, steady, seeds, [30.0, 50.0, 70.0], 60)
+    assert best.setpoint_degc[0] == 70.0 and res.max_deg == pytest.approx(0.45, abs=0.005)
+    one, res1, _ = sp._sil_refine(
+        TwoValleys(), ramp, steady, seeds, [30.0, 50.0, 70.0], 60, starts=1
+    )
+    assert one.setpoint_degc[0] == 30.0 and res1.max_deg == pytest.approx(0.47, abs=0.005)
