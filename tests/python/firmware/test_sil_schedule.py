@@ -2,12 +2,13 @@
 go to the firmware as HOST_SCHED_ENTRY/COMMIT frames through the same codec and E2E path as on
 the bus; along a 25 s 0->20 Hz SMA ramp the chamber set-points follow the ramp table by the
 estimated speed, then the steady table once the speed is held; the run is deterministic; bad
-tables are rejected and counted; bad files are refused.
+tables are rejected and counted; bad files are refused; a scheduled chamber (fast reference
+shaping) meets the chamber acceptance figures.
 
-The tables are the planner's result for the 25 s ramp quoted in paper/README.md (`make
-paper-schedule`, rig_host.schedule_planner), checked here with the planner's own
-validate_schedule and written in its two output formats (schedule.json, schedule.csv +
-steady_schedule.csv)."""
+The tables are an earlier result of the planner (rig_host.schedule_planner) for the 25 s ramp,
+kept fixed here because this file tests the transfer and the following, not the plan (that is
+test_schedule_closed_loop.py); they are checked with the planner's own validate_schedule and
+written in its two output formats (schedule.json, schedule.csv + steady_schedule.csv)."""
 
 from __future__ import annotations
 
@@ -136,13 +137,14 @@ def test_ramp_follows_the_planner_tables(tmp_path: Path) -> None:
     assert hold.sum() > 200
     assert np.all(d["sched_table"][hold] == 1)
     assert np.all(d["tset_a_degc"][hold] == STEADY.at(f[hold]))
-    # the chambers really move with the set-point (heating, up to 2 K/s shaped reference)
+    # the chambers really move with the set-point (heating in the fast mode: the air is at
+    # 70 degC well before 12.3 Hz, 10 s after the step at 4 Hz)
     air = d["air_a_degc"]
     i12 = int(np.argmax(f >= 12.3))
     print(f"air A: {air[np.argmax(f >= 4.0)]:.2f} degC at 4 Hz, {air[i12]:.2f} degC at 12.3 Hz, "
           f"{air[-1]:.2f} degC at the end")  # fmt: skip
-    assert air[i12] > 40.0
-    assert 45.0 < air[-1] < 51.0
+    assert air[i12] > 69.0
+    assert 49.0 < air[-1] < 51.0
 
 
 def test_schedule_run_is_deterministic_and_format_independent(tmp_path: Path) -> None:
@@ -161,7 +163,10 @@ def test_schedule_run_is_deterministic_and_format_independent(tmp_path: Path) ->
 def test_rejected_table_is_counted_and_never_used(tmp_path: Path) -> None:
     # 90 degC fits the wire (20..100) but not the chamber limits (20..85): the firmware
     # rejects the commit (SETPOINT, 8); the ON that follows finds no table (NO_TABLE, 12)
-    bad = write_csv(tmp_path / "bad.csv", validate_schedule([0.0, 5.0], [30.0, 90.0]))
+    # (the planner's validate_schedule refuses it as the firmware does; written unchecked)
+    with pytest.raises(ValueError, match=r"outside 20\.0\.\.85\.0"):
+        validate_schedule([0.0, 5.0], [30.0, 90.0])
+    bad = write_csv(tmp_path / "bad.csv", Schedule((0.0, 5.0), (30.0, 90.0)))
     out = tmp_path / "bad_run.csv"
     proc = run(out, "--duration-s", "1", "--rate-hz", "100", "--schedule", str(bad),
                "--at", "0.5:chambers:40:40")  # fmt: skip
@@ -213,3 +218,44 @@ def test_bad_schedule_files_are_refused(
     assert message in proc.stderr, proc.stderr
     missing = run(tmp_path / "x.csv", "--schedule", str(tmp_path / "nope.json"))
     assert missing.returncode == 2 and "No such file" in missing.stderr
+
+
+def test_scheduled_chamber_steps_meet_the_acceptance_figures(tmp_path: Path) -> None:
+    """A scheduled chamber shapes its reference in the fast mode (firmware/core/chamber.h):
+    the chamber acceptance figures of test_sil.py hold for it too, with the plant's
+    thermocouple noise and a +/-0.5 degC ambient drift: a 30 -> 70 degC step (the schedule's
+    entry at 2 Hz, crossed at 2 s) overshoots <= 1.0 degC and is in +/-0.3 degC within 90 s,
+    holds +/-0.3 degC, and 70 -> 30 degC (back below 1.95 Hz at 150.5 s) never goes below
+    29.7 degC."""
+    table = write_csv(tmp_path / "step.csv", validate_schedule([0.0, 2.0], [30.0, 70.0]))
+    out = tmp_path / "steps.csv"
+    proc = run(out, "--config", "sma", "--temp-c", "30", "--duration-s", "300",
+               "--rate-hz", "100", "--ambient-drift", "0.5:100", "--schedule", str(table),
+               "--at", "1:run:3:2", "--at", "150:speed:1:2")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    d = np.genfromtxt(out, delimiter=",", names=True)
+    t, sp = d["t_s"], d["tset_a_degc"]
+    assert np.all(d["faults"] == 0)
+    t_up = t[np.argmax(sp == 70.0)]
+    t_dn = t[np.argmax((sp == 30.0) & (t > 100.0))]
+    assert t_up == pytest.approx(2.0, abs=0.01) and t_dn == pytest.approx(150.5, abs=0.1)
+    for ch in ("a", "b"):
+        air = d[f"air_{ch}_degc"]
+        up = (t >= t_up) & (t < t_dn)
+        out_up = np.nonzero(np.abs(air[up] - 70.0) > 0.3)[0]
+        in_band = float(t[up][out_up[-1]] - t_up) if len(out_up) else 0.0
+        overshoot = float(np.max(air[up]) - 70.0)
+        hold = float(np.max(np.abs(air[(t >= t_up + 30.0) & (t < t_dn)] - 70.0)))
+        dn = t >= t_dn
+        out_dn = np.nonzero(np.abs(air[dn] - 30.0) > 0.3)[0]
+        in_band_dn = float(t[dn][out_dn[-1]] - t_dn) if len(out_dn) else 0.0
+        minimum = float(np.min(air[dn]))
+        hold_dn = float(np.max(np.abs(air[t >= t_dn + 60.0] - 30.0)))
+        print(
+            f"chamber {ch.upper()} (fast mode): 30->70 in band after {in_band:.1f} s, overshoot "
+            f"{overshoot:.3f} degC, hold |err| {hold:.3f} degC; 70->30 min {minimum:.3f} degC, "
+            f"in band after {in_band_dn:.1f} s, hold |err| {hold_dn:.3f} degC"
+        )
+        assert overshoot <= 1.0 and in_band <= 90.0 and hold <= 0.3
+        assert minimum >= 29.7 and hold_dn <= 0.3
+        assert in_band < 20.0 and in_band_dn < 30.0  # the point of the fast mode (normal: 44 s)
