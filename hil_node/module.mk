@@ -2,6 +2,8 @@
 #
 #   $(B)/libhil_node.a     node.c: DBC frames <-> plant I/O, tick/lockstep logic (no OS header)
 #   $(B)/hil_plant_node    the node program: plant library + CAN socket + LCM ground truth
+#   $(B)/hil_lcm_logger    LCM logger with a deep queue and loss report (lcm-logger's queue
+#                          of 30 drops messages silently when the VM is slow)
 #   make bench-hil         real-time latency and lockstep throughput, in the VM / on host vcan
 #
 # The binary is not called build/hil_plant because build/hil_plant/ is the object folder of
@@ -14,7 +16,7 @@ HIL_NODE_BIN_OBJ := $(B)/hil_node/main.o $(B)/hil_node/can_linux.o
 
 $(B)/hil_node/%.o: EXTRA_CFLAGS += $(HIL_NODE_WARN)
 $(B)/hil_node/%.o: INCLUDES += -Ihil_plant/include $(FW_PROTOCOL_INCLUDES)
-$(B)/hil_node/main.o: INCLUDES += $(LCM_CFLAGS)
+$(B)/hil_node/main.o $(B)/hil_node/lcm_logger.o: INCLUDES += $(LCM_CFLAGS)
 $(HIL_NODE_LIB_OBJ) $(HIL_NODE_BIN_OBJ): | $(B)/gen/firmware/rigcan.h
 $(B)/hil_node/main.o: | $(B)/gen/lcm/.stamp
 
@@ -26,6 +28,12 @@ $(B)/hil_plant_node: $(HIL_NODE_BIN_OBJ) $(B)/libhil_node.a $(B)/libhil_plant.a 
 	$(link_c)
 $(B)/hil_plant_node: EXTRA_LDFLAGS += $(LCM_LDFLAGS)
 LDLIBS_hil_plant_node := -llcm
+
+$(B)/hil_lcm_logger: $(B)/hil_node/lcm_logger.o
+	$(link_c)
+$(B)/hil_lcm_logger: EXTRA_LDFLAGS += $(LCM_LDFLAGS)
+LDLIBS_hil_lcm_logger := -llcm
+BINS += $(B)/hil_lcm_logger
 
 LIBS += $(B)/libhil_node.a
 # The node needs the plant library; until hil_plant/ registers it, build the rest only.
@@ -46,12 +54,12 @@ $(B)/tests/hil_node/test_hil_node: $(B)/tests/c/hil_node/test_hil_node.o $(B)/li
 C_TESTS += $(B)/tests/hil_node/test_hil_node
 
 # ---- HIL: everything the in-VM tests run ----
-HIL_PROGRAMS = $(filter $(B)/hil_plant_node $(B)/rig_ctrl,$(BINS))
+HIL_PROGRAMS = $(filter $(B)/hil_plant_node $(B)/hil_lcm_logger $(B)/rig_ctrl,$(BINS))
 TEST_EXTRA_TARGETS += $(HIL_PROGRAMS)
 
 .PHONY: hil-node bench-hil
 ## hil-node: the HIL plant node and its unit test
-hil-node: $(B)/hil_plant_node $(B)/tests/hil_node/test_hil_node
+hil-node: $(B)/hil_plant_node $(B)/hil_lcm_logger $(B)/tests/hil_node/test_hil_node
 
 ## bench-hil: real-time loop latency and lockstep throughput of the HIL rig
 bench-hil: $(BOOTSTRAP_STAMP)

@@ -5,7 +5,7 @@ Runs INSIDE the rig environment (scripts/hil/harness.py: vcan0 up, LCM multicast
 :class:`Rig` starts, in this order,
 
   can     ``candump -l`` on the interface (16 MiB receive buffer, drop monitor) -> can.log
-  lcm     ``lcm-logger`` (16 MiB UDP buffer)                                   -> run.lcmlog
+  lcm     ``build/hil_lcm_logger`` (deep queue, loss report; 16 MiB UDP buffer) -> run.lcmlog
   ctrl    ``build/rig_ctrl --can IFACE [--lockstep]``      (when built)         -> ctrl.log
   plant   ``build/hil_plant_node --can IFACE ...``          (when built)        -> plant.log
   bridge  ``rig bridge --can IFACE``                        (when installed)    -> bridge.log
@@ -106,6 +106,7 @@ class Rig:
         with_plant: bool = True,
         with_bridge: bool | None = None,
         lcm_url: str | None = None,
+        bridge_max_rate_hz: float | None = None,
     ) -> None:
         ctrl_mode = ctrl_mode or mode
         for m in (mode, ctrl_mode):
@@ -129,17 +130,28 @@ class Rig:
         if candump is None:
             raise RuntimeError("candump (can-utils) is not installed")
         self._add("can", [candump, "-l", "-d", "-r", str(BIG), iface], "candump.out")
-        logger = lcm_tool("lcm-logger")
-        if not logger.exists():
-            raise RuntimeError(f"{logger} missing: run scripts/bootstrap.sh")
-        self._add("lcm", [str(logger), "-q", "-f", f"--lcm-url={lcm_url}", str(self.lcm_log)])
+        self.lcm_stats = self.out / "lcm_stats.json"
+        ours = BUILD / "hil_lcm_logger"
+        if ours.exists():
+            argv = [str(ours), "--lcm", lcm_url, "--stats", str(self.lcm_stats)]
+            self._add("lcm", [*argv, str(self.lcm_log)])
+        else:
+            # lcm-logger keeps LCM's default queue of 30 messages and drops beyond it
+            # without a word; the tests check PLANT_TRUTH for gaps either way.
+            logger = lcm_tool("lcm-logger")
+            if not logger.exists():
+                raise RuntimeError(f"{logger} missing: run scripts/bootstrap.sh")
+            self.missing.append(f"{ours} (make {ours.relative_to(ROOT)}); using lcm-logger")
+            self._add("lcm", [str(logger), "-q", "-f", f"--lcm-url={lcm_url}", str(self.lcm_log)])
 
         ctrl = BUILD / "rig_ctrl"
         if with_ctrl:
             if ctrl.exists():
                 argv = [str(ctrl), "--can", iface]
                 if ctrl_mode == "lockstep":
-                    argv.append("--lockstep")
+                    # lockstep needs no real-time priority, and SCHED_FIFO nodes ping-ponging
+                    # on both vCPUs would starve the loggers
+                    argv += ["--lockstep", "--no-rt"]
                 self._add("ctrl", argv + list(ctrl_args))
             else:
                 self.missing.append(f"controller {ctrl} (firmware: make build/rig_ctrl)")
@@ -170,6 +182,8 @@ class Rig:
                     "--lockstep-timeout-ms",
                     str(LOCKSTEP_TIMEOUT_MS),
                 ]
+                if mode == "lockstep":
+                    argv.append("--no-rt")
                 self._add("plant", argv + list(plant_args))
             else:
                 self.missing.append(f"plant node {plant} (make build/hil_plant_node)")
@@ -179,7 +193,10 @@ class Rig:
             if not with_bridge:
                 self.missing.append("bridge `rig bridge` (host_tools)")
         if with_bridge:
-            self._add("bridge", [str(rig_cli), "bridge", "--can", iface, "--lcm", lcm_url])
+            argv = [str(rig_cli), "bridge", "--can", iface, "--lcm", lcm_url]
+            if bridge_max_rate_hz:
+                argv += ["--max-rate-hz", f"{bridge_max_rate_hz:g}"]
+            self._add("bridge", argv)
 
     @staticmethod
     def _has_bridge(rig_cli: Path) -> bool:
@@ -451,6 +468,12 @@ def main() -> int:
     parser.add_argument("--temp-degc", type=float, default=30.0)
     parser.add_argument("--iface", default="vcan0")
     parser.add_argument("--scenario", default=None, help="scenario file for `rig run`")
+    parser.add_argument(
+        "--bridge-max-rate-hz",
+        type=float,
+        default=None,
+        help="bridge receives only frames sent at this rate or slower (rig bridge --max-rate-hz)",
+    )
     parser.add_argument("command", nargs=argparse.REMAINDER)
     args = parser.parse_args()
     command = args.command[1:] if args.command[:1] == ["--"] else args.command
@@ -471,6 +494,7 @@ def main() -> int:
         seed=args.seed,
         temp_degc=args.temp_degc,
         iface=args.iface,
+        bridge_max_rate_hz=args.bridge_max_rate_hz,
     )
     for what in rig.missing:
         print(f"rig: not started, missing: {what}", file=sys.stderr)

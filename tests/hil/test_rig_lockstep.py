@@ -61,6 +61,7 @@ def test_lockstep_ramp_up_tracks_speed_and_shows_four_resonance_peaks(
     assert not rig.failed_nodes(), rig.failed_nodes()
 
     tr = ha.read_truth(rig.lcm_log)
+    assert np.array_equal(tr["tick"], np.arange(29001)), "PLANT_TRUTH lost or duplicated"
     can = ha.read_can(rig.can_log)
     tel = telemetry(can)
     speed_true = ha.truth_at_ticks(tr, "omega_rad_s", tel["tick"]) / (2 * np.pi)
@@ -288,6 +289,7 @@ def test_chamber_step_30_to_70_enters_and_holds_the_band(chamber_step: ChamberSt
     run_dir = chamber_step.run_dir
 
     tr = ha.read_truth(rig.lcm_log)
+    assert np.array_equal(tr["tick"], np.arange(0, tr["tick"][-1] + 1, 10)), "PLANT_TRUTH lost"
     can = ha.read_can(rig.can_log)
     i = can.sel(0x201)  # HOST_SETPOINT: the step is when the host sent 70 degC
     tref_a = can.field(i, 16, 16) * 0.01
