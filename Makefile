@@ -65,7 +65,7 @@ test-extra-targets: $(TEST_EXTRA_TARGETS)
 ## runner / the open-loop plant runner, without a bus (seconds instead of minutes).
 demo: bootstrap
 	@$(MAKE) --no-print-directory all test-extra-targets
-	@.venv/bin/rig demo --source hil --out out/demo
+	@scripts/hil/run --run demo/vm -- .venv/bin/rig demo --source hil --out out/demo
 
 demo-sil: bootstrap
 	@$(MAKE) --no-print-directory all test-extra-targets

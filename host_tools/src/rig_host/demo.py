@@ -17,6 +17,7 @@ Where the runs come from (`--source`):
 
 from __future__ import annotations
 
+import os
 import shlex
 import subprocess
 import sys
@@ -59,6 +60,16 @@ HIL_TEMPLATE = (
     "{root}/scripts/hil/run --rig --quiet --run {out_rel} --config {config} "
     "--temp-degc {temp_c} --mode lockstep --scenario {scenario_rel}"
 )
+# Already inside the rig environment (scripts/hil/run sets HIL_INSIDE): start the rig session
+# directly, so `scripts/hil/run -- rig demo --source hil` boots the VM once for all three runs.
+HIL_INSIDE_TEMPLATE = (
+    "{root}/.venv/bin/python {root}/scripts/hil/rigsession.py --out out/{out_rel} "
+    "--config {config} --temp-degc {temp_c} --mode lockstep --seed 1 --scenario {scenario_rel}"
+)
+
+
+def hil_template() -> str:
+    return HIL_INSIDE_TEMPLATE if os.environ.get("HIL_INSIDE") else HIL_TEMPLATE
 
 
 def _root() -> Path:
@@ -135,7 +146,7 @@ def run_demo(
                     f"{', '.join(d.key + '.csv' for d in DEMO_RUNS)})"
                 )
         else:
-            template = {"sim": SIM_TEMPLATE, "sil": SIL_TEMPLATE, "hil": HIL_TEMPLATE}.get(
+            template = {"sim": SIM_TEMPLATE, "sil": SIL_TEMPLATE, "hil": hil_template()}.get(
                 source, runner
             )
             if not template:
