@@ -1265,7 +1265,7 @@ def main(argv: list[str] | None = None) -> int:
         "--sil", default="auto",
         help="rig_sil for the closed-loop check: auto (build/rig_sil if built), none, or a path",
     )  # fmt: skip
-    ap.add_argument("--sil-budget", type=int, default=40, help="rig_sil runs for the refinement")
+    ap.add_argument("--sil-budget", type=int, default=60, help="rig_sil runs for the refinement")
     ap.add_argument("--jobs", type=int, default=2, help="rig_sil runs at a time")
     args = ap.parse_args(argv)
     from rig_host.harmonic_balance import find_modulus_table

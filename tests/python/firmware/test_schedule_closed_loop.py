@@ -2,8 +2,8 @@
 set-points, in closed loop (rig_sil: the firmware against the plant, frames as on CAN).
 
 The planner (rig_host.schedule_planner) runs here as `make paper-schedule` runs it, on the
-plant's SMA law, with levels 30/50/70 degC and a smaller search (0.2 Hz model grid, 14 rig_sil
-runs of refinement per ramp instead of 40).  Then this test measures on its own, with
+plant's SMA law, with levels 30/50/70 degC and a smaller search (0.2 Hz model grid, 24 rig_sil
+runs of refinement per ramp instead of 60).  Then this test measures on its own, with
 rig_sil and its own envelope code:
 
 * 25 s and 50 s ramp-ups 0 -> 20 Hz (RUN at 1 s, everything in equilibrium at the first
@@ -15,7 +15,8 @@ rig_sil and its own envelope code:
   20 s, starting in equilibrium), mean envelope of the last 4 s;
 * the planner's thermal model follows the firmware's chambers, springs and magnets.
 
-Measured (this commit, `pytest -s`): see the printed lines; firmware/README.md quotes them."""
+Measured (`pytest -s`; plant of 1266b3b): 25 s 0.466 vs 0.500 deg at 70 degC (6.7 %), 50 s
+0.553 vs 0.605 deg (8.6 %); constant speeds worst +1.6 % (12.9 Hz); firmware/README.md."""
 
 from __future__ import annotations
 
