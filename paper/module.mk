@@ -51,9 +51,9 @@ PAPER_SCHED_OUT ?= out/paper/schedule
 PAPER_SCHED_CHECK ?= 6.1,6.6,7.0,7.1,7.5,8.1,12.8,12.9,13.3,13.4
 .PHONY: paper-schedule
 ## paper-schedule: speed -> chamber set-point tables for the 25 s and 50 s ramp-ups 0-20 Hz
-paper-schedule: $(B)/hil_plant_sma_modulus | $(BOOTSTRAP_STAMP)
+paper-schedule: $(B)/hil_plant_sma_modulus $(B)/rig_sil | $(BOOTSTRAP_STAMP)
 	@for d in 25 50; do \
-	    $(PYTHON) -m rig_host.schedule_planner --ramp-hz 0:20:$$d \
+	    $(PYTHON) -m rig_host.schedule_planner --ramp-hz 0:20:$$d --sil $(B)/rig_sil \
 	        --out $(PAPER_SCHED_OUT)/ramp$$d --check-speeds-hz $(PAPER_SCHED_CHECK) || exit 1; \
 	done
 
