@@ -69,6 +69,11 @@ static const char *const STATE_NAMES[PLANT_NX] = {
     "sma_y2_pos_y",
 };
 
+const char *plant_state_name(int index)
+{
+    return (index >= 0 && index < PLANT_NX) ? STATE_NAMES[index] : "?";
+}
+
 static double clamp(double v, double lo, double hi)
 {
     return v < lo ? lo : (v > hi ? hi : v);

@@ -475,40 +475,10 @@ static int run_sweep(plant_t *pl, const args_t *a, FILE *f)
 static int run_linearise(plant_t *pl, const args_t *a, FILE *f)
 {
     static double J[PLANT_NX][PLANT_NX];
-    static const char *const NAMES[PLANT_NX] = {
-        "alpha",
-        "beta",
-        "x",
-        "y",
-        "alpha_dot",
-        "beta_dot",
-        "x_dot",
-        "y_dot",
-        "theta",
-        "omega",
-        "current",
-        "air_a",
-        "air_b",
-        "t_spring_neg_x",
-        "t_spring_pos_x",
-        "t_spring_neg_y",
-        "t_spring_pos_y",
-        "t_magnet",
-        "z_neg_x",
-        "z_pos_x",
-        "z_neg_y",
-        "z_pos_y",
-        "tc_a",
-        "tc_b",
-        "y2_neg_x",
-        "y2_pos_x",
-        "y2_neg_y",
-        "y2_pos_y",
-    };
     plant_prescribe_speed(pl, 2.0 * PLANT_PI * a->speed_hz, 0.0);
     plant_jacobian(pl, J);
     for (int j = 0; j < PLANT_NX; j++) {
-        fprintf(f, "%s%s", j ? "," : "", NAMES[j]);
+        fprintf(f, "%s%s", j ? "," : "", plant_state_name(j));
     }
     fputc('\n', f);
     for (int i = 0; i < PLANT_NX; i++) {

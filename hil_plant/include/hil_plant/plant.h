@@ -376,6 +376,10 @@ int plant_step_1ms(plant_t *pl, const plant_actuators_t *u, plant_sensors_t *y);
 /* Message for the sticky error ("" if none), e.g. "non-finite beta_dot at t = 1.2345 s". */
 const char *plant_last_error(const plant_t *pl);
 
+/** Name of state vector entry `index` (0 <= index < PLANT_NX), as in error messages and the
+ *  runner's --linearise header; "?" out of range. */
+const char *plant_state_name(int index);
+
 /* Ground truth of the last step. */
 const plant_truth_t *plant_truth(const plant_t *pl);
 
