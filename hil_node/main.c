@@ -52,6 +52,7 @@ typedef struct {
     double temp_degc;
     double lockstep_timeout_ms;
     long lost_after;
+    double lost_after_ms;
     const char *lcm_url;
     bool no_lcm;
     long truth_every;
@@ -130,13 +131,16 @@ static void usage(FILE *f)
     fprintf(f,
             "usage: hil_plant_node --can IFACE --config steel|sma|FILE --mode realtime|lockstep\n"
             "         [--duration-s S] [--seed N] [--temp-degc T] [--lockstep-timeout-ms MS]\n"
-            "         [--lost-after N] [--lcm URL | --no-lcm] [--truth-every N]\n"
+            "         [--lost-after N] [--lost-after-ms MS] [--lcm URL | --no-lcm]\n"
+            "         [--truth-every N]\n"
             "         [--stats FILE] [--no-rt] [--wait-controller-s S]\n"
             "  --duration-s S          simulated seconds to run, 0 = until SIGINT/SIGTERM (0)\n"
             "  --temp-degc T           initial air/spring/magnet temperature [degC] (30)\n"
             "  --lockstep-timeout-ms   wait for the controller's frame per tick (100)\n"
             "  --lost-after N          misses in a row before the safe state (lockstep 3,\n"
             "                          real time 20 = 20 ms)\n"
+            "  --lost-after-ms MS      also safe state at a miss MS after the last accepted\n"
+            "                          command (0 = off) (0)\n"
             "  --truth-every N         publish PLANT_TRUTH every N ticks (1)\n"
             "  --wait-controller-s S   lockstep: resend tick 0 until the controller answers,\n"
             "                          give up after S s (0 = wait forever) (30)\n");
@@ -217,6 +221,8 @@ static int parse_args(int argc, char **argv, options_t *o)
             o->lockstep_timeout_ms = d;
         } else if (strcmp(a, "--lost-after") == 0 && d >= 1.0 && d <= 1e6) {
             o->lost_after = (long)d;
+        } else if (strcmp(a, "--lost-after-ms") == 0 && d >= 0.0 && d <= 1e6) {
+            o->lost_after_ms = d;
         } else if (strcmp(a, "--truth-every") == 0 && d >= 1.0 && d <= 1e6) {
             o->truth_every = (long)d;
         } else if (strcmp(a, "--wait-controller-s") == 0 && d >= 0.0) {
@@ -614,7 +620,9 @@ int main(int argc, char **argv)
         fprintf(stderr, "hil_plant_node: plant init: %s\n", plant_last_error(&g_plant));
         return 2;
     }
-    hil_node_cfg_t cfg = {.mode = r.opt.mode, .lost_after_misses = (uint32_t)r.opt.lost_after};
+    hil_node_cfg_t cfg = {.mode = r.opt.mode,
+                          .lost_after_misses = (uint32_t)r.opt.lost_after,
+                          .lost_after_us = (uint32_t)(r.opt.lost_after_ms * 1000.0)};
     if (hil_node_init(&r.node, &cfg) != 0) {
         fprintf(stderr, "hil_plant_node: bad node configuration\n");
         return 2;

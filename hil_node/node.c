@@ -74,7 +74,7 @@ static int check_tick(hil_node_t *node, uint16_t wire_tick, int32_t last)
     return HIL_NODE_OK;
 }
 
-static int on_motor(hil_node_t *node, const uint8_t *data)
+static int on_motor(hil_node_t *node, const uint8_t *data, uint32_t now_us)
 {
     struct rigcan_ctrl_motor_t m;
     if (rigcan_ctrl_motor_unpack(&m, data, 8u) != 0) {
@@ -93,6 +93,7 @@ static int on_motor(hil_node_t *node, const uint8_t *data)
     node->drive_enable = m.drive_enable != 0u;
     node->cmd.motor_voltage_V = node->drive_enable ? volts : 0.0;
     node->last_motor_tick = m.tick;
+    node->last_motor_us = now_us;
     node->motor_this_tick = true;
     node->heard_controller = true;
     node->cnt.accepted_motor++;
@@ -170,7 +171,7 @@ int hil_node_on_frame(hil_node_t *node, uint32_t can_id, const uint8_t *data, si
     }
     switch (ch) {
     case RX_MOTOR:
-        return on_motor(node, data);
+        return on_motor(node, data, now_us);
     case RX_HEATER:
         return on_heater(node, data);
     default:
@@ -191,7 +192,9 @@ bool hil_node_end_tick(hil_node_t *node, uint32_t now_us, plant_actuators_t *u)
         if (node->consecutive_miss < UINT32_MAX) {
             node->consecutive_miss++;
         }
-        if (!node->lost && node->consecutive_miss >= node->cfg.lost_after_misses) {
+        const bool too_long = node->cfg.lost_after_us > 0u &&
+                              (uint32_t)(now_us - node->last_motor_us) >= node->cfg.lost_after_us;
+        if (!node->lost && (node->consecutive_miss >= node->cfg.lost_after_misses || too_long)) {
             node->lost = true;
             node->cnt.lost_events++;
         }

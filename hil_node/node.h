@@ -27,7 +27,9 @@
  * Controller loss: at the end of every tick the node checks whether a CTRL_MOTOR for that
  * tick (lockstep) or any fresh CTRL_MOTOR since the last tick (real time) was accepted. If not,
  * the tick is a miss: the last command is held and `misses` grows. After cfg.lost_after_misses
- * consecutive misses the controller is declared lost: the node applies its safe state (motor
+ * consecutive misses, or at a miss cfg.lost_after_us or more after the last accepted
+ * CTRL_MOTOR (a bound in time that does not depend on how long each tick took), the
+ * controller is declared lost: the node applies its safe state (motor
  * voltage 0, both heaters off), counts `lost_events` and stays safe until an accepted
  * CTRL_MOTOR arrives. Misses are only counted after the first accepted CTRL_MOTOR; until
  * then the node applies the safe state.
@@ -71,6 +73,8 @@ typedef enum { HIL_NODE_LOCKSTEP = 0, HIL_NODE_REALTIME = 1 } hil_node_mode_t;
 typedef struct {
     hil_node_mode_t mode;
     uint32_t lost_after_misses; /* consecutive missed ticks -> controller lost (>= 1) [-] */
+    uint32_t lost_after_us;     /* also lost when a miss comes this long after the last
+                                   accepted CTRL_MOTOR; 0 = off [us] */
 } hil_node_cfg_t;
 
 /* Counters: they only grow. */
@@ -108,6 +112,7 @@ typedef struct {
     bool lost;                 /* controller declared lost: safe state applied */
     uint32_t consecutive_miss; /* misses in a row */
     int32_t last_motor_tick;   /* wire tick of the last accepted CTRL_MOTOR (-1 none) */
+    uint32_t last_motor_us;    /* now_us when it was accepted */
     int32_t last_heater_tick;
     uint8_t ctrl_state;   /* State of the last accepted CTRL_STATUS */
     uint16_t ctrl_faults; /* Faults of the last accepted CTRL_STATUS */

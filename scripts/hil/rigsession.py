@@ -54,6 +54,7 @@ def lcm_url_for(iface: str) -> str:
 
 BIG = 16 * 1024 * 1024
 LOCKSTEP_TIMEOUT_MS = 5000
+LOGGER_RT_PRIO = 90
 
 
 def lcm_tool(name: str) -> Path:
@@ -149,9 +150,7 @@ class Rig:
             if ctrl.exists():
                 argv = [str(ctrl), "--can", iface]
                 if ctrl_mode == "lockstep":
-                    # lockstep needs no real-time priority, and SCHED_FIFO nodes ping-ponging
-                    # on both vCPUs would starve the loggers
-                    argv += ["--lockstep", "--no-rt"]
+                    argv.append("--lockstep")
                 self._add("ctrl", argv + list(ctrl_args))
             else:
                 self.missing.append(f"controller {ctrl} (firmware: make build/rig_ctrl)")
@@ -182,8 +181,6 @@ class Rig:
                     "--lockstep-timeout-ms",
                     str(LOCKSTEP_TIMEOUT_MS),
                 ]
-                if mode == "lockstep":
-                    argv.append("--no-rt")
                 self._add("plant", argv + list(plant_args))
             else:
                 self.missing.append(f"plant node {plant} (make build/hil_plant_node)")
@@ -209,6 +206,14 @@ class Rig:
         return res.returncode == 0
 
     def _add(self, name: str, argv: list[str], log: str | None = None) -> None:
+        lockstep = self.mode == "lockstep" and self.ctrl_mode == "lockstep"
+        if name in ("can", "lcm") and lockstep and os.geteuid() == 0 and shutil.which("chrt"):
+            # In lockstep the loggers run above the rig's SCHED_FIFO nodes (controller 80,
+            # plant 50): they only consume what arrives, so they cannot hold the rig up, but
+            # two lockstep rigs ping-ponging on both vCPUs would otherwise leave them 5 % of
+            # the CPU and their queues would overflow. In real time they stay below, so they
+            # do not add to the loops' latency (their deep buffers absorb the wait).
+            argv = ["chrt", "-f", str(LOGGER_RT_PRIO), *argv]
         self.nodes[name] = Node(name, argv, self.out / (log or f"{name}.log"))
 
     # -- processes ------------------------------------------------------------------------
@@ -395,22 +400,28 @@ class Host:
             fr = self.rx.recv(max(0.0, deadline - time.monotonic()))
             if fr is None:
                 return
-            sig = rigbus.decode(fr.can_id, fr.data)
-            if sig is None:
+            # Decoded by hand (layouts of firmware/rig.dbc): cantools costs ~1 ms a frame in
+            # the TCG guest, and this may run beside a busy rig.
+            if not rigbus.crc_ok(fr.can_id, fr.data):
                 continue
-            if fr.can_id == 0x118:
-                self.tc_degc = (float(sig["TempA"]), float(sig["TempB"]))
-                tick = int(sig["Tick"])
+            v = int.from_bytes(fr.data, "little")
+            if fr.can_id == 0x118:  # PLANT_THERMO
+                self.tc_degc = (
+                    ((v >> 32) & 0xFFFF) * 0.01 - 100.0,
+                    ((v >> 48) & 0xFFFF) * 0.01 - 100.0,
+                )
+                tick = (v >> 16) & 0xFFFF
                 if tick < self._tick_last:
                     self._tick_hi += 1 << 16
                 self._tick_last = tick
                 self.sim_s = (self._tick_hi + tick) * 1e-3
                 continue
-            self.state = int(sig["State"])
-            if fr.can_id == 0x020:
-                self.faults = int(sig["Faults"])
-            else:
-                self.speed_hz = float(sig["SpeedEst"])
+            self.state = (v >> 12) & 0xF
+            if fr.can_id == 0x020:  # CTRL_STATUS
+                self.faults = (v >> 16) & 0xFFFF
+            else:  # CTRL_TELEM_SPEED
+                est = (v >> 16) & 0xFFFF
+                self.speed_hz = (est - 65536 if est >= 32768 else est) * 1e-3
 
     def wait_speed(self, target_hz: float, tol_hz: float, timeout_s: float) -> float:
         """Block until the controller's speed estimate is within tol of the target."""

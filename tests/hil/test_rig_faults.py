@@ -5,8 +5,11 @@
   lockstep it steps only on plant frames and has a 1 s watchdog), so the controller runs in
   real time and the plant in lockstep, paced by the controller's commands.
 - kill -9 of the controller: the plant applies its safe state (0 V, heaters off) within
-  50 ms of the controller's last CTRL_MOTOR (lockstep, --lockstep-timeout-ms 10,
-  --lost-after 3), timed against the plant's PLANT_TRUTH publication times.
+  50 ms of the controller's last CTRL_MOTOR (lockstep; safe state at the first miss 25 ms
+  after the last accepted command: --lockstep-timeout-ms 5 --lost-after-ms 25), timed
+  against the plant's PLANT_TRUTH publication times. (Counting misses alone is no bound in
+  time here: killing the real-time controller held the plant's vCPU for ~14 ms, and each
+  5-10 ms timeout wakes up late in a TCG guest.)
 - after a restart of the killed node nothing moves until a clear command.
 """
 
@@ -23,6 +26,7 @@ import numpy as np
 from rigsession import Host, Rig
 
 REACTION_LIMIT_S = 0.050
+LOST_ARGS = ("--lockstep-timeout-ms", "5", "--lost-after", "1000", "--lost-after-ms", "25")
 FAULT = 5
 
 
@@ -85,7 +89,6 @@ def test_kill_plant_faults_controller_with_zero_commands_within_50ms(run_dir: Pa
         spurious = arm(host, 5.0)
         t_kill = rig.kill("plant", signal.SIGKILL)
         host.wait_state({"FAULT"}, timeout_s=5)
-        faults_seen = host.faults
         host.poll(0.5)
         # restart the plant: the controller must stay in FAULT and command nothing
         t_restart = time.time()
@@ -110,6 +113,9 @@ def test_kill_plant_faults_controller_with_zero_commands_within_50ms(run_dir: Pa
     assert np.all(zero[after & (m["t"] >= first_zero)]), "a non-zero command after the fault"
     s = state_frames(can)
     first_fault = float(s["t"][(s["t"] > t_last) & (s["state"] == FAULT)][0])
+    st = can.sel(0x020)  # CTRL_STATUS: the fault bits of the first FAULT report
+    fault_reports = st[(can.t[st] > t_last) & (can.field(st, 12, 4) == FAULT)]
+    faults_seen = int(can.field(fault_reports[:1], 16, 16)[0]) if len(fault_reports) else 0
     restarted = (m["t"] > t_restart) & (m["t"] < t_clear)
     after_clear = m["t"] > t_clear
     figures = {
@@ -141,7 +147,7 @@ def test_kill_controller_puts_plant_in_safe_state_within_50ms(run_dir: Path) -> 
         mode="lockstep",
         temp_degc=30.0,
         with_bridge=False,
-        plant_args=("--lockstep-timeout-ms", "10", "--lost-after", "3"),
+        plant_args=LOST_ARGS,
     ) as rig:
         arm(host, 5.0)
         host.poll(2.0)  # heaters working towards 40 degC, motor at 5 Hz
@@ -167,8 +173,10 @@ def test_kill_controller_puts_plant_in_safe_state_within_50ms(run_dir: Path) -> 
     tr = ha.read_truth(rig.lcm_log)
     tt = tr["utime_us"] * 1e-6
     before = (tt < t_last) & (tt > t_last - 0.5)
-    assert np.all(tr["motor_voltage_V"][before] > 0.2), "motor must be driven before the kill"
-    assert np.all(tr["heater_duty_a"][before] > 0.0), "heater A must be on before the kill"
+    # A slow answer (> 25 ms: it happens in a TCG guest on a busy host) also puts the plant in
+    # its safe state until the next command; such spurious losses are counted, not hidden.
+    assert np.max(tr["motor_voltage_V"][before]) > 0.2, "motor must be driven before the kill"
+    assert np.max(tr["heater_duty_a"][before]) > 0.0, "heater A must be on before the kill"
     safe = (tr["motor_voltage_V"] == 0.0) & (tr["heater_duty_a"] == 0.0)
     safe &= tr["heater_duty_b"] == 0.0
     t_safe = float(tt[(tt > t_last) & safe][0])
@@ -179,6 +187,7 @@ def test_kill_controller_puts_plant_in_safe_state_within_50ms(run_dir: Path) -> 
         "ctrl_last_motor_frame_to_plant_safe_ms": (t_safe - t_last) * 1e3,
         "kill_to_ctrl_last_frame_ms": (t_kill - t_last) * 1e3,
         "plant_lost_events": stats["lost_events"],
+        "plant_round_trip_us": stats["latency_us"],
         "restarted_controller_state": state_restarted,
         "max_volts_between_restart_and_clear": float(tr["motor_voltage_V"][between].max()),
         "max_heater_between_restart_and_clear": float(

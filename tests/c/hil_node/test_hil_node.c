@@ -248,6 +248,35 @@ static void test_misses_hold_then_lost_then_safe_then_recover(void **state)
     assert_int_equal(g_node.cnt.lost_events, 1);
 }
 
+static void test_lost_after_time_bound(void **state)
+{
+    (void)state;
+    hil_node_cfg_t cfg = {
+        .mode = HIL_NODE_LOCKSTEP, .lost_after_misses = 100, .lost_after_us = 25000};
+    assert_int_equal(hil_node_init(&g_node, &cfg), HIL_NODE_OK);
+    g_alive_motor = 0;
+    plant_actuators_t u;
+    assert_int_equal(send_motor(0, 5.0, 1, 1000), HIL_NODE_OK);
+    hil_node_end_tick(&g_node, 1100, &u);
+    /* a miss 19 ms after the last command: held; one at 26 ms: lost, whatever the count */
+    assert_true(hil_node_end_tick(&g_node, 20000, &u));
+    assert_false(g_node.lost);
+    assert_float_equal(u.motor_voltage_V, 5.0, 1e-3);
+    assert_true(hil_node_end_tick(&g_node, 26000, &u));
+    assert_true(g_node.lost);
+    assert_float_equal(u.motor_voltage_V, 0.0, 0.0);
+    assert_int_equal(g_node.cnt.misses, 2);
+    /* the bound works across the 32-bit wrap of now_us */
+    assert_int_equal(hil_node_init(&g_node, &cfg), HIL_NODE_OK);
+    g_alive_motor = 0;
+    assert_int_equal(send_motor(0, 5.0, 1, 0xFFFFF000u), HIL_NODE_OK);
+    hil_node_end_tick(&g_node, 0xFFFFF100u, &u);
+    assert_true(hil_node_end_tick(&g_node, 10000u, &u)); /* 14 ms later, wrapped */
+    assert_false(g_node.lost);
+    assert_true(hil_node_end_tick(&g_node, 30000u, &u));
+    assert_true(g_node.lost);
+}
+
 static void test_no_misses_before_controller_heard(void **state)
 {
     (void)state;
@@ -362,6 +391,7 @@ int main(void)
         cmocka_unit_test(test_tick_wraps_at_16_bits),
         cmocka_unit_test(test_realtime_replay_rejected_same_tick_accepted),
         cmocka_unit_test(test_misses_hold_then_lost_then_safe_then_recover),
+        cmocka_unit_test(test_lost_after_time_bound),
         cmocka_unit_test(test_no_misses_before_controller_heard),
         cmocka_unit_test(test_tx_frames_order_content_and_crc),
         cmocka_unit_test(test_random_traffic_never_breaks_the_node),
