@@ -1,7 +1,8 @@
 """HIL test 3: fault reactions over the bus, timed from the candump log.
 
 - kill -9 of the plant: the controller must be in FAULT with zero actuator commands within
-  50 ms of the plant's last frame. Detection needs the controller's real-time clock (in
+  50 ms of the plant's last frame (the first zero CTRL_MOTOR; the next state frame must
+  report FAULT). Detection needs the controller's real-time clock (in
   lockstep it steps only on plant frames and has a 1 s watchdog), so the controller runs in
   real time and the plant in lockstep, paced by the controller's commands.
 - kill -9 of the controller: the plant applies its safe state (0 V, heaters off) within
@@ -26,6 +27,7 @@ import numpy as np
 from rigsession import Host, Rig
 
 REACTION_LIMIT_S = 0.050
+TELEM_PERIOD_S = 0.020  # CTRL_TELEM_SPEED cycle (firmware/rig.dbc)
 LOST_ARGS = ("--lockstep-timeout-ms", "5", "--lost-after", "1000", "--lost-after-ms", "25")
 FAULT = 5
 
@@ -130,8 +132,17 @@ def test_kill_plant_faults_controller_with_zero_commands_within_50ms(run_dir: Pa
     }
     (run_dir / "figures.json").write_text(json.dumps(figures, indent=1))
     print(json.dumps(figures, indent=1))
+    # The core enters FAULT and zeroes its outputs in the same step, so the first zero
+    # CTRL_MOTOR is the moment of the fault; the state itself is on the bus only with the
+    # next state frame (CTRL_TELEM_SPEED every 20 ms, CTRL_STATUS every 100 ms), which must
+    # say FAULT and may come up to one 20 ms telemetry period later.
     assert figures["plant_last_frame_to_zero_command_ms"] <= REACTION_LIMIT_S * 1e3, figures
-    assert figures["plant_last_frame_to_fault_state_frame_ms"] <= REACTION_LIMIT_S * 1e3, figures
+    next_report = s["state"][s["t"] > first_zero][:1]
+    assert list(next_report) == [FAULT], "the first state report after the zero command"
+    assert (
+        figures["plant_last_frame_to_fault_state_frame_ms"]
+        <= (REACTION_LIMIT_S + TELEM_PERIOD_S) * 1e3
+    ), figures
     assert faults_seen & 0b110, "PLANT_HB_LOST or SENSOR_STALE expected"
     assert still_fault == FAULT, "the controller left FAULT without a clear command"
     assert figures["motor_frames_between_restart_and_clear"] > 100
