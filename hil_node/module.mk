@@ -18,7 +18,7 @@ $(B)/hil_node/%.o: EXTRA_CFLAGS += $(HIL_NODE_WARN)
 $(B)/hil_node/%.o: INCLUDES += -Ihil_plant/include $(FW_PROTOCOL_INCLUDES)
 $(B)/hil_node/main.o $(B)/hil_node/lcm_logger.o: INCLUDES += $(LCM_CFLAGS)
 $(HIL_NODE_LIB_OBJ) $(HIL_NODE_BIN_OBJ): | $(B)/gen/firmware/rigcan.h
-$(B)/hil_node/main.o: | $(B)/gen/lcm/.stamp
+$(B)/hil_node/main.o $(B)/hil_node/lcm_logger.o: | $(B)/gen/lcm/.stamp
 
 $(B)/libhil_node.a: $(HIL_NODE_LIB_OBJ)
 	$(archive)
