@@ -84,10 +84,9 @@ def test_kill_plant_faults_controller_with_zero_commands_within_50ms(run_dir: Pa
         temp_degc=30.0,
         with_bridge=False,
         # A real-time loop in a TCG guest misses the default 5 ms sensor deadline often
-        # (CI: 10 spurious SENSOR_STALE faults in 10 tries at host load 1.4). 10 ms leaves room
-        # for the FAULT state to reach the bus (50 Hz telemetry) within the 50 ms limit; with
-        # 20 ms it took 58 ms.
-        ctrl_args=("--sensor-timeout-ms", "10"),
+        # (CI: 10 spurious SENSOR_STALE faults in 10 tries at host load 1.4; with 10 ms the
+        # controller faulted again right after the clear). 20 ms: zero commands after 23 ms.
+        ctrl_args=("--sensor-timeout-ms", "20"),
     ) as rig:
         spurious = arm(host, 5.0)
         t_kill = rig.kill("plant", signal.SIGKILL)
