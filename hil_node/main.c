@@ -315,6 +315,7 @@ typedef struct {
     plant_actuators_t u;
     plant_sensors_t y;
     uint64_t overruns;
+    uint64_t skipped_periods; /* deadlines skipped after overruns (not made up) */
     uint64_t can_errors;
     int exit_code;
     bool was_lost;
@@ -475,7 +476,9 @@ static int loop_realtime(run_t *r)
             /* Overrun: this period's work ended after the next deadline. Skip the missed
              * deadlines instead of bursting to catch up; simulated time then lags. */
             r->overruns++;
-            next += ((now - next) / PERIOD_NS + 1) * PERIOD_NS;
+            const int64_t skip = (now - next) / PERIOD_NS + 1;
+            r->skipped_periods += (uint64_t)skip;
+            next += skip * PERIOD_NS;
         }
     }
     return 0;
@@ -552,37 +555,38 @@ static void write_stats(const run_t *r, double wall_s)
         if (o == NULL) {
             continue;
         }
-        fprintf(o,
-                "{\"mode\": \"%s\", \"ticks\": %u, \"sim_s\": %.3f, \"wall_s\": %.3f, "
-                "\"sim_per_wall\": %.4f,\n"
-                " \"latency_kind\": \"%s\", \"latency_us\": {\"n\": %llu, \"p50\": %lld, "
-                "\"p99\": %lld, \"max\": %lld, \"mean\": %.1f},\n"
-                " \"overruns\": %llu, \"misses\": %llu, \"lost_events\": %llu, "
-                "\"safe_ticks\": %llu,\n"
-                " \"rx_frames\": %llu, \"accepted_motor\": %llu, \"accepted_heater\": %llu, "
-                "\"accepted_status\": %llu,\n"
-                " \"rej_dlc\": %llu, \"rej_crc\": %llu, \"rej_repeat\": %llu, "
-                "\"rej_unknown\": %llu, \"rej_range\": %llu, \"rej_past\": %llu, "
-                "\"rej_future\": %llu, \"seq_skipped\": %llu,\n"
-                " \"rxq_drops\": %u, \"rcvbuf_bytes\": %d, \"tx_errors\": %llu, "
-                "\"releases\": %llu, \"release_rejected\": %llu, \"exit_code\": %d}\n",
-                r->opt.mode == HIL_NODE_REALTIME ? "realtime" : "lockstep", r->node.tick, sim_s,
-                wall_s, wall_s > 0.0 ? sim_s / wall_s : 0.0,
-                r->opt.mode == HIL_NODE_REALTIME ? "wakeup_lateness" : "sensor_to_command",
-                (unsigned long long)g_lat.n, (long long)hist_pct(&g_lat, 0.5),
-                (long long)hist_pct(&g_lat, 0.99), (long long)g_lat.max_us,
-                g_lat.n ? g_lat.sum_us / (double)g_lat.n : 0.0, (unsigned long long)r->overruns,
-                (unsigned long long)c->misses, (unsigned long long)c->lost_events,
-                (unsigned long long)c->safe_ticks, (unsigned long long)c->rx_frames,
-                (unsigned long long)c->accepted_motor, (unsigned long long)c->accepted_heater,
-                (unsigned long long)c->accepted_status, (unsigned long long)c->rej_dlc,
-                (unsigned long long)c->rej_crc, (unsigned long long)c->rej_repeat,
-                (unsigned long long)c->rej_unknown, (unsigned long long)c->rej_range,
-                (unsigned long long)c->rej_past, (unsigned long long)c->rej_future,
-                (unsigned long long)c->seq_skipped, r->can.rxq_drops, r->can.rcvbuf_bytes,
-                (unsigned long long)(r->can.tx_errors + r->can_errors),
-                (unsigned long long)r->releases, (unsigned long long)r->release_rejected,
-                r->exit_code);
+        fprintf(
+            o,
+            "{\"mode\": \"%s\", \"ticks\": %u, \"sim_s\": %.3f, \"wall_s\": %.3f, "
+            "\"sim_per_wall\": %.4f,\n"
+            " \"latency_kind\": \"%s\", \"latency_us\": {\"n\": %llu, \"p50\": %lld, "
+            "\"p99\": %lld, \"max\": %lld, \"mean\": %.1f},\n"
+            " \"overruns\": %llu, \"overruns_skipped\": %llu, \"misses\": %llu, "
+            "\"lost_events\": %llu, "
+            "\"safe_ticks\": %llu,\n"
+            " \"rx_frames\": %llu, \"accepted_motor\": %llu, \"accepted_heater\": %llu, "
+            "\"accepted_status\": %llu,\n"
+            " \"rej_dlc\": %llu, \"rej_crc\": %llu, \"rej_repeat\": %llu, "
+            "\"rej_unknown\": %llu, \"rej_range\": %llu, \"rej_past\": %llu, "
+            "\"rej_future\": %llu, \"seq_skipped\": %llu,\n"
+            " \"rxq_drops\": %u, \"rcvbuf_bytes\": %d, \"tx_errors\": %llu, "
+            "\"releases\": %llu, \"release_rejected\": %llu, \"exit_code\": %d}\n",
+            r->opt.mode == HIL_NODE_REALTIME ? "realtime" : "lockstep", r->node.tick, sim_s, wall_s,
+            wall_s > 0.0 ? sim_s / wall_s : 0.0,
+            r->opt.mode == HIL_NODE_REALTIME ? "wakeup_lateness" : "sensor_to_command",
+            (unsigned long long)g_lat.n, (long long)hist_pct(&g_lat, 0.5),
+            (long long)hist_pct(&g_lat, 0.99), (long long)g_lat.max_us,
+            g_lat.n ? g_lat.sum_us / (double)g_lat.n : 0.0, (unsigned long long)r->overruns,
+            (unsigned long long)r->skipped_periods, (unsigned long long)c->misses,
+            (unsigned long long)c->lost_events, (unsigned long long)c->safe_ticks,
+            (unsigned long long)c->rx_frames, (unsigned long long)c->accepted_motor,
+            (unsigned long long)c->accepted_heater, (unsigned long long)c->accepted_status,
+            (unsigned long long)c->rej_dlc, (unsigned long long)c->rej_crc,
+            (unsigned long long)c->rej_repeat, (unsigned long long)c->rej_unknown,
+            (unsigned long long)c->rej_range, (unsigned long long)c->rej_past,
+            (unsigned long long)c->rej_future, (unsigned long long)c->seq_skipped, r->can.rxq_drops,
+            r->can.rcvbuf_bytes, (unsigned long long)(r->can.tx_errors + r->can_errors),
+            (unsigned long long)r->releases, (unsigned long long)r->release_rejected, r->exit_code);
     }
     if (f != NULL) {
         fclose(f);

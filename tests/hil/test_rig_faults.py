@@ -190,8 +190,14 @@ def test_kill_controller_puts_plant_in_safe_state_within_50ms(run_dir: Path) -> 
     assert np.max(tr["heater_duty_a"][before]) > 0.0, "heater A must be on before the kill"
     safe = (tr["motor_voltage_V"] == 0.0) & (tr["heater_duty_a"] == 0.0)
     safe &= tr["heater_duty_b"] == 0.0
-    t_safe = float(tt[(tt > t_last) & safe][0])
-    between = (tt > t_safe) & (tt < t_clear)
+    # the safe state that lasts: after the last truth that was not safe before the restart
+    # (a spurious loss just before the kill may have shown a safe tick earlier)
+    post = np.flatnonzero((tt > t_last) & (tt < t_restart))
+    unsafe = post[~safe[post]]
+    first = unsafe[-1] + 1 if len(unsafe) else post[0]
+    assert first < len(tt) and safe[first], "the plant never reached its safe state"
+    t_safe = float(tt[first])
+    between = (tt > t_restart) & (tt < t_clear)
     after_clear = tt > t_clear + 0.5
     stats = rig.stats()
     figures = {

@@ -1,4 +1,4 @@
-"""HIL test 5: both nodes in real time for 60 s; loop jitter and overruns are reported.
+"""HIL test 5: both nodes in real time for 60 s of wall time; jitter and overruns reported.
 
 Real-time figures depend on the machine (a TCG VM on a shared host overruns; see
 docs/HIL.md), so this test asserts that the figures are measured and consistent, not that
@@ -30,13 +30,14 @@ def test_realtime_60s_reports_jitter_and_overruns(run_dir: Path) -> None:
         temp_degc=30.0,
         with_bridge=False,
         ctrl_args=("--baseline-s", str(BASELINE_S)),
-        plant_args=("--duration-s", str(RUN_S)),
     ) as rig:
         host.setpoints(30.0, 30.0)
         host.wait_state({"IDLE", "FAULT"}, timeout_s=60)
         host.command("CLEAR_FAULTS")
         host.command("RUN", 10.0, 2.0)
-        rig.wait("plant", RUN_S * 20)
+        # 60 s of wall time: an overrunning loop skips periods, so simulated time lags
+        host.poll(RUN_S)
+        rig.stop_node("plant")
     host.close()
 
     stats = rig.stats()
@@ -52,6 +53,7 @@ def test_realtime_60s_reports_jitter_and_overruns(run_dir: Path) -> None:
         "plant": {
             "loop_wakeup_lateness_us": lat,
             "overruns": stats["overruns"],
+            "periods_skipped": stats["overruns_skipped"],
             "sim_s": stats["sim_s"],
             "wall_s": stats["wall_s"],
             "sim_per_wall": stats["sim_per_wall"],
@@ -70,7 +72,9 @@ def test_realtime_60s_reports_jitter_and_overruns(run_dir: Path) -> None:
     (run_dir / "realtime_report.json").write_text(json.dumps(report, indent=1))
     print(json.dumps(report, indent=1))
 
-    assert stats["mode"] == "realtime" and stats["ticks"] == int(RUN_S * 1000)
+    assert stats["mode"] == "realtime" and stats["wall_s"] >= RUN_S
+    periods = stats["ticks"] + stats["overruns_skipped"]
+    assert abs(periods - stats["wall_s"] * 1000) <= 0.02 * stats["wall_s"] * 1000 + 50, stats
     assert lat["n"] == stats["ticks"], "one lateness sample per plant period"
     assert 0 <= lat["p50"] <= lat["p99"] <= lat["max"]
     for name in ("bare timer loop lateness", "control loop wake-up lateness"):
