@@ -151,7 +151,7 @@ class Rig:
                 argv = [str(ctrl), "--can", iface]
                 if ctrl_mode == "lockstep":
                     argv.append("--lockstep")
-                self._add("ctrl", argv + list(ctrl_args))
+                self._add("ctrl", self._pinned(argv + list(ctrl_args), 1))
             else:
                 self.missing.append(f"controller {ctrl} (firmware: make build/rig_ctrl)")
         plant = BUILD / "hil_plant_node"
@@ -181,7 +181,7 @@ class Rig:
                     "--lockstep-timeout-ms",
                     str(LOCKSTEP_TIMEOUT_MS),
                 ]
-                self._add("plant", argv + list(plant_args))
+                self._add("plant", self._pinned(argv + list(plant_args), 0))
             else:
                 self.missing.append(f"plant node {plant} (make build/hil_plant_node)")
         rig_cli = VENV_BIN / "rig"
@@ -194,6 +194,17 @@ class Rig:
             if bridge_max_rate_hz:
                 argv += ["--max-rate-hz", f"{bridge_max_rate_hz:g}"]
             self._add("bridge", argv)
+
+    @staticmethod
+    def _pinned(argv: list[str], cpu: int) -> list[str]:
+        """Pin a node to one CPU when there are two or more: a sender that migrates between
+        two frames can have them delivered out of order (vcan and loopback queue per CPU),
+        which the receivers then count as skipped alive counters."""
+        taskset = shutil.which("taskset")
+        ncpu = os.cpu_count() or 1
+        if taskset is None or ncpu < 2:
+            return argv
+        return [taskset, "-c", str(cpu % ncpu), *argv]
 
     @staticmethod
     def _has_bridge(rig_cli: Path) -> bool:

@@ -97,7 +97,8 @@ def _truth_dtype() -> np.dtype:
 
 
 def read_truth(path: Path) -> np.ndarray:
-    """Every PLANT_TRUTH event as one structured array (fields of plant_truth_t + log_us)."""
+    """Every PLANT_TRUTH event as one structured array (fields of plant_truth_t + log_us),
+    in tick order."""
     dt = _truth_dtype()
     cls = lcmlog.types().plant_truth_t
     fp = struct.unpack(">Q", cls._get_packed_fingerprint())[0]
@@ -129,7 +130,9 @@ def read_truth(path: Path) -> np.ndarray:
     for k in arr.dtype.names or ():
         out[k] = arr[k]
     out["log_us"] = stamps
-    return out
+    # Sorted by tick: the kernel can deliver two loopback datagrams out of order when the
+    # sender moved to another CPU between them (per-CPU backlog); that is not a loss.
+    return np.sort(out, order="tick", kind="stable")
 
 
 _SUMMARY = re.compile(
