@@ -4,6 +4,9 @@
 #   $(B)/gen/lcm/rig_<type>.c            generated C, compiled into $(B)/liblcm_types.a
 #   $(B)/gen/lcm/lcm_types/rig_<type>.h  its headers: #include "lcm_types/rig_plant_truth_t.h"
 #   $(B)/gen/python/rig/                 generated Python package `rig` (rig_host loads it)
+#   $(B)/gen/java/rig/*.java             generated Java (package `rig`), compiled with javac
+#   $(B)/lcm_types/rig_lcm_types.jar     those classes: put it on lcm-spy's CLASSPATH so it
+#                                        decodes our channels (scripts/lcm-spy does that)
 #
 # For other components (this file is included after firmware/ and hil_plant/, so use the
 # variables only where make expands late -- recipes and pattern-specific variables -- or
@@ -66,8 +69,8 @@ $(LCM_PY_STAMP): $(LCM_TYPES_SRC) | $(BOOTSTRAP_STAMP)
 	@mv $(B)/gen/python.tmp/rig $(B)/gen/python/rig && rm -rf $(B)/gen/python.tmp
 
 .PHONY: lcm-types
-## lcm-types: generate C (and its library) and Python from lcm_types/*.lcm
-lcm-types: $(B)/liblcm_types.a $(LCM_PY_STAMP)
+## lcm-types: generate C (and its library), Python and Java (jar) from lcm_types/*.lcm
+lcm-types: $(B)/liblcm_types.a $(LCM_PY_STAMP) $(B)/lcm_types/rig_lcm_types.jar
 
 LIBS += $(B)/liblcm_types.a
 TEST_EXTRA_TARGETS += $(LCM_PY_STAMP)
@@ -81,3 +84,45 @@ $(B)/tests/lcm_types/lcm_vectors: $(B)/tests/c/lcm_types/lcm_vectors.o $(B)/libl
 	$(CC) $(BASE_LDFLAGS) -o $@ $(filter %.o %.a,$^) -L$(LCM_PREFIX)/lib \
 	    -Wl,-rpath,$(LCM_PREFIX)/lib -llcm $(LDLIBS)
 TEST_EXTRA_TARGETS += build/tests/lcm_types/lcm_vectors
+
+# Java: the same lcm-gen, compiled against the wheel's lcm.jar into one jar. lcm-spy and
+# lcm-logplayer-gui find message classes by fingerprint over the jars on their CLASSPATH
+# (lcm.spy.LCMTypeDatabase); without this jar they list our channels undecoded. The JDK
+# (javac, jar) comes from scripts/bootstrap.sh (default-jdk-headless). Bytecode release 11,
+# so any JRE >= 11 can load it; a fixed entry date keeps the jar the same bits per input.
+# Warnings are errors except redundant casts, which lcm-gen writes for fixed-size arrays.
+LCM_JAVA_JAR     := $(LCM_PREFIX)/share/java/lcm.jar
+LCM_TYPES_JAR    := $(B)/lcm_types/rig_lcm_types.jar
+LCM_JAVAC        := javac
+LCM_JAR_TOOL     := jar
+JAVA_RELEASE     := 11
+
+$(LCM_TYPES_JAR): $(LCM_TYPES_SRC) lcm_types/module.mk | $(BOOTSTRAP_STAMP)
+	@command -v $(LCM_JAVAC) >/dev/null && command -v $(LCM_JAR_TOOL) >/dev/null || { echo \
+	    "lcm_types: javac/jar not found: install the JDK (scripts/bootstrap.sh:" \
+	    "default-jdk-headless)" >&2; exit 1; }
+	@rm -rf $(B)/gen/java.tmp && mkdir -p $(B)/gen/java.tmp/classes
+	$(LCM_GEN) --java --jpath $(B)/gen/java.tmp $(LCM_TYPES_SRC)
+	$(LCM_JAVAC) --release $(JAVA_RELEASE) -Xlint:all,-cast -Werror -cp $(LCM_JAVA_JAR) \
+	    -d $(B)/gen/java.tmp/classes $(B)/gen/java.tmp/rig/*.java
+	@mkdir -p $(@D)
+	$(LCM_JAR_TOOL) --create --date=2000-01-01T00:00:00Z --file $@.tmp -C $(B)/gen/java.tmp/classes .
+	@mv $@.tmp $@ && rm -rf $(B)/gen/java && mv $(B)/gen/java.tmp $(B)/gen/java
+
+# LogDecodeCheck: decodes a log headless the way lcm-spy does (lcm_types/java/, used by
+# `scripts/lcm-spy --check LOG` and tests/python/lcm_types/).
+LCM_JAVA_CHECK := $(B)/lcm_types/check/LogDecodeCheck.class
+$(LCM_JAVA_CHECK): lcm_types/java/LogDecodeCheck.java | $(BOOTSTRAP_STAMP)
+	@command -v $(LCM_JAVAC) >/dev/null || { echo "lcm_types: javac not found: install the" \
+	    "JDK (scripts/bootstrap.sh: default-jdk-headless)" >&2; exit 1; }
+	@mkdir -p $(@D)
+	$(LCM_JAVAC) --release $(JAVA_RELEASE) -Xlint:all -Werror -cp $(LCM_JAVA_JAR) -d $(@D) $<
+
+.PHONY: lcm-types-java
+## lcm-types-java: Java classes of lcm_types/*.lcm in $(B)/lcm_types/rig_lcm_types.jar
+lcm-types-java: $(LCM_TYPES_JAR) $(LCM_JAVA_CHECK)
+
+ifeq ($(SAN),0)
+all: $(LCM_TYPES_JAR) $(LCM_JAVA_CHECK)
+endif
+TEST_EXTRA_TARGETS += build/lcm_types/rig_lcm_types.jar build/lcm_types/check/LogDecodeCheck.class

@@ -15,6 +15,7 @@ deb_packages=(
     gcc-arm-none-eabi libnewlib-arm-none-eabi
     gcc-powerpc-linux-gnu libc6-dev-powerpc-cross qemu-user
     dpkg-dev
+    default-jdk-headless # javac/jar: Java LCM types for lcm-spy (lcm_types/module.mk)
 )
 
 missing_packages() {
