@@ -3,9 +3,10 @@ log written by the Python tooling (lcm.EventLog) field for field.
 
 The log holds two messages of every type in lcm_types/ (values from a seeded generator over
 each type's fields, so a type added later is covered too), liblcm's LCM_SELF_TEST message,
-one event with a foreign fingerprint and one of our types with a cut-off body. `scripts/lcm-spy --check` decodes it in
-a JVM the way lcm-spy does (lcm.spy.LCMTypeDatabase: fingerprint lookup over the classpath,
-the DataInput constructor) with lcm-spy's own classpath plus our jar, and prints JSON.
+one event with a foreign fingerprint and one of our types with a cut-off body.
+`scripts/lcm-spy --check` decodes it in a JVM the way lcm-spy does (lcm.spy.LCMTypeDatabase:
+fingerprint lookup over the classpath, the DataInput constructor) with lcm-spy's own
+classpath plus our jar, and prints JSON.
 """
 
 from __future__ import annotations
