@@ -53,3 +53,6 @@ fi
 if [[ -x scripts/vm/fetch_kernel.sh ]]; then
     scripts/vm/fetch_kernel.sh
 fi
+
+# Everything is in place: the stamp is make's sign of that, newer than this script too.
+touch "$venv_stamp"
