@@ -34,6 +34,10 @@ PROBE_HEIGHT_M = 0.03  # probes measure 0.03 m above the pivot (firmware DBC Pro
 ENCODER_WRAP = 4096  # the frame carries the low 12 bits of the count
 LCM_QUEUE_CAPACITY = 100_000
 MAX_FRAMES_PER_STEP = 200
+# At a stop request: handle the frames still queued for up to this long, then count the
+# rest for up to DRAIN_COUNT_S (within the 10 s a rig session waits before SIGKILL).
+DRAIN_AT_EXIT_S = 5.0
+DRAIN_COUNT_S = 2.0
 
 
 @dataclass
@@ -53,6 +57,8 @@ class BridgeStats:
     bus_errors: int = 0
     bus_restarts: int = 0
     error_frames: int = 0
+    drained_at_exit: int = 0  # frames still queued at the stop request, then handled
+    unread_at_exit: int = 0  # frames still queued when the drain time ran out (not bridged)
 
     def as_dict(self) -> dict[str, int]:
         return {f.name: getattr(self, f.name) for f in fields(self)}
@@ -426,7 +432,15 @@ class Bridge:
     def publish_stats(self) -> None:
         self.lc.publish("BRIDGE_STATS", self.stats_message().encode())
 
-    def run(self, should_stop: Callable[[], bool], stats_period_s: float = 1.0) -> BridgeStats:
+    def run(
+        self,
+        should_stop: Callable[[], bool],
+        stats_period_s: float = 1.0,
+        drain_s: float = DRAIN_AT_EXIT_S,
+    ) -> BridgeStats:
+        """Bridge until `should_stop()`; then drain what the socket still holds (a bridge
+        slower than the bus has a backlog in its receive buffer): handled for up to
+        `drain_s`, the rest counted as `unread_at_exit`, so no frame goes unaccounted."""
         next_stats = time.monotonic() + stats_period_s
         try:
             while not should_stop():
@@ -434,9 +448,33 @@ class Bridge:
                 if time.monotonic() >= next_stats:
                     self.publish_stats()
                     next_stats += stats_period_s
+            self.drain(drain_s)
         finally:
             self.publish_stats()
         return self.stats
+
+    def drain(self, drain_s: float, count_s: float = DRAIN_COUNT_S) -> None:
+        """Handle the queued frames for up to `drain_s`, then only count them for up to
+        `count_s` more (reading without decoding is much faster)."""
+        deadline = time.monotonic() + drain_s
+        while time.monotonic() < deadline:
+            n = self.step(timeout_s=0.0)
+            self.stats.drained_at_exit += n
+            if n == 0:
+                return
+        deadline = time.monotonic() + count_s
+        while time.monotonic() < deadline:
+            try:
+                if self.bus.recv(timeout=0.0) is None:
+                    return
+            except can.CanError:
+                return
+            self.stats.unread_at_exit += 1
+        log.warning(
+            "stopped counting the frames left unread at exit after %.1f s: %d or more",
+            count_s,
+            self.stats.unread_at_exit,
+        )
 
 
 def open_bus(spec: str, **kwargs: Any) -> can.BusABC:

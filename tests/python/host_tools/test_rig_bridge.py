@@ -278,6 +278,29 @@ def test_backlog_of_frames_does_not_delay_commands(rig_bus):
     assert bridge.stats.can_rx_frames == 1000
 
 
+def test_stop_drains_the_backlog_and_counts_what_it_could_not_handle(rig_bus):
+    db = protocol.load_dbc()
+    node = Node(rig_bus(), db)
+    lc = lcm.LCM("memq://")
+    published: list[str] = []
+    lc.subscribe("CAN.PLANT_ACCEL", lambda ch, data: published.append(ch))
+    bridge = Bridge(rig_bus(), lc, db)
+    for tick in range(700):  # queued when the stop request comes: more than one step takes
+        node.send("PLANT_ACCEL", Tick=tick, AccelX=0.0, AccelY=0.0)
+    stats = bridge.run(lambda: True, drain_s=5.0)
+    assert (stats.can_rx_frames, stats.drained_at_exit, stats.unread_at_exit) == (700, 700, 0)
+    while lc.handle_timeout(0) > 0:
+        pass
+    assert len(published) == 700
+
+    # No time to handle them: each queued frame is still accounted for, as unread.
+    for tick in range(300):
+        node.send("PLANT_ACCEL", Tick=tick, AccelX=0.0, AccelY=0.0)
+    bridge.stats = type(bridge.stats)()
+    stats = bridge.run(lambda: True, drain_s=0.0)
+    assert (stats.can_rx_frames, stats.drained_at_exit, stats.unread_at_exit) == (0, 0, 300)
+
+
 def test_without_generic_channels_each_frame_is_still_one_message(rig_bus):
     db = protocol.load_dbc()
     node = Node(rig_bus(), db)
