@@ -7,11 +7,12 @@ Runs INSIDE the rig environment (scripts/hil/harness.py: vcan0 up, LCM multicast
   can     ``candump -l`` on the interface (16 MiB receive buffer, drop monitor) -> can.log
   lcm     ``build/hil_lcm_logger`` (deep queue, loss report; 16 MiB UDP buffer) -> run.lcmlog
   ctrl    ``build/rig_ctrl --can IFACE [--lockstep]``      (when built)         -> ctrl.log
-  plant   ``build/hil_plant_node --can IFACE ...``          (when built)        -> plant.log
   bridge  ``rig bridge --can IFACE``                        (when installed)    -> bridge.log
+  plant   ``build/hil_plant_node --can IFACE ...``          (when built)        -> plant.log
 
-and stops them in reverse (SIGINT, then SIGKILL after a grace time). Every file of the run is
-in its out folder; ``rig.json`` records the command lines, what was missing and exit codes.
+and stops bridge, controller, plant, then the loggers (SIGINT, then SIGKILL after a grace
+time). Every file of the run is in its out folder; ``rig.json`` records the command lines,
+what was missing and exit codes.
 :class:`Host` is the third node of the tests: it sends HOST_CMD / HOST_SETPOINT / HOST_ESTOP
 frames with the E2E protection of firmware/rig.dbc.
 
@@ -85,6 +86,17 @@ def _socket_count(pid: int) -> int:
         )
     except OSError:
         return 0
+
+
+def wait_listening(proc: subprocess.Popen[bytes], timeout_s: float = 60.0) -> None:
+    """Wait until ``proc`` has a socket open (LCM), then a moment for its subscriptions;
+    return at once if it exited, and after ``timeout_s`` in any case."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and proc.poll() is None:
+        if _socket_count(proc.pid) >= 1:
+            time.sleep(1.0)
+            return
+        time.sleep(0.05)
 
 
 class Rig:
@@ -218,12 +230,15 @@ class Rig:
 
     def _add(self, name: str, argv: list[str], log: str | None = None) -> None:
         lockstep = self.mode == "lockstep" and self.ctrl_mode == "lockstep"
-        if name in ("can", "lcm") and lockstep and os.geteuid() == 0 and shutil.which("chrt"):
-            # In lockstep the loggers run above the rig's SCHED_FIFO nodes (controller 80,
-            # plant 50): they only consume what arrives, so they cannot hold the rig up, but
-            # two lockstep rigs ping-ponging on both vCPUs would otherwise leave them 5 % of
-            # the CPU and their queues would overflow. In real time they stay below, so they
-            # do not add to the loops' latency (their deep buffers absorb the wait).
+        rt = name in ("can", "lcm", "bridge")
+        if rt and lockstep and os.geteuid() == 0 and shutil.which("chrt"):
+            # In lockstep the loggers and the bridge run above the rig's SCHED_FIFO nodes
+            # (controller 80, plant 50): they mostly consume what arrives, so they cannot
+            # hold the rig up beyond their own CPU time, but plant and controller
+            # ping-ponging on both vCPUs would otherwise leave them ~5 % of the CPU (measured:
+            # a bridge below them handled ~30 frames/s in the TCG guest and had a backlog of
+            # thousands at the stop). In real time they stay below, so they do not add to the
+            # loops' latency (their deep buffers absorb the wait).
             argv = ["chrt", "-f", str(LOGGER_RT_PRIO), *argv]
         self.nodes[name] = Node(name, argv, self.out / (log or f"{name}.log"))
 
@@ -269,9 +284,13 @@ class Rig:
         if node.name in ("can", "lcm"):
             raise RuntimeError(f"{node.name} did not open its socket within {timeout_s} s")
 
-    def start(self) -> Rig:
-        for name in ("can", "lcm", "ctrl", "plant", "bridge"):
-            if name in self.nodes:
+    def start(self, plant: bool = True) -> Rig:
+        """Start the nodes; the plant last (or not at all, ``plant=False``, for a caller that
+        starts it itself): in lockstep nothing ticks before it, so the bridge's start-up
+        (seconds of Python imports in a TCG guest) neither costs simulated time nor builds a
+        backlog."""
+        for name in ("can", "lcm", "ctrl", "bridge", "plant"):
+            if name in self.nodes and (plant or name != "plant"):
                 self.start_node(name)
         return self
 
@@ -520,9 +539,20 @@ def main() -> int:
     )
     for what in rig.missing:
         print(f"rig: not started, missing: {what}", file=sys.stderr)
-    with rig:
+    try:
+        rig.start(plant=False)
         env = dict(rig.env, HIL_RUN_DIR=str(out))
-        rc = subprocess.run(command, cwd=ROOT, env=env).returncode
+        proc = subprocess.Popen(command, cwd=ROOT, env=env)
+        if "plant" in rig.nodes:
+            # The plant starts once the command listens on LCM: simulated time starts with
+            # the scenario. Otherwise the plant would tick at rest, heaters off, through the
+            # command's start-up (~15 simulated s in a TCG guest), and a run meant at 70 degC
+            # would begin with chambers that had cooled towards the ambient.
+            wait_listening(proc)
+            rig.start_node("plant")
+        rc = proc.wait()
+    finally:
+        rig.stop()
     bad = rig.failed_nodes()
     for what in bad:
         print(f"rig: node failed: {what}", file=sys.stderr)

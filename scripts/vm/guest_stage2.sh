@@ -49,6 +49,9 @@ export HIL_INSIDE=vm
 export HIL_ROOT="$root"
 export LANG=C.UTF-8
 export PYTHONDONTWRITEBYTECODE=1
+# matplotlib's font cache in the project (writable over 9p): built once, not at every boot
+export MPLCONFIGDIR="$root/.cache/vm/matplotlib"
+mkdir -p "$MPLCONFIGDIR" 2>/dev/null || unset MPLCONFIGDIR
 [ -f "$jobdir/env.sh" ] && . "$jobdir/env.sh"
 cd "$root" || { status 204; bye; }
 sh "$jobdir/cmd.sh" </dev/null >/dev/console 2>&1

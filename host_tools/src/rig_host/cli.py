@@ -38,6 +38,9 @@ def _lcm(url: str) -> Any:
         raise RigError(f"cannot open LCM {url!r}: {exc}", exit_code=3) from None
 
 
+FIRST_PLANT_TIME_IN_SESSION_S = 30.0  # rig run inside a rig session: wait for the plant
+
+
 class _StopFlag:
     """Set by SIGTERM (and SIGINT where Ctrl-C should end a loop rather than raise)."""
 
@@ -145,7 +148,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     # memq:// exists inside this process only: no plant can publish there, unless asked.
     if args.clock == "plant" or (args.clock == "auto" and not url.startswith("memq")):
         plant_clock = PlantClock(lc, stall_s=args.stall_s)
-        if plant_clock.wait_first(3.0):
+        # A rig session starts its plant once this command listens: allow for that start.
+        if plant_clock.wait_first(FIRST_PLANT_TIME_IN_SESSION_S if session else 3.0):
             clock = plant_clock
             print("rig run: scenario time = plant time (PLANT_TRUTH.t_s)", file=sys.stderr)
         elif args.clock == "plant":

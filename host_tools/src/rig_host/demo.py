@@ -58,14 +58,20 @@ SIL_TEMPLATE = (
 
 HIL_TEMPLATE = (
     "{root}/scripts/hil/run --rig --quiet --run {out_rel} --config {config} "
-    "--temp-degc {temp_c} --mode lockstep --scenario {scenario_rel}"
+    "--temp-degc {temp_c} --mode lockstep --scenario {scenario_rel} "
+    "--bridge-max-rate-hz {bridge_max_rate_hz:g}"
 )
 # Already inside the rig environment (scripts/hil/run sets HIL_INSIDE): start the rig session
 # directly, so `scripts/hil/run -- rig demo --source hil` boots the VM once for all three runs.
 HIL_INSIDE_TEMPLATE = (
     "{root}/.venv/bin/python {root}/scripts/hil/rigsession.py --out out/{out_rel} "
-    "--config {config} --temp-degc {temp_c} --mode lockstep --seed 1 --scenario {scenario_rel}"
+    "--config {config} --temp-degc {temp_c} --mode lockstep --seed 1 --scenario {scenario_rel} "
+    "--bridge-max-rate-hz {bridge_max_rate_hz:g}"
 )
+# The report needs the controller's telemetry (50 Hz) from the bridge, not the 1 kHz sensor
+# and actuator frames (the plant's own PLANT_TRUTH and the CAN log have those): kernel filters
+# keep the bridge's load, inside a TCG guest beside the rig's real-time nodes, small.
+DEMO_BRIDGE_MAX_RATE_HZ = 100.0
 
 
 def hil_template() -> str:
@@ -98,6 +104,7 @@ def produce(run: DemoRun, template: str, out_base: Path, log: TextIO) -> Path:
             out=out_base,
             out_rel=out_rel,
             root=root,
+            bridge_max_rate_hz=DEMO_BRIDGE_MAX_RATE_HZ,
         )
     except (KeyError, IndexError, ValueError) as exc:
         raise RigError(f"--runner template {template!r}: bad placeholder {exc}") from None
