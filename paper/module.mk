@@ -5,8 +5,9 @@
 #                     plant (2 jobs), judged against the paper -> $(PAPER_OUT)/report.html,
 #                     campaign.json and the summary table on stdout. Runs paper-hb (its
 #                     sweeps are Table 3's) and paper-schedule (the planner's tables) first.
-#                     PAPER_HIL=1 adds one ramp-up over the HIL rig (scripts/hil/run --rig,
-#                     minutes in the VM); PAPER_STRICT=1 exits 1 if a check failed.
+#                     Also one ramp-up over the HIL rig (scripts/hil/run --rig: host vcan or
+#                     the VM, ~2 min), the issue's representative subset; PAPER_HIL=0 skips
+#                     it (then reported as pending). PAPER_STRICT=1 exits 1 if a check failed.
 #
 # The frequency-domain part (paper section 5.1, Fig. 11):
 #
@@ -59,7 +60,7 @@ paper-schedule: $(B)/hil_plant_sma_modulus $(B)/rig_sil | $(BOOTSTRAP_STAMP)
 
 # ---- the campaign (issue 7, "Reproduce") ----
 PAPER_OUT    ?= out/paper
-PAPER_HIL    ?= 0
+PAPER_HIL    ?= 1
 PAPER_STRICT ?= 0
 PAPER_HIL_BINS := $(if $(filter 1,$(PAPER_HIL)),$(B)/hil_plant_node $(B)/rig_ctrl)
 .PHONY: paper paper-quick

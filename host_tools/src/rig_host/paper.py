@@ -75,6 +75,8 @@ def config_key(config: str, temp_c: float | None) -> str:
 RAMP_CLAIMS = (
     "SMA 30 °C has the lowest peaks 1–2",
     "SMA 70 °C has the lowest peaks 3–4",
-    "SMA peaks 1–2 lie well below steel (paper: ~50 %)",
+    "SMA at its best temperature: peaks 1–2 ~50 % below steel",
     "four resonance peaks in each SMA ramp-up",
 )
+# How far below steel "~50 %" may be (fraction of steel's peak): 30-70 % below.
+RAMP_BELOW_STEEL_BAND = (0.30, 0.70)

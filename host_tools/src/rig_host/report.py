@@ -115,17 +115,30 @@ def ramp_checks(runs: list[tuple[str, RunAnalysis]]) -> list[Check]:
                     bad.append(f"mode {mode}: {best} {b:.2f}° ≥ {o} {a:.2f}°")
         checks.append(Check(claim, "fail" if bad else "pass", "; ".join(bad or parts)))
     if "steel" in ramps and smas:
+        # The claim is about the adaptive springs at their best temperature for each peak:
+        # at a single temperature it cannot hold even in the paper's own steady state
+        # (Table 3: SMA 70 degC mode 2 is 0.54 deg against steel's 0.75 deg, 72 %).
+        lo, hi = paper.RAMP_BELOW_STEEL_BAND
         bad, parts = [], []
-        for k in smas:
-            for mode in (1, 2):
-                a, s = amp(k, mode), amp("steel", mode)
-                if a is None or s is None:
-                    bad.append(f"{k} mode {mode}: peak missing")
-                    continue
-                ratio = a / s
-                parts.append(f"{k} mode {mode}: {100 * ratio:.0f} % of steel")
-                if ratio > 0.75:
-                    bad.append(f"{k} mode {mode}: {100 * ratio:.0f} % of steel (> 75 %)")
+        for mode in (1, 2):
+            s = amp("steel", mode)
+            amps = {k: amp(k, mode) for k in smas}
+            found = {k: a for k, a in amps.items() if a is not None}
+            if s is None or not found:
+                bad.append(f"mode {mode}: peak missing")
+                continue
+            best = min(found, key=lambda k: found[k])
+            below = 1.0 - found[best] / s
+            others = ", ".join(f"{k} {100 * a / s:.0f} %" for k, a in found.items() if k != best)
+            parts.append(
+                f"mode {mode}: {best} {100 * below:.0f} % below steel"
+                + (f" (of steel: {others})" if others else "")
+            )
+            if not lo <= below <= hi:
+                bad.append(
+                    f"mode {mode}: {best} {100 * below:.0f} % below steel "
+                    f"(outside {100 * lo:.0f}–{100 * hi:.0f} %)"
+                )
         checks.append(
             Check(paper.RAMP_CLAIMS[2], "fail" if bad else "pass", "; ".join(bad or parts))
         )
