@@ -179,7 +179,8 @@ RAMP_COLS = ("t_s", "speed_hz", "alpha_rad", "beta_rad")
 
 def analyse_ramp(path: Path, key: str, label: str) -> tuple[analysis.RunAnalysis, dict]:
     config, temp = RUN_KEYS.get(key, ("sma", 0.0))
-    d = load(path, RAMP_COLS, optional=("air_a_degc", "tset_a_degc", "spring_neg_x_degc"))
+    optional = ("air_a_degc", "tset_a_degc", "spring_neg_x_degc", "magnet_degc")
+    d = load(path, RAMP_COLS, optional=optional)
     res = analysis.analyze(
         _rundata(d, path, config, temp), label=label, reference_hz=reference_hz(key)
     )
