@@ -301,8 +301,13 @@ def test_chamber_step_30_to_70_enters_and_holds_the_band(chamber_step: ChamberSt
         temp = tr[f"chamber_{ch}_air_degc"]
         after = t_sim >= t_step
         err = temp - 70.0
+        # Entered for good: after the LAST sample outside the band, so the band is held from
+        # t_enter to the end of the run; held_s then says how long that is.
         outside = np.flatnonzero(after & (np.abs(err) > 0.3))
         t_enter = float(t_sim[outside[-1] + 1]) - t_step if len(outside) else 0.0
+        inside = np.flatnonzero(after & (np.abs(err) <= 0.3))
+        t_first = float(t_sim[inside[0]]) - t_step if len(inside) else float("nan")
+        figures[f"{ch}_first_in_band_s"] = t_first
         window = after & (t_sim >= t_step + t_enter) & (t_sim <= t_step + t_enter + HOLD_S)
         figures[f"{ch}_overshoot_degc"] = float(np.max(err[after]))
         figures[f"{ch}_enter_band_s"] = t_enter
@@ -314,4 +319,5 @@ def test_chamber_step_30_to_70_enters_and_holds_the_band(chamber_step: ChamberSt
         assert figures[f"{ch}_overshoot_degc"] <= 1.0, figures
         assert figures[f"{ch}_enter_band_s"] <= SETTLE_S, figures
         assert figures[f"{ch}_held_s"] >= HOLD_S - 0.1, figures
-        assert figures[f"{ch}_max_err_in_window_degc"] <= 0.3, figures
+        # no excursion out of the band once entered (a re-exit would move t_enter later)
+        assert figures[f"{ch}_enter_band_s"] - figures[f"{ch}_first_in_band_s"] < 1.0, figures
