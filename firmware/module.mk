@@ -7,7 +7,9 @@
 #   $(B)/libfirmware_core.a          controller core (needs libfirmware_protocol.a)
 #
 # For other components: INCLUDES += $(FW_PROTOCOL_INCLUDES) and make objects that include
-# rigcan.h depend (order-only) on $(B)/gen/firmware/rigcan.h.
+# rigcan.h depend (order-only) on $(B)/gen/firmware/rigcan.h. Linux programs that talk
+# SocketCAN link $(FW_CAN_LINUX_OBJ) (the board's adapter, built with the firmware's flags)
+# and add $(FW_CAN_LINUX_INCLUDES) for can_linux.h.
 
 FW_DBC      := firmware/rig.dbc
 FW_GEN      := $(B)/gen/firmware
@@ -74,9 +76,11 @@ $(B)/rig_sil: $(B)/firmware/sil/rig_sil.o $(B)/libfirmware_core.a $(B)/libfirmwa
 BINS += $(B)/rig_sil
 
 # ---- rig_ctrl: the Linux/SocketCAN board ----
-$(B)/firmware/boards/linux/%.o: INCLUDES += -Ifirmware/boards/linux
+FW_CAN_LINUX_INCLUDES = -Ifirmware/boards/linux
+FW_CAN_LINUX_OBJ := $(B)/firmware/boards/linux/can_linux.o
+$(B)/firmware/boards/linux/%.o: INCLUDES += $(FW_CAN_LINUX_INCLUDES)
 $(B)/firmware/boards/linux/rig_ctrl.o: | $(FW_GEN_H)
-$(B)/rig_ctrl: $(B)/firmware/boards/linux/rig_ctrl.o $(B)/firmware/boards/linux/can_linux.o \
+$(B)/rig_ctrl: $(B)/firmware/boards/linux/rig_ctrl.o $(FW_CAN_LINUX_OBJ) \
     $(B)/libfirmware_core.a $(B)/libfirmware_protocol.a
 	$(link_c)
 BINS += $(B)/rig_ctrl

@@ -20,12 +20,13 @@
 #include <errno.h>
 #include <lcm/lcm.h>
 #include <stdbool.h>
-#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
 #include <unistd.h>
+
+#include "stop_signal.h"
 
 #define HIL_LOG_QUEUE 200000 /* [messages] subscription queue (~100 MB of 500 B messages) */
 
@@ -37,14 +38,6 @@ typedef struct {
     int64_t write_errors;
     int max_backlog;
 } logger_t;
-
-static volatile sig_atomic_t g_stop;
-
-static void on_signal(int sig)
-{
-    (void)sig;
-    g_stop = 1;
-}
 
 static void on_message(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
@@ -198,16 +191,12 @@ int main(int argc, char **argv)
         lcm_eventlog_destroy(lg.log);
         return 2;
     }
-    struct sigaction sa;
-    memset(&sa, 0, sizeof sa);
-    sa.sa_handler = on_signal;
-    sigaction(SIGINT, &sa, NULL);
-    sigaction(SIGTERM, &sa, NULL);
+    stop_signal_install();
     const unsigned port = url_port(url);
     int64_t next_flush = mono_ms() + 200;
-    while (!g_stop) {
+    while (!stop_signal_requested()) {
         int rc = lcm_handle_timeout(lcm, 100);
-        if (rc < 0 && !g_stop) {
+        if (rc < 0 && !stop_signal_requested()) {
             fprintf(stderr, "hil_lcm_logger: lcm_handle failed\n");
             break;
         }

@@ -25,7 +25,6 @@
 #include <lcm/lcm.h>
 #include <math.h>
 #include <sched.h>
-#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -38,10 +37,12 @@
 #include "lcm_types/rig_plant_truth_t.h"
 #include "node.h"
 #include "rigcan.h"
+#include "stop_signal.h"
 
 #define PERIOD_NS   1000000LL
 #define HIST_MAX_US 20000 /* latency histogram: 1 us bins up to 20 ms, then one overflow bin */
 #define RCVBUF      (4 * 1024 * 1024)
+#define TX_TRIES    10 /* sends of one frame on a full tx queue, 1 ms wait for room each */
 
 typedef struct {
     const char *iface;
@@ -68,15 +69,8 @@ typedef struct {
     double sum_us;
 } hist_t;
 
-static volatile sig_atomic_t g_stop = 0;
 static hist_t g_lat; /* real time: wake-up lateness; lockstep: sensor -> command round trip */
 static plant_t g_plant;
-
-static void on_signal(int sig)
-{
-    (void)sig;
-    g_stop = 1;
-}
 
 static int64_t mono_ns(void)
 {
@@ -316,7 +310,7 @@ typedef struct {
     plant_sensors_t y;
     uint64_t overruns;
     uint64_t skipped_periods; /* deadlines skipped after overruns (not made up) */
-    uint64_t can_errors;
+    uint64_t tx_errors;       /* frames that could not be sent */
     int exit_code;
     bool was_lost;
     int64_t t_start_ns;
@@ -370,22 +364,36 @@ static void poll_lcm(run_t *r)
     }
 }
 
+/* Hand every waiting frame to the node (error frames are not asked for: none come). */
 static int drain_rx(run_t *r)
 {
     for (int guard = 0; guard < 100000; guard++) {
-        uint32_t id = 0;
-        uint8_t data[8];
-        uint8_t dlc = 0;
-        int got = can_linux_recv(&r->can, &id, data, &dlc);
+        can_linux_frame_t f;
+        int got = can_linux_recv(&r->can, &f);
+        if (got == 0 || got == -EINTR) {
+            return 0;
+        }
         if (got < 0) {
             return got;
         }
-        if (got == 0) {
-            return 0;
-        }
-        (void)hil_node_on_frame(&r->node, id & 0x7FFu, data, dlc, now_us32());
+        (void)hil_node_on_frame(&r->node, f.id & 0x7FFu, f.data, f.dlc, now_us32());
     }
     return 0;
+}
+
+/* Send one frame; on a full tx queue wait for room (1 ms) and try again, TX_TRIES times in
+ * all: the frames are the controller's sensors, worth a short wait. @retval 0 or -errno. */
+static int send_frame(run_t *r, const hil_node_frame_t *fr)
+{
+    for (int attempt = 0; attempt < TX_TRIES; attempt++) {
+        const int rc = can_linux_send(&r->can, fr->can_id, fr->data, 8u);
+        if (rc == -EAGAIN || rc == -ENOBUFS) {
+            (void)can_linux_wait_tx(&r->can, 1000);
+        } else if (rc != -EINTR) {
+            return rc;
+        }
+    }
+    return -ENOBUFS;
 }
 
 static int send_tick(run_t *r)
@@ -393,14 +401,14 @@ static int send_tick(run_t *r)
     hil_node_frame_t frames[HIL_NODE_MAX_TX_FRAMES];
     size_t n = hil_node_tx_frames(&r->node, &r->y, r->y.contact, frames, HIL_NODE_MAX_TX_FRAMES);
     for (size_t i = 0; i < n; i++) {
-        int rc = can_linux_send(&r->can, frames[i].can_id, frames[i].data, 8u);
+        int rc = send_frame(r, &frames[i]);
+        if (rc < 0) {
+            r->tx_errors++;
+        }
         if (rc == -ENETDOWN || rc == -ENXIO || rc == -ENODEV) {
             fprintf(stderr, "hil_plant_node: CAN interface %s went away: %s\n", r->opt.iface,
                     strerror(-rc));
             return rc;
-        }
-        if (rc < 0) {
-            r->can_errors++;
         }
     }
     return 0;
@@ -442,7 +450,7 @@ static int advance(run_t *r)
 
 static bool done(const run_t *r)
 {
-    if (g_stop) {
+    if (stop_signal_requested()) {
         return true;
     }
     return r->opt.duration_s > 0.0 && (double)r->node.tick >= r->opt.duration_s * 1000.0;
@@ -455,7 +463,7 @@ static int loop_realtime(run_t *r)
         struct timespec ts = {.tv_sec = (time_t)(next / 1000000000LL),
                               .tv_nsec = (long)(next % 1000000000LL)};
         while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR) {
-            if (g_stop) {
+            if (stop_signal_requested()) {
                 return 0;
             }
         }
@@ -496,7 +504,7 @@ static int loop_lockstep(run_t *r)
                 fprintf(stderr, "hil_plant_node: CAN receive failed: %s\n", strerror(-rc));
                 return rc;
             }
-            if (r->node.motor_this_tick || g_stop) {
+            if (r->node.motor_this_tick || stop_signal_requested()) {
                 break;
             }
             int64_t now = mono_ns();
@@ -504,12 +512,12 @@ static int loop_lockstep(run_t *r)
                 break;
             }
             rc = can_linux_wait(&r->can, (deadline - now) / 1000);
-            if (rc < 0) {
+            if (rc < 0 && rc != -EINTR) {
                 fprintf(stderr, "hil_plant_node: CAN wait failed: %s\n", strerror(-rc));
                 return rc;
             }
         }
-        if (g_stop) {
+        if (stop_signal_requested()) {
             break;
         }
         if (!r->node.heard_controller) {
@@ -555,38 +563,38 @@ static void write_stats(const run_t *r, double wall_s)
         if (o == NULL) {
             continue;
         }
-        fprintf(
-            o,
-            "{\"mode\": \"%s\", \"ticks\": %u, \"sim_s\": %.3f, \"wall_s\": %.3f, "
-            "\"sim_per_wall\": %.4f,\n"
-            " \"latency_kind\": \"%s\", \"latency_us\": {\"n\": %llu, \"p50\": %lld, "
-            "\"p99\": %lld, \"max\": %lld, \"mean\": %.1f},\n"
-            " \"overruns\": %llu, \"overruns_skipped\": %llu, \"misses\": %llu, "
-            "\"lost_events\": %llu, "
-            "\"safe_ticks\": %llu,\n"
-            " \"rx_frames\": %llu, \"accepted_motor\": %llu, \"accepted_heater\": %llu, "
-            "\"accepted_status\": %llu,\n"
-            " \"rej_dlc\": %llu, \"rej_crc\": %llu, \"rej_repeat\": %llu, "
-            "\"rej_unknown\": %llu, \"rej_range\": %llu, \"rej_past\": %llu, "
-            "\"rej_future\": %llu, \"seq_skipped\": %llu,\n"
-            " \"rxq_drops\": %u, \"rcvbuf_bytes\": %d, \"tx_errors\": %llu, "
-            "\"releases\": %llu, \"release_rejected\": %llu, \"exit_code\": %d}\n",
-            r->opt.mode == HIL_NODE_REALTIME ? "realtime" : "lockstep", r->node.tick, sim_s, wall_s,
-            wall_s > 0.0 ? sim_s / wall_s : 0.0,
-            r->opt.mode == HIL_NODE_REALTIME ? "wakeup_lateness" : "sensor_to_command",
-            (unsigned long long)g_lat.n, (long long)hist_pct(&g_lat, 0.5),
-            (long long)hist_pct(&g_lat, 0.99), (long long)g_lat.max_us,
-            g_lat.n ? g_lat.sum_us / (double)g_lat.n : 0.0, (unsigned long long)r->overruns,
-            (unsigned long long)r->skipped_periods, (unsigned long long)c->misses,
-            (unsigned long long)c->lost_events, (unsigned long long)c->safe_ticks,
-            (unsigned long long)c->rx_frames, (unsigned long long)c->accepted_motor,
-            (unsigned long long)c->accepted_heater, (unsigned long long)c->accepted_status,
-            (unsigned long long)c->rej_dlc, (unsigned long long)c->rej_crc,
-            (unsigned long long)c->rej_repeat, (unsigned long long)c->rej_unknown,
-            (unsigned long long)c->rej_range, (unsigned long long)c->rej_past,
-            (unsigned long long)c->rej_future, (unsigned long long)c->seq_skipped, r->can.rxq_drops,
-            r->can.rcvbuf_bytes, (unsigned long long)(r->can.tx_errors + r->can_errors),
-            (unsigned long long)r->releases, (unsigned long long)r->release_rejected, r->exit_code);
+        fprintf(o,
+                "{\"mode\": \"%s\", \"ticks\": %u, \"sim_s\": %.3f, \"wall_s\": %.3f, "
+                "\"sim_per_wall\": %.4f,\n"
+                " \"latency_kind\": \"%s\", \"latency_us\": {\"n\": %llu, \"p50\": %lld, "
+                "\"p99\": %lld, \"max\": %lld, \"mean\": %.1f},\n"
+                " \"overruns\": %llu, \"overruns_skipped\": %llu, \"misses\": %llu, "
+                "\"lost_events\": %llu, "
+                "\"safe_ticks\": %llu,\n"
+                " \"rx_frames\": %llu, \"accepted_motor\": %llu, \"accepted_heater\": %llu, "
+                "\"accepted_status\": %llu,\n"
+                " \"rej_dlc\": %llu, \"rej_crc\": %llu, \"rej_repeat\": %llu, "
+                "\"rej_unknown\": %llu, \"rej_range\": %llu, \"rej_past\": %llu, "
+                "\"rej_future\": %llu, \"seq_skipped\": %llu,\n"
+                " \"rxq_drops\": %u, \"rcvbuf_bytes\": %d, \"tx_errors\": %llu, "
+                "\"releases\": %llu, \"release_rejected\": %llu, \"exit_code\": %d}\n",
+                r->opt.mode == HIL_NODE_REALTIME ? "realtime" : "lockstep", r->node.tick, sim_s,
+                wall_s, wall_s > 0.0 ? sim_s / wall_s : 0.0,
+                r->opt.mode == HIL_NODE_REALTIME ? "wakeup_lateness" : "sensor_to_command",
+                (unsigned long long)g_lat.n, (long long)hist_pct(&g_lat, 0.5),
+                (long long)hist_pct(&g_lat, 0.99), (long long)g_lat.max_us,
+                g_lat.n ? g_lat.sum_us / (double)g_lat.n : 0.0, (unsigned long long)r->overruns,
+                (unsigned long long)r->skipped_periods, (unsigned long long)c->misses,
+                (unsigned long long)c->lost_events, (unsigned long long)c->safe_ticks,
+                (unsigned long long)c->rx_frames, (unsigned long long)c->accepted_motor,
+                (unsigned long long)c->accepted_heater, (unsigned long long)c->accepted_status,
+                (unsigned long long)c->rej_dlc, (unsigned long long)c->rej_crc,
+                (unsigned long long)c->rej_repeat, (unsigned long long)c->rej_unknown,
+                (unsigned long long)c->rej_range, (unsigned long long)c->rej_past,
+                (unsigned long long)c->rej_future, (unsigned long long)c->seq_skipped,
+                r->can.rxq_drops, r->can.rcvbuf_bytes, (unsigned long long)r->tx_errors,
+                (unsigned long long)r->releases, (unsigned long long)r->release_rejected,
+                r->exit_code);
     }
     if (f != NULL) {
         fclose(f);
@@ -631,9 +639,12 @@ int main(int argc, char **argv)
         fprintf(stderr, "hil_plant_node: bad node configuration\n");
         return 2;
     }
-    const uint32_t ids[] = {RIGCAN_CTRL_MOTOR_FRAME_ID, RIGCAN_CTRL_HEATER_FRAME_ID,
-                            RIGCAN_CTRL_STATUS_FRAME_ID};
-    int rc = can_linux_open(&r.can, r.opt.iface, ids, sizeof ids / sizeof ids[0], RCVBUF);
+    /* exact 11-bit IDs; no error frames (the node has no use for bus states) */
+    static const can_linux_filter_t filters[] = {{RIGCAN_CTRL_MOTOR_FRAME_ID, 0x7FFu},
+                                                 {RIGCAN_CTRL_HEATER_FRAME_ID, 0x7FFu},
+                                                 {RIGCAN_CTRL_STATUS_FRAME_ID, 0x7FFu}};
+    int rc = can_linux_open(&r.can, r.opt.iface, filters, sizeof filters / sizeof filters[0],
+                            RCVBUF, 0u);
     if (rc != 0) {
         fprintf(stderr, "hil_plant_node: cannot open CAN interface '%s': %s\n", r.opt.iface,
                 strerror(-rc));
@@ -662,11 +673,7 @@ int main(int argc, char **argv)
             return 2;
         }
     }
-    struct sigaction sa;
-    memset(&sa, 0, sizeof sa);
-    sa.sa_handler = on_signal;
-    sigaction(SIGINT, &sa, NULL);
-    sigaction(SIGTERM, &sa, NULL);
+    stop_signal_install();
     try_realtime(r.opt.rt);
 
     /* Tick 0: sample the initial state with zero actuators and send it. */

@@ -10,26 +10,29 @@
 # the plant library (the generic rule maps hil_plant/src/x.c to build/hil_plant/src/x.o).
 # HIL pytest tests live in tests/hil/ (run by `make test` through tests/run_tests.py).
 
+# SocketCAN goes through the firmware's Linux adapter (firmware/boards/linux/can_linux.c, one
+# adapter for rig_ctrl and the plant node; it compiles with the firmware's flags).
 HIL_NODE_WARN := -Wconversion -Wdouble-promotion -Wshadow
 HIL_NODE_LIB_OBJ := $(B)/hil_node/node.o
-HIL_NODE_BIN_OBJ := $(B)/hil_node/main.o $(B)/hil_node/can_linux.o
+HIL_NODE_BIN_OBJ := $(B)/hil_node/main.o $(B)/hil_node/stop_signal.o
 
 $(B)/hil_node/%.o: EXTRA_CFLAGS += $(HIL_NODE_WARN)
 $(B)/hil_node/%.o: INCLUDES += -Ihil_plant/include $(FW_PROTOCOL_INCLUDES)
+$(B)/hil_node/main.o: INCLUDES += $(FW_CAN_LINUX_INCLUDES)
 $(B)/hil_node/main.o $(B)/hil_node/lcm_logger.o: INCLUDES += $(LCM_CFLAGS)
-$(HIL_NODE_LIB_OBJ) $(HIL_NODE_BIN_OBJ): | $(B)/gen/firmware/rigcan.h
+$(HIL_NODE_LIB_OBJ) $(B)/hil_node/main.o: | $(B)/gen/firmware/rigcan.h
 $(B)/hil_node/main.o $(B)/hil_node/lcm_logger.o: | $(B)/gen/lcm/.stamp
 
 $(B)/libhil_node.a: $(HIL_NODE_LIB_OBJ)
 	$(archive)
 
-$(B)/hil_plant_node: $(HIL_NODE_BIN_OBJ) $(B)/libhil_node.a $(B)/libhil_plant.a \
-    $(B)/libfirmware_protocol.a $(B)/liblcm_types.a
+$(B)/hil_plant_node: $(HIL_NODE_BIN_OBJ) $(FW_CAN_LINUX_OBJ) $(B)/libhil_node.a \
+    $(B)/libhil_plant.a $(B)/libfirmware_protocol.a $(B)/liblcm_types.a
 	$(link_c)
 $(B)/hil_plant_node: EXTRA_LDFLAGS += $(LCM_LDFLAGS)
 LDLIBS_hil_plant_node := -llcm
 
-$(B)/hil_lcm_logger: $(B)/hil_node/lcm_logger.o
+$(B)/hil_lcm_logger: $(B)/hil_node/lcm_logger.o $(B)/hil_node/stop_signal.o
 	$(link_c)
 $(B)/hil_lcm_logger: EXTRA_LDFLAGS += $(LCM_LDFLAGS)
 LDLIBS_hil_lcm_logger := -llcm

@@ -13,12 +13,13 @@
 #include <sys/ioctl.h>
 #include <sys/socket.h>
 #include <sys/uio.h>
+#include <time.h>
 #include <unistd.h>
 
 #define MAX_FILTERS 16
 
 int can_linux_open(can_linux_t *c, const char *ifname, const can_linux_filter_t *filters,
-                   size_t n_filters, int rcvbuf_bytes)
+                   size_t n_filters, int rcvbuf_bytes, uint32_t flags)
 {
     c->fd = -1;
     c->rcvbuf_bytes = 0;
@@ -59,7 +60,8 @@ int can_linux_open(can_linux_t *c, const char *ifname, const can_linux_filter_t 
     }
     const can_err_mask_t err_mask = CAN_ERR_BUSOFF | CAN_ERR_CRTL | CAN_ERR_RESTARTED |
                                     CAN_ERR_TX_TIMEOUT | CAN_ERR_ACK | CAN_ERR_BUSERROR;
-    if (setsockopt(fd, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &err_mask, sizeof err_mask) < 0) {
+    if ((flags & CAN_LINUX_ERROR_FRAMES) != 0u &&
+        setsockopt(fd, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &err_mask, sizeof err_mask) < 0) {
         rc = -errno;
         goto fail;
     }
@@ -159,27 +161,38 @@ int can_linux_recv(can_linux_t *c, can_linux_frame_t *f)
     return 1;
 }
 
-static int wait_for(int fd, short events, int timeout_ms)
+static int wait_for(int fd, short events, int64_t timeout_us)
 {
     struct pollfd p = {.fd = fd, .events = events};
-    const int n = poll(&p, 1, timeout_ms);
+    const struct timespec ts = {.tv_sec = (time_t)(timeout_us / 1000000),
+                                .tv_nsec = (long)(timeout_us % 1000000) * 1000L};
+    const int n = ppoll(&p, 1, timeout_us < 0 ? NULL : &ts, NULL);
     if (n < 0) {
         return -errno;
     }
-    if (n > 0 && (p.revents & (POLLERR | POLLNVAL))) {
+    if (n > 0 && (p.revents & POLLERR)) {
+        /* The kernel's reason (interface down / unregistered), as recv would report it. */
+        int err = 0;
+        socklen_t len = sizeof err;
+        if (getsockopt(fd, SOL_SOCKET, SO_ERROR, &err, &len) == 0 && err > 0) {
+            return -err;
+        }
+        return -EIO;
+    }
+    if (n > 0 && (p.revents & POLLNVAL)) {
         return -EIO;
     }
     return n > 0 ? 1 : 0;
 }
 
-int can_linux_wait(can_linux_t *c, int timeout_ms)
+int can_linux_wait(can_linux_t *c, int64_t timeout_us)
 {
-    return wait_for(c->fd, POLLIN, timeout_ms);
+    return wait_for(c->fd, POLLIN, timeout_us);
 }
 
-int can_linux_wait_tx(can_linux_t *c, int timeout_ms)
+int can_linux_wait_tx(can_linux_t *c, int64_t timeout_us)
 {
-    return wait_for(c->fd, POLLOUT, timeout_ms);
+    return wait_for(c->fd, POLLOUT, timeout_us);
 }
 
 void can_linux_close(can_linux_t *c)

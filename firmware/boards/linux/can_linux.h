@@ -1,5 +1,6 @@
 /*
- * can_linux - the Linux SocketCAN adapter of rig_ctrl: the only file that touches sockets.
+ * can_linux - the Linux SocketCAN adapter: the only file that touches sockets. Used by the
+ * rig_ctrl board and by the HIL plant node (build/hil_plant_node, hil_node/main.c).
  * Every fallible call returns 0 (or a count) on success and -errno on failure, so the board
  * logic never reads errno. Classic CAN, raw socket, non-blocking.
  */
@@ -18,6 +19,9 @@ typedef struct {
 #define CAN_LINUX_EFF 0x80000000u /**< id flag: extended frame */
 #define CAN_LINUX_RTR 0x40000000u /**< id flag: remote frame */
 
+/** can_linux_open flag: deliver error frames (bus-off, controller problems, restarts). */
+#define CAN_LINUX_ERROR_FRAMES 0x1u
+
 typedef struct {
     uint32_t id; /**< ID with CAN_LINUX_EFF / CAN_LINUX_RTR flags */
     uint8_t dlc; /**< 0..8 */
@@ -34,29 +38,34 @@ typedef struct {
 } can_linux_t;
 
 /**
- * Open a raw CAN socket on ifname with the given kernel filters and an SO_RCVBUF of
- * rcvbuf_bytes (SO_RCVBUFFORCE first, then SO_RCVBUF capped by rmem_max), enable SO_RXQ_OVFL
- * and error frames (bus-off, controller problems), make it non-blocking.
- * @retval 0 ok  @retval -EAFNOSUPPORT kernel without SocketCAN  @retval -ENODEV no such
- * interface  @retval -ENETDOWN interface down (checked with SIOCGIFFLAGS)  @retval other -errno
+ * Open a raw CAN socket on ifname with the given kernel filters (at most 16; none = receive
+ * nothing) and an SO_RCVBUF of rcvbuf_bytes (SO_RCVBUFFORCE first, then SO_RCVBUF capped by
+ * rmem_max; 0 = the kernel's default), enable SO_RXQ_OVFL, with CAN_LINUX_ERROR_FRAMES in
+ * flags also error frames (bus-off, controller problems), make it non-blocking.
+ * c->rcvbuf_bytes is what the kernel granted: compare it with what was asked.
+ * @retval 0 ok  @retval -EINVAL bad name or too many filters  @retval -EAFNOSUPPORT kernel
+ * without SocketCAN  @retval -ENODEV no such interface  @retval -ENETDOWN interface down
+ * (checked with SIOCGIFFLAGS)  @retval other -errno
  */
 int can_linux_open(can_linux_t *c, const char *ifname, const can_linux_filter_t *filters,
-                   size_t n_filters, int rcvbuf_bytes);
+                   size_t n_filters, int rcvbuf_bytes, uint32_t flags);
 
 /** Queue one frame; never blocks. @retval 0 @retval -EAGAIN/-ENOBUFS tx queue full
  * @retval -ENETDOWN @retval other -errno */
 int can_linux_send(can_linux_t *c, uint32_t id, const uint8_t *data, uint8_t dlc);
 
-/** Read one frame if any. @retval 1 frame in *f @retval 0 none pending @retval -errno.
- * Updates rxq_drops from the SO_RXQ_OVFL ancillary data. */
+/** Read one frame if any. @retval 1 frame in *f @retval 0 none pending @retval -EINTR
+ * (signal) @retval -EIO a read shorter than a CAN frame @retval other -errno (-ENETDOWN:
+ * the interface went down). Updates rxq_drops from the SO_RXQ_OVFL ancillary data. */
 int can_linux_recv(can_linux_t *c, can_linux_frame_t *f);
 
-/** Wait until a frame is readable. @retval 1 readable @retval 0 timeout @retval -EINTR
- * (signal) @retval other -errno */
-int can_linux_wait(can_linux_t *c, int timeout_ms);
+/** Wait until a frame is readable or timeout_us [us] passed (< 0: no limit).
+ * @retval 1 readable @retval 0 timeout @retval -EINTR (signal) @retval -ENETDOWN / -ENODEV
+ * the interface went down / away (the socket's pending error) @retval other -errno */
+int can_linux_wait(can_linux_t *c, int64_t timeout_us);
 
 /** Wait until the socket can send again (after -EAGAIN/-ENOBUFS). Same return values. */
-int can_linux_wait_tx(can_linux_t *c, int timeout_ms);
+int can_linux_wait_tx(can_linux_t *c, int64_t timeout_us);
 
 void can_linux_close(can_linux_t *c);
 

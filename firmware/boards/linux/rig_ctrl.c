@@ -362,8 +362,8 @@ int main(int argc, char **argv)
         {0x110u, 0x7F0u}, /* PLANT_ENC_PROBE, PLANT_ACCEL, PLANT_THERMO (+ unknowns 0x11x) */
         {0x200u, 0x7F0u}, /* HOST_CMD, _SETPOINT, _SCHED_ENTRY/COMMIT (+ unknowns 0x20x) */
     };
-    rc =
-        can_linux_open(&b.can, a.iface, filters, sizeof filters / sizeof filters[0], (int)a.rcvbuf);
+    rc = can_linux_open(&b.can, a.iface, filters, sizeof filters / sizeof filters[0], (int)a.rcvbuf,
+                        CAN_LINUX_ERROR_FRAMES);
     if (rc != 0) {
         fprintf(stderr, "rig_ctrl: %s: %s (%s)\n", a.iface, open_hint(rc), strerror(-rc));
         return 3;
@@ -401,7 +401,7 @@ int main(int argc, char **argv)
     if (a.lockstep) {
         int64_t last_frame = now_ns();
         while (!g_stop && b.fatal == 0 && (t_end == 0 || now_ns() < t_end)) {
-            const int w = can_linux_wait(&b.can, 100);
+            const int w = can_linux_wait(&b.can, 100000);
             if (w < 0 && w != -EINTR) {
                 b.fatal = w;
                 break;
@@ -475,7 +475,7 @@ int main(int argc, char **argv)
         if (b.node.tx_fail == fails) {
             break;
         }
-        (void)can_linux_wait_tx(&b.can, 10);
+        (void)can_linux_wait_tx(&b.can, 10000);
     }
     if (g_stop) {
         fprintf(stderr, "rig_ctrl: %s: zero actuator commands sent, stopping\n", strsignal(g_stop));
