@@ -33,6 +33,9 @@ C_TESTS :=
 PY_TEST_DIRS :=
 include $(wildcard */module.mk)
 
+$(B)/compile_commands.json: $(BINS) $(LIBS) $(C_TESTS)
+	$(write_compile_db)
+
 all: | $(BOOTSTRAP_STAMP)
 all: $(BINS) $(LIBS) $(C_TESTS) $(B)/compile_commands.json
 

@@ -19,7 +19,7 @@ BASE_CFLAGS  = $(CSTD) $(WARN_FLAGS) $(OPT_FLAGS) $(SAN_FLAGS) -D_POSIX_C_SOURCE
 BASE_LDFLAGS = $(SAN_FLAGS)
 
 # C sources that `make format` and the format check cover.
-C_FORMAT_FILES = $(shell find firmware hil_plant tests -name '*.[ch]' 2>/dev/null)
+C_FORMAT_FILES = $(shell find firmware hil_plant hil_node tests -name '*.[ch]' 2>/dev/null)
 
 # compile_c: the one C compile rule (source may be in the tree or generated under $(B)).
 define compile_c
@@ -54,8 +54,11 @@ LDLIBS := -lm
 # Other variants build into subfolders of build/; each has its own database.
 VARIANT_DIRS := $(B)/asan $(B)/ppc $(B)/cortex-m4f
 find_own = find $(B) \( $(foreach d,$(VARIANT_DIRS),-path $(d) -o) -false \) -prune -o -name '$(1)' -print
-$(B)/compile_commands.json: $(BINS) $(LIBS) $(C_TESTS)
+# The compile_commands.json rule is in the top Makefile, after the modules have filled
+# BINS/LIBS/C_TESTS (here they are still empty: the database was never remade).
+define write_compile_db
 	@mkdir -p $(@D)
 	@(echo '['; cat $$($(call find_own,*.o.ccj) | sort) | sed '$$ s/,$$//'; echo ']') > $@
+endef
 
 -include $(shell find $(B) -name '*.d' 2>/dev/null)

@@ -8,6 +8,7 @@ the test scripts, including deliberately bad frames.
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,11 +17,15 @@ import canraw
 import rigbus
 
 ROOT = Path(__file__).resolve().parent.parent.parent
+# Without a session folder (pytest run by hand in the rig): one fresh folder per pytest
+# process. A shared out/hil-local/ let the logs of two runs pile up in one test folder,
+# and the log readers then saw every tick twice.
+LOCAL_RUN_DIR = ROOT / "out" / f"hil-local-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}"
 
 
 def out_dir_for(name: str) -> Path:
     """out/<HIL session>/<test name>/ (created): where a test keeps its logs."""
-    base = Path(os.environ.get("HIL_RUN_DIR", str(ROOT / "out" / "hil-local")))
+    base = Path(os.environ.get("HIL_RUN_DIR", str(LOCAL_RUN_DIR)))
     path = base / name.replace("/", "_")
     path.mkdir(parents=True, exist_ok=True)
     return path
