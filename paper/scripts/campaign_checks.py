@@ -1765,7 +1765,7 @@ class HilRamp:
                 Check(
                     "HIL",
                     "ramp-up over HIL",
-                    "not run (PAPER_HIL=1 runs it)",
+                    "not run (make paper runs it unless PAPER_HIL=0; campaign.py --hil)",
                     "SIL twin",
                     "–",
                     "± 5 %",
