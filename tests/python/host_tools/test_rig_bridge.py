@@ -119,13 +119,19 @@ def test_frames_become_lcm_messages_and_counts_match_can_log(rig_bus, tmp_path: 
     assert act.get("motor_voltage_V")[-1] == pytest.approx(2.5)
 
 
-def test_bad_frames_are_counted_and_not_published(rig_bus):
+def node_and_bridge(rig_bus, channels: str = ".*"):
+    """A sending node and a bridge on one virtual bus, LCM memq://; the channel names the
+    bridge publishes (matching `channels`) collect in the returned list."""
     db = protocol.load_dbc()
     node = Node(rig_bus(), db)
     lc = lcm.LCM("memq://")
     got: list[str] = []
-    lc.subscribe(".*", lambda ch, data: got.append(ch))
-    bridge = Bridge(rig_bus(), lc, db)
+    lc.subscribe(channels, lambda ch, data: got.append(ch))
+    return db, node, lc, got, Bridge(rig_bus(), lc, db)
+
+
+def test_bad_frames_are_counted_and_not_published(rig_bus):
+    db, node, _lc, got, bridge = node_and_bridge(rig_bus)
 
     good = node.send("PLANT_ACCEL", Tick=1, AccelX=0.0, AccelY=0.0)
     bad_crc = bytearray(good.data)
@@ -279,12 +285,7 @@ def test_backlog_of_frames_does_not_delay_commands(rig_bus):
 
 
 def test_stop_drains_the_backlog_and_counts_what_it_could_not_handle(rig_bus):
-    db = protocol.load_dbc()
-    node = Node(rig_bus(), db)
-    lc = lcm.LCM("memq://")
-    published: list[str] = []
-    lc.subscribe("CAN.PLANT_ACCEL", lambda ch, data: published.append(ch))
-    bridge = Bridge(rig_bus(), lc, db)
+    _, node, lc, published, bridge = node_and_bridge(rig_bus, "CAN.PLANT_ACCEL")
     for tick in range(700):  # queued when the stop request comes: more than one step takes
         node.send("PLANT_ACCEL", Tick=tick, AccelX=0.0, AccelY=0.0)
     stats = bridge.run(lambda: True, drain_s=5.0)
