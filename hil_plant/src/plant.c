@@ -212,19 +212,17 @@ static inline void sma_coef_v2(const sp_sma_k_t *k, v2 T, sma_v2_t *c)
     c->D = (v2){c0.D_N, c1.D_N};
 }
 
-/* r^n of both lanes (sp_bw_pow) */
+/* r^n of both lanes: sp_bw_pow, with the exponents of the built-in SMA law (0.5, 2) in
+ * vector form */
 static inline v2 bw_pow_v2(int mode, double n, v2 r)
 {
     if (mode == 1) {
         return v2_sqrt(r);
     }
-    if (mode == 2) {
-        return r;
-    }
     if (mode == 3) {
         return r * r;
     }
-    return (v2){pow(r[0], n), pow(r[1], n)};
+    return (v2){sp_bw_pow(mode, n, r[0]), sp_bw_pow(mode, n, r[1])};
 }
 
 /* beta sgn(a b) + 1 - beta of both lanes */

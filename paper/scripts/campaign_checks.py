@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 from campaign_runs import CampaignError, Run, RunResult, load, window
-from rig_host import analysis, logio, paper, plots, report
+from rig_host import analysis, demo, logio, paper, plots, report
 from rig_host.rig_params import RigParams
 
 DEG = 180.0 / math.pi
@@ -1198,22 +1198,18 @@ class Fig14Switch:
             sets = [a for kv in v.plant_set for a in ("--set", kv)]
             for t0, t1 in ((30.0, 30.0), (70.0, 70.0), (30.0, 70.0)):
                 name = f"fig14_{v.key}_{t0:g}_{t1:g}"
-                if v.tool == "sim":
-                    args = [
-                        *("--config", "sma", "--temp-c", f"{t0:g}"),
-                        *("--temp-switch-c", f"{t1:g}:{sw:g}", "--ramp-hz", f"0:20:{d:g}"),
-                        *("--duration-s", f"{d:g}", "--rate-hz", "500", *sets),
-                    ]
-                    out.append(Run(name, "sim", args, d))
-                else:
-                    args = [
-                        *("--config", "sma", "--temp-c", f"{t0:g}"),
-                        *("--at", f"0.5:chambers:{t0:g}:{t0:g}"),
-                        *("--at", f"1:run:20:{20.0 / d:g}"),
+                start = ["--config", "sma", "--temp-c", f"{t0:g}", "--rate-hz", "500", *sets]
+                if v.tool == "sim":  # air stepped at the switch, speed prescribed
+                    timing = ["--temp-switch-c", f"{t1:g}:{sw:g}", "--ramp-hz", f"0:20:{d:g}"]
+                    out.append(Run(name, "sim", [*start, *timing, "--duration-s", f"{d:g}"], d))
+                else:  # the firmware's speed ramp and chamber loops, set-point stepped
+                    timing = [
+                        *("--at", f"0.5:chambers:{t0:g}:{t0:g}", "--at", f"1:run:20:{20.0 / d:g}"),
                         *("--at", f"{1 + sw:g}:chambers:{t1:g}:{t1:g}"),
-                        *("--duration-s", f"{d + 1:g}", "--rate-hz", "500", *sets),
                     ]
-                    out.append(Run(name, "sil", args, d + 1))
+                    out.append(
+                        Run(name, "sil", [*start, *timing, "--duration-s", f"{d + 1:g}"], d + 1)
+                    )
         return out
 
     def analyse(self, ctx: Context) -> Section:
@@ -1743,8 +1739,8 @@ class HilRamp:
                         "lockstep",
                         "--scenario",
                         self.SCENARIO,
-                        "--bridge-max-rate-hz",
-                        "100",  # telemetry only: the ramp's figures come from PLANT_TRUTH
+                        "--bridge-max-rate-hz",  # as the demo: the ramp's figures come
+                        f"{demo.DEMO_BRIDGE_MAX_RATE_HZ:g}",  # from PLANT_TRUTH
                     ],
                     28,
                 )

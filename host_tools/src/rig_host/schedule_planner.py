@@ -715,17 +715,17 @@ class SilRunner:
             out.unlink(missing_ok=True)
 
     def _run_all(self, items: list[RunItem]) -> list[object]:
-        todo = {key: (args, fn) for key, args, fn in items if key not in self._cache}
+        uncached = {key: (args, fn) for key, args, fn in items if key not in self._cache}
 
-        def one(entry: tuple[str, tuple[list[str], Callable[..., object]]]) -> object:
-            _key, (args, fn) = entry
+        def one(run: tuple[list[str], Callable[..., object]]) -> object:
+            args, fn = run
             return fn(self._exec(args))
 
-        if todo:
+        if uncached:
             with ThreadPoolExecutor(self.jobs) as ex:
-                results = list(ex.map(one, todo.items()))
-            self.runs += len(todo)
-            self._cache.update(zip(todo, results, strict=True))
+                results = list(ex.map(one, uncached.values()))
+            self.runs += len(uncached)
+            self._cache.update(zip(uncached, results, strict=True))
         return [self._cache[key] for key, _, _ in items]
 
     def _common(self) -> list[str]:
