@@ -25,6 +25,7 @@ BOOTSTRAP_STAMP := .venv/.bootstrap-stamp
 .DELETE_ON_ERROR:
 
 include mk/rules.mk
+include mk/unity.mk
 
 # Components register into these lists.
 BINS :=

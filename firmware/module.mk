@@ -50,16 +50,18 @@ $(B)/libfirmware_core.a: $(FW_CORE_OBJ)
 
 LIBS += $(B)/libfirmware_core.a
 
-# ---- unit tests (cmocka): tests/c/firmware/test_fw_<module>.c -> $(B)/tests/firmware/... ----
+# ---- unit tests (Unity): tests/c/firmware/test_fw_<module>.c -> $(B)/tests/firmware/... ----
+# The same sources run on every target: here (x86-64, also with ASan/UBSan), PowerPC 750
+# and Cortex-M4F (cross builds below).
 FW_TEST_SRC  := $(wildcard tests/c/firmware/test_fw_*.c)
 FW_TESTS     := $(patsubst tests/c/firmware/%.c,$(B)/tests/firmware/%,$(FW_TEST_SRC))
 $(B)/tests/c/firmware/%.o: EXTRA_CFLAGS += -Wconversion -Wdouble-promotion
-$(B)/tests/c/firmware/%.o: INCLUDES += $(FW_INCLUDES)
-$(FW_TEST_SRC:%.c=$(B)/%.o): | $(FW_GEN_H)
+$(B)/tests/c/firmware/%.o: INCLUDES += $(FW_INCLUDES) $(UNITY_INCLUDES)
+$(FW_TEST_SRC:%.c=$(B)/%.o): | $(FW_GEN_H) $(UNITY_SRC)
 
-$(B)/tests/firmware/%: $(B)/tests/c/firmware/%.o $(B)/libfirmware_core.a $(B)/libfirmware_protocol.a
-	@mkdir -p $(@D)
-	$(CC) $(BASE_LDFLAGS) $(EXTRA_LDFLAGS) -o $@ $(filter %.o %.a,$^) -lcmocka $(LDLIBS)
+$(B)/tests/firmware/%: $(B)/tests/c/firmware/%.o $(B)/libfirmware_core.a \
+    $(B)/libfirmware_protocol.a $(UNITY_OBJ)
+	$(link_c)
 
 C_TESTS += $(FW_TESTS)
 
@@ -92,33 +94,34 @@ FW_PORTABLE_SRC := $(FW_CORE_SRC) $(FW_PROTOCOL_SRC)
 FW_CROSS_CFLAGS := -std=c11 -Wall -Wextra -Werror $(FW_WARN) -Ifirmware/core -Ifirmware/node \
     -Ifirmware/protocol -I$(FW_GEN) -MMD -MP
 
-# PowerPC (32-bit big-endian, the DS1103's processor family): the core and codec unit tests,
-# static, run under qemu-ppc by `make test`. cmocka comes from Debian's source package.
+# PowerPC 750 (32-bit big-endian, the DS1103's processor family): the firmware unit tests,
+# static, run by `make test` under `qemu-ppc -cpu 750gx`.
 PPC_CC    := powerpc-linux-gnu-gcc
 PPC_DIR   := $(B)/ppc
-PPC_CMOCKA := $(PPC_DIR)/cmocka/lib/libcmocka.a
-PPC_CFLAGS := $(FW_CROSS_CFLAGS) -O2 -g -I$(PPC_DIR)/cmocka/include
+PPC_ARCH  := -mcpu=750
+PPC_CFLAGS := $(FW_CROSS_CFLAGS) $(PPC_ARCH) -O2 -g $(UNITY_INCLUDES)
 PPC_FW_OBJ := $(FW_PORTABLE_SRC:%.c=$(PPC_DIR)/%.o) $(PPC_DIR)/gen/firmware/rigcan.o
+PPC_UNITY_OBJ := $(PPC_DIR)/third_party/unity/unity.o
 FW_PPC_TESTS := $(patsubst tests/c/firmware/%.c,$(PPC_DIR)/tests/firmware/%,$(FW_TEST_SRC))
 
-$(PPC_CMOCKA): scripts/cross/cmocka_ppc.sh
-	scripts/cross/cmocka_ppc.sh $(B)
-
+$(PPC_UNITY_OBJ): $(UNITY_SRC)
+	@mkdir -p $(@D)
+	$(PPC_CC) $(PPC_ARCH) $(CSTD) -O2 -g $(UNITY_DEFINES) -w -c $< -o $@
 $(PPC_DIR)/%.o: %.c | $(FW_GEN_H)
 	@mkdir -p $(@D)
 	$(PPC_CC) $(PPC_CFLAGS) -c $< -o $@
 $(PPC_DIR)/gen/firmware/rigcan.o: $(FW_GEN_C)
 	@mkdir -p $(@D)
 	$(PPC_CC) $(PPC_CFLAGS) -c $< -o $@
-$(PPC_DIR)/tests/c/firmware/%.o: tests/c/firmware/%.c $(PPC_CMOCKA) | $(FW_GEN_H)
+$(PPC_DIR)/tests/c/firmware/%.o: tests/c/firmware/%.c | $(FW_GEN_H) $(UNITY_SRC)
 	@mkdir -p $(@D)
 	$(PPC_CC) $(PPC_CFLAGS) -c $< -o $@
-$(PPC_DIR)/tests/firmware/%: $(PPC_DIR)/tests/c/firmware/%.o $(PPC_FW_OBJ) $(PPC_CMOCKA)
+$(PPC_DIR)/tests/firmware/%: $(PPC_DIR)/tests/c/firmware/%.o $(PPC_FW_OBJ) $(PPC_UNITY_OBJ)
 	@mkdir -p $(@D)
-	$(PPC_CC) -static -o $@ $(filter %.o,$^) $(PPC_CMOCKA) -lm
+	$(PPC_CC) $(PPC_ARCH) -static -o $@ $(filter %.o,$^) -lm
 
 .PHONY: cross cross-ppc cross-m4f
-## cross-ppc: the firmware unit tests for big-endian PowerPC (run: qemu-ppc FILE)
+## cross-ppc: the firmware unit tests for PowerPC 750 (run: qemu-ppc -cpu 750gx FILE)
 cross-ppc: $(FW_PPC_TESTS)
 TEST_EXTRA_TARGETS += $(FW_PPC_TESTS)
 TEST_RUNNER_ARGS += --ppc-tests "$(FW_PPC_TESTS)"

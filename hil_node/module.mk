@@ -44,15 +44,16 @@ ifneq ($(wildcard hil_plant/module.mk),)
 BINS += $(B)/hil_plant_node
 endif
 
-# ---- unit tests (cmocka) ----
+# ---- unit tests (Unity) ----
 $(B)/tests/c/hil_node/%.o: EXTRA_CFLAGS += $(HIL_NODE_WARN)
-$(B)/tests/c/hil_node/%.o: INCLUDES += -Ihil_node -Ihil_plant/include $(FW_PROTOCOL_INCLUDES)
-$(B)/tests/c/hil_node/test_hil_node.o: | $(B)/gen/firmware/rigcan.h
+$(B)/tests/c/hil_node/%.o: INCLUDES += -Ihil_node -Ihil_plant/include $(FW_PROTOCOL_INCLUDES) \
+    $(UNITY_INCLUDES)
+$(B)/tests/c/hil_node/test_hil_node.o: | $(B)/gen/firmware/rigcan.h $(UNITY_SRC)
 
 $(B)/tests/hil_node/test_hil_node: $(B)/tests/c/hil_node/test_hil_node.o $(B)/libhil_node.a \
-    $(B)/libfirmware_protocol.a
+    $(B)/libfirmware_protocol.a $(UNITY_OBJ)
 	@mkdir -p $(@D)
-	$(CC) $(BASE_LDFLAGS) $(EXTRA_LDFLAGS) -o $@ $(filter %.o %.a,$^) -lcmocka $(LDLIBS)
+	$(CC) $(BASE_LDFLAGS) $(EXTRA_LDFLAGS) -o $@ $(filter %.o %.a,$^) $(LDLIBS)
 
 C_TESTS += $(B)/tests/hil_node/test_hil_node
 

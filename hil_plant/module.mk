@@ -31,14 +31,15 @@ $(B)/hil_plant_sma_modulus: $(B)/hil_plant/tools/hil_plant_sma_modulus.o $(B)/li
 LIBS += $(B)/libhil_plant.a
 BINS += $(B)/hil_plant_sim $(B)/hil_plant_sma_modulus
 
-# ---- unit tests (cmocka): tests/c/plant/test_plant_<module>.c -> $(B)/tests/plant/... ----
+# ---- unit tests (Unity): tests/c/plant/test_plant_<module>.c -> $(B)/tests/plant/... ----
 HIL_PLANT_TEST_SRC := $(wildcard tests/c/plant/test_plant_*.c)
 HIL_PLANT_TESTS    := $(patsubst tests/c/plant/%.c,$(B)/tests/plant/%,$(HIL_PLANT_TEST_SRC))
-$(B)/tests/c/plant/%.o: INCLUDES += $(HIL_PLANT_INCLUDES)
+$(B)/tests/c/plant/%.o: INCLUDES += $(HIL_PLANT_INCLUDES) $(UNITY_INCLUDES)
+$(HIL_PLANT_TEST_SRC:%.c=$(B)/%.o): | $(UNITY_SRC)
 
-$(B)/tests/plant/%: $(B)/tests/c/plant/%.o $(B)/libhil_plant.a
+$(B)/tests/plant/%: $(B)/tests/c/plant/%.o $(B)/libhil_plant.a $(UNITY_OBJ)
 	@mkdir -p $(@D)
-	$(CC) $(BASE_LDFLAGS) $(EXTRA_LDFLAGS) -o $@ $(filter %.o %.a,$^) -lcmocka $(LDLIBS)
+	$(CC) $(BASE_LDFLAGS) $(EXTRA_LDFLAGS) -o $@ $(filter %.o %.a,$^) $(LDLIBS)
 
 C_TESTS += $(HIL_PLANT_TESTS)
 # tests/python/plant drives build/hil_plant_sim and build/hil_plant_sma_modulus (in BINS, so

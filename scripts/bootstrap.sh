@@ -3,18 +3,20 @@
 #   1. Debian packages (as root: apt-get install; otherwise: print the sudo line, stop).
 #   2. The Python venv in .venv from the pinned requirements.txt plus host_tools (editable).
 #   3. The VM kernel for HIL tests on kernels without CAN (scripts/vm/fetch_kernel.sh).
+#   4. Unity, the C test framework, from Debian's cjson source package into
+#      build/third_party/unity (scripts/third_party/fetch_unity.sh).
 # Fast when everything is present: one dpkg-query call and two stamp checks.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 deb_packages=(
-    gcc make libc6-dev cmake python3 python3-venv
-    libcmocka-dev clang-format cppcheck valgrind
+    gcc make libc6-dev python3 python3-venv
+    clang-format cppcheck valgrind
     can-utils iproute2
     qemu-system-x86 busybox-static cpio
-    gcc-arm-none-eabi libnewlib-arm-none-eabi
+    gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm # Cortex-M4F tests (mps2-an386)
     gcc-powerpc-linux-gnu libc6-dev-powerpc-cross qemu-user
-    dpkg-dev
+    dpkg-dev # apt-get source (Unity from the cjson source package)
     default-jdk-headless # javac/jar: Java LCM types for lcm-spy (lcm_types/module.mk)
 )
 
@@ -53,6 +55,8 @@ fi
 if [[ -x scripts/vm/fetch_kernel.sh ]]; then
     scripts/vm/fetch_kernel.sh
 fi
+
+scripts/third_party/fetch_unity.sh build/third_party/unity
 
 # Everything is in place: the stamp is make's sign of that, newer than this script too.
 touch "$venv_stamp"

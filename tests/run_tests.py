@@ -2,9 +2,10 @@
 """Run every test suite of the project and print one summary line.
 
 Suites, in order:
-  c        cmocka executables of the normal build (one result per cmocka test case)
+  c        Unity executables of the normal build (one result per Unity test case)
   c-asan   the same executables built with ASan+UBSan
-  c-ppc    cmocka executables cross-built for big-endian PowerPC, run under qemu-ppc
+  c-ppc    the firmware's Unity executables cross-built for PowerPC 750 (32-bit big-endian),
+           run under qemu-ppc -cpu 750gx
   format   clang-format --dry-run -Werror over all C sources
   ruff     ruff check over the Python sources
   pytest   tests/ (Python unit tests, integration and HIL tests)
@@ -27,9 +28,11 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 C_TEST_TIMEOUT_S = 600
-CMOCKA_PASSED = re.compile(r"^\[  PASSED  \] (\d+) test", re.MULTILINE)
-CMOCKA_FAILED = re.compile(r"^\[  FAILED  \] (\d+) test", re.MULTILINE)
-CMOCKA_FAILED_NAME = re.compile(r"^\[  (?:FAILED|ERROR)  \] (\w+)$", re.MULTILINE)
+# Unity prints one line per test case, "FILE:LINE:NAME:PASS" (or ":FAIL: message",
+# ":IGNORE"), then "N Tests N Failures N Ignored" and OK/FAIL.
+UNITY_CASE = re.compile(r"([^\s:]+):(\d+):(\w+):(PASS|FAIL|IGNORE)(?::[ ]?(.*))?$", re.MULTILINE)
+UNITY_SUMMARY = re.compile(r"^(\d+) Tests (\d+) Failures (\d+) Ignored", re.MULTILINE)
+PPC_CPU = "750gx"
 
 
 @dataclass
@@ -45,12 +48,18 @@ class SuiteResult:
         self.failures.append(what)
 
 
-def run_cmocka(binary: Path, suite: SuiteResult, wrapper: list[str]) -> None:
-    """Run one cmocka executable and add its test-case counts to the suite."""
+def run_unity(binary: Path, suite: SuiteResult, wrapper: list[str]) -> None:
+    """Run one Unity executable and add its test-case counts to the suite.
+
+    Passed = cases that printed PASS. Each FAIL is named (binary, case, file:line, message).
+    A run that ends without Unity's summary line (a crash, a sanitizer abort, a hang) or
+    whose summary disagrees with the case lines, or whose exit status is not 0 while no case
+    failed, is one more failure: the exit status alone can fail a suite.
+    """
     if not binary.exists():
         suite.fail(f"{binary}: not built")
         return
-    env = dict(os.environ, CMOCKA_MESSAGE_OUTPUT="stdout")
+    env = dict(os.environ)
     env.setdefault("UBSAN_OPTIONS", "print_stacktrace=1:halt_on_error=1")
     try:
         proc = subprocess.run(
@@ -59,21 +68,33 @@ def run_cmocka(binary: Path, suite: SuiteResult, wrapper: list[str]) -> None:
             env=env,
             capture_output=True,
             text=True,
+            errors="replace",
             timeout=C_TEST_TIMEOUT_S,
         )
     except subprocess.TimeoutExpired:
         suite.fail(f"{binary}: timed out after {C_TEST_TIMEOUT_S} s")
         return
     out = proc.stdout + proc.stderr
-    passed = sum(int(n) for n in CMOCKA_PASSED.findall(out))
-    failed = sum(int(n) for n in CMOCKA_FAILED.findall(out))
+    cases = UNITY_CASE.findall(proc.stdout)
+    passed = sum(1 for c in cases if c[3] == "PASS")
+    failed = [c for c in cases if c[3] == "FAIL"]
     suite.passed += passed
-    suite.failed += failed
-    for name in CMOCKA_FAILED_NAME.findall(out):
-        suite.failures.append(f"{binary.name}: {name}")
-    if proc.returncode != 0 and failed == 0:
-        suite.fail(f"{binary}: exit status {proc.returncode} without a cmocka failure")
-    if proc.returncode != 0 or failed:
+    for file, line, name, _, message in failed:
+        suite.fail(f"{binary.name}: {name} ({file}:{line}: {message.strip()})")
+    summary = UNITY_SUMMARY.search(proc.stdout)
+    trouble = ""
+    if summary is None:
+        last = cases[-1][2] if cases else "the first case"
+        trouble = f"ended without Unity's summary (exit status {proc.returncode}) after {last}"
+    elif int(summary.group(1)) != len(cases) or int(summary.group(2)) != len(failed):
+        trouble = f"summary '{summary.group(0)}' disagrees with {len(cases)} case lines"
+    elif proc.returncode != 0 and not failed:
+        trouble = f"exit status {proc.returncode} without a failed case"
+    elif proc.returncode == 0 and failed:
+        trouble = "exit status 0 although a case failed"
+    if trouble:
+        suite.fail(f"{binary}: {trouble}")
+    if proc.returncode != 0 or failed or trouble:
         sys.stdout.write(out[-4000:])
 
 
@@ -122,7 +143,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--build", default="build", help="normal build folder")
     parser.add_argument("--asan-build", default="build/asan", help="sanitizer build folder")
-    parser.add_argument("--c-tests", default="", help="space-separated cmocka executables")
+    parser.add_argument("--c-tests", default="", help="space-separated Unity executables")
     parser.add_argument(
         "--ppc-tests",
         action="append",
@@ -151,13 +172,13 @@ def main() -> int:
         s = suite("c")
         t0 = time.monotonic()
         for test in c_tests:
-            run_cmocka(test, s, [])
+            run_unity(test, s, [])
         s.seconds = time.monotonic() - t0
     if wanted("c-asan"):
         s = suite("c-asan")
         t0 = time.monotonic()
         for test in c_tests:
-            run_cmocka(Path(args.asan_build) / test.relative_to(build), s, [])
+            run_unity(Path(args.asan_build) / test.relative_to(build), s, [])
         s.seconds = time.monotonic() - t0
     ppc_tests = " ".join(args.ppc_tests).split()
     if wanted("c-ppc") and ppc_tests:
@@ -165,7 +186,7 @@ def main() -> int:
         t0 = time.monotonic()
         qemu = shutil.which("qemu-ppc") or shutil.which("qemu-ppc-static") or "qemu-ppc"
         for test in ppc_tests:
-            run_cmocka(Path(test), s, [qemu])
+            run_unity(Path(test), s, [qemu, "-cpu", PPC_CPU])
         s.seconds = time.monotonic() - t0
     if wanted("format"):
         s = suite("format")

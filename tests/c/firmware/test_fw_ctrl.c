@@ -2,13 +2,11 @@
  * boot, run, every fault cause, FAULT zeroing outputs in the same step, NaN/Inf held out,
  * command validation. No plant: inputs are synthetic. */
 #include <math.h>
-#include <setjmp.h>
-#include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <string.h>
 
-#include <cmocka.h>
+#include "unity.h"
 
 #include "ctrl.h"
 
@@ -48,10 +46,10 @@ static void rig_steps(rig_t *r, int n)
 static void rig_init(rig_t *r)
 {
     memset(r, 0, sizeof *r);
-    assert_int_equal(ctrl_init(&r->c, NULL), -1); /* NULL: defaults, reported */
+    TEST_ASSERT_EQUAL_INT64(-1, ctrl_init(&r->c, NULL)); /* NULL: defaults, reported */
     ctrl_calib_t cal;
     ctrl_calib_default(&cal);
-    assert_int_equal(ctrl_init(&r->c, &cal), 0);
+    TEST_ASSERT_EQUAL_INT64(0, ctrl_init(&r->c, &cal));
     r->in.sensors_fresh = r->in.thermo_fresh = r->in.plant_alive = true;
     r->tc[0] = r->tc[1] = 25.0f;
     r->pos = 1.0e6;
@@ -69,42 +67,40 @@ static void to_idle(rig_t *r)
 {
     rig_init(r);
     rig_steps(r, 150);
-    assert_int_equal(r->c.sup.state, CTRL_STATE_IDLE);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, r->c.sup.state);
 }
 
-static void test_boot_idle_run(void **state)
+static void test_boot_idle_run(void)
 {
-    (void)state;
     rig_t r;
     rig_init(&r);
     rig_steps(&r, 50);
-    assert_int_equal(r.c.sup.state, CTRL_STATE_BOOT); /* boot_min_s = 0.1 s */
-    assert_false(r.out.drive_enable);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_BOOT, r.c.sup.state); /* boot_min_s = 0.1 s */
+    TEST_ASSERT_FALSE(r.out.drive_enable);
     rig_steps(&r, 100);
-    assert_int_equal(r.c.sup.state, CTRL_STATE_IDLE);
-    assert_float_equal(r.out.motor_voltage_V, 0.0f, 0.0f);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, r.c.sup.state);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, r.out.motor_voltage_V);
     command(&r, CTRL_REQ_RUN, 10.0f, 2.0f);
     rig_step(&r);
-    assert_int_equal(r.c.sup.state, CTRL_STATE_RUN);
-    assert_true(r.out.drive_enable);
-    assert_true(r.out.motor_voltage_V > 0.0f); /* feed-forward of the acceleration */
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_RUN, r.c.sup.state);
+    TEST_ASSERT_TRUE(r.out.drive_enable);
+    TEST_ASSERT_TRUE(r.out.motor_voltage_V > 0.0f); /* feed-forward of the acceleration */
     rig_steps(&r, 999);
-    assert_float_equal(r.c.ramp.out, 2.0f, 0.01f);
+    TEST_ASSERT_FLOAT_WITHIN(0.01f, 2.0f, r.c.ramp.out);
     /* HOLD freezes the reference */
     command(&r, CTRL_REQ_HOLD, 0.0f, 0.0f);
     rig_steps(&r, 500);
-    assert_int_equal(r.c.sup.state, CTRL_STATE_HOLD);
-    assert_float_equal(r.c.ramp.out, 2.0f, 0.01f);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_HOLD, r.c.sup.state);
+    TEST_ASSERT_FLOAT_WITHIN(0.01f, 2.0f, r.c.ramp.out);
     /* STOP ramps down; with the shaft at rest STOP ends in IDLE */
     command(&r, CTRL_REQ_STOP, 0.0f, 0.0f);
     rig_steps(&r, 1100);
-    assert_int_equal(r.c.sup.state, CTRL_STATE_IDLE);
-    assert_false(r.out.drive_enable);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, r.c.sup.state);
+    TEST_ASSERT_FALSE(r.out.drive_enable);
 }
 
-static void test_fault_zeroes_outputs_same_step(void **state)
+static void test_fault_zeroes_outputs_same_step(void)
 {
-    (void)state;
     rig_t r;
     to_idle(&r);
     r.in.sp_new = true;
@@ -112,25 +108,25 @@ static void test_fault_zeroes_outputs_same_step(void **state)
     r.in.sp_tref_degc[0] = r.in.sp_tref_degc[1] = 60.0f;
     command(&r, CTRL_REQ_RUN, 5.0f, 5.0f);
     rig_steps(&r, 500);
-    assert_true(r.out.heater_duty[0] > 0.0f);
-    assert_true(r.out.motor_voltage_V > 0.0f);
+    TEST_ASSERT_TRUE(r.out.heater_duty[0] > 0.0f);
+    TEST_ASSERT_TRUE(r.out.motor_voltage_V > 0.0f);
     r.in.plant_contact = true;
     rig_step(&r);
-    assert_int_equal(r.c.sup.state, CTRL_STATE_FAULT);
-    assert_int_equal(r.c.sup.faults, CTRL_F_CONTACT);
-    assert_float_equal(r.out.motor_voltage_V, 0.0f, 0.0f);
-    assert_false(r.out.drive_enable);
-    assert_float_equal(r.out.heater_duty[0], 0.0f, 0.0f);
-    assert_float_equal(r.out.heater_duty[1], 0.0f, 0.0f);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT, r.c.sup.state);
+    TEST_ASSERT_EQUAL_INT64(CTRL_F_CONTACT, r.c.sup.faults);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, r.out.motor_voltage_V);
+    TEST_ASSERT_FALSE(r.out.drive_enable);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, r.out.heater_duty[0]);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, r.out.heater_duty[1]);
     /* outputs stay zero in FAULT even with the cause gone and a RUN request */
     r.in.plant_contact = false;
     command(&r, CTRL_REQ_RUN, 5.0f, 5.0f);
     rig_steps(&r, 100);
-    assert_float_equal(r.out.motor_voltage_V, 0.0f, 0.0f);
-    assert_float_equal(r.out.heater_duty[0], 0.0f, 0.0f);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, r.out.motor_voltage_V);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, r.out.heater_duty[0]);
     command(&r, CTRL_REQ_CLEAR, 0.0f, 0.0f);
     rig_step(&r);
-    assert_int_equal(r.c.sup.state, CTRL_STATE_IDLE);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, r.c.sup.state);
 }
 
 static void expect_fault(rig_t *r, uint16_t bit, int max_steps)
@@ -138,15 +134,14 @@ static void expect_fault(rig_t *r, uint16_t bit, int max_steps)
     for (int i = 0; i < max_steps && r->c.sup.state != CTRL_STATE_FAULT; ++i) {
         rig_step(r);
     }
-    assert_int_equal(r->c.sup.state, CTRL_STATE_FAULT);
-    assert_true((r->c.sup.faults & bit) != 0u);
-    assert_float_equal(r->out.motor_voltage_V, 0.0f, 0.0f);
-    assert_float_equal(r->out.heater_duty[0], 0.0f, 0.0f);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT, r->c.sup.state);
+    TEST_ASSERT_TRUE((r->c.sup.faults & bit) != 0u);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, r->out.motor_voltage_V);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, r->out.heater_duty[0]);
 }
 
-static void test_each_fault_cause(void **state)
+static void test_each_fault_cause(void)
 {
-    (void)state;
     rig_t r;
     to_idle(&r);
     r.in.estop = true;
@@ -183,7 +178,7 @@ static void test_each_fault_cause(void **state)
     to_idle(&r);
     r.tc_still = true; /* a thermocouple stuck on one value for tc_frozen_s = 5 s */
     expect_fault(&r, CTRL_F_TC_A | CTRL_F_TC_B, 5100);
-    assert_true(r.k > 5000);
+    TEST_ASSERT_TRUE(r.k > 5000);
 
     to_idle(&r);
     r.in.rx_errors = 25u;
@@ -194,9 +189,8 @@ static void test_each_fault_cause(void **state)
     expect_fault(&r, CTRL_F_CAN_ERRORS, 1);
 }
 
-static void test_can_errors_leak_below_threshold(void **state)
+static void test_can_errors_leak_below_threshold(void)
 {
-    (void)state;
     rig_t r;
     to_idle(&r);
     /* 5 errors every 1 s: the bucket leaks 10/s, never reaches 20 */
@@ -204,18 +198,17 @@ static void test_can_errors_leak_below_threshold(void **state)
         r.in.rx_errors += 5u;
         rig_steps(&r, 1000);
     }
-    assert_int_equal(r.c.sup.state, CTRL_STATE_IDLE);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, r.c.sup.state);
     /* a burst of 19 per 0.1 s does */
     for (int s = 0; s < 5 && r.c.sup.state != CTRL_STATE_FAULT; ++s) {
         r.in.rx_errors += 19u;
         rig_steps(&r, 100);
     }
-    assert_int_equal(r.c.sup.faults, CTRL_F_CAN_ERRORS);
+    TEST_ASSERT_EQUAL_INT64(CTRL_F_CAN_ERRORS, r.c.sup.faults);
 }
 
-static void test_vibration_limit(void **state)
+static void test_vibration_limit(void)
 {
-    (void)state;
     rig_t r;
     to_idle(&r);
     r.hz = 10.0;
@@ -229,15 +222,14 @@ static void test_vibration_limit(void **state)
         r.in.probe_y_m = (float)(0.03 * 0.01 * -tri);
         rig_step(&r);
     }
-    assert_int_equal(r.c.sup.faults, CTRL_F_VIBRATION);
-    assert_float_equal(r.c.vib.amp_alpha_rad, 0.0349f, 0.001f);
-    assert_float_equal(r.c.vib.amp_beta_rad, 0.01f, 0.001f);
-    assert_true(r.c.vib.revs >= 1u);
+    TEST_ASSERT_EQUAL_INT64(CTRL_F_VIBRATION, r.c.sup.faults);
+    TEST_ASSERT_FLOAT_WITHIN(0.001f, 0.0349f, r.c.vib.amp_alpha_rad);
+    TEST_ASSERT_FLOAT_WITHIN(0.001f, 0.01f, r.c.vib.amp_beta_rad);
+    TEST_ASSERT_TRUE(r.c.vib.revs >= 1u);
 }
 
-static void test_nan_inputs_held_out(void **state)
+static void test_nan_inputs_held_out(void)
 {
-    (void)state;
     rig_t r;
     to_idle(&r);
     r.in.sp_new = true;
@@ -245,13 +237,13 @@ static void test_nan_inputs_held_out(void **state)
     r.in.sp_tref_degc[0] = r.in.sp_tref_degc[1] = 50.0f;
     rig_steps(&r, 200);
     const float duty = r.out.heater_duty[0];
-    assert_true(duty > 0.0f);
+    TEST_ASSERT_TRUE(duty > 0.0f);
     /* a few NaN thermocouple samples: duty held, counted, no fault */
     r.tc[0] = NAN;
     rig_steps(&r, 50); /* 5 samples */
-    assert_float_equal(r.out.heater_duty[0], duty, 0.0f);
-    assert_int_equal(r.c.ch[0].nonfinite, 5);
-    assert_int_equal(r.c.sup.state, CTRL_STATE_IDLE);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, duty, r.out.heater_duty[0]);
+    TEST_ASSERT_EQUAL_INT64(5, r.c.ch[0].nonfinite);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, r.c.sup.state);
     r.tc[0] = 25.0f;
     rig_steps(&r, 10);
     /* persistent NaN: thermocouple fault */
@@ -262,8 +254,8 @@ static void test_nan_inputs_held_out(void **state)
     to_idle(&r);
     r.in.probe_x_m = NAN;
     rig_steps(&r, 19);
-    assert_int_equal(r.c.sup.state, CTRL_STATE_IDLE);
-    assert_int_equal(r.c.vib.nonfinite, 19);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, r.c.sup.state);
+    TEST_ASSERT_EQUAL_INT64(19, r.c.vib.nonfinite);
     expect_fault(&r, CTRL_F_INPUT_INVALID, 2);
 
     /* a non-finite dt rejects the whole step: outputs held */
@@ -275,68 +267,65 @@ static void test_nan_inputs_held_out(void **state)
     ctrl_step(&r.c, &r.in, NAN, &o);
     ctrl_step(&r.c, &r.in, -0.001f, &o);
     ctrl_step(&r.c, &r.in, INFINITY, &o);
-    assert_int_equal(r.c.bad_dt, 3);
-    assert_memory_equal(&o, &before, sizeof o);
+    TEST_ASSERT_EQUAL_INT64(3, r.c.bad_dt);
+    TEST_ASSERT_EQUAL_MEMORY(&before, &o, sizeof o);
 }
 
-static void test_commands_validated(void **state)
+static void test_commands_validated(void)
 {
-    (void)state;
     rig_t r;
     to_idle(&r);
     command(&r, CTRL_REQ_RUN, 30.0f, 1.0f); /* above max_target_hz */
     rig_step(&r);
-    assert_int_equal(r.c.sup.state, CTRL_STATE_IDLE);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, r.c.sup.state);
     command(&r, CTRL_REQ_RUN, 10.0f, NAN);
     rig_step(&r);
     command(&r, CTRL_REQ_RUN, 10.0f, 0.0f);
     rig_step(&r);
     command(&r, 9, 10.0f, 1.0f); /* unknown request */
     rig_step(&r);
-    assert_int_equal(r.c.cmd_rejected, 4);
-    assert_int_equal(r.c.sup.state, CTRL_STATE_IDLE);
+    TEST_ASSERT_EQUAL_INT64(4, r.c.cmd_rejected);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, r.c.sup.state);
     r.in.sp_new = true;
     r.in.sp_enable[0] = true;
     r.in.sp_tref_degc[0] = 95.0f; /* above tref_max */
     r.in.sp_tref_degc[1] = 40.0f;
     rig_step(&r);
-    assert_int_equal(r.c.cmd_rejected, 5);
-    assert_false(r.c.ch[0].enabled);
-    assert_float_equal(r.c.ch[1].target_degc, 40.0f, 0.0f);
+    TEST_ASSERT_EQUAL_INT64(5, r.c.cmd_rejected);
+    TEST_ASSERT_FALSE(r.c.ch[0].enabled);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 40.0f, r.c.ch[1].target_degc);
     /* SET_SPEED in IDLE stores the target for the next RUN */
     command(&r, CTRL_REQ_SET_SPEED, 12.0f, 3.0f);
     rig_step(&r);
-    assert_float_equal(r.c.target_hz, 12.0f, 0.0f);
-    assert_int_equal(r.c.sup.state, CTRL_STATE_IDLE);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 12.0f, r.c.target_hz);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, r.c.sup.state);
 }
 
-static void test_calibration_checked(void **state)
+static void test_calibration_checked(void)
 {
-    (void)state;
     ctrl_calib_t cal;
     ctrl_calib_default(&cal);
-    assert_int_equal(ctrl_calib_check(&cal), 0);
+    TEST_ASSERT_EQUAL_INT64(0, ctrl_calib_check(&cal));
     cal.est.pole_rad_s = NAN;
-    assert_int_equal(ctrl_calib_check(&cal), -1);
+    TEST_ASSERT_EQUAL_INT64(-1, ctrl_calib_check(&cal));
     ctrl_calib_default(&cal);
     cal.max_target_hz = 26.0f; /* above over-speed */
-    assert_int_equal(ctrl_calib_check(&cal), -1);
+    TEST_ASSERT_EQUAL_INT64(-1, ctrl_calib_check(&cal));
     ctrl_t c;
-    assert_int_equal(ctrl_init(&c, &cal), -1);
-    assert_float_equal(c.cal.max_target_hz, 24.0f, 0.0f);
+    TEST_ASSERT_EQUAL_INT64(-1, ctrl_init(&c, &cal));
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 24.0f, c.cal.max_target_hz);
 }
 
 int main(void)
 {
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_boot_idle_run),
-        cmocka_unit_test(test_fault_zeroes_outputs_same_step),
-        cmocka_unit_test(test_each_fault_cause),
-        cmocka_unit_test(test_can_errors_leak_below_threshold),
-        cmocka_unit_test(test_vibration_limit),
-        cmocka_unit_test(test_nan_inputs_held_out),
-        cmocka_unit_test(test_commands_validated),
-        cmocka_unit_test(test_calibration_checked),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
+    UNITY_BEGIN();
+    RUN_TEST(test_boot_idle_run);
+    RUN_TEST(test_fault_zeroes_outputs_same_step);
+    RUN_TEST(test_each_fault_cause);
+    RUN_TEST(test_can_errors_leak_below_threshold);
+    RUN_TEST(test_vibration_limit);
+    RUN_TEST(test_nan_inputs_held_out);
+    RUN_TEST(test_commands_validated);
+    RUN_TEST(test_calibration_checked);
+    return UNITY_END();
 }

@@ -1,13 +1,11 @@
 /* Unit tests of firmware/node/rig_node: frames in, steps, frames out; lockstep tick echo,
  * transmit schedule, every kind of bad frame counted and reaching the fault logic, e-stop
  * hold, command queue, safe shutdown frames. */
-#include <setjmp.h>
-#include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <string.h>
 
-#include <cmocka.h>
+#include "unity.h"
 
 #include "rig_node.h"
 
@@ -51,19 +49,20 @@ static void plant_tick(fix_t *f)
                                  .temp_a_degc = 25.0f + 0.01f * (float)(f->tick % 20 / 10),
                                  .temp_b_degc = 25.0f + 0.01f * (float)(f->tick % 20 / 10)};
         rig_pack_thermo(&th, &f->al_th, b);
-        assert_int_equal(rig_node_rx(&f->node, RIG_ID_PLANT_THERMO, b, 8, now), 0);
+        TEST_ASSERT_EQUAL_INT64(0, rig_node_rx(&f->node, RIG_ID_PLANT_THERMO, b, 8, now));
     }
     if (f->tick % 10 == 5) {
         const rig_plant_status_t st = {.tick = f->tick};
         rig_pack_plant_status(&st, &f->al_st, b);
-        assert_int_equal(rig_node_rx(&f->node, RIG_ID_PLANT_STATUS, b, 8, now), 0);
+        TEST_ASSERT_EQUAL_INT64(0, rig_node_rx(&f->node, RIG_ID_PLANT_STATUS, b, 8, now));
     }
     const rig_accel_t ac = {.tick = f->tick};
     rig_pack_accel(&ac, &f->al_acc, b);
-    assert_int_equal(rig_node_rx(&f->node, RIG_ID_PLANT_ACCEL, b, 8, now), 0);
+    TEST_ASSERT_EQUAL_INT64(0, rig_node_rx(&f->node, RIG_ID_PLANT_ACCEL, b, 8, now));
     const rig_enc_probe_t ep = {.encoder_low = (uint16_t)(f->tick * 7u & 0xFFFu), .tick = f->tick};
     rig_pack_enc_probe(&ep, &f->al_enc, b);
-    assert_int_equal(rig_node_rx(&f->node, RIG_ID_PLANT_ENC_PROBE, b, 8, now), RIG_NODE_TICK);
+    TEST_ASSERT_EQUAL_INT64(RIG_NODE_TICK,
+                            rig_node_rx(&f->node, RIG_ID_PLANT_ENC_PROBE, b, 8, now));
     f->tx.n = 0;
     rig_node_step(&f->node, rig_node_tick_time_us(&f->node), 0.001f);
     ++f->tick;
@@ -73,45 +72,44 @@ static void fix_init(fix_t *f, bool lockstep)
 {
     memset(f, 0, sizeof *f);
     const rig_node_io_t io = {.tx = tx_hook, .user = &f->tx};
-    assert_int_equal(rig_node_init(&f->node, NULL, &io, lockstep), -1); /* NULL cal: defaults */
+    TEST_ASSERT_EQUAL_INT64(-1,
+                            rig_node_init(&f->node, NULL, &io, lockstep)); /* NULL cal: defaults */
     f->tick = 65000u; /* the tick wraps during the tests */
 }
 
-static void test_lockstep_boot_and_tick_echo(void **state)
+static void test_lockstep_boot_and_tick_echo(void)
 {
-    (void)state;
     static fix_t f;
     fix_init(&f, true);
     for (int i = 0; i < 300; ++i) {
         plant_tick(&f);
     }
-    assert_int_equal(f.node.ctrl.sup.state, CTRL_STATE_IDLE);
-    assert_int_equal(rig_e2e_error_total(&f.node.rx.cnt), 0);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, f.node.ctrl.sup.state);
+    TEST_ASSERT_EQUAL_INT64(0, rig_e2e_error_total(&f.node.rx.cnt));
     /* the last step: tick 65299 % 65536 = 65299 -> motor (and nothing else at %10 == 9) */
     plant_tick(&f); /* tick 65300: heater before motor */
-    assert_true(f.tx.n >= 2);
-    assert_int_equal(f.tx.id[0], RIG_ID_CTRL_HEATER);
-    assert_int_equal(f.tx.id[1], RIG_ID_CTRL_MOTOR);
+    TEST_ASSERT_TRUE(f.tx.n >= 2);
+    TEST_ASSERT_EQUAL_INT64(RIG_ID_CTRL_HEATER, f.tx.id[0]);
+    TEST_ASSERT_EQUAL_INT64(RIG_ID_CTRL_MOTOR, f.tx.id[1]);
     rig_motor_t m;
-    assert_int_equal(rig_unpack_motor(f.tx.data[1], &m), 0);
-    assert_int_equal(m.tick, 65300);
-    assert_false(m.drive_enable);
+    TEST_ASSERT_EQUAL_INT64(0, rig_unpack_motor(f.tx.data[1], &m));
+    TEST_ASSERT_EQUAL_INT64(65300, m.tick);
+    TEST_ASSERT_FALSE(m.drive_enable);
     /* the plant side validates our frames */
     static const rig_e2e_rx_spec_t spec[] = {{RIG_ID_CTRL_MOTOR, 0}, {RIG_ID_CTRL_HEATER, 0}};
     rig_e2e_rx_t prx;
-    assert_int_equal(rig_e2e_rx_init(&prx, spec, 2), 0);
-    assert_true(rig_e2e_rx_accept(&prx, f.tx.id[1], f.tx.data[1], 8, 0) >= 0);
+    TEST_ASSERT_EQUAL_INT64(0, rig_e2e_rx_init(&prx, spec, 2));
+    TEST_ASSERT_TRUE(rig_e2e_rx_accept(&prx, f.tx.id[1], f.tx.data[1], 8, 0) >= 0);
     /* across the 16-bit tick wrap the extended tick keeps counting */
     for (int i = 0; i < 300; ++i) {
         plant_tick(&f);
     }
-    assert_int_equal(f.node.tick_ext, 65600u);
-    assert_int_equal(f.node.tick_mismatch, 0);
+    TEST_ASSERT_EQUAL_INT64(65600u, f.node.tick_ext);
+    TEST_ASSERT_EQUAL_INT64(0, f.node.tick_mismatch);
 }
 
-static void test_telemetry_schedule(void **state)
+static void test_telemetry_schedule(void)
 {
-    (void)state;
     static fix_t f;
     fix_init(&f, true);
     f.tick = 0u;
@@ -122,19 +120,18 @@ static void test_telemetry_schedule(void **state)
             ++seen[f.tx.id[j] & 0x3FF];
         }
     }
-    assert_int_equal(seen[RIG_ID_CTRL_MOTOR], 1000);
-    assert_int_equal(seen[RIG_ID_CTRL_HEATER], 100);
-    assert_int_equal(seen[RIG_ID_CTRL_TELEM_SPEED], 50);
-    assert_int_equal(seen[RIG_ID_CTRL_TELEM_CHAMBER], 50);
-    assert_int_equal(seen[RIG_ID_CTRL_TELEM_VIB], 50);
-    assert_int_equal(seen[RIG_ID_CTRL_STATUS], 10);
-    assert_int_equal(seen[RIG_ID_CTRL_TELEM_TIMING], 10);
-    assert_int_equal(seen[RIG_ID_CTRL_TELEM_RXERR], 10);
+    TEST_ASSERT_EQUAL_INT64(1000, seen[RIG_ID_CTRL_MOTOR]);
+    TEST_ASSERT_EQUAL_INT64(100, seen[RIG_ID_CTRL_HEATER]);
+    TEST_ASSERT_EQUAL_INT64(50, seen[RIG_ID_CTRL_TELEM_SPEED]);
+    TEST_ASSERT_EQUAL_INT64(50, seen[RIG_ID_CTRL_TELEM_CHAMBER]);
+    TEST_ASSERT_EQUAL_INT64(50, seen[RIG_ID_CTRL_TELEM_VIB]);
+    TEST_ASSERT_EQUAL_INT64(10, seen[RIG_ID_CTRL_STATUS]);
+    TEST_ASSERT_EQUAL_INT64(10, seen[RIG_ID_CTRL_TELEM_TIMING]);
+    TEST_ASSERT_EQUAL_INT64(10, seen[RIG_ID_CTRL_TELEM_RXERR]);
 }
 
-static void test_bad_frames_counted_and_fault(void **state)
+static void test_bad_frames_counted_and_fault(void)
 {
-    (void)state;
     static fix_t f;
     fix_init(&f, true);
     for (int i = 0; i < 200; ++i) {
@@ -143,12 +140,12 @@ static void test_bad_frames_counted_and_fault(void **state)
     uint8_t b[8];
     const rig_accel_t ac = {.tick = f.tick};
     rig_pack_accel(&ac, &f.al_acc, b);
-    assert_int_equal(rig_node_rx(&f.node, RIG_ID_PLANT_ACCEL, b, 8, 0), 0);
-    assert_int_equal(rig_node_rx(&f.node, RIG_ID_PLANT_ACCEL, b, 8, 0), RIG_E2E_ERR_REPEAT);
-    assert_int_equal(rig_node_rx(&f.node, RIG_ID_PLANT_ACCEL, b, 6, 0), RIG_E2E_ERR_DLC);
-    assert_int_equal(rig_node_rx(&f.node, 0x115, b, 8, 0), RIG_E2E_ERR_UNKNOWN);
+    TEST_ASSERT_EQUAL_INT64(0, rig_node_rx(&f.node, RIG_ID_PLANT_ACCEL, b, 8, 0));
+    TEST_ASSERT_EQUAL_INT64(RIG_E2E_ERR_REPEAT, rig_node_rx(&f.node, RIG_ID_PLANT_ACCEL, b, 8, 0));
+    TEST_ASSERT_EQUAL_INT64(RIG_E2E_ERR_DLC, rig_node_rx(&f.node, RIG_ID_PLANT_ACCEL, b, 6, 0));
+    TEST_ASSERT_EQUAL_INT64(RIG_E2E_ERR_UNKNOWN, rig_node_rx(&f.node, 0x115, b, 8, 0));
     b[3] ^= 1u;
-    assert_int_equal(rig_node_rx(&f.node, RIG_ID_PLANT_ACCEL, b, 8, 0), RIG_E2E_ERR_CRC);
+    TEST_ASSERT_EQUAL_INT64(RIG_E2E_ERR_CRC, rig_node_rx(&f.node, RIG_ID_PLANT_ACCEL, b, 8, 0));
     /* passes E2E but out of DBC range: a set-point of 100 degC */
     rig_setpoint_t sp = {.tref_a_degc = 50.0f, .tref_b_degc = 50.0f};
     uint8_t al = 0;
@@ -156,57 +153,56 @@ static void test_bad_frames_counted_and_fault(void **state)
     b[2] = 0x10;
     b[3] = 0x27;
     b[0] = rig_e2e_frame_crc(RIG_ID_HOST_SETPOINT, b);
-    assert_int_equal(rig_node_rx(&f.node, RIG_ID_HOST_SETPOINT, b, 8, 0), RIG_NODE_ERR_DECODE);
+    TEST_ASSERT_EQUAL_INT64(RIG_NODE_ERR_DECODE,
+                            rig_node_rx(&f.node, RIG_ID_HOST_SETPOINT, b, 8, 0));
     const rig_e2e_counters_t *c = &f.node.rx.cnt;
-    assert_int_equal(c->repeated, 1);
-    assert_int_equal(c->wrong_dlc, 1);
-    assert_int_equal(c->unknown_id, 1);
-    assert_int_equal(c->bad_crc, 1);
-    assert_int_equal(f.node.decode_errors, 1);
+    TEST_ASSERT_EQUAL_INT64(1, c->repeated);
+    TEST_ASSERT_EQUAL_INT64(1, c->wrong_dlc);
+    TEST_ASSERT_EQUAL_INT64(1, c->unknown_id);
+    TEST_ASSERT_EQUAL_INT64(1, c->bad_crc);
+    TEST_ASSERT_EQUAL_INT64(1, f.node.decode_errors);
     plant_tick(&f);
-    assert_int_equal(f.node.in.rx_errors, 5);
-    assert_int_equal(f.node.ctrl.sup.state, CTRL_STATE_IDLE); /* below the threshold */
+    TEST_ASSERT_EQUAL_INT64(5, f.node.in.rx_errors);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, f.node.ctrl.sup.state); /* below the threshold */
     /* a storm of bad CRCs trips CTRL_F_CAN_ERRORS */
     for (int i = 0; i < 30; ++i) {
         (void)rig_node_rx(&f.node, RIG_ID_PLANT_ACCEL, b, 8, 0);
     }
     plant_tick(&f);
-    assert_int_equal(f.node.ctrl.sup.state, CTRL_STATE_FAULT);
-    assert_true((f.node.ctrl.sup.faults & CTRL_F_CAN_ERRORS) != 0u);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT, f.node.ctrl.sup.state);
+    TEST_ASSERT_TRUE((f.node.ctrl.sup.faults & CTRL_F_CAN_ERRORS) != 0u);
 }
 
-static void test_stale_sensors_realtime(void **state)
+static void test_stale_sensors_realtime(void)
 {
-    (void)state;
     static fix_t f;
     fix_init(&f, false);
     for (int i = 0; i < 200; ++i) {
         plant_tick(&f);
     }
-    assert_int_equal(f.node.ctrl.sup.state, CTRL_STATE_IDLE);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, f.node.ctrl.sup.state);
     /* the plant goes silent; the board keeps stepping on its own clock */
     uint32_t now = rig_node_tick_time_us(&f.node);
     for (int i = 0; i < 6; ++i) {
         now += 1000u;
         rig_node_step(&f.node, now, 0.001f);
     }
-    assert_int_equal(f.node.ctrl.sup.state, CTRL_STATE_FAULT);
-    assert_true((f.node.ctrl.sup.faults & CTRL_F_SENSOR_STALE) != 0u);
-    assert_int_equal(f.node.rx.cnt.stale, 2); /* enc + accel */
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT, f.node.ctrl.sup.state);
+    TEST_ASSERT_TRUE((f.node.ctrl.sup.faults & CTRL_F_SENSOR_STALE) != 0u);
+    TEST_ASSERT_EQUAL_INT64(2, f.node.rx.cnt.stale); /* enc + accel */
     for (int i = 0; i < 100; ++i) {
         now += 1000u;
         rig_node_step(&f.node, now, 0.001f);
     }
-    assert_true((f.node.ctrl.sup.faults & CTRL_F_PLANT_HB_LOST) != 0u);
+    TEST_ASSERT_TRUE((f.node.ctrl.sup.faults & CTRL_F_PLANT_HB_LOST) != 0u);
 }
 
-static void test_custom_timeouts(void **state)
+static void test_custom_timeouts(void)
 {
-    (void)state;
     static fix_t f;
     fix_init(&f, false);
-    assert_int_equal(rig_node_set_timeouts(&f.node, 1000u, 0u, 0u), -1); /* < 2 ms */
-    assert_int_equal(rig_node_set_timeouts(&f.node, 20000u, 200000u, 400000u), 0);
+    TEST_ASSERT_EQUAL_INT64(-1, rig_node_set_timeouts(&f.node, 1000u, 0u, 0u)); /* < 2 ms */
+    TEST_ASSERT_EQUAL_INT64(0, rig_node_set_timeouts(&f.node, 20000u, 200000u, 400000u));
     for (int i = 0; i < 200; ++i) {
         plant_tick(&f);
     }
@@ -215,16 +211,15 @@ static void test_custom_timeouts(void **state)
         now += 1000u;
         rig_node_step(&f.node, now, 0.001f);
     }
-    assert_int_equal(f.node.ctrl.sup.state, CTRL_STATE_IDLE); /* 19 ms < 20 ms */
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, f.node.ctrl.sup.state); /* 19 ms < 20 ms */
     now += 2000u;
     rig_node_step(&f.node, now, 0.001f);
-    assert_int_equal(f.node.ctrl.sup.state, CTRL_STATE_FAULT);
-    assert_int_equal(f.node.ctrl.sup.faults, CTRL_F_SENSOR_STALE);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT, f.node.ctrl.sup.state);
+    TEST_ASSERT_EQUAL_INT64(CTRL_F_SENSOR_STALE, f.node.ctrl.sup.faults);
 }
 
-static void test_estop_hold_and_command_queue(void **state)
+static void test_estop_hold_and_command_queue(void)
 {
-    (void)state;
     static fix_t f;
     fix_init(&f, true);
     for (int i = 0; i < 200; ++i) {
@@ -238,41 +233,41 @@ static void test_estop_hold_and_command_queue(void **state)
         const rig_host_cmd_t c = {
             .request = reqs[i], .target_speed_hz = 3.0f, .ramp_rate_hz_s = 1.0f};
         rig_pack_host_cmd(&c, &f.al_cmd, b);
-        assert_int_equal(rig_node_rx(&f.node, RIG_ID_HOST_CMD, b, 8, 0), 0);
+        TEST_ASSERT_EQUAL_INT64(0, rig_node_rx(&f.node, RIG_ID_HOST_CMD, b, 8, 0));
     }
-    assert_int_equal(f.node.cmd_dropped, 1);
+    TEST_ASSERT_EQUAL_INT64(1, f.node.cmd_dropped);
     plant_tick(&f);
-    assert_int_equal(f.node.ctrl.sup.state, CTRL_STATE_IDLE);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, f.node.ctrl.sup.state);
     plant_tick(&f);
-    assert_int_equal(f.node.ctrl.sup.state, CTRL_STATE_RUN);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_RUN, f.node.ctrl.sup.state);
     plant_tick(&f);
-    assert_int_equal(f.node.ctrl.sup.state, CTRL_STATE_HOLD);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_HOLD, f.node.ctrl.sup.state);
     plant_tick(&f);
-    assert_int_equal(f.node.ctrl.sup.state, CTRL_STATE_RUN);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_RUN, f.node.ctrl.sup.state);
     rig_motor_t m;
-    assert_int_equal(rig_unpack_motor(f.tx.data[f.tx.id[0] == RIG_ID_CTRL_MOTOR ? 0 : 1], &m), 0);
-    assert_true(m.drive_enable);
+    TEST_ASSERT_EQUAL_INT64(
+        0, rig_unpack_motor(f.tx.data[f.tx.id[0] == RIG_ID_CTRL_MOTOR ? 0 : 1], &m));
+    TEST_ASSERT_TRUE(m.drive_enable);
 
     /* e-stop: one frame asserts it for 300 ms */
     const rig_estop_t es = {.estop = true};
     rig_pack_estop(&es, &f.al_es, b);
-    assert_int_equal(rig_node_rx(&f.node, RIG_ID_HOST_ESTOP, b, 8, rig_node_tick_time_us(&f.node)),
-                     0);
+    TEST_ASSERT_EQUAL_INT64(
+        0, rig_node_rx(&f.node, RIG_ID_HOST_ESTOP, b, 8, rig_node_tick_time_us(&f.node)));
     plant_tick(&f);
-    assert_int_equal(f.node.ctrl.sup.state, CTRL_STATE_FAULT);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT, f.node.ctrl.sup.state);
     for (int i = 0; i < 250; ++i) {
         plant_tick(&f);
     }
-    assert_true(f.node.in.estop);
+    TEST_ASSERT_TRUE(f.node.in.estop);
     for (int i = 0; i < 60; ++i) {
         plant_tick(&f);
     }
-    assert_false(f.node.in.estop);
+    TEST_ASSERT_FALSE(f.node.in.estop);
 }
 
-static void test_transmit_cadence_across_tick_wrap(void **state)
+static void test_transmit_cadence_across_tick_wrap(void)
 {
-    (void)state;
     static fix_t f;
     fix_init(&f, true); /* starts at tick 65000: the wire tick wraps after 536 ticks */
     long last_heater = -1, last_status = -1, last_sched = -1;
@@ -282,28 +277,28 @@ static void test_transmit_cadence_across_tick_wrap(void **state)
         for (int j = 0; j < f.tx.n; ++j) {
             if (f.tx.id[j] == RIG_ID_CTRL_HEATER) {
                 if (last_heater >= 0) {
-                    assert_int_equal(k - last_heater, 10); /* no beat lost at the wrap */
+                    TEST_ASSERT_EQUAL_INT64(10, k - last_heater); /* no beat lost at the wrap */
                 }
                 last_heater = k;
                 ++n_heater;
             } else if (f.tx.id[j] == RIG_ID_CTRL_STATUS) {
                 if (last_status >= 0) {
-                    assert_int_equal(k - last_status, 100);
+                    TEST_ASSERT_EQUAL_INT64(100, k - last_status);
                 }
                 last_status = k;
                 ++n_status;
             } else if (f.tx.id[j] == RIG_ID_CTRL_TELEM_SCHED) {
                 if (last_sched >= 0) {
-                    assert_int_equal(k - last_sched, 100);
+                    TEST_ASSERT_EQUAL_INT64(100, k - last_sched);
                 }
                 last_sched = k;
             }
         }
     }
-    assert_int_equal(n_heater, 150);
-    assert_int_equal(n_status, 15);
+    TEST_ASSERT_EQUAL_INT64(150, n_heater);
+    TEST_ASSERT_EQUAL_INT64(15, n_status);
     /* the phase is the extended tick's: heater on ticks whose 32-bit value is a multiple of 10 */
-    assert_int_equal(f.node.tick_ext % 100u, f.node.tick_phase);
+    TEST_ASSERT_EQUAL_INT64(f.node.tick_phase, f.node.tick_ext % 100u);
 }
 
 static void send_entry(fix_t *f, uint8_t table, uint8_t i, uint8_t n, float hz, float degc)
@@ -312,7 +307,7 @@ static void send_entry(fix_t *f, uint8_t table, uint8_t i, uint8_t n, float hz, 
     const rig_sched_entry_t e = {
         .table = table, .index = i, .count = n, .speed_hz = hz, .setpoint_degc = degc};
     rig_pack_sched_entry(&e, &f->al_se, b);
-    assert_int_equal(rig_node_rx(&f->node, RIG_ID_HOST_SCHED_ENTRY, b, 8, 0), 0);
+    TEST_ASSERT_EQUAL_INT64(0, rig_node_rx(&f->node, RIG_ID_HOST_SCHED_ENTRY, b, 8, 0));
 }
 
 static void send_op(fix_t *f, uint8_t op, uint8_t table, uint8_t n, uint16_t csum)
@@ -321,7 +316,7 @@ static void send_op(fix_t *f, uint8_t op, uint8_t table, uint8_t n, uint16_t csu
     const rig_sched_commit_t c = {
         .op = op, .table = table, .count = n, .checksum = csum, .follow_a = true, .follow_b = true};
     rig_pack_sched_commit(&c, &f->al_sc, b);
-    assert_int_equal(rig_node_rx(&f->node, RIG_ID_HOST_SCHED_COMMIT, b, 8, 0), 0);
+    TEST_ASSERT_EQUAL_INT64(0, rig_node_rx(&f->node, RIG_ID_HOST_SCHED_COMMIT, b, 8, 0));
 }
 
 static bool last_sched_telem(fix_t *f, rig_telem_sched_t *m)
@@ -337,9 +332,8 @@ static bool last_sched_telem(fix_t *f, rig_telem_sched_t *m)
     return false;
 }
 
-static void test_schedule_over_frames(void **state)
+static void test_schedule_over_frames(void)
 {
-    (void)state;
     static fix_t f;
     fix_init(&f, true);
     for (int i = 0; i < 200; ++i) {
@@ -352,22 +346,23 @@ static void test_schedule_over_frames(void **state)
     send_op(&f, TSCHED_OP_COMMIT, 0, 3, tsched_checksum(0, 3, mhz, cdeg));
     send_op(&f, TSCHED_OP_ON, 0, 0, 0);
     rig_telem_sched_t m;
-    assert_true(last_sched_telem(&f, &m));
-    assert_true(m.on && m.ramp_valid && m.follow_a && m.follow_b);
-    assert_false(m.steady_valid || m.rejected);
-    assert_float_equal(m.setpoint_degc, 30.0f, 1e-3f);
-    assert_float_equal(f.node.ctrl.ch[0].target_degc, 30.0f, 1e-4f); /* standing: 0 Hz entry */
-    assert_true(f.node.ctrl.ch[1].enabled);
+    TEST_ASSERT_TRUE(last_sched_telem(&f, &m));
+    TEST_ASSERT_TRUE(m.on && m.ramp_valid && m.follow_a && m.follow_b);
+    TEST_ASSERT_FALSE(m.steady_valid || m.rejected);
+    TEST_ASSERT_FLOAT_WITHIN(1e-3f, 30.0f, m.setpoint_degc);
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 30.0f,
+                             f.node.ctrl.ch[0].target_degc); /* standing: 0 Hz entry */
+    TEST_ASSERT_TRUE(f.node.ctrl.ch[1].enabled);
 
     /* a steady table with a bad checksum: rejected, counted, status bit; ramp table kept */
     send_entry(&f, 1, 0, 2, 0.0f, 40.0f);
     send_entry(&f, 1, 1, 2, 9.0f, 60.0f);
     send_op(&f, TSCHED_OP_COMMIT, 1, 2, 0x1234u);
-    assert_true(last_sched_telem(&f, &m));
-    assert_true(m.rejected && m.ramp_valid && m.on);
-    assert_false(m.steady_valid);
-    assert_int_equal(m.reject_count, 1);
-    assert_int_equal(m.last_error, TSCHED_E_CHECKSUM);
+    TEST_ASSERT_TRUE(last_sched_telem(&f, &m));
+    TEST_ASSERT_TRUE(m.rejected && m.ramp_valid && m.on);
+    TEST_ASSERT_FALSE(m.steady_valid);
+    TEST_ASSERT_EQUAL_INT64(1, m.reject_count);
+    TEST_ASSERT_EQUAL_INT64(TSCHED_E_CHECKSUM, m.last_error);
 
     /* an entry that passes E2E but is out of its DBC range (Count 0): a decode error, and
      * the schedule counts a refused entry (its transfer is closed) */
@@ -377,31 +372,32 @@ static void test_schedule_over_frames(void **state)
     b[2] = (uint8_t)(b[2] & 0x0Fu); /* Count bits 20..24 -> 0 */
     b[3] = (uint8_t)(b[3] & 0xFEu);
     b[0] = rig_e2e_frame_crc(RIG_ID_HOST_SCHED_ENTRY, b);
-    assert_int_equal(rig_node_rx(&f.node, RIG_ID_HOST_SCHED_ENTRY, b, 8, 0), RIG_NODE_ERR_DECODE);
-    assert_int_equal(f.node.decode_errors, 1);
-    assert_int_equal(f.node.ctrl.sched.entry_errors, 1);
-    assert_int_equal(f.node.ctrl.sched.last_error, TSCHED_E_DECODE);
+    TEST_ASSERT_EQUAL_INT64(RIG_NODE_ERR_DECODE,
+                            rig_node_rx(&f.node, RIG_ID_HOST_SCHED_ENTRY, b, 8, 0));
+    TEST_ASSERT_EQUAL_INT64(1, f.node.decode_errors);
+    TEST_ASSERT_EQUAL_INT64(1, f.node.ctrl.sched.entry_errors);
+    TEST_ASSERT_EQUAL_INT64(TSCHED_E_DECODE, f.node.ctrl.sched.last_error);
     /* a corrupted frame never reaches the schedule: rejected by its CRC */
     send_entry(&f, 1, 0, 2, 0.0f, 40.0f);
     rig_pack_sched_entry(&e, &f.al_se, b);
     b[6] ^= 0x01u;
-    assert_int_equal(rig_node_rx(&f.node, RIG_ID_HOST_SCHED_ENTRY, b, 8, 0), RIG_E2E_ERR_CRC);
-    assert_true(f.node.ctrl.sched.st_open);
-    assert_int_equal(f.node.ctrl.sched.st_next, 1);
+    TEST_ASSERT_EQUAL_INT64(RIG_E2E_ERR_CRC,
+                            rig_node_rx(&f.node, RIG_ID_HOST_SCHED_ENTRY, b, 8, 0));
+    TEST_ASSERT_TRUE(f.node.ctrl.sched.st_open);
+    TEST_ASSERT_EQUAL_INT64(1, f.node.ctrl.sched.st_next);
 
     /* a host set-point frame turns the schedule off */
     const rig_setpoint_t sp = {
         .enable_a = true, .enable_b = true, .tref_a_degc = 40.0f, .tref_b_degc = 40.0f};
     rig_pack_setpoint(&sp, &f.al_cmd, b);
-    assert_int_equal(rig_node_rx(&f.node, RIG_ID_HOST_SETPOINT, b, 8, 0), 0);
-    assert_true(last_sched_telem(&f, &m));
-    assert_false(m.on);
-    assert_float_equal(f.node.ctrl.ch[0].target_degc, 40.0f, 1e-4f);
+    TEST_ASSERT_EQUAL_INT64(0, rig_node_rx(&f.node, RIG_ID_HOST_SETPOINT, b, 8, 0));
+    TEST_ASSERT_TRUE(last_sched_telem(&f, &m));
+    TEST_ASSERT_FALSE(m.on);
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 40.0f, f.node.ctrl.ch[0].target_degc);
 }
 
-static void test_send_safe_and_tx_failures(void **state)
+static void test_send_safe_and_tx_failures(void)
 {
-    (void)state;
     static fix_t f;
     fix_init(&f, true);
     for (int i = 0; i < 10; ++i) {
@@ -409,31 +405,30 @@ static void test_send_safe_and_tx_failures(void **state)
     }
     f.tx.n = 0;
     rig_node_send_safe(&f.node);
-    assert_int_equal(f.tx.n, 2);
+    TEST_ASSERT_EQUAL_INT64(2, f.tx.n);
     rig_heater_t h;
     rig_motor_t m;
-    assert_int_equal(rig_unpack_heater(f.tx.data[0], &h), 0);
-    assert_int_equal(rig_unpack_motor(f.tx.data[1], &m), 0);
-    assert_float_equal(h.duty_a, 0.0f, 0.0f);
-    assert_float_equal(m.motor_voltage_V, 0.0f, 0.0f);
-    assert_false(m.drive_enable);
+    TEST_ASSERT_EQUAL_INT64(0, rig_unpack_heater(f.tx.data[0], &h));
+    TEST_ASSERT_EQUAL_INT64(0, rig_unpack_motor(f.tx.data[1], &m));
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, h.duty_a);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, m.motor_voltage_V);
+    TEST_ASSERT_FALSE(m.drive_enable);
     f.tx.fail = 1;
     rig_node_send_safe(&f.node);
-    assert_int_equal(f.node.tx_fail, 2);
+    TEST_ASSERT_EQUAL_INT64(2, f.node.tx_fail);
 }
 
 int main(void)
 {
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_lockstep_boot_and_tick_echo),
-        cmocka_unit_test(test_telemetry_schedule),
-        cmocka_unit_test(test_bad_frames_counted_and_fault),
-        cmocka_unit_test(test_stale_sensors_realtime),
-        cmocka_unit_test(test_custom_timeouts),
-        cmocka_unit_test(test_estop_hold_and_command_queue),
-        cmocka_unit_test(test_send_safe_and_tx_failures),
-        cmocka_unit_test(test_transmit_cadence_across_tick_wrap),
-        cmocka_unit_test(test_schedule_over_frames),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
+    UNITY_BEGIN();
+    RUN_TEST(test_lockstep_boot_and_tick_echo);
+    RUN_TEST(test_telemetry_schedule);
+    RUN_TEST(test_bad_frames_counted_and_fault);
+    RUN_TEST(test_stale_sensors_realtime);
+    RUN_TEST(test_custom_timeouts);
+    RUN_TEST(test_estop_hold_and_command_queue);
+    RUN_TEST(test_send_safe_and_tx_failures);
+    RUN_TEST(test_transmit_cadence_across_tick_wrap);
+    RUN_TEST(test_schedule_over_frames);
+    return UNITY_END();
 }

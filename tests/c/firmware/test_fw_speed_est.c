@@ -1,12 +1,10 @@
 /* Unit tests of firmware/core/speed_est: constant speed, ramps, quantisation, the 32-bit
  * counter wrap, lost samples, resync. The encoder is simulated as floor(position). */
 #include <math.h>
-#include <setjmp.h>
-#include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
 
-#include <cmocka.h>
+#include "unity.h"
 
 #include "speed_est.h"
 
@@ -37,37 +35,34 @@ static double run_const(uint32_t offset, double hz, int steps, speed_est_t *s)
     return sqrt(err2 / n);
 }
 
-static void test_constant_speed_quantised(void **state)
+static void test_constant_speed_quantised(void)
 {
-    (void)state;
     speed_est_t s = {0};
     /* 10 Hz = 20 counts/ms and an awkward 7.3217 Hz */
-    assert_true(run_const(0u, 10.0, 2000, &s) < 0.002);
-    assert_true(run_const(0u, 7.3217, 3000, &s) < 0.02);
-    assert_float_equal(speed_est_hz(&s, &CFG), 7.3217f, 0.03f);
-    assert_true(run_const(0u, -3.0, 2000, &s) < 0.02); /* reverse */
-    assert_int_equal(s.resyncs, 0);
+    TEST_ASSERT_TRUE(run_const(0u, 10.0, 2000, &s) < 0.002);
+    TEST_ASSERT_TRUE(run_const(0u, 7.3217, 3000, &s) < 0.02);
+    TEST_ASSERT_FLOAT_WITHIN(0.03f, 7.3217f, speed_est_hz(&s, &CFG));
+    TEST_ASSERT_TRUE(run_const(0u, -3.0, 2000, &s) < 0.02); /* reverse */
+    TEST_ASSERT_EQUAL_INT64(0, s.resyncs);
 }
 
-static void test_across_32_bit_wrap(void **state)
+static void test_across_32_bit_wrap(void)
 {
-    (void)state;
     speed_est_t s = {0};
     /* start 5000 counts before the wrap at 20 Hz: crosses 2^32 after 125 ms */
     const double rms = run_const(0xFFFFFFFFu - 5000u, 20.0, 2000, &s);
-    assert_true(rms < 0.02);
-    assert_int_equal(s.resyncs, 0);
-    assert_true(s.pos_int < 0x10000000u); /* the estimate wrapped too */
+    TEST_ASSERT_TRUE(rms < 0.02);
+    TEST_ASSERT_EQUAL_INT64(0, s.resyncs);
+    TEST_ASSERT_TRUE(s.pos_int < 0x10000000u); /* the estimate wrapped too */
     /* and backwards across it */
     const double rms_rev = run_const(2000u, -15.0, 2000, &s);
-    assert_true(rms_rev < 0.02);
-    assert_int_equal(s.resyncs, 0);
-    assert_true(s.pos_int > 0xF0000000u);
+    TEST_ASSERT_TRUE(rms_rev < 0.02);
+    TEST_ASSERT_EQUAL_INT64(0, s.resyncs);
+    TEST_ASSERT_TRUE(s.pos_int > 0xF0000000u);
 }
 
-static void test_ramp_without_lag(void **state)
+static void test_ramp_without_lag(void)
 {
-    (void)state;
     speed_est_t s = {0};
     speed_est_reset(&s);
     double pos = 0.0, hz = 0.0;
@@ -81,7 +76,7 @@ static void test_ramp_without_lag(void **state)
             worst = e > worst ? e : worst;
         }
     }
-    assert_true(worst < 0.05);
+    TEST_ASSERT_TRUE(worst < 0.05);
     /* the mean error over the last second is ~0: third order, no lag at constant accel */
     double sum = 0.0;
     for (int k = 0; k < 1000; ++k) {
@@ -90,12 +85,11 @@ static void test_ramp_without_lag(void **state)
         speed_est_update(&s, &CFG, enc(pos, 12345u), true, 0.001f);
         sum += (double)speed_est_hz(&s, &CFG) - hz;
     }
-    assert_true(fabs(sum / 1000.0) < 0.003);
+    TEST_ASSERT_TRUE(fabs(sum / 1000.0) < 0.003);
 }
 
-static void test_missing_samples_predict(void **state)
+static void test_missing_samples_predict(void)
 {
-    (void)state;
     speed_est_t s = {0};
     (void)run_const(0u, 10.0, 1000, &s);
     /* 3 ms without a sample, then samples again: no resync, speed unchanged */
@@ -103,34 +97,32 @@ static void test_missing_samples_predict(void **state)
     for (int k = 0; k < 3; ++k) {
         speed_est_update(&s, &CFG, 0u, false, 0.001f);
     }
-    assert_float_equal(speed_est_hz(&s, &CFG), before, 1e-3f);
-    assert_int_equal(s.resyncs, 0);
+    TEST_ASSERT_FLOAT_WITHIN(1e-3f, before, speed_est_hz(&s, &CFG));
+    TEST_ASSERT_EQUAL_INT64(0, s.resyncs);
 }
 
-static void test_jump_resyncs_and_bad_dt(void **state)
+static void test_jump_resyncs_and_bad_dt(void)
 {
-    (void)state;
     speed_est_t s = {0};
     (void)run_const(0u, 5.0, 500, &s);
     const uint32_t c = s.pos_int;
     speed_est_update(&s, &CFG, c + 100000u, true, 0.001f);
-    assert_int_equal(s.resyncs, 1);
-    assert_float_equal(speed_est_hz(&s, &CFG), 0.0f, 0.0f);
-    assert_int_equal(s.pos_int, c + 100000u);
+    TEST_ASSERT_EQUAL_INT64(1, s.resyncs);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, speed_est_hz(&s, &CFG));
+    TEST_ASSERT_EQUAL_INT64(c + 100000u, s.pos_int);
     speed_est_update(&s, &CFG, c, true, NAN);
     speed_est_update(&s, &CFG, c, true, 0.0f);
-    assert_int_equal(s.rejected, 2);
-    assert_int_equal(s.pos_int, c + 100000u);
+    TEST_ASSERT_EQUAL_INT64(2, s.rejected);
+    TEST_ASSERT_EQUAL_INT64(c + 100000u, s.pos_int);
 }
 
 int main(void)
 {
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_constant_speed_quantised),
-        cmocka_unit_test(test_across_32_bit_wrap),
-        cmocka_unit_test(test_ramp_without_lag),
-        cmocka_unit_test(test_missing_samples_predict),
-        cmocka_unit_test(test_jump_resyncs_and_bad_dt),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
+    UNITY_BEGIN();
+    RUN_TEST(test_constant_speed_quantised);
+    RUN_TEST(test_across_32_bit_wrap);
+    RUN_TEST(test_ramp_without_lag);
+    RUN_TEST(test_missing_samples_predict);
+    RUN_TEST(test_jump_resyncs_and_bad_dt);
+    return UNITY_END();
 }

@@ -1,11 +1,9 @@
 /* Unit tests of firmware/core/supervisor: every transition, sticky faults, masked warnings,
  * clear only when the cause is gone, counters. */
-#include <setjmp.h>
-#include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
 
-#include <cmocka.h>
+#include "unity.h"
 
 #include "supervisor.h"
 
@@ -19,58 +17,56 @@ static uint8_t step(supervisor_t *s, uint16_t causes, bool ready, bool stopped, 
 static void to_run(supervisor_t *s)
 {
     supervisor_init(s);
-    assert_int_equal(step(s, 0, true, false, CTRL_REQ_NONE), CTRL_STATE_IDLE);
-    assert_int_equal(step(s, 0, true, false, CTRL_REQ_RUN), CTRL_STATE_RUN);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, step(s, 0, true, false, CTRL_REQ_NONE));
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_RUN, step(s, 0, true, false, CTRL_REQ_RUN));
 }
 
-static void test_boot_waits_for_ready(void **state)
+static void test_boot_waits_for_ready(void)
 {
-    (void)state;
     supervisor_t s;
     supervisor_init(&s);
-    assert_int_equal(s.state, CTRL_STATE_BOOT);
-    assert_int_equal(step(&s, 0, false, false, CTRL_REQ_RUN), CTRL_STATE_BOOT);
-    assert_int_equal(s.req_ignored, 1);
-    assert_int_equal(step(&s, 0, true, false, CTRL_REQ_NONE), CTRL_STATE_IDLE);
-    assert_int_equal(s.transitions, 1);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_BOOT, s.state);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_BOOT, step(&s, 0, false, false, CTRL_REQ_RUN));
+    TEST_ASSERT_EQUAL_INT64(1, s.req_ignored);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, step(&s, 0, true, false, CTRL_REQ_NONE));
+    TEST_ASSERT_EQUAL_INT64(1, s.transitions);
 }
 
-static void test_run_hold_run_stop_idle(void **state)
+static void test_run_hold_run_stop_idle(void)
 {
-    (void)state;
     supervisor_t s;
     to_run(&s);
-    assert_int_equal(step(&s, 0, true, false, CTRL_REQ_HOLD), CTRL_STATE_HOLD);
-    assert_int_equal(step(&s, 0, true, false, CTRL_REQ_HOLD), CTRL_STATE_HOLD);
-    assert_int_equal(step(&s, 0, true, false, CTRL_REQ_RUN), CTRL_STATE_RUN);
-    assert_int_equal(step(&s, 0, true, false, CTRL_REQ_RUN), CTRL_STATE_RUN); /* new target */
-    assert_int_equal(step(&s, 0, true, false, CTRL_REQ_STOP), CTRL_STATE_STOP);
-    assert_int_equal(step(&s, 0, true, false, CTRL_REQ_NONE), CTRL_STATE_STOP); /* spinning */
-    assert_int_equal(step(&s, 0, true, false, CTRL_REQ_HOLD), CTRL_STATE_STOP); /* ignored */
-    assert_int_equal(step(&s, 0, true, false, CTRL_REQ_RUN), CTRL_STATE_STOP);  /* ignored */
-    assert_int_equal(s.req_ignored, 2);
-    assert_int_equal(step(&s, 0, true, true, CTRL_REQ_NONE), CTRL_STATE_IDLE);
-    assert_int_equal(s.transitions, 6);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_HOLD, step(&s, 0, true, false, CTRL_REQ_HOLD));
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_HOLD, step(&s, 0, true, false, CTRL_REQ_HOLD));
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_RUN, step(&s, 0, true, false, CTRL_REQ_RUN));
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_RUN,
+                            step(&s, 0, true, false, CTRL_REQ_RUN)); /* new target */
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_STOP, step(&s, 0, true, false, CTRL_REQ_STOP));
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_STOP,
+                            step(&s, 0, true, false, CTRL_REQ_NONE)); /* spinning */
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_STOP, step(&s, 0, true, false, CTRL_REQ_HOLD)); /* ignored */
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_STOP, step(&s, 0, true, false, CTRL_REQ_RUN));  /* ignored */
+    TEST_ASSERT_EQUAL_INT64(2, s.req_ignored);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, step(&s, 0, true, true, CTRL_REQ_NONE));
+    TEST_ASSERT_EQUAL_INT64(6, s.transitions);
 }
 
-static void test_hold_to_stop_and_idle_ignores(void **state)
+static void test_hold_to_stop_and_idle_ignores(void)
 {
-    (void)state;
     supervisor_t s;
     to_run(&s);
-    assert_int_equal(step(&s, 0, true, false, CTRL_REQ_HOLD), CTRL_STATE_HOLD);
-    assert_int_equal(step(&s, 0, true, false, CTRL_REQ_STOP), CTRL_STATE_STOP);
-    assert_int_equal(step(&s, 0, true, true, CTRL_REQ_NONE), CTRL_STATE_IDLE);
-    assert_int_equal(step(&s, 0, true, true, CTRL_REQ_HOLD), CTRL_STATE_IDLE);
-    assert_int_equal(step(&s, 0, true, true, CTRL_REQ_STOP), CTRL_STATE_IDLE);
-    assert_int_equal(s.req_ignored, 2);
-    assert_int_equal(step(&s, 0, true, true, CTRL_REQ_SET_SPEED), CTRL_STATE_IDLE);
-    assert_int_equal(s.req_ignored, 2); /* SET_SPEED is valid in any state */
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_HOLD, step(&s, 0, true, false, CTRL_REQ_HOLD));
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_STOP, step(&s, 0, true, false, CTRL_REQ_STOP));
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, step(&s, 0, true, true, CTRL_REQ_NONE));
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, step(&s, 0, true, true, CTRL_REQ_HOLD));
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, step(&s, 0, true, true, CTRL_REQ_STOP));
+    TEST_ASSERT_EQUAL_INT64(2, s.req_ignored);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, step(&s, 0, true, true, CTRL_REQ_SET_SPEED));
+    TEST_ASSERT_EQUAL_INT64(2, s.req_ignored); /* SET_SPEED is valid in any state */
 }
 
-static void test_fault_from_every_state(void **state)
+static void test_fault_from_every_state(void)
 {
-    (void)state;
     const uint8_t reqs[] = {CTRL_REQ_NONE, CTRL_REQ_RUN, CTRL_REQ_HOLD, CTRL_REQ_STOP};
     for (unsigned target = 0; target < 5; ++target) {
         supervisor_t s;
@@ -82,84 +78,83 @@ static void test_fault_from_every_state(void **state)
             (void)step(&s, 0, true, false, reqs[i]);
         }
         const uint8_t before = s.state;
-        assert_int_equal(step(&s, CTRL_F_CONTACT, true, false, CTRL_REQ_NONE), CTRL_STATE_FAULT);
-        assert_int_equal(s.faults, CTRL_F_CONTACT);
-        assert_int_equal(s.fault_entries, 1);
-        assert_int_equal(before, target);
+        TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT,
+                                step(&s, CTRL_F_CONTACT, true, false, CTRL_REQ_NONE));
+        TEST_ASSERT_EQUAL_INT64(CTRL_F_CONTACT, s.faults);
+        TEST_ASSERT_EQUAL_INT64(1, s.fault_entries);
+        TEST_ASSERT_EQUAL_INT64(target, before);
     }
 }
 
-static void test_faults_sticky_and_clear_rules(void **state)
+static void test_faults_sticky_and_clear_rules(void)
 {
-    (void)state;
     supervisor_t s;
     to_run(&s);
-    assert_int_equal(step(&s, CTRL_F_OVERSPEED, true, false, CTRL_REQ_NONE), CTRL_STATE_FAULT);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT,
+                            step(&s, CTRL_F_OVERSPEED, true, false, CTRL_REQ_NONE));
     /* cause gone: the fault stays (sticky), requests are ignored */
-    assert_int_equal(step(&s, 0, true, false, CTRL_REQ_RUN), CTRL_STATE_FAULT);
-    assert_int_equal(s.faults, CTRL_F_OVERSPEED);
-    assert_int_equal(s.req_ignored, 1);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT, step(&s, 0, true, false, CTRL_REQ_RUN));
+    TEST_ASSERT_EQUAL_INT64(CTRL_F_OVERSPEED, s.faults);
+    TEST_ASSERT_EQUAL_INT64(1, s.req_ignored);
     /* a second cause latches too */
-    assert_int_equal(step(&s, CTRL_F_ESTOP, true, false, CTRL_REQ_NONE), CTRL_STATE_FAULT);
-    assert_int_equal(s.faults, CTRL_F_OVERSPEED | CTRL_F_ESTOP);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT, step(&s, CTRL_F_ESTOP, true, false, CTRL_REQ_NONE));
+    TEST_ASSERT_EQUAL_INT64(CTRL_F_OVERSPEED | CTRL_F_ESTOP, s.faults);
     /* clear while the e-stop is still present: refused */
-    assert_int_equal(step(&s, CTRL_F_ESTOP, true, false, CTRL_REQ_CLEAR), CTRL_STATE_FAULT);
-    assert_int_equal(s.clear_refused, 1);
-    assert_int_equal(s.faults, CTRL_F_OVERSPEED | CTRL_F_ESTOP);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT, step(&s, CTRL_F_ESTOP, true, false, CTRL_REQ_CLEAR));
+    TEST_ASSERT_EQUAL_INT64(1, s.clear_refused);
+    TEST_ASSERT_EQUAL_INT64(CTRL_F_OVERSPEED | CTRL_F_ESTOP, s.faults);
     /* cause gone: clear leaves FAULT to IDLE and resets the bits, counters stay */
-    assert_int_equal(step(&s, 0, true, false, CTRL_REQ_CLEAR), CTRL_STATE_IDLE);
-    assert_int_equal(s.faults, 0);
-    assert_int_equal(s.fault_entries, 1);
-    assert_int_equal(s.cause_count[3], 1);
-    assert_int_equal(s.cause_count[0], 1);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, step(&s, 0, true, false, CTRL_REQ_CLEAR));
+    TEST_ASSERT_EQUAL_INT64(0, s.faults);
+    TEST_ASSERT_EQUAL_INT64(1, s.fault_entries);
+    TEST_ASSERT_EQUAL_INT64(1, s.cause_count[3]);
+    TEST_ASSERT_EQUAL_INT64(1, s.cause_count[0]);
     /* FAULT never goes anywhere on its own */
-    assert_int_equal(step(&s, CTRL_F_SENSOR_STALE, true, true, CTRL_REQ_NONE), CTRL_STATE_FAULT);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT,
+                            step(&s, CTRL_F_SENSOR_STALE, true, true, CTRL_REQ_NONE));
     for (int i = 0; i < 10; ++i) {
-        assert_int_equal(step(&s, 0, true, true, CTRL_REQ_NONE), CTRL_STATE_FAULT);
+        TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT, step(&s, 0, true, true, CTRL_REQ_NONE));
     }
 }
 
-static void test_masked_causes_are_warnings(void **state)
+static void test_masked_causes_are_warnings(void)
 {
-    (void)state;
     supervisor_t s;
     supervisor_init(&s);
     const uint16_t mask = (uint16_t)(CTRL_F_ALL & ~CTRL_F_CONTACT);
     supervisor_in_t in = {.causes = 0, .ready = true};
-    assert_int_equal(supervisor_step(&s, &in, mask), CTRL_STATE_IDLE);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, supervisor_step(&s, &in, mask));
     in.causes = CTRL_F_CONTACT;
-    assert_int_equal(supervisor_step(&s, &in, mask), CTRL_STATE_IDLE);
-    assert_int_equal(s.warnings, CTRL_F_CONTACT);
-    assert_int_equal(s.faults, 0);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, supervisor_step(&s, &in, mask));
+    TEST_ASSERT_EQUAL_INT64(CTRL_F_CONTACT, s.warnings);
+    TEST_ASSERT_EQUAL_INT64(0, s.faults);
     in.causes = 0;
     in.request = CTRL_REQ_CLEAR;
-    assert_int_equal(supervisor_step(&s, &in, mask), CTRL_STATE_IDLE);
-    assert_int_equal(s.warnings, 0);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, supervisor_step(&s, &in, mask));
+    TEST_ASSERT_EQUAL_INT64(0, s.warnings);
 }
 
-static void test_fault_in_same_step_as_request(void **state)
+static void test_fault_in_same_step_as_request(void)
 {
-    (void)state;
     supervisor_t s;
     supervisor_init(&s);
     (void)step(&s, 0, true, false, CTRL_REQ_NONE);
     /* RUN and a fault in the same step: FAULT wins */
-    assert_int_equal(step(&s, CTRL_F_TC_A, true, false, CTRL_REQ_RUN), CTRL_STATE_FAULT);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT, step(&s, CTRL_F_TC_A, true, false, CTRL_REQ_RUN));
     /* CLEAR with a fault cause that appears in the same step: refused */
-    assert_int_equal(step(&s, CTRL_F_TC_A, true, false, CTRL_REQ_CLEAR), CTRL_STATE_FAULT);
-    assert_int_equal(s.clear_refused, 1);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT, step(&s, CTRL_F_TC_A, true, false, CTRL_REQ_CLEAR));
+    TEST_ASSERT_EQUAL_INT64(1, s.clear_refused);
 }
 
 int main(void)
 {
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_boot_waits_for_ready),
-        cmocka_unit_test(test_run_hold_run_stop_idle),
-        cmocka_unit_test(test_hold_to_stop_and_idle_ignores),
-        cmocka_unit_test(test_fault_from_every_state),
-        cmocka_unit_test(test_faults_sticky_and_clear_rules),
-        cmocka_unit_test(test_masked_causes_are_warnings),
-        cmocka_unit_test(test_fault_in_same_step_as_request),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
+    UNITY_BEGIN();
+    RUN_TEST(test_boot_waits_for_ready);
+    RUN_TEST(test_run_hold_run_stop_idle);
+    RUN_TEST(test_hold_to_stop_and_idle_ignores);
+    RUN_TEST(test_fault_from_every_state);
+    RUN_TEST(test_faults_sticky_and_clear_rules);
+    RUN_TEST(test_masked_causes_are_warnings);
+    RUN_TEST(test_fault_in_same_step_as_request);
+    return UNITY_END();
 }

@@ -4,13 +4,11 @@
  * ramp/steady table switching, NaN speed, and in ctrl_step: the set-points following the
  * table by the estimated speed and the ramp phase, off on a host set-point and on FAULT. */
 #include <math.h>
-#include <setjmp.h>
-#include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <string.h>
 
-#include <cmocka.h>
+#include "unity.h"
 
 #include "ctrl.h"
 #include "tsched.h"
@@ -56,66 +54,63 @@ static int send_f(tsched_t *s, uint8_t table, uint8_t n, const float *hz, const 
 static void with_ramp(tsched_t *s)
 {
     tsched_init(s);
-    assert_int_equal(send_raw(s, TSCHED_RAMP, 3, RAMP_MHZ, RAMP_CDEG, 0), 0);
+    TEST_ASSERT_EQUAL_INT64(0, send_raw(s, TSCHED_RAMP, 3, RAMP_MHZ, RAMP_CDEG, 0));
 }
 
 static float sp_at(tsched_t *s, float hz, bool ramp_phase)
 {
-    assert_true(tsched_step(s, &CFG, hz, ramp_phase));
+    TEST_ASSERT_TRUE(tsched_step(s, &CFG, hz, ramp_phase));
     return s->setpoint_degc;
 }
 
-static void test_crc16_check_value_and_layout(void **state)
+static void test_crc16_check_value_and_layout(void)
 {
-    (void)state;
-    assert_int_equal(tsched_crc16((const uint8_t *)"123456789", 9), 0x29B1);
-    assert_int_equal(tsched_crc16(NULL, 0), 0xFFFF);
+    TEST_ASSERT_EQUAL_INT64(0x29B1, tsched_crc16((const uint8_t *)"123456789", 9));
+    TEST_ASSERT_EQUAL_INT64(0xFFFF, tsched_crc16(NULL, 0));
     /* table 0, count 2, entries (0 mHz, 3000), (4000 mHz = 0x0FA0, 7000 = 0x1B58) LE */
     const uint8_t bytes[] = {0, 2, 0x00, 0x00, 0xB8, 0x0B, 0xA0, 0x0F, 0x58, 0x1B};
     const uint16_t mhz[2] = {0u, 4000u}, cdeg[2] = {3000u, 7000u};
-    assert_int_equal(tsched_checksum(0, 2, mhz, cdeg), tsched_crc16(bytes, sizeof bytes));
+    TEST_ASSERT_EQUAL_INT64(tsched_crc16(bytes, sizeof bytes), tsched_checksum(0, 2, mhz, cdeg));
     /* table id and count are covered */
-    assert_int_not_equal(tsched_checksum(1, 2, mhz, cdeg), tsched_checksum(0, 2, mhz, cdeg));
+    TEST_ASSERT_NOT_EQUAL(tsched_checksum(0, 2, mhz, cdeg), tsched_checksum(1, 2, mhz, cdeg));
 }
 
-static void test_good_table_installs(void **state)
+static void test_good_table_installs(void)
 {
-    (void)state;
     tsched_t s;
     with_ramp(&s);
-    assert_int_equal(s.tab[TSCHED_RAMP].n, 3);
-    assert_int_equal(s.tab[TSCHED_RAMP].speed_mhz[2], 12300);
-    assert_int_equal(s.tab[TSCHED_RAMP].sp_cdegc[1], 7000);
-    assert_int_equal(s.tab[TSCHED_STEADY].n, 0);
-    assert_int_equal(s.committed, 1);
-    assert_int_equal(s.rejected, 0);
-    assert_int_equal(s.entry_errors, 0);
-    assert_false(s.rejected_flag);
-    assert_false(s.on); /* installing does not turn it on */
-    assert_false(tsched_step(&s, &CFG, 5.0f, true));
+    TEST_ASSERT_EQUAL_INT64(3, s.tab[TSCHED_RAMP].n);
+    TEST_ASSERT_EQUAL_INT64(12300, s.tab[TSCHED_RAMP].speed_mhz[2]);
+    TEST_ASSERT_EQUAL_INT64(7000, s.tab[TSCHED_RAMP].sp_cdegc[1]);
+    TEST_ASSERT_EQUAL_INT64(0, s.tab[TSCHED_STEADY].n);
+    TEST_ASSERT_EQUAL_INT64(1, s.committed);
+    TEST_ASSERT_EQUAL_INT64(0, s.rejected);
+    TEST_ASSERT_EQUAL_INT64(0, s.entry_errors);
+    TEST_ASSERT_FALSE(s.rejected_flag);
+    TEST_ASSERT_FALSE(s.on); /* installing does not turn it on */
+    TEST_ASSERT_FALSE(tsched_step(&s, &CFG, 5.0f, true));
     /* a 16-entry table is the largest */
     float hz[16], degc[16];
     for (int i = 0; i < 16; ++i) {
         hz[i] = 0.5f * (float)i;
         degc[i] = 20.0f + 4.0f * (float)i;
     }
-    assert_int_equal(send_f(&s, TSCHED_STEADY, 16, hz, degc), 0);
-    assert_int_equal(s.tab[TSCHED_STEADY].n, 16);
-    assert_int_equal(s.tab[TSCHED_STEADY].sp_cdegc[15], 8000);
+    TEST_ASSERT_EQUAL_INT64(0, send_f(&s, TSCHED_STEADY, 16, hz, degc));
+    TEST_ASSERT_EQUAL_INT64(16, s.tab[TSCHED_STEADY].n);
+    TEST_ASSERT_EQUAL_INT64(8000, s.tab[TSCHED_STEADY].sp_cdegc[15]);
 }
 
 static void expect_entry_error(tsched_t *s, int rc, int code, uint32_t errors)
 {
-    assert_int_equal(rc, -code);
-    assert_int_equal(s->last_error, code);
-    assert_int_equal(s->entry_errors, errors);
-    assert_true(s->rejected_flag);
-    assert_false(s->st_open);
+    TEST_ASSERT_EQUAL_INT64(-code, rc);
+    TEST_ASSERT_EQUAL_INT64(code, s->last_error);
+    TEST_ASSERT_EQUAL_INT64(errors, s->entry_errors);
+    TEST_ASSERT_TRUE(s->rejected_flag);
+    TEST_ASSERT_FALSE(s->st_open);
 }
 
-static void test_entry_rules(void **state)
+static void test_entry_rules(void)
 {
-    (void)state;
     tsched_t s;
     with_ramp(&s);
     expect_entry_error(&s, tsched_entry(&s, 2, 0, 3, 0.0f, 30.0f), TSCHED_E_TABLE, 1);
@@ -125,55 +120,55 @@ static void test_entry_rules(void **state)
     /* index > 0 without an open transfer */
     expect_entry_error(&s, tsched_entry(&s, 0, 1, 3, 4.0f, 70.0f), TSCHED_E_SEQUENCE, 5);
     /* out of order (index 2 after 0) */
-    assert_int_equal(tsched_entry(&s, 0, 0, 3, 0.0f, 30.0f), 0);
+    TEST_ASSERT_EQUAL_INT64(0, tsched_entry(&s, 0, 0, 3, 0.0f, 30.0f));
     expect_entry_error(&s, tsched_entry(&s, 0, 2, 3, 4.0f, 70.0f), TSCHED_E_SEQUENCE, 6);
     /* the refused entry closed the transfer: index 1 now is out of sequence too */
     expect_entry_error(&s, tsched_entry(&s, 0, 1, 3, 4.0f, 70.0f), TSCHED_E_SEQUENCE, 7);
     /* another table or count in the middle of a transfer */
-    assert_int_equal(tsched_entry(&s, 0, 0, 3, 0.0f, 30.0f), 0);
+    TEST_ASSERT_EQUAL_INT64(0, tsched_entry(&s, 0, 0, 3, 0.0f, 30.0f));
     expect_entry_error(&s, tsched_entry(&s, 1, 1, 3, 4.0f, 70.0f), TSCHED_E_SEQUENCE, 8);
-    assert_int_equal(tsched_entry(&s, 0, 0, 3, 0.0f, 30.0f), 0);
+    TEST_ASSERT_EQUAL_INT64(0, tsched_entry(&s, 0, 0, 3, 0.0f, 30.0f));
     expect_entry_error(&s, tsched_entry(&s, 0, 1, 4, 4.0f, 70.0f), TSCHED_E_SEQUENCE, 9);
     /* a frame that failed to decode */
-    assert_int_equal(tsched_entry(&s, 0, 0, 3, 0.0f, 30.0f), 0);
+    TEST_ASSERT_EQUAL_INT64(0, tsched_entry(&s, 0, 0, 3, 0.0f, 30.0f));
     tsched_bad_frame(&s);
     expect_entry_error(&s, -TSCHED_E_DECODE, TSCHED_E_DECODE, 10);
     /* none of it touched the installed table; commits of the closed transfers fail */
-    assert_int_equal(tsched_commit(&s, &CFG, 0, 3, tsched_checksum(0, 3, RAMP_MHZ, RAMP_CDEG)),
-                     -TSCHED_E_SEQUENCE);
-    assert_int_equal(s.rejected, 1);
-    assert_int_equal(s.tab[TSCHED_RAMP].n, 3);
-    assert_int_equal(s.committed, 1);
+    TEST_ASSERT_EQUAL_INT64(
+        -TSCHED_E_SEQUENCE,
+        tsched_commit(&s, &CFG, 0, 3, tsched_checksum(0, 3, RAMP_MHZ, RAMP_CDEG)));
+    TEST_ASSERT_EQUAL_INT64(1, s.rejected);
+    TEST_ASSERT_EQUAL_INT64(3, s.tab[TSCHED_RAMP].n);
+    TEST_ASSERT_EQUAL_INT64(1, s.committed);
     /* a new index 0 abandons an open transfer (counted) and starts afresh */
-    assert_int_equal(tsched_entry(&s, 0, 0, 3, 0.0f, 30.0f), 0);
-    assert_int_equal(tsched_entry(&s, 0, 1, 3, 4.0f, 70.0f), 0);
-    assert_int_equal(s.abandoned, 0);
-    assert_int_equal(send_raw(&s, TSCHED_RAMP, 3, RAMP_MHZ, RAMP_CDEG, 0), 0);
-    assert_int_equal(s.abandoned, 1);
-    assert_false(s.rejected_flag); /* an accepted commit clears the status bit */
-    assert_int_equal(s.last_error, TSCHED_OK);
+    TEST_ASSERT_EQUAL_INT64(0, tsched_entry(&s, 0, 0, 3, 0.0f, 30.0f));
+    TEST_ASSERT_EQUAL_INT64(0, tsched_entry(&s, 0, 1, 3, 4.0f, 70.0f));
+    TEST_ASSERT_EQUAL_INT64(0, s.abandoned);
+    TEST_ASSERT_EQUAL_INT64(0, send_raw(&s, TSCHED_RAMP, 3, RAMP_MHZ, RAMP_CDEG, 0));
+    TEST_ASSERT_EQUAL_INT64(1, s.abandoned);
+    TEST_ASSERT_FALSE(s.rejected_flag); /* an accepted commit clears the status bit */
+    TEST_ASSERT_EQUAL_INT64(TSCHED_OK, s.last_error);
 }
 
 /* A bad transfer of the ramp table: rejected with `code`, counted, flagged, and the installed
  * table (the planner's) still the one in use. */
 static void expect_rejected(tsched_t *s, int rc, int code, uint32_t n_rejected)
 {
-    assert_int_equal(rc, -code);
-    assert_int_equal(s->last_error, code);
-    assert_int_equal(s->rejected, n_rejected);
-    assert_true(s->rejected_flag);
-    assert_int_equal(s->committed, 1);
-    assert_int_equal(s->tab[TSCHED_RAMP].n, 3);
-    assert_memory_equal(s->tab[TSCHED_RAMP].speed_mhz, RAMP_MHZ, sizeof RAMP_MHZ);
-    assert_memory_equal(s->tab[TSCHED_RAMP].sp_cdegc, RAMP_CDEG, sizeof RAMP_CDEG);
+    TEST_ASSERT_EQUAL_INT64(-code, rc);
+    TEST_ASSERT_EQUAL_INT64(code, s->last_error);
+    TEST_ASSERT_EQUAL_INT64(n_rejected, s->rejected);
+    TEST_ASSERT_TRUE(s->rejected_flag);
+    TEST_ASSERT_EQUAL_INT64(1, s->committed);
+    TEST_ASSERT_EQUAL_INT64(3, s->tab[TSCHED_RAMP].n);
+    TEST_ASSERT_EQUAL_MEMORY(RAMP_MHZ, s->tab[TSCHED_RAMP].speed_mhz, sizeof RAMP_MHZ);
+    TEST_ASSERT_EQUAL_MEMORY(RAMP_CDEG, s->tab[TSCHED_RAMP].sp_cdegc, sizeof RAMP_CDEG);
     s->on = false;
-    assert_int_equal(tsched_on(s, true, true), 0);
-    assert_float_equal(sp_at(s, 5.0f, true), 70.0f, 1e-4f);
+    TEST_ASSERT_EQUAL_INT64(0, tsched_on(s, true, true));
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 70.0f, sp_at(s, 5.0f, true));
 }
 
-static void test_commit_rules(void **state)
+static void test_commit_rules(void)
 {
-    (void)state;
     tsched_t s;
     with_ramp(&s);
     uint32_t n = 0;
@@ -183,16 +178,16 @@ static void test_commit_rules(void **state)
     /* no transfer open */
     expect_rejected(&s, tsched_commit(&s, &CFG, 0, 3, csum), TSCHED_E_SEQUENCE, ++n);
     /* a transfer of the other table */
-    assert_int_equal(tsched_entry(&s, 1, 0, 1, 0.0f, 30.0f), 0);
+    TEST_ASSERT_EQUAL_INT64(0, tsched_entry(&s, 1, 0, 1, 0.0f, 30.0f));
     expect_rejected(&s, tsched_commit(&s, &CFG, 0, 1, csum), TSCHED_E_SEQUENCE, ++n);
     /* count differs from the transfer's */
-    assert_int_equal(tsched_entry(&s, 0, 0, 3, 0.0f, 30.0f), 0);
-    assert_int_equal(tsched_entry(&s, 0, 1, 3, 4.0f, 70.0f), 0);
-    assert_int_equal(tsched_entry(&s, 0, 2, 3, 12.3f, 50.0f), 0);
+    TEST_ASSERT_EQUAL_INT64(0, tsched_entry(&s, 0, 0, 3, 0.0f, 30.0f));
+    TEST_ASSERT_EQUAL_INT64(0, tsched_entry(&s, 0, 1, 3, 4.0f, 70.0f));
+    TEST_ASSERT_EQUAL_INT64(0, tsched_entry(&s, 0, 2, 3, 12.3f, 50.0f));
     expect_rejected(&s, tsched_commit(&s, &CFG, 0, 2, csum), TSCHED_E_COUNT, ++n);
     /* incomplete: 2 of 3 entries */
-    assert_int_equal(tsched_entry(&s, 0, 0, 3, 0.0f, 30.0f), 0);
-    assert_int_equal(tsched_entry(&s, 0, 1, 3, 4.0f, 70.0f), 0);
+    TEST_ASSERT_EQUAL_INT64(0, tsched_entry(&s, 0, 0, 3, 0.0f, 30.0f));
+    TEST_ASSERT_EQUAL_INT64(0, tsched_entry(&s, 0, 1, 3, 4.0f, 70.0f));
     expect_rejected(&s, tsched_commit(&s, &CFG, 0, 3, csum), TSCHED_E_INCOMPLETE, ++n);
     /* value rules */
     const struct {
@@ -219,94 +214,91 @@ static void test_commit_rules(void **state)
     /* checksum: off by one, or computed for the other table */
     expect_rejected(&s, send_raw(&s, 0, 3, RAMP_MHZ, RAMP_CDEG, 1), TSCHED_E_CHECKSUM, ++n);
     for (uint8_t i = 0; i < 3; ++i) {
-        assert_int_equal(
-            tsched_entry(&s, 0, i, 3, 0.001f * (float)RAMP_MHZ[i], 0.01f * (float)RAMP_CDEG[i]), 0);
+        TEST_ASSERT_EQUAL_INT64(
+            0, tsched_entry(&s, 0, i, 3, 0.001f * (float)RAMP_MHZ[i], 0.01f * (float)RAMP_CDEG[i]));
     }
     expect_rejected(&s, tsched_commit(&s, &CFG, 0, 3, tsched_checksum(1, 3, RAMP_MHZ, RAMP_CDEG)),
                     TSCHED_E_CHECKSUM, ++n);
     /* one changed set-point (a corrupted entry that passed its frame CRC) */
     const uint16_t other[3] = {3000u, 7001u, 5000u};
     for (uint8_t i = 0; i < 3; ++i) {
-        assert_int_equal(
-            tsched_entry(&s, 0, i, 3, 0.001f * (float)RAMP_MHZ[i], 0.01f * (float)other[i]), 0);
+        TEST_ASSERT_EQUAL_INT64(
+            0, tsched_entry(&s, 0, i, 3, 0.001f * (float)RAMP_MHZ[i], 0.01f * (float)other[i]));
     }
     expect_rejected(&s, tsched_commit(&s, &CFG, 0, 3, csum), TSCHED_E_CHECKSUM, ++n);
-    assert_int_equal(s.entry_errors, 0);
+    TEST_ASSERT_EQUAL_INT64(0, s.entry_errors);
 }
 
-static void test_no_partial_table_is_ever_active(void **state)
+static void test_no_partial_table_is_ever_active(void)
 {
-    (void)state;
     tsched_t s;
     with_ramp(&s);
-    assert_int_equal(tsched_on(&s, true, false), 0);
-    assert_float_equal(sp_at(&s, 5.0f, true), 70.0f, 1e-4f);
+    TEST_ASSERT_EQUAL_INT64(0, tsched_on(&s, true, false));
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 70.0f, sp_at(&s, 5.0f, true));
     /* a new ramp table arrives entry by entry while the old one is in use */
     const uint16_t mhz[3] = {0u, 2000u, 8000u}, cdeg[3] = {4000u, 6000u, 3500u};
     for (uint8_t i = 0; i < 3; ++i) {
-        assert_int_equal(tsched_entry(&s, 0, i, 3, 0.001f * (float)mhz[i], 0.01f * (float)cdeg[i]),
-                         0);
-        assert_float_equal(sp_at(&s, 5.0f, true), 70.0f, 1e-4f); /* still the old table */
-        assert_float_equal(sp_at(&s, 1.0f, true), 30.0f, 1e-4f);
+        TEST_ASSERT_EQUAL_INT64(
+            0, tsched_entry(&s, 0, i, 3, 0.001f * (float)mhz[i], 0.01f * (float)cdeg[i]));
+        TEST_ASSERT_FLOAT_WITHIN(1e-4f, 70.0f, sp_at(&s, 5.0f, true)); /* still the old table */
+        TEST_ASSERT_FLOAT_WITHIN(1e-4f, 30.0f, sp_at(&s, 1.0f, true));
     }
-    assert_int_equal(tsched_commit(&s, &CFG, 0, 3, tsched_checksum(0, 3, mhz, cdeg)), 0);
+    TEST_ASSERT_EQUAL_INT64(0, tsched_commit(&s, &CFG, 0, 3, tsched_checksum(0, 3, mhz, cdeg)));
     /* the next step uses the new table, looked up afresh */
-    assert_float_equal(sp_at(&s, 5.0f, true), 60.0f, 1e-4f);
-    assert_float_equal(sp_at(&s, 1.0f, true), 40.0f, 1e-4f);
-    assert_float_equal(sp_at(&s, 9.0f, true), 35.0f, 1e-4f);
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 60.0f, sp_at(&s, 5.0f, true));
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 40.0f, sp_at(&s, 1.0f, true));
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 35.0f, sp_at(&s, 9.0f, true));
 }
 
-static void test_on_off_clear(void **state)
+static void test_on_off_clear(void)
 {
-    (void)state;
     tsched_t s;
     tsched_init(&s);
-    assert_int_equal(tsched_on(&s, true, true), -TSCHED_E_NO_TABLE);
-    assert_int_equal(s.rejected, 1);
-    assert_true(s.rejected_flag);
-    assert_false(s.on);
-    assert_int_equal(send_raw(&s, 0, 3, RAMP_MHZ, RAMP_CDEG, 0), 0);
-    assert_int_equal(tsched_on(&s, false, false), -TSCHED_E_FOLLOW);
-    assert_int_equal(s.rejected, 2);
-    assert_false(s.on);
-    assert_int_equal(tsched_on(&s, false, true), 0);
-    assert_true(s.on);
-    assert_false(s.follow[0]);
-    assert_true(s.follow[1]);
-    assert_true(tsched_step(&s, &CFG, 0.0f, true));
+    TEST_ASSERT_EQUAL_INT64(-TSCHED_E_NO_TABLE, tsched_on(&s, true, true));
+    TEST_ASSERT_EQUAL_INT64(1, s.rejected);
+    TEST_ASSERT_TRUE(s.rejected_flag);
+    TEST_ASSERT_FALSE(s.on);
+    TEST_ASSERT_EQUAL_INT64(0, send_raw(&s, 0, 3, RAMP_MHZ, RAMP_CDEG, 0));
+    TEST_ASSERT_EQUAL_INT64(-TSCHED_E_FOLLOW, tsched_on(&s, false, false));
+    TEST_ASSERT_EQUAL_INT64(2, s.rejected);
+    TEST_ASSERT_FALSE(s.on);
+    TEST_ASSERT_EQUAL_INT64(0, tsched_on(&s, false, true));
+    TEST_ASSERT_TRUE(s.on);
+    TEST_ASSERT_FALSE(s.follow[0]);
+    TEST_ASSERT_TRUE(s.follow[1]);
+    TEST_ASSERT_TRUE(tsched_step(&s, &CFG, 0.0f, true));
     tsched_off(&s);
-    assert_false(s.on);
-    assert_false(tsched_step(&s, &CFG, 0.0f, true));
-    assert_int_equal(s.tab[0].n, 3); /* tables kept */
-    assert_int_equal(tsched_on(&s, true, true), 0);
+    TEST_ASSERT_FALSE(s.on);
+    TEST_ASSERT_FALSE(tsched_step(&s, &CFG, 0.0f, true));
+    TEST_ASSERT_EQUAL_INT64(3, s.tab[0].n); /* tables kept */
+    TEST_ASSERT_EQUAL_INT64(0, tsched_on(&s, true, true));
     s.rejected_flag = true;
     tsched_clear(&s);
-    assert_false(s.on);
-    assert_false(s.rejected_flag);
-    assert_int_equal(s.tab[0].n, 0);
-    assert_int_equal(tsched_on(&s, true, true), -TSCHED_E_NO_TABLE);
-    assert_int_equal(s.rejected, 3); /* counters only grow */
-    assert_int_equal(s.committed, 1);
+    TEST_ASSERT_FALSE(s.on);
+    TEST_ASSERT_FALSE(s.rejected_flag);
+    TEST_ASSERT_EQUAL_INT64(0, s.tab[0].n);
+    TEST_ASSERT_EQUAL_INT64(-TSCHED_E_NO_TABLE, tsched_on(&s, true, true));
+    TEST_ASSERT_EQUAL_INT64(3, s.rejected); /* counters only grow */
+    TEST_ASSERT_EQUAL_INT64(1, s.committed);
 }
 
-static void test_step_lookup_and_hysteresis(void **state)
+static void test_step_lookup_and_hysteresis(void)
 {
-    (void)state;
     tsched_t s;
     with_ramp(&s);
-    assert_int_equal(tsched_on(&s, true, true), 0);
+    TEST_ASSERT_EQUAL_INT64(0, tsched_on(&s, true, true));
     /* step function: each set-point from its speed up to the next entry's */
-    assert_float_equal(sp_at(&s, 0.0f, true), 30.0f, 1e-4f);
-    assert_float_equal(sp_at(&s, 3.999f, true), 30.0f, 1e-4f);
-    assert_float_equal(sp_at(&s, 4.0f, true), 70.0f, 1e-4f); /* up exactly at the break */
-    assert_float_equal(sp_at(&s, 12.299f, true), 70.0f, 1e-4f);
-    assert_float_equal(sp_at(&s, 12.3f, true), 50.0f, 1e-4f);
-    assert_float_equal(sp_at(&s, 24.0f, true), 50.0f, 1e-4f);
-    assert_int_equal(s.index, 2);
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 30.0f, sp_at(&s, 0.0f, true));
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 30.0f, sp_at(&s, 3.999f, true));
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 70.0f, sp_at(&s, 4.0f, true)); /* up exactly at the break */
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 70.0f, sp_at(&s, 12.299f, true));
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 50.0f, sp_at(&s, 12.3f, true));
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 50.0f, sp_at(&s, 24.0f, true));
+    TEST_ASSERT_EQUAL_INT64(2, s.index);
     /* back down: only below the break by the hysteresis */
-    assert_float_equal(sp_at(&s, 12.26f, true), 50.0f, 1e-4f);
-    assert_float_equal(sp_at(&s, 12.2501f, true), 50.0f, 1e-4f);
-    assert_float_equal(sp_at(&s, 12.249f, true), 70.0f, 1e-4f);
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 50.0f, sp_at(&s, 12.26f, true));
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 50.0f, sp_at(&s, 12.2501f, true));
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 70.0f, sp_at(&s, 12.249f, true));
     /* estimator noise at a constant speed on a break: one change, no chatter */
     int changes = 0;
     float last = sp_at(&s, 1.0f, true);
@@ -316,72 +308,70 @@ static void test_step_lookup_and_hysteresis(void **state)
         changes += sp != last;
         last = sp;
     }
-    assert_int_equal(changes, 1);
+    TEST_ASSERT_EQUAL_INT64(1, changes);
     /* a big step down goes straight to the right entry */
-    assert_float_equal(sp_at(&s, 13.0f, true), 50.0f, 1e-4f);
-    assert_float_equal(sp_at(&s, 1.0f, true), 30.0f, 1e-4f);
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 50.0f, sp_at(&s, 13.0f, true));
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 30.0f, sp_at(&s, 1.0f, true));
     /* the table is symmetric in the speed's sign */
-    assert_float_equal(sp_at(&s, -5.0f, true), 70.0f, 1e-4f);
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 70.0f, sp_at(&s, -5.0f, true));
     /* a non-finite speed holds the set-point */
-    assert_float_equal(sp_at(&s, NAN, true), 70.0f, 1e-4f);
-    assert_float_equal(sp_at(&s, INFINITY, true), 70.0f, 1e-4f);
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 70.0f, sp_at(&s, NAN, true));
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 70.0f, sp_at(&s, INFINITY, true));
 }
 
-static void test_ramp_and_steady_switching(void **state)
+static void test_ramp_and_steady_switching(void)
 {
-    (void)state;
     tsched_t s;
     with_ramp(&s);
-    assert_int_equal(tsched_on(&s, true, true), 0);
+    TEST_ASSERT_EQUAL_INT64(0, tsched_on(&s, true, true));
     /* only the ramp table: it serves both phases */
-    assert_float_equal(sp_at(&s, 6.1f, false), 70.0f, 1e-4f);
-    assert_int_equal(s.active, TSCHED_RAMP);
-    assert_int_equal(send_raw(&s, TSCHED_STEADY, 4, STEADY_MHZ, STEADY_CDEG, 0), 0);
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 70.0f, sp_at(&s, 6.1f, false));
+    TEST_ASSERT_EQUAL_INT64(TSCHED_RAMP, s.active);
+    TEST_ASSERT_EQUAL_INT64(0, send_raw(&s, TSCHED_STEADY, 4, STEADY_MHZ, STEADY_CDEG, 0));
     /* ramp phase -> ramp table; holding -> steady table */
-    assert_float_equal(sp_at(&s, 6.6f, true), 70.0f, 1e-4f);
-    assert_int_equal(s.active, TSCHED_RAMP);
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 70.0f, sp_at(&s, 6.6f, true));
+    TEST_ASSERT_EQUAL_INT64(TSCHED_RAMP, s.active);
     const uint32_t ch0 = s.table_changes;
-    assert_float_equal(sp_at(&s, 6.6f, false), 30.0f, 1e-4f);
-    assert_int_equal(s.active, TSCHED_STEADY);
-    assert_int_equal(s.table_changes, ch0 + 1u);
-    assert_float_equal(sp_at(&s, 6.6f, true), 70.0f, 1e-4f);
-    assert_int_equal(s.table_changes, ch0 + 2u);
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 30.0f, sp_at(&s, 6.6f, false));
+    TEST_ASSERT_EQUAL_INT64(TSCHED_STEADY, s.active);
+    TEST_ASSERT_EQUAL_INT64(ch0 + 1u, s.table_changes);
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 70.0f, sp_at(&s, 6.6f, true));
+    TEST_ASSERT_EQUAL_INT64(ch0 + 2u, s.table_changes);
     /* the switch looks up afresh: no hysteresis carried from the other table's index. At
      * 6.52 Hz the steady table (break 6.53) gives 70 even though the ramp table's entry
      * started at 4 Hz */
-    assert_float_equal(sp_at(&s, 6.52f, false), 70.0f, 1e-4f);
-    assert_float_equal(sp_at(&s, 12.0f, false), 70.0f, 1e-4f);
-    assert_float_equal(sp_at(&s, 20.0f, false), 50.0f, 1e-4f);
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 70.0f, sp_at(&s, 6.52f, false));
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 70.0f, sp_at(&s, 12.0f, false));
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 50.0f, sp_at(&s, 20.0f, false));
     /* only the steady table: serves the ramp phase too */
     tsched_t t;
     tsched_init(&t);
-    assert_int_equal(send_raw(&t, TSCHED_STEADY, 4, STEADY_MHZ, STEADY_CDEG, 0), 0);
-    assert_int_equal(tsched_on(&t, true, true), 0);
-    assert_float_equal(sp_at(&t, 0.0f, true), 70.0f, 1e-4f);
-    assert_int_equal(t.active, TSCHED_STEADY);
+    TEST_ASSERT_EQUAL_INT64(0, send_raw(&t, TSCHED_STEADY, 4, STEADY_MHZ, STEADY_CDEG, 0));
+    TEST_ASSERT_EQUAL_INT64(0, tsched_on(&t, true, true));
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 70.0f, sp_at(&t, 0.0f, true));
+    TEST_ASSERT_EQUAL_INT64(TSCHED_STEADY, t.active);
 }
 
-static void test_cfg_check(void **state)
+static void test_cfg_check(void)
 {
-    (void)state;
-    assert_int_equal(tsched_cfg_check(&CFG), 0);
+    TEST_ASSERT_EQUAL_INT64(0, tsched_cfg_check(&CFG));
     tsched_cfg_t c = CFG;
     c.hyst_hz = -0.1f;
-    assert_int_equal(tsched_cfg_check(&c), -1);
+    TEST_ASSERT_EQUAL_INT64(-1, tsched_cfg_check(&c));
     c = CFG;
     c.speed_max_hz = NAN;
-    assert_int_equal(tsched_cfg_check(&c), -1);
+    TEST_ASSERT_EQUAL_INT64(-1, tsched_cfg_check(&c));
     c = CFG;
     c.speed_max_hz = 70.0f; /* beyond the 16-bit mHz range */
-    assert_int_equal(tsched_cfg_check(&c), -1);
+    TEST_ASSERT_EQUAL_INT64(-1, tsched_cfg_check(&c));
     c = CFG;
     c.sp_min_degc = 90.0f;
-    assert_int_equal(tsched_cfg_check(&c), -1);
+    TEST_ASSERT_EQUAL_INT64(-1, tsched_cfg_check(&c));
     ctrl_calib_t cal;
     ctrl_calib_default(&cal);
-    assert_int_equal(ctrl_calib_check(&cal), 0);
+    TEST_ASSERT_EQUAL_INT64(0, ctrl_calib_check(&cal));
     cal.sched_hyst_hz = INFINITY;
-    assert_int_equal(ctrl_calib_check(&cal), -1);
+    TEST_ASSERT_EQUAL_INT64(-1, ctrl_calib_check(&cal));
 }
 
 /* ---- in ctrl_step ---- */
@@ -421,37 +411,36 @@ static void send_table_ctrl(ctrl_t *c, uint8_t table, uint8_t n, const uint16_t 
                             const uint16_t *cdeg)
 {
     for (uint8_t i = 0; i < n; ++i) {
-        assert_int_equal(
-            ctrl_sched_entry(c, table, i, n, 0.001f * (float)mhz[i], 0.01f * (float)cdeg[i]), 0);
+        TEST_ASSERT_EQUAL_INT64(
+            0, ctrl_sched_entry(c, table, i, n, 0.001f * (float)mhz[i], 0.01f * (float)cdeg[i]));
     }
-    assert_int_equal(
-        ctrl_sched_op(c, TSCHED_OP_COMMIT, table, n, tsched_checksum(table, n, mhz, cdeg), 0, 0),
-        0);
+    TEST_ASSERT_EQUAL_INT64(0, ctrl_sched_op(c, TSCHED_OP_COMMIT, table, n,
+                                             tsched_checksum(table, n, mhz, cdeg), 0, 0));
 }
 
-static void test_ctrl_follows_schedule(void **state)
+static void test_ctrl_follows_schedule(void)
 {
-    (void)state;
     static rig_t r;
     memset(&r, 0, sizeof r);
-    assert_int_equal(ctrl_init(&r.c, NULL), -1);
+    TEST_ASSERT_EQUAL_INT64(-1, ctrl_init(&r.c, NULL));
     r.in.sensors_fresh = r.in.thermo_fresh = r.in.plant_alive = true;
     r.pos = 1.0e6;
     rig_run(&r, 150);
-    assert_int_equal(r.c.sup.state, CTRL_STATE_IDLE);
-    assert_int_equal(ctrl_sched_op(&r.c, TSCHED_OP_ON, 0, 0, 0, true, true), -TSCHED_E_NO_TABLE);
-    assert_int_equal(ctrl_sched_op(&r.c, 7, 0, 0, 0, true, true), -TSCHED_E_OP);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, r.c.sup.state);
+    TEST_ASSERT_EQUAL_INT64(-TSCHED_E_NO_TABLE,
+                            ctrl_sched_op(&r.c, TSCHED_OP_ON, 0, 0, 0, true, true));
+    TEST_ASSERT_EQUAL_INT64(-TSCHED_E_OP, ctrl_sched_op(&r.c, 7, 0, 0, 0, true, true));
     send_table_ctrl(&r.c, TSCHED_RAMP, 3, RAMP_MHZ, RAMP_CDEG);
     send_table_ctrl(&r.c, TSCHED_STEADY, 4, STEADY_MHZ, STEADY_CDEG);
-    assert_int_equal(ctrl_sched_op(&r.c, TSCHED_OP_ON, 0, 0, 0, true, false), 0);
+    TEST_ASSERT_EQUAL_INT64(0, ctrl_sched_op(&r.c, TSCHED_OP_ON, 0, 0, 0, true, false));
     rig_run(&r, 1);
     /* at rest: the ramp table's first entry; only chamber A follows, and is switched on */
-    assert_true(r.c.ch[0].enabled);
-    assert_float_equal(r.c.ch[0].target_degc, 30.0f, 1e-4f);
-    assert_false(r.c.ch[1].enabled);
+    TEST_ASSERT_TRUE(r.c.ch[0].enabled);
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 30.0f, r.c.ch[0].target_degc);
+    TEST_ASSERT_FALSE(r.c.ch[1].enabled);
     /* the scheduled chamber shapes its reference in fast mode, the other does not */
-    assert_true(r.c.ch[0].fast);
-    assert_false(r.c.ch[1].fast);
+    TEST_ASSERT_TRUE(r.c.ch[0].fast);
+    TEST_ASSERT_FALSE(r.c.ch[1].fast);
     /* RUN 0 -> 8 Hz at 2 Hz/s: accelerating, the ramp table by the estimated speed */
     r.in.cmd_new = true;
     r.in.cmd_request = CTRL_REQ_RUN;
@@ -462,61 +451,60 @@ static void test_ctrl_follows_schedule(void **state)
         rig_run(&r, 1);
         const float f = r.c.speed_hz;
         if (f < 3.95f || (f > 4.05f && r.c.ramp.acc > 0.0f)) {
-            assert_float_equal(r.c.ch[0].target_degc, f < 4.0f ? 30.0f : 70.0f, 1e-4f);
+            TEST_ASSERT_FLOAT_WITHIN(1e-4f, f < 4.0f ? 30.0f : 70.0f, r.c.ch[0].target_degc);
             ++checked;
         }
     }
-    assert_true(checked > 3000);
-    assert_int_equal(r.c.sup.state, CTRL_STATE_RUN);
-    assert_float_equal(r.c.ramp.out, 8.0f, 1e-5f);
+    TEST_ASSERT_TRUE(checked > 3000);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_RUN, r.c.sup.state);
+    TEST_ASSERT_FLOAT_WITHIN(1e-5f, 8.0f, r.c.ramp.out);
     /* on the target: the steady table (8 Hz -> 30 degC) */
     rig_run(&r, 10);
-    assert_int_equal(r.c.sched.active, TSCHED_STEADY);
-    assert_float_equal(r.c.ch[0].target_degc, 30.0f, 1e-4f);
+    TEST_ASSERT_EQUAL_INT64(TSCHED_STEADY, r.c.sched.active);
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 30.0f, r.c.ch[0].target_degc);
     /* HOLD is steady too; a host set-point turns the schedule off and wins */
     r.in.cmd_new = true;
     r.in.cmd_request = CTRL_REQ_HOLD;
     rig_run(&r, 5);
-    assert_int_equal(r.c.sup.state, CTRL_STATE_HOLD);
-    assert_float_equal(r.c.ch[0].target_degc, 30.0f, 1e-4f);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_HOLD, r.c.sup.state);
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 30.0f, r.c.ch[0].target_degc);
     r.in.sp_new = true;
     r.in.sp_enable[0] = r.in.sp_enable[1] = true;
     r.in.sp_tref_degc[0] = r.in.sp_tref_degc[1] = 45.0f;
     rig_run(&r, 5);
-    assert_false(r.c.sched.on);
-    assert_float_equal(r.c.ch[0].target_degc, 45.0f, 1e-4f);
-    assert_false(r.c.ch[0].fast); /* a host set-point: the normal shaping */
+    TEST_ASSERT_FALSE(r.c.sched.on);
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 45.0f, r.c.ch[0].target_degc);
+    TEST_ASSERT_FALSE(r.c.ch[0].fast); /* a host set-point: the normal shaping */
     /* on again; an e-stop (FAULT) turns it off, the tables stay */
-    assert_int_equal(ctrl_sched_op(&r.c, TSCHED_OP_ON, 0, 0, 0, true, true), 0);
+    TEST_ASSERT_EQUAL_INT64(0, ctrl_sched_op(&r.c, TSCHED_OP_ON, 0, 0, 0, true, true));
     rig_run(&r, 2);
-    assert_float_equal(r.c.ch[1].target_degc, 30.0f, 1e-4f);
-    assert_true(r.c.ch[0].fast && r.c.ch[1].fast);
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 30.0f, r.c.ch[1].target_degc);
+    TEST_ASSERT_TRUE(r.c.ch[0].fast && r.c.ch[1].fast);
     r.in.estop = true;
     rig_run(&r, 1);
-    assert_int_equal(r.c.sup.state, CTRL_STATE_FAULT);
-    assert_false(r.c.sched.on);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT, r.c.sup.state);
+    TEST_ASSERT_FALSE(r.c.sched.on);
     rig_run(&r, 1);
-    assert_false(r.c.ch[0].fast || r.c.ch[1].fast);
-    assert_int_equal(r.c.sched.tab[TSCHED_RAMP].n, 3);
+    TEST_ASSERT_FALSE(r.c.ch[0].fast || r.c.ch[1].fast);
+    TEST_ASSERT_EQUAL_INT64(3, r.c.sched.tab[TSCHED_RAMP].n);
     /* CLEAR drops the tables */
-    assert_int_equal(ctrl_sched_op(&r.c, TSCHED_OP_CLEAR, 0, 0, 0, false, false), 0);
-    assert_int_equal(r.c.sched.tab[TSCHED_STEADY].n, 0);
-    assert_int_equal(ctrl_sched_op(&r.c, TSCHED_OP_OFF, 0, 0, 0, false, false), 0);
+    TEST_ASSERT_EQUAL_INT64(0, ctrl_sched_op(&r.c, TSCHED_OP_CLEAR, 0, 0, 0, false, false));
+    TEST_ASSERT_EQUAL_INT64(0, r.c.sched.tab[TSCHED_STEADY].n);
+    TEST_ASSERT_EQUAL_INT64(0, ctrl_sched_op(&r.c, TSCHED_OP_OFF, 0, 0, 0, false, false));
 }
 
 int main(void)
 {
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_crc16_check_value_and_layout),
-        cmocka_unit_test(test_good_table_installs),
-        cmocka_unit_test(test_entry_rules),
-        cmocka_unit_test(test_commit_rules),
-        cmocka_unit_test(test_no_partial_table_is_ever_active),
-        cmocka_unit_test(test_on_off_clear),
-        cmocka_unit_test(test_step_lookup_and_hysteresis),
-        cmocka_unit_test(test_ramp_and_steady_switching),
-        cmocka_unit_test(test_cfg_check),
-        cmocka_unit_test(test_ctrl_follows_schedule),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
+    UNITY_BEGIN();
+    RUN_TEST(test_crc16_check_value_and_layout);
+    RUN_TEST(test_good_table_installs);
+    RUN_TEST(test_entry_rules);
+    RUN_TEST(test_commit_rules);
+    RUN_TEST(test_no_partial_table_is_ever_active);
+    RUN_TEST(test_on_off_clear);
+    RUN_TEST(test_step_lookup_and_hysteresis);
+    RUN_TEST(test_ramp_and_steady_switching);
+    RUN_TEST(test_cfg_check);
+    RUN_TEST(test_ctrl_follows_schedule);
+    return UNITY_END();
 }

@@ -1,12 +1,10 @@
 /* Unit tests of hil_node/node.c: the plant node's frame checks, tick logic and tx frames. */
 #include <math.h>
-#include <setjmp.h>
-#include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <string.h>
 
-#include <cmocka.h>
+#include "unity.h"
 
 #include "node.h"
 #include "rig_e2e.h"
@@ -23,7 +21,7 @@ static void motor_frame(uint8_t out[8], uint16_t tick, double volts, uint8_t ena
     m.tick = tick;
     m.drive_enable = enable;
     m.motor_voltage = (int16_t)lround(volts * 1000.0);
-    assert_int_equal(rigcan_ctrl_motor_pack(out, &m, 8u), 8);
+    TEST_ASSERT_EQUAL_INT64(8, rigcan_ctrl_motor_pack(out, &m, 8u));
     rig_e2e_protect(RIGCAN_CTRL_MOTOR_FRAME_ID, out, &g_alive_motor);
 }
 
@@ -34,7 +32,7 @@ static void heater_frame(uint8_t out[8], uint16_t tick, uint16_t raw_a, uint16_t
     h.tick = tick;
     h.duty_a = raw_a;
     h.duty_b = raw_b;
-    assert_int_equal(rigcan_ctrl_heater_pack(out, &h, 8u), 8);
+    TEST_ASSERT_EQUAL_INT64(8, rigcan_ctrl_heater_pack(out, &h, 8u));
     rig_e2e_protect(RIGCAN_CTRL_HEATER_FRAME_ID, out, &g_alive_heater);
 }
 
@@ -43,7 +41,7 @@ static void status_frame(uint8_t out[8], uint8_t state)
     struct rigcan_ctrl_status_t s;
     memset(&s, 0, sizeof s);
     s.state = state;
-    assert_int_equal(rigcan_ctrl_status_pack(out, &s, 8u), 8);
+    TEST_ASSERT_EQUAL_INT64(8, rigcan_ctrl_status_pack(out, &s, 8u));
     rig_e2e_protect(RIGCAN_CTRL_STATUS_FRAME_ID, out, &g_alive_status);
 }
 
@@ -52,7 +50,7 @@ static hil_node_t g_node;
 static void setup_node(hil_node_mode_t mode, uint32_t lost_after)
 {
     hil_node_cfg_t cfg = {.mode = mode, .lost_after_misses = lost_after};
-    assert_int_equal(hil_node_init(&g_node, &cfg), HIL_NODE_OK);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_OK, hil_node_init(&g_node, &cfg));
     g_alive_motor = g_alive_heater = g_alive_status = 0;
 }
 
@@ -63,236 +61,225 @@ static int send_motor(uint16_t tick, double volts, uint8_t enable, uint32_t now_
     return hil_node_on_frame(&g_node, RIGCAN_CTRL_MOTOR_FRAME_ID, d, 8u, now_us);
 }
 
-static void test_init_rejects_bad_config(void **state)
+static void test_init_rejects_bad_config(void)
 {
-    (void)state;
     hil_node_cfg_t cfg = {.mode = HIL_NODE_LOCKSTEP, .lost_after_misses = 0};
-    assert_int_equal(hil_node_init(&g_node, &cfg), HIL_NODE_EINVAL);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_EINVAL, hil_node_init(&g_node, &cfg));
     cfg.lost_after_misses = 1;
     cfg.mode = (hil_node_mode_t)7;
-    assert_int_equal(hil_node_init(&g_node, &cfg), HIL_NODE_EINVAL);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_EINVAL, hil_node_init(&g_node, &cfg));
 }
 
-static void test_lockstep_accepts_command_for_current_tick(void **state)
+static void test_lockstep_accepts_command_for_current_tick(void)
 {
-    (void)state;
     setup_node(HIL_NODE_LOCKSTEP, 3);
-    assert_int_equal(send_motor(0, 12.5, 1, 100), HIL_NODE_OK);
-    assert_true(g_node.motor_this_tick);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_OK, send_motor(0, 12.5, 1, 100));
+    TEST_ASSERT_TRUE(g_node.motor_this_tick);
     uint8_t d[8];
     heater_frame(d, 0, 2500, 10000);
-    assert_int_equal(hil_node_on_frame(&g_node, RIGCAN_CTRL_HEATER_FRAME_ID, d, 8u, 100),
-                     HIL_NODE_OK);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_OK,
+                            hil_node_on_frame(&g_node, RIGCAN_CTRL_HEATER_FRAME_ID, d, 8u, 100));
     plant_actuators_t u;
-    assert_false(hil_node_end_tick(&g_node, 200, &u));
-    assert_float_equal(u.motor_voltage_V, 12.5, 1e-3);
-    assert_float_equal(u.heater_duty_a, 0.25, 1e-9);
-    assert_float_equal(u.heater_duty_b, 1.0, 1e-9);
-    assert_int_equal(g_node.tick, 1);
+    TEST_ASSERT_FALSE(hil_node_end_tick(&g_node, 200, &u));
+    TEST_ASSERT_FLOAT_WITHIN(1e-3, 12.5, u.motor_voltage_V);
+    TEST_ASSERT_FLOAT_WITHIN(1e-9, 0.25, u.heater_duty_a);
+    TEST_ASSERT_FLOAT_WITHIN(1e-9, 1.0, u.heater_duty_b);
+    TEST_ASSERT_EQUAL_INT64(1, g_node.tick);
 }
 
-static void test_drive_disable_means_zero_volts(void **state)
+static void test_drive_disable_means_zero_volts(void)
 {
-    (void)state;
     setup_node(HIL_NODE_LOCKSTEP, 3);
-    assert_int_equal(send_motor(0, 10.0, 0, 100), HIL_NODE_OK);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_OK, send_motor(0, 10.0, 0, 100));
     plant_actuators_t u;
     hil_node_end_tick(&g_node, 200, &u);
-    assert_float_equal(u.motor_voltage_V, 0.0, 0.0);
+    TEST_ASSERT_FLOAT_WITHIN(0.0, 0.0, u.motor_voltage_V);
 }
 
-static void test_e2e_rejections_are_counted(void **state)
+static void test_e2e_rejections_are_counted(void)
 {
-    (void)state;
     setup_node(HIL_NODE_LOCKSTEP, 3);
     uint8_t d[8];
     motor_frame(d, 0, 5.0, 1);
     /* wrong DLC */
-    assert_int_equal(hil_node_on_frame(&g_node, RIGCAN_CTRL_MOTOR_FRAME_ID, d, 7u, 1),
-                     HIL_NODE_REJ_DLC);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_REJ_DLC,
+                            hil_node_on_frame(&g_node, RIGCAN_CTRL_MOTOR_FRAME_ID, d, 7u, 1));
     /* bad CRC */
     uint8_t bad[8];
     memcpy(bad, d, 8);
     bad[0] ^= 0x5Au;
-    assert_int_equal(hil_node_on_frame(&g_node, RIGCAN_CTRL_MOTOR_FRAME_ID, bad, 8u, 1),
-                     HIL_NODE_REJ_CRC);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_REJ_CRC,
+                            hil_node_on_frame(&g_node, RIGCAN_CTRL_MOTOR_FRAME_ID, bad, 8u, 1));
     /* unknown ID */
-    assert_int_equal(hil_node_on_frame(&g_node, 0x7FFu, d, 8u, 1), HIL_NODE_REJ_UNKNOWN);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_REJ_UNKNOWN, hil_node_on_frame(&g_node, 0x7FFu, d, 8u, 1));
     /* the good one, then an exact replay: repeated counter */
-    assert_int_equal(hil_node_on_frame(&g_node, RIGCAN_CTRL_MOTOR_FRAME_ID, d, 8u, 2), HIL_NODE_OK);
-    assert_int_equal(hil_node_on_frame(&g_node, RIGCAN_CTRL_MOTOR_FRAME_ID, d, 8u, 3),
-                     HIL_NODE_REJ_REPEAT);
-    assert_int_equal(g_node.cnt.rej_dlc, 1);
-    assert_int_equal(g_node.cnt.rej_crc, 1);
-    assert_int_equal(g_node.cnt.rej_unknown, 1);
-    assert_int_equal(g_node.cnt.rej_repeat, 1);
-    assert_int_equal(g_node.cnt.accepted_motor, 1);
-    assert_int_equal(hil_node_rejected(&g_node.cnt), 4);
-    assert_int_equal(g_node.cnt.rx_frames, 5);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_OK,
+                            hil_node_on_frame(&g_node, RIGCAN_CTRL_MOTOR_FRAME_ID, d, 8u, 2));
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_REJ_REPEAT,
+                            hil_node_on_frame(&g_node, RIGCAN_CTRL_MOTOR_FRAME_ID, d, 8u, 3));
+    TEST_ASSERT_EQUAL_INT64(1, g_node.cnt.rej_dlc);
+    TEST_ASSERT_EQUAL_INT64(1, g_node.cnt.rej_crc);
+    TEST_ASSERT_EQUAL_INT64(1, g_node.cnt.rej_unknown);
+    TEST_ASSERT_EQUAL_INT64(1, g_node.cnt.rej_repeat);
+    TEST_ASSERT_EQUAL_INT64(1, g_node.cnt.accepted_motor);
+    TEST_ASSERT_EQUAL_INT64(4, hil_node_rejected(&g_node.cnt));
+    TEST_ASSERT_EQUAL_INT64(5, g_node.cnt.rx_frames);
 }
 
-static void test_out_of_range_values_rejected_and_command_held(void **state)
+static void test_out_of_range_values_rejected_and_command_held(void)
 {
-    (void)state;
     setup_node(HIL_NODE_LOCKSTEP, 3);
-    assert_int_equal(send_motor(0, 6.0, 1, 1), HIL_NODE_OK);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_OK, send_motor(0, 6.0, 1, 1));
     plant_actuators_t u;
     hil_node_end_tick(&g_node, 2, &u);
     /* 30 V fits the int16 wire field (+/-32.767 V) but not the +/-24 V range. */
-    assert_int_equal(send_motor(1, 30.0, 1, 3), HIL_NODE_REJ_RANGE);
-    assert_int_equal(send_motor(1, -32.768, 1, 4), HIL_NODE_REJ_RANGE);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_REJ_RANGE, send_motor(1, 30.0, 1, 3));
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_REJ_RANGE, send_motor(1, -32.768, 1, 4));
     uint8_t d[8];
     heater_frame(d, 1, 10001, 0); /* 100.01 % */
-    assert_int_equal(hil_node_on_frame(&g_node, RIGCAN_CTRL_HEATER_FRAME_ID, d, 8u, 5),
-                     HIL_NODE_REJ_RANGE);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_REJ_RANGE,
+                            hil_node_on_frame(&g_node, RIGCAN_CTRL_HEATER_FRAME_ID, d, 8u, 5));
     heater_frame(d, 1, 0, 65535); /* 655.35 % */
-    assert_int_equal(hil_node_on_frame(&g_node, RIGCAN_CTRL_HEATER_FRAME_ID, d, 8u, 6),
-                     HIL_NODE_REJ_RANGE);
-    assert_int_equal(g_node.cnt.rej_range, 4);
-    assert_false(g_node.motor_this_tick);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_REJ_RANGE,
+                            hil_node_on_frame(&g_node, RIGCAN_CTRL_HEATER_FRAME_ID, d, 8u, 6));
+    TEST_ASSERT_EQUAL_INT64(4, g_node.cnt.rej_range);
+    TEST_ASSERT_FALSE(g_node.motor_this_tick);
     hil_node_end_tick(&g_node, 7, &u);
-    assert_float_equal(u.motor_voltage_V, 6.0, 1e-3); /* held */
-    assert_float_equal(u.heater_duty_a, 0.0, 0.0);
+    TEST_ASSERT_FLOAT_WITHIN(1e-3, 6.0, u.motor_voltage_V); /* held */
+    TEST_ASSERT_FLOAT_WITHIN(0.0, 0.0, u.heater_duty_a);
 }
 
-static void test_lockstep_past_and_future_ticks_rejected(void **state)
+static void test_lockstep_past_and_future_ticks_rejected(void)
 {
-    (void)state;
     setup_node(HIL_NODE_LOCKSTEP, 100);
     plant_actuators_t u;
     for (uint16_t t = 0; t < 5; t++) {
-        assert_int_equal(send_motor(t, 1.0, 1, t), HIL_NODE_OK);
+        TEST_ASSERT_EQUAL_INT64(HIL_NODE_OK, send_motor(t, 1.0, 1, t));
         hil_node_end_tick(&g_node, t, &u);
     }
     /* now at tick 5 */
-    assert_int_equal(send_motor(4, 2.0, 1, 10), HIL_NODE_REJ_PAST);
-    assert_int_equal(send_motor(0, 2.0, 1, 10), HIL_NODE_REJ_PAST);
-    assert_int_equal(send_motor(6, 2.0, 1, 10), HIL_NODE_REJ_FUTURE);
-    assert_int_equal(g_node.cnt.rej_past, 2);
-    assert_int_equal(g_node.cnt.rej_future, 1);
-    assert_int_equal(send_motor(5, 2.0, 1, 10), HIL_NODE_OK);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_REJ_PAST, send_motor(4, 2.0, 1, 10));
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_REJ_PAST, send_motor(0, 2.0, 1, 10));
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_REJ_FUTURE, send_motor(6, 2.0, 1, 10));
+    TEST_ASSERT_EQUAL_INT64(2, g_node.cnt.rej_past);
+    TEST_ASSERT_EQUAL_INT64(1, g_node.cnt.rej_future);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_OK, send_motor(5, 2.0, 1, 10));
 }
 
-static void test_tick_wraps_at_16_bits(void **state)
+static void test_tick_wraps_at_16_bits(void)
 {
-    (void)state;
     setup_node(HIL_NODE_LOCKSTEP, 100);
     g_node.tick = 65535u;
-    assert_int_equal(send_motor(65535u, 1.0, 1, 1), HIL_NODE_OK);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_OK, send_motor(65535u, 1.0, 1, 1));
     plant_actuators_t u;
     hil_node_end_tick(&g_node, 2, &u);
-    assert_int_equal(g_node.tick, 65536u);
-    assert_int_equal(send_motor(65535u, 1.0, 1, 3), HIL_NODE_REJ_PAST);
-    assert_int_equal(send_motor(0, 1.0, 1, 4), HIL_NODE_OK);
+    TEST_ASSERT_EQUAL_INT64(65536u, g_node.tick);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_REJ_PAST, send_motor(65535u, 1.0, 1, 3));
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_OK, send_motor(0, 1.0, 1, 4));
 }
 
-static void test_realtime_replay_rejected_same_tick_accepted(void **state)
+static void test_realtime_replay_rejected_same_tick_accepted(void)
 {
-    (void)state;
     setup_node(HIL_NODE_REALTIME, 20);
     plant_actuators_t u;
     for (int i = 0; i < 10; i++) {
         hil_node_end_tick(&g_node, (uint32_t)i, &u);
     }
     /* at tick 10; the controller answers tick 8 twice (it had no newer sensor frame) */
-    assert_int_equal(send_motor(8, 3.0, 1, 20), HIL_NODE_OK);
-    assert_int_equal(send_motor(8, 3.5, 1, 21), HIL_NODE_OK);
-    assert_int_equal(send_motor(7, 9.0, 1, 22), HIL_NODE_REJ_PAST); /* older: replay */
-    assert_int_equal(send_motor(11, 9.0, 1, 23), HIL_NODE_REJ_FUTURE);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_OK, send_motor(8, 3.0, 1, 20));
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_OK, send_motor(8, 3.5, 1, 21));
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_REJ_PAST, send_motor(7, 9.0, 1, 22)); /* older: replay */
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_REJ_FUTURE, send_motor(11, 9.0, 1, 23));
     hil_node_end_tick(&g_node, 24, &u);
-    assert_float_equal(u.motor_voltage_V, 3.5, 1e-3);
+    TEST_ASSERT_FLOAT_WITHIN(1e-3, 3.5, u.motor_voltage_V);
     for (int i = 0; i < 300; i++) {
         hil_node_end_tick(&g_node, 30, &u);
     }
     /* at tick 311: a command for tick 9 is too old (> HIL_NODE_REALTIME_AGE) */
-    assert_int_equal(send_motor(9, 1.0, 1, 40), HIL_NODE_REJ_PAST);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_REJ_PAST, send_motor(9, 1.0, 1, 40));
 }
 
-static void test_misses_hold_then_lost_then_safe_then_recover(void **state)
+static void test_misses_hold_then_lost_then_safe_then_recover(void)
 {
-    (void)state;
     setup_node(HIL_NODE_LOCKSTEP, 3);
     plant_actuators_t u;
     uint8_t d[8];
     heater_frame(d, 0, 5000, 4000);
-    assert_int_equal(hil_node_on_frame(&g_node, RIGCAN_CTRL_HEATER_FRAME_ID, d, 8u, 1),
-                     HIL_NODE_OK);
-    assert_int_equal(send_motor(0, 8.0, 1, 1), HIL_NODE_OK);
-    assert_false(hil_node_end_tick(&g_node, 2, &u));
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_OK,
+                            hil_node_on_frame(&g_node, RIGCAN_CTRL_HEATER_FRAME_ID, d, 8u, 1));
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_OK, send_motor(0, 8.0, 1, 1));
+    TEST_ASSERT_FALSE(hil_node_end_tick(&g_node, 2, &u));
     /* two misses: command held */
-    assert_true(hil_node_end_tick(&g_node, 3, &u));
-    assert_float_equal(u.motor_voltage_V, 8.0, 1e-3);
-    assert_true(hil_node_end_tick(&g_node, 4, &u));
-    assert_float_equal(u.heater_duty_a, 0.5, 1e-9);
-    assert_false(g_node.lost);
+    TEST_ASSERT_TRUE(hil_node_end_tick(&g_node, 3, &u));
+    TEST_ASSERT_FLOAT_WITHIN(1e-3, 8.0, u.motor_voltage_V);
+    TEST_ASSERT_TRUE(hil_node_end_tick(&g_node, 4, &u));
+    TEST_ASSERT_FLOAT_WITHIN(1e-9, 0.5, u.heater_duty_a);
+    TEST_ASSERT_FALSE(g_node.lost);
     /* third miss: lost, safe state */
-    assert_true(hil_node_end_tick(&g_node, 5, &u));
-    assert_true(g_node.lost);
-    assert_float_equal(u.motor_voltage_V, 0.0, 0.0);
-    assert_float_equal(u.heater_duty_a, 0.0, 0.0);
-    assert_float_equal(u.heater_duty_b, 0.0, 0.0);
-    assert_int_equal(g_node.cnt.misses, 3);
-    assert_int_equal(g_node.cnt.lost_events, 1);
+    TEST_ASSERT_TRUE(hil_node_end_tick(&g_node, 5, &u));
+    TEST_ASSERT_TRUE(g_node.lost);
+    TEST_ASSERT_FLOAT_WITHIN(0.0, 0.0, u.motor_voltage_V);
+    TEST_ASSERT_FLOAT_WITHIN(0.0, 0.0, u.heater_duty_a);
+    TEST_ASSERT_FLOAT_WITHIN(0.0, 0.0, u.heater_duty_b);
+    TEST_ASSERT_EQUAL_INT64(3, g_node.cnt.misses);
+    TEST_ASSERT_EQUAL_INT64(1, g_node.cnt.lost_events);
     /* a heartbeat alone does not bring it back */
     status_frame(d, 1);
-    assert_int_equal(hil_node_on_frame(&g_node, RIGCAN_CTRL_STATUS_FRAME_ID, d, 8u, 6),
-                     HIL_NODE_OK);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_OK,
+                            hil_node_on_frame(&g_node, RIGCAN_CTRL_STATUS_FRAME_ID, d, 8u, 6));
     hil_node_end_tick(&g_node, 7, &u);
-    assert_true(g_node.lost);
+    TEST_ASSERT_TRUE(g_node.lost);
     /* a motor command does; the heaters stay off until the controller sends them again */
-    assert_int_equal(send_motor((uint16_t)g_node.tick, 4.0, 1, 8), HIL_NODE_OK);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_OK, send_motor((uint16_t)g_node.tick, 4.0, 1, 8));
     hil_node_end_tick(&g_node, 9, &u);
-    assert_false(g_node.lost);
-    assert_float_equal(u.motor_voltage_V, 4.0, 1e-3);
-    assert_float_equal(u.heater_duty_a, 0.0, 0.0);
-    assert_int_equal(g_node.cnt.lost_events, 1);
+    TEST_ASSERT_FALSE(g_node.lost);
+    TEST_ASSERT_FLOAT_WITHIN(1e-3, 4.0, u.motor_voltage_V);
+    TEST_ASSERT_FLOAT_WITHIN(0.0, 0.0, u.heater_duty_a);
+    TEST_ASSERT_EQUAL_INT64(1, g_node.cnt.lost_events);
 }
 
-static void test_lost_after_time_bound(void **state)
+static void test_lost_after_time_bound(void)
 {
-    (void)state;
     hil_node_cfg_t cfg = {
         .mode = HIL_NODE_LOCKSTEP, .lost_after_misses = 100, .lost_after_us = 25000};
-    assert_int_equal(hil_node_init(&g_node, &cfg), HIL_NODE_OK);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_OK, hil_node_init(&g_node, &cfg));
     g_alive_motor = 0;
     plant_actuators_t u;
-    assert_int_equal(send_motor(0, 5.0, 1, 1000), HIL_NODE_OK);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_OK, send_motor(0, 5.0, 1, 1000));
     hil_node_end_tick(&g_node, 1100, &u);
     /* a miss 19 ms after the last command: held; one at 26 ms: lost, whatever the count */
-    assert_true(hil_node_end_tick(&g_node, 20000, &u));
-    assert_false(g_node.lost);
-    assert_float_equal(u.motor_voltage_V, 5.0, 1e-3);
-    assert_true(hil_node_end_tick(&g_node, 26000, &u));
-    assert_true(g_node.lost);
-    assert_float_equal(u.motor_voltage_V, 0.0, 0.0);
-    assert_int_equal(g_node.cnt.misses, 2);
+    TEST_ASSERT_TRUE(hil_node_end_tick(&g_node, 20000, &u));
+    TEST_ASSERT_FALSE(g_node.lost);
+    TEST_ASSERT_FLOAT_WITHIN(1e-3, 5.0, u.motor_voltage_V);
+    TEST_ASSERT_TRUE(hil_node_end_tick(&g_node, 26000, &u));
+    TEST_ASSERT_TRUE(g_node.lost);
+    TEST_ASSERT_FLOAT_WITHIN(0.0, 0.0, u.motor_voltage_V);
+    TEST_ASSERT_EQUAL_INT64(2, g_node.cnt.misses);
     /* the bound works across the 32-bit wrap of now_us */
-    assert_int_equal(hil_node_init(&g_node, &cfg), HIL_NODE_OK);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_OK, hil_node_init(&g_node, &cfg));
     g_alive_motor = 0;
-    assert_int_equal(send_motor(0, 5.0, 1, 0xFFFFF000u), HIL_NODE_OK);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_OK, send_motor(0, 5.0, 1, 0xFFFFF000u));
     hil_node_end_tick(&g_node, 0xFFFFF100u, &u);
-    assert_true(hil_node_end_tick(&g_node, 10000u, &u)); /* 14 ms later, wrapped */
-    assert_false(g_node.lost);
-    assert_true(hil_node_end_tick(&g_node, 30000u, &u));
-    assert_true(g_node.lost);
+    TEST_ASSERT_TRUE(hil_node_end_tick(&g_node, 10000u, &u)); /* 14 ms later, wrapped */
+    TEST_ASSERT_FALSE(g_node.lost);
+    TEST_ASSERT_TRUE(hil_node_end_tick(&g_node, 30000u, &u));
+    TEST_ASSERT_TRUE(g_node.lost);
 }
 
-static void test_no_misses_before_controller_heard(void **state)
+static void test_no_misses_before_controller_heard(void)
 {
-    (void)state;
     setup_node(HIL_NODE_REALTIME, 2);
     plant_actuators_t u;
     for (int i = 0; i < 50; i++) {
-        assert_false(hil_node_end_tick(&g_node, (uint32_t)i, &u));
+        TEST_ASSERT_FALSE(hil_node_end_tick(&g_node, (uint32_t)i, &u));
     }
-    assert_int_equal(g_node.cnt.misses, 0);
-    assert_false(g_node.lost);
-    assert_float_equal(u.motor_voltage_V, 0.0, 0.0);
+    TEST_ASSERT_EQUAL_INT64(0, g_node.cnt.misses);
+    TEST_ASSERT_FALSE(g_node.lost);
+    TEST_ASSERT_FLOAT_WITHIN(0.0, 0.0, u.motor_voltage_V);
 }
 
-static void test_tx_frames_order_content_and_crc(void **state)
+static void test_tx_frames_order_content_and_crc(void)
 {
-    (void)state;
     setup_node(HIL_NODE_LOCKSTEP, 3);
     plant_sensors_t y;
     memset(&y, 0, sizeof y);
@@ -305,27 +292,27 @@ static void test_tx_frames_order_content_and_crc(void **state)
     y.tc_b_degc = NAN;
     hil_node_frame_t f[HIL_NODE_MAX_TX_FRAMES];
     size_t n = hil_node_tx_frames(&g_node, &y, false, f, HIL_NODE_MAX_TX_FRAMES);
-    assert_int_equal(n, 3); /* tick 0: THERMO, ACCEL, ENC_PROBE */
-    assert_int_equal(f[0].can_id, RIGCAN_PLANT_THERMO_FRAME_ID);
-    assert_int_equal(f[1].can_id, RIGCAN_PLANT_ACCEL_FRAME_ID);
-    assert_int_equal(f[2].can_id, RIGCAN_PLANT_ENC_PROBE_FRAME_ID);
+    TEST_ASSERT_EQUAL_INT64(3, n); /* tick 0: THERMO, ACCEL, ENC_PROBE */
+    TEST_ASSERT_EQUAL_INT64(RIGCAN_PLANT_THERMO_FRAME_ID, f[0].can_id);
+    TEST_ASSERT_EQUAL_INT64(RIGCAN_PLANT_ACCEL_FRAME_ID, f[1].can_id);
+    TEST_ASSERT_EQUAL_INT64(RIGCAN_PLANT_ENC_PROBE_FRAME_ID, f[2].can_id);
     for (size_t i = 0; i < n; i++) {
-        assert_int_equal(f[i].data[0], rig_e2e_frame_crc(f[i].can_id, f[i].data));
+        TEST_ASSERT_EQUAL_INT64(rig_e2e_frame_crc(f[i].can_id, f[i].data), f[i].data[0]);
     }
     struct rigcan_plant_thermo_t t;
-    assert_int_equal(rigcan_plant_thermo_unpack(&t, f[0].data, 8u), 0);
-    assert_int_equal(t.tc_fault_a, 0);
-    assert_int_equal(t.tc_fault_b, 1);
-    assert_float_equal(rigcan_plant_thermo_temp_a_decode(t.temp_a), 30.25f, 0.006f);
+    TEST_ASSERT_EQUAL_INT64(0, rigcan_plant_thermo_unpack(&t, f[0].data, 8u));
+    TEST_ASSERT_EQUAL_INT64(0, t.tc_fault_a);
+    TEST_ASSERT_EQUAL_INT64(1, t.tc_fault_b);
+    TEST_ASSERT_FLOAT_WITHIN(0.006f, 30.25f, rigcan_plant_thermo_temp_a_decode(t.temp_a));
     struct rigcan_plant_enc_probe_t e;
-    assert_int_equal(rigcan_plant_enc_probe_unpack(&e, f[2].data, 8u), 0);
-    assert_int_equal(e.encoder_count, 0x345u);
-    assert_int_equal(e.tick, 0);
-    assert_float_equal(rigcan_plant_enc_probe_probe_x_decode(e.probe_x), 250.5f, 0.26f);
-    assert_float_equal(rigcan_plant_enc_probe_probe_y_decode(e.probe_y), -1024.0f, 0.01f);
+    TEST_ASSERT_EQUAL_INT64(0, rigcan_plant_enc_probe_unpack(&e, f[2].data, 8u));
+    TEST_ASSERT_EQUAL_INT64(0x345u, e.encoder_count);
+    TEST_ASSERT_EQUAL_INT64(0, e.tick);
+    TEST_ASSERT_FLOAT_WITHIN(0.26f, 250.5f, rigcan_plant_enc_probe_probe_x_decode(e.probe_x));
+    TEST_ASSERT_FLOAT_WITHIN(0.01f, -1024.0f, rigcan_plant_enc_probe_probe_y_decode(e.probe_y));
     struct rigcan_plant_accel_t a;
-    assert_int_equal(rigcan_plant_accel_unpack(&a, f[1].data, 8u), 0);
-    assert_float_equal(rigcan_plant_accel_accel_y_decode(a.accel_y), -2.0f, 0.003f);
+    TEST_ASSERT_EQUAL_INT64(0, rigcan_plant_accel_unpack(&a, f[1].data, 8u));
+    TEST_ASSERT_FLOAT_WITHIN(0.003f, -2.0f, rigcan_plant_accel_accel_y_decode(a.accel_y));
 
     /* tick 5: PLANT_STATUS with the rx error counters, then ACCEL, ENC_PROBE */
     plant_actuators_t u;
@@ -335,21 +322,20 @@ static void test_tx_frames_order_content_and_crc(void **state)
     uint8_t d[8] = {0};
     (void)hil_node_on_frame(&g_node, RIGCAN_CTRL_MOTOR_FRAME_ID, d, 3u, 9); /* wrong DLC */
     n = hil_node_tx_frames(&g_node, &y, true, f, HIL_NODE_MAX_TX_FRAMES);
-    assert_int_equal(n, 3);
-    assert_int_equal(f[0].can_id, RIGCAN_PLANT_STATUS_FRAME_ID);
+    TEST_ASSERT_EQUAL_INT64(3, n);
+    TEST_ASSERT_EQUAL_INT64(RIGCAN_PLANT_STATUS_FRAME_ID, f[0].can_id);
     struct rigcan_plant_status_t s;
-    assert_int_equal(rigcan_plant_status_unpack(&s, f[0].data, 8u), 0);
-    assert_int_equal(s.contact, 1);
-    assert_int_equal(s.tick, 5);
-    assert_int_equal(s.rx_err_dlc, 1);
+    TEST_ASSERT_EQUAL_INT64(0, rigcan_plant_status_unpack(&s, f[0].data, 8u));
+    TEST_ASSERT_EQUAL_INT64(1, s.contact);
+    TEST_ASSERT_EQUAL_INT64(5, s.tick);
+    TEST_ASSERT_EQUAL_INT64(1, s.rx_err_dlc);
     /* alive counters advance per ID */
     n = hil_node_tx_frames(&g_node, &y, true, f, HIL_NODE_MAX_TX_FRAMES);
-    assert_int_equal(rig_e2e_alive(f[2].data), 2);
+    TEST_ASSERT_EQUAL_INT64(2, rig_e2e_alive(f[2].data));
 }
 
-static void test_random_traffic_never_breaks_the_node(void **state)
+static void test_random_traffic_never_breaks_the_node(void)
 {
-    (void)state;
     setup_node(HIL_NODE_REALTIME, 20);
     uint64_t x = 0x9E3779B97F4A7C15ull;
     const uint32_t ids[] = {RIGCAN_CTRL_MOTOR_FRAME_ID, RIGCAN_CTRL_HEATER_FRAME_ID,
@@ -364,37 +350,37 @@ static void test_random_traffic_never_breaks_the_node(void **state)
         memcpy(d, &x, 8);
         size_t dlc = (size_t)((x >> 60) & 0xFu) > 8u ? 8u : (size_t)((x >> 60) & 0xFu);
         int rc = hil_node_on_frame(&g_node, ids[(x >> 3) & 3u], d, dlc, (uint32_t)i);
-        assert_true(rc == HIL_NODE_OK || (rc <= HIL_NODE_REJ_DLC && rc >= HIL_NODE_REJ_FUTURE));
+        TEST_ASSERT_TRUE(rc == HIL_NODE_OK ||
+                         (rc <= HIL_NODE_REJ_DLC && rc >= HIL_NODE_REJ_FUTURE));
         accepted += rc == HIL_NODE_OK;
         if (i % 7 == 0) {
             hil_node_end_tick(&g_node, (uint32_t)i, &u);
-            assert_true(isfinite(u.motor_voltage_V) && fabs(u.motor_voltage_V) <= 24.0);
-            assert_true(u.heater_duty_a >= 0.0 && u.heater_duty_a <= 1.0);
-            assert_true(u.heater_duty_b >= 0.0 && u.heater_duty_b <= 1.0);
+            TEST_ASSERT_TRUE(isfinite(u.motor_voltage_V) && fabs(u.motor_voltage_V) <= 24.0);
+            TEST_ASSERT_TRUE(u.heater_duty_a >= 0.0 && u.heater_duty_a <= 1.0);
+            TEST_ASSERT_TRUE(u.heater_duty_b >= 0.0 && u.heater_duty_b <= 1.0);
         }
     }
     const hil_node_counters_t *c = &g_node.cnt;
-    assert_int_equal(c->rx_frames, 200000);
-    assert_int_equal(accepted, c->accepted_motor + c->accepted_heater + c->accepted_status);
-    assert_int_equal(hil_node_rejected(c) + accepted, c->rx_frames);
+    TEST_ASSERT_EQUAL_INT64(200000, c->rx_frames);
+    TEST_ASSERT_EQUAL_INT64(c->accepted_motor + c->accepted_heater + c->accepted_status, accepted);
+    TEST_ASSERT_EQUAL_INT64(c->rx_frames, hil_node_rejected(c) + accepted);
 }
 
 int main(void)
 {
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_init_rejects_bad_config),
-        cmocka_unit_test(test_lockstep_accepts_command_for_current_tick),
-        cmocka_unit_test(test_drive_disable_means_zero_volts),
-        cmocka_unit_test(test_e2e_rejections_are_counted),
-        cmocka_unit_test(test_out_of_range_values_rejected_and_command_held),
-        cmocka_unit_test(test_lockstep_past_and_future_ticks_rejected),
-        cmocka_unit_test(test_tick_wraps_at_16_bits),
-        cmocka_unit_test(test_realtime_replay_rejected_same_tick_accepted),
-        cmocka_unit_test(test_misses_hold_then_lost_then_safe_then_recover),
-        cmocka_unit_test(test_lost_after_time_bound),
-        cmocka_unit_test(test_no_misses_before_controller_heard),
-        cmocka_unit_test(test_tx_frames_order_content_and_crc),
-        cmocka_unit_test(test_random_traffic_never_breaks_the_node),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
+    UNITY_BEGIN();
+    RUN_TEST(test_init_rejects_bad_config);
+    RUN_TEST(test_lockstep_accepts_command_for_current_tick);
+    RUN_TEST(test_drive_disable_means_zero_volts);
+    RUN_TEST(test_e2e_rejections_are_counted);
+    RUN_TEST(test_out_of_range_values_rejected_and_command_held);
+    RUN_TEST(test_lockstep_past_and_future_ticks_rejected);
+    RUN_TEST(test_tick_wraps_at_16_bits);
+    RUN_TEST(test_realtime_replay_rejected_same_tick_accepted);
+    RUN_TEST(test_misses_hold_then_lost_then_safe_then_recover);
+    RUN_TEST(test_lost_after_time_bound);
+    RUN_TEST(test_no_misses_before_controller_heard);
+    RUN_TEST(test_tx_frames_order_content_and_crc);
+    RUN_TEST(test_random_traffic_never_breaks_the_node);
+    return UNITY_END();
 }

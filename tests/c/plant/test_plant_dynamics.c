@@ -1,11 +1,9 @@
 /* Plant dynamics: numerics (energy, step halving), determinism, errors, drive, thermal,
  * sensors, contact. */
-#include <setjmp.h>
-#include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
 
-#include <cmocka.h>
+#include "unity.h"
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -19,16 +17,15 @@ static plant_t PL, PL2;
 static void run(plant_t *pl, long ms)
 {
     for (long k = 0; k < ms; k++) {
-        assert_int_equal(plant_step_1ms(pl, NULL, NULL), 0);
+        TEST_ASSERT_EQUAL_INT64(0, plant_step_1ms(pl, NULL, NULL));
     }
 }
 
 /* no damping, no forcing, linear springs, constant speed (gyroscopic terms on): the energy
  * of the 4-DOF system with its cubic bearing forces is a constant of motion */
-static void test_energy_conservation(void **state)
+static void test_energy_conservation(void)
 {
-    (void)state;
-    assert_int_equal(plant_params_builtin(&P, "steel"), 0);
+    TEST_ASSERT_EQUAL_INT64(0, plant_params_builtin(&P, "steel"));
     P.spring_model = PLANT_SPRING_LINEAR;
     P.cm_1_s = 0.0;
     P.ck_s = 0.0;
@@ -43,26 +40,26 @@ static void test_energy_conservation(void **state)
     const double E0 = plant_mech_energy_J(&PL);
     double worst = 0.0;
     for (int k = 0; k < 10000; k++) {
-        assert_int_equal(plant_step_1ms(&PL, NULL, NULL), 0);
+        TEST_ASSERT_EQUAL_INT64(0, plant_step_1ms(&PL, NULL, NULL));
         worst = fmax(worst, fabs(plant_mech_energy_J(&PL) - E0) / E0);
     }
     printf("energy %.6e J, worst relative drift over 10 s %.3e\n", E0, worst);
-    assert_true(worst < 1e-6);
+    TEST_ASSERT_TRUE(worst < 1e-6);
     /* the cubic terms took part: the bearing-b radius was large */
-    assert_true(hypot(PL.truth.rel_b_m[0], PL.truth.rel_b_m[1]) > 1e-4);
+    TEST_ASSERT_TRUE(hypot(PL.truth.rel_b_m[0], PL.truth.rel_b_m[1]) > 1e-4);
     /* and the check can fail: with damping on, energy drops far beyond 1e-6 */
     P.cm_1_s = 0.57;
     plant_init(&PL, &P, 25.0, 1);
     plant_prescribe_speed(&PL, 2.0 * PLANT_PI * 10.0, 0.0);
     plant_set_mech_state(&PL, q, qd);
     run(&PL, 1000);
-    assert_true(fabs(plant_mech_energy_J(&PL) - E0) / E0 > 1e-3);
+    TEST_ASSERT_TRUE(fabs(plant_mech_energy_J(&PL) - E0) / E0 > 1e-3);
 }
 
 /* halving the physics step changes a 5 s response by less than 1e-6 rad */
 static void step_halving(const char *config, double speed_hz)
 {
-    assert_int_equal(plant_params_builtin(&P, config), 0);
+    TEST_ASSERT_EQUAL_INT64(0, plant_params_builtin(&P, config));
     plant_init(&PL, &P, 30.0, 7);
     P.physics_dt_s = 50e-6;
     plant_init(&PL2, &P, 30.0, 7);
@@ -74,51 +71,48 @@ static void step_halving(const char *config, double speed_hz)
             plant_prescribe_speed(&PL, 2.0 * PLANT_PI * speed_hz, 0.0);
             plant_prescribe_speed(&PL2, 2.0 * PLANT_PI * speed_hz, 0.0);
         }
-        assert_int_equal(plant_step_1ms(&PL, NULL, NULL), 0);
-        assert_int_equal(plant_step_1ms(&PL2, NULL, NULL), 0);
+        TEST_ASSERT_EQUAL_INT64(0, plant_step_1ms(&PL, NULL, NULL));
+        TEST_ASSERT_EQUAL_INT64(0, plant_step_1ms(&PL2, NULL, NULL));
         for (int i = 0; i < 2; i++) {
             worst = fmax(worst, fabs(PL.truth.q[i] - PL2.truth.q[i]));
             peak = fmax(peak, fabs(PL.truth.q[i]));
         }
     }
     printf("%s: 100 us vs 50 us: max |d angle| %.3e rad (peak %.3e rad)\n", config, worst, peak);
-    assert_true(peak > 1e-3);
-    assert_true(worst < 1e-6);
+    TEST_ASSERT_TRUE(peak > 1e-3);
+    TEST_ASSERT_TRUE(worst < 1e-6);
 }
 
-static void test_step_halving_steel(void **state)
+static void test_step_halving_steel(void)
 {
-    (void)state;
     step_halving("steel", 6.9);
 }
 
-static void test_step_halving_sma(void **state)
+static void test_step_halving_sma(void)
 {
-    (void)state;
     step_halving("sma", 6.1);
 }
 
 /* the same seed and inputs give the same bits; another seed other noise */
-static void test_determinism(void **state)
+static void test_determinism(void)
 {
-    (void)state;
-    assert_int_equal(plant_params_builtin(&P, "sma"), 0);
+    TEST_ASSERT_EQUAL_INT64(0, plant_params_builtin(&P, "sma"));
     plant_init(&PL, &P, 25.0, 42);
     plant_init(&PL2, &P, 25.0, 42);
     plant_actuators_t u = {6.0, 0.3, 0.1};
     plant_sensors_t y1, y2;
     for (int k = 0; k < 500; k++) {
-        assert_int_equal(plant_step_1ms(&PL, &u, &y1), 0);
-        assert_int_equal(plant_step_1ms(&PL2, &u, &y2), 0);
-        assert_memory_equal(&y1, &y2, sizeof y1);
-        assert_memory_equal(&PL.truth, &PL2.truth, sizeof PL.truth);
+        TEST_ASSERT_EQUAL_INT64(0, plant_step_1ms(&PL, &u, &y1));
+        TEST_ASSERT_EQUAL_INT64(0, plant_step_1ms(&PL2, &u, &y2));
+        TEST_ASSERT_EQUAL_MEMORY(&y2, &y1, sizeof y1);
+        TEST_ASSERT_EQUAL_MEMORY(&PL2.truth, &PL.truth, sizeof PL.truth);
     }
     plant_init(&PL2, &P, 25.0, 43);
     plant_init(&PL, &P, 25.0, 42);
-    assert_int_equal(plant_step_1ms(&PL, &u, &y1), 0);
-    assert_int_equal(plant_step_1ms(&PL2, &u, &y2), 0);
-    assert_true(y1.probe_x_m != y2.probe_x_m);
-    assert_memory_equal(&PL.truth, &PL2.truth, sizeof PL.truth); /* noise never feeds back */
+    TEST_ASSERT_EQUAL_INT64(0, plant_step_1ms(&PL, &u, &y1));
+    TEST_ASSERT_EQUAL_INT64(0, plant_step_1ms(&PL2, &u, &y2));
+    TEST_ASSERT_TRUE(y1.probe_x_m != y2.probe_x_m);
+    TEST_ASSERT_EQUAL_MEMORY(&PL2.truth, &PL.truth, sizeof PL.truth); /* noise never feeds back */
 }
 
 /* Later RK4 stages and sub-steps take sin, cos, exp and atan by addition theorems from a
@@ -128,7 +122,7 @@ static void test_determinism(void **state)
  * housing speed seen. */
 static double increments_vs_libm(const char *config, double hxd_m_s, double *vmax)
 {
-    assert_int_equal(plant_params_builtin(&P, config), 0);
+    TEST_ASSERT_EQUAL_INT64(0, plant_params_builtin(&P, config));
     plant_init(&PL, &P, 50.0, 3);
     plant_init(&PL2, &P, 50.0, 3);
     PL2.exact_transcendentals = true;
@@ -140,8 +134,8 @@ static double increments_vs_libm(const char *config, double hxd_m_s, double *vma
     double dmax[PLANT_NX] = {0}, xmax[PLANT_NX] = {0};
     *vmax = 0.0;
     for (int k = 0; k < 300; k++) {
-        assert_int_equal(plant_step_1ms(&PL, &u, NULL), 0);
-        assert_int_equal(plant_step_1ms(&PL2, &u, NULL), 0);
+        TEST_ASSERT_EQUAL_INT64(0, plant_step_1ms(&PL, &u, NULL));
+        TEST_ASSERT_EQUAL_INT64(0, plant_step_1ms(&PL2, &u, NULL));
         for (int i = 0; i < PLANT_NX; i++) {
             dmax[i] = fmax(dmax[i], fabs(PL.x[i] - PL2.x[i]));
             xmax[i] = fmax(xmax[i], fabs(PL2.x[i]));
@@ -158,34 +152,32 @@ static double increments_vs_libm(const char *config, double hxd_m_s, double *vma
     if (P.spring_model == PLANT_SPRING_SMA) {
         /* both hysteretic elements took part */
         printf("  |z| up to %.3g N, |y| up to %.3g\n", xmax[PLANT_X_Z], xmax[PLANT_X_Y2]);
-        assert_true(xmax[PLANT_X_Z] > 1e-2 && xmax[PLANT_X_Y2] > 1e-2);
+        TEST_ASSERT_TRUE(xmax[PLANT_X_Z] > 1e-2 && xmax[PLANT_X_Y2] > 1e-2);
     }
     return worst;
 }
 
-static void test_increments_match_libm(void **state)
+static void test_increments_match_libm(void)
 {
-    (void)state;
     double v;
     const double sma = increments_vs_libm("sma", 0.02, &v);
-    assert_true(sma < 1e-12);
-    assert_true(sma > 0.0); /* the increments were used (they round differently) */
+    TEST_ASSERT_TRUE(sma < 1e-12);
+    TEST_ASSERT_TRUE(sma > 0.0); /* the increments were used (they round differently) */
     const double steel = increments_vs_libm("steel", 0.02, &v);
-    assert_true(steel < 1e-12 && steel > 0.0);
+    TEST_ASSERT_TRUE(steel < 1e-12 && steel > 0.0);
     /* fast housing: increments of exp(-u/lambda) beyond the series bound (1/128 per step at
      * 0.23 m/s) fall back to libm, and the run still agrees */
     const double fast = increments_vs_libm("sma", 0.5, &v);
-    assert_true(v > 0.3);
-    assert_true(fast < 1e-12);
+    TEST_ASSERT_TRUE(v > 0.3);
+    TEST_ASSERT_TRUE(fast < 1e-12);
 }
 
 /* the plant's spring forces (vectorised in plant.c) are those of the spring module */
-static void test_spring_forces_match_spring_module(void **state)
+static void test_spring_forces_match_spring_module(void)
 {
-    (void)state;
     const char *configs[] = {"steel", "sma"};
     for (int n = 0; n < 2; n++) {
-        assert_int_equal(plant_params_builtin(&P, configs[n]), 0);
+        TEST_ASSERT_EQUAL_INT64(0, plant_params_builtin(&P, configs[n]));
         plant_init(&PL, &P, 40.0, 1);
         const double q[4] = {0.002, -0.001, 1.7e-3, -0.9e-3};
         /* both hysteretic states away from zero, different per spring */
@@ -204,100 +196,97 @@ static void test_spring_forces_match_spring_module(void **state)
             const bool sma = (P.spring_model == PLANT_SPRING_SMA);
             const double N = sma ? plant_sma_backbone(&P, &c, u) + z[i] + c.zs2_N * y[i]
                                  : plant_steel_tension(&P, u);
-            assert_true(fabs(PL.truth.sma_z2_N[i] - (sma ? c.zs2_N * y[i] : 0.0)) <= 1e-15);
+            TEST_ASSERT_TRUE(fabs(PL.truth.sma_z2_N[i] - (sma ? c.zs2_N * y[i] : 0.0)) <= 1e-15);
             double fx, fy;
             plant_spring_force(&g, P.spring_r_m, N, &fx, &fy);
             const plant_truth_t *t = &PL.truth;
-            assert_true(fabs(t->spring_tension_N[i] - N) <= 1e-12 * fabs(N));
-            assert_true(fabs(t->spring_fx_N[i] - fx) <= 1e-12 * fabs(N));
-            assert_true(fabs(t->spring_fy_N[i] - fy) <= 1e-12 * fabs(N));
-            assert_true(fabs(t->spring_defl_m[i] - u) <= 1e-15);
+            TEST_ASSERT_TRUE(fabs(t->spring_tension_N[i] - N) <= 1e-12 * fabs(N));
+            TEST_ASSERT_TRUE(fabs(t->spring_fx_N[i] - fx) <= 1e-12 * fabs(N));
+            TEST_ASSERT_TRUE(fabs(t->spring_fy_N[i] - fy) <= 1e-12 * fabs(N));
+            TEST_ASSERT_TRUE(fabs(t->spring_defl_m[i] - u) <= 1e-15);
         }
     }
 }
 
 /* a NaN in the state stops the run, names the quantity and the time, and sticks */
-static void test_nonfinite(void **state)
+static void test_nonfinite(void)
 {
-    (void)state;
-    assert_int_equal(plant_params_builtin(&P, "steel"), 0);
+    TEST_ASSERT_EQUAL_INT64(0, plant_params_builtin(&P, "steel"));
     plant_init(&PL, &P, 25.0, 1);
     run(&PL, 12);
     const double q[4] = {0.0, NAN, 0.0, 0.0};
     plant_set_mech_state(&PL, q, NULL);
-    assert_int_equal(plant_step_1ms(&PL, NULL, NULL), PLANT_ENONFINITE);
+    TEST_ASSERT_EQUAL_INT64(PLANT_ENONFINITE, plant_step_1ms(&PL, NULL, NULL));
     printf("error: %s\n", plant_last_error(&PL));
-    assert_non_null(strstr(plant_last_error(&PL), "non-finite"));
-    assert_non_null(strstr(plant_last_error(&PL), "beta"));
-    assert_non_null(strstr(plant_last_error(&PL), "t = 0.0120"));
-    assert_int_equal(plant_step_1ms(&PL, NULL, NULL), PLANT_ENONFINITE);
+    TEST_ASSERT_NOT_NULL(strstr(plant_last_error(&PL), "non-finite"));
+    TEST_ASSERT_NOT_NULL(strstr(plant_last_error(&PL), "beta"));
+    TEST_ASSERT_NOT_NULL(strstr(plant_last_error(&PL), "t = 0.0120"));
+    TEST_ASSERT_EQUAL_INT64(PLANT_ENONFINITE, plant_step_1ms(&PL, NULL, NULL));
     /* a NaN command is refused the same way */
     plant_init(&PL, &P, 25.0, 1);
     plant_actuators_t u = {NAN, 0.0, 0.0};
-    assert_int_equal(plant_step_1ms(&PL, &u, NULL), PLANT_ENONFINITE);
-    assert_non_null(strstr(plant_last_error(&PL), "actuator"));
+    TEST_ASSERT_EQUAL_INT64(PLANT_ENONFINITE, plant_step_1ms(&PL, &u, NULL));
+    TEST_ASSERT_NOT_NULL(strstr(plant_last_error(&PL), "actuator"));
 }
 
 /* DC motor: steady speed from the voltage balance, current limit on a hard start */
-static void test_motor(void **state)
+static void test_motor(void)
 {
-    (void)state;
-    assert_int_equal(plant_params_builtin(&P, "steel"), 0);
+    TEST_ASSERT_EQUAL_INT64(0, plant_params_builtin(&P, "steel"));
     plant_init(&PL, &P, 25.0, 1);
     plant_actuators_t u = {24.0, 0.0, 0.0};
     double imax = 0.0;
     for (int k = 0; k < 300; k++) {
-        assert_int_equal(plant_step_1ms(&PL, &u, NULL), 0);
+        TEST_ASSERT_EQUAL_INT64(0, plant_step_1ms(&PL, &u, NULL));
         imax = fmax(imax, PL.truth.motor_current_A);
     }
     printf("start at 24 V: peak current %.3f A\n", imax);
-    assert_true(imax > 2.9 && imax < 3.05);
+    TEST_ASSERT_TRUE(imax > 2.9 && imax < 3.05);
     u.motor_voltage_V = 6.0;
     run(&PL, 0);
     for (int k = 0; k < 8000; k++) {
-        assert_int_equal(plant_step_1ms(&PL, &u, NULL), 0);
+        TEST_ASSERT_EQUAL_INT64(0, plant_step_1ms(&PL, &u, NULL));
     }
     /* V = R i + ke w, kt i = b w + Tc (tanh ~ 1) */
     const double ke = P.motor_ke_V_s_rad, R = P.motor_R_ohm;
     const double w = (6.0 - R * P.motor_Tc_N_m / P.motor_kt_N_m_A) /
                      (ke + R * P.motor_b_N_m_s / P.motor_kt_N_m_A);
     printf("6 V: speed %.3f rad/s, expected %.3f rad/s\n", PL.truth.omega_rad_s, w);
-    assert_true(fabs(PL.truth.omega_rad_s - w) < 0.01 * w);
+    TEST_ASSERT_TRUE(fabs(PL.truth.omega_rad_s - w) < 0.01 * w);
     /* the encoder follows the shaft angle: 2000 counts per revolution */
     plant_sensors_t y;
-    assert_int_equal(plant_step_1ms(&PL, &u, &y), 0);
+    TEST_ASSERT_EQUAL_INT64(0, plant_step_1ms(&PL, &u, &y));
     const double cnt = floor(PL.truth.theta_rad / (2.0 * PLANT_PI) * 2000.0);
-    assert_int_equal(y.encoder_count, (uint32_t)(int64_t)cnt);
+    TEST_ASSERT_EQUAL_INT64((uint32_t)(int64_t)cnt, y.encoder_count);
 }
 
 /* heat chamber: 100 % duty -> 115 degC, 8 s time constant, 0.3 s transport delay; springs
  * follow with ~1.7 s, magnets with 30 s, thermocouples with 0.4 s */
-static void test_thermal(void **state)
+static void test_thermal(void)
 {
-    (void)state;
-    assert_int_equal(plant_params_builtin(&P, "sma"), 0);
+    TEST_ASSERT_EQUAL_INT64(0, plant_params_builtin(&P, "sma"));
     plant_init(&PL, &P, 25.0, 1);
     plant_actuators_t u = {0.0, 1.0, 0.0};
     for (int k = 0; k < 300; k++) {
-        assert_int_equal(plant_step_1ms(&PL, &u, NULL), 0);
+        TEST_ASSERT_EQUAL_INT64(0, plant_step_1ms(&PL, &u, NULL));
     }
-    assert_true(fabs(PL.truth.chamber_air_degc[0] - 25.0) < 1e-9); /* still delayed */
+    TEST_ASSERT_TRUE(fabs(PL.truth.chamber_air_degc[0] - 25.0) < 1e-9); /* still delayed */
     for (int k = 0; k < 8000; k++) {
-        assert_int_equal(plant_step_1ms(&PL, &u, NULL), 0);
+        TEST_ASSERT_EQUAL_INT64(0, plant_step_1ms(&PL, &u, NULL));
     }
     /* one time constant after the delay: 63.2 % of the 90 K rise */
     const double rise = (PL.truth.chamber_air_degc[0] - 25.0) / 90.0;
     printf("air A after delay + 8 s: %.2f degC (%.3f of the rise)\n", PL.truth.chamber_air_degc[0],
            rise);
-    assert_true(fabs(rise - (1.0 - exp(-1.0))) < 0.01);
-    assert_true(fabs(PL.truth.chamber_air_degc[1] - 25.0) < 1e-9);
+    TEST_ASSERT_TRUE(fabs(rise - (1.0 - exp(-1.0))) < 0.01);
+    TEST_ASSERT_TRUE(fabs(PL.truth.chamber_air_degc[1] - 25.0) < 1e-9);
     for (int k = 0; k < 80000; k++) {
-        assert_int_equal(plant_step_1ms(&PL, &u, NULL), 0);
+        TEST_ASSERT_EQUAL_INT64(0, plant_step_1ms(&PL, &u, NULL));
     }
-    assert_true(fabs(PL.truth.chamber_air_degc[0] - 115.0) < 0.01);
+    TEST_ASSERT_TRUE(fabs(PL.truth.chamber_air_degc[0] - 115.0) < 0.01);
     /* chamber A springs are +X, +Y */
-    assert_true(PL.truth.spring_temp_degc[PLANT_SPRING_POS_X] > 114.0);
-    assert_true(PL.truth.spring_temp_degc[PLANT_SPRING_NEG_X] < 25.01);
+    TEST_ASSERT_TRUE(PL.truth.spring_temp_degc[PLANT_SPRING_POS_X] > 114.0);
+    TEST_ASSERT_TRUE(PL.truth.spring_temp_degc[PLANT_SPRING_NEG_X] < 25.01);
 
     /* spring time constant: prescribed air step 70 -> 30 degC */
     plant_init(&PL, &P, 70.0, 1);
@@ -306,31 +295,30 @@ static void test_thermal(void **state)
     run(&PL, 1700);
     const double Ts = PL.truth.spring_temp_degc[0];
     printf("spring after 1.7 s: %.2f degC; magnet %.2f degC\n", Ts, PL.truth.magnet_temp_degc);
-    assert_true(fabs((70.0 - Ts) / 40.0 - (1.0 - exp(-1.0))) < 0.01);
+    TEST_ASSERT_TRUE(fabs((70.0 - Ts) / 40.0 - (1.0 - exp(-1.0))) < 0.01);
     run(&PL, 3300); /* ~5 s in all: the springs have reached 30 degC within ~2 K */
-    assert_true(PL.truth.spring_temp_degc[0] < 32.5);
+    TEST_ASSERT_TRUE(PL.truth.spring_temp_degc[0] < 32.5);
     /* magnets: 30 s lag; the scale factor at 70 degC */
     plant_init(&PL, &P, 70.0, 1);
-    assert_true(fabs(PL.truth.magnet_scale - pow(1.0 - 0.0011 * 45.0, 2.0)) < 1e-12);
+    TEST_ASSERT_TRUE(fabs(PL.truth.magnet_scale - pow(1.0 - 0.0011 * 45.0, 2.0)) < 1e-12);
     /* thermocouple: quantised to 0.01 degC, noise 0.03 degC */
     plant_sensors_t y;
     double sum = 0.0, sum2 = 0.0;
     for (int k = 0; k < 2000; k++) {
-        assert_int_equal(plant_step_1ms(&PL, NULL, &y), 0);
-        assert_true(fabs(y.tc_a_degc * 100.0 - round(y.tc_a_degc * 100.0)) < 1e-6);
+        TEST_ASSERT_EQUAL_INT64(0, plant_step_1ms(&PL, NULL, &y));
+        TEST_ASSERT_TRUE(fabs(y.tc_a_degc * 100.0 - round(y.tc_a_degc * 100.0)) < 1e-6);
         sum += y.tc_a_degc - PL.x[PLANT_X_TC];
         sum2 += (y.tc_a_degc - PL.x[PLANT_X_TC]) * (y.tc_a_degc - PL.x[PLANT_X_TC]);
     }
     const double sd = sqrt(sum2 / 2000.0 - (sum / 2000.0) * (sum / 2000.0));
     printf("thermocouple noise sd %.4f degC\n", sd);
-    assert_true(sd > 0.025 && sd < 0.035);
+    TEST_ASSERT_TRUE(sd > 0.025 && sd < 0.035);
 }
 
 /* probes: 0.03 m x alpha, clipped at 1 mm; accelerometers: housing acceleration */
-static void test_sensors(void **state)
+static void test_sensors(void)
 {
-    (void)state;
-    assert_int_equal(plant_params_builtin(&P, "steel"), 0);
+    TEST_ASSERT_EQUAL_INT64(0, plant_params_builtin(&P, "steel"));
     P.probe_noise_m = 0.0;
     P.accel_noise_m_s2 = 0.0;
     P.contact_k_N_m = 0.0; /* the probe range (1 mm / 0.03 m) is beyond the clearance */
@@ -339,19 +327,18 @@ static void test_sensors(void **state)
     const double q[4] = {0.01, -0.05, 0.0, 0.0};
     plant_set_mech_state(&PL, q, NULL);
     plant_sensors_t y;
-    assert_int_equal(plant_step_1ms(&PL, NULL, &y), 0);
-    assert_true(fabs(y.probe_x_m - 0.03 * PL.truth.q[0]) < 1e-12);
+    TEST_ASSERT_EQUAL_INT64(0, plant_step_1ms(&PL, NULL, &y));
+    TEST_ASSERT_TRUE(fabs(y.probe_x_m - 0.03 * PL.truth.q[0]) < 1e-12);
     printf("probe y %.6e m (beta %.6f rad)\n", y.probe_y_m, PL.truth.q[1]);
-    assert_true(y.probe_y_m == -1e-3 && y.probe_saturated);
-    assert_true(fabs(y.accel_x_m_s2 - PL.truth.qdd[2]) < 1e-12);
-    assert_false(y.accel_saturated);
+    TEST_ASSERT_TRUE(y.probe_y_m == -1e-3 && y.probe_saturated);
+    TEST_ASSERT_TRUE(fabs(y.accel_x_m_s2 - PL.truth.qdd[2]) < 1e-12);
+    TEST_ASSERT_FALSE(y.accel_saturated);
 }
 
 /* contact: a shaft pushed beyond the 6.5 mm clearance is pushed back and reported */
-static void test_contact(void **state)
+static void test_contact(void)
 {
-    (void)state;
-    assert_int_equal(plant_params_builtin(&P, "steel"), 0);
+    TEST_ASSERT_EQUAL_INT64(0, plant_params_builtin(&P, "steel"));
     plant_init(&PL, &P, 25.0, 1);
     const double q0[4] = {0.0, 0.0, 0.0, 0.0};
     const double qd[4] = {0.0, 3.0, 0.0, 0.0}; /* fast tilt towards +Y */
@@ -360,16 +347,16 @@ static void test_contact(void **state)
     double fmax_N = 0.0, rmax = 0.0;
     plant_sensors_t y;
     for (int k = 0; k < 200; k++) {
-        assert_int_equal(plant_step_1ms(&PL, NULL, &y), 0);
+        TEST_ASSERT_EQUAL_INT64(0, plant_step_1ms(&PL, NULL, &y));
         seen = seen || y.contact;
         fmax_N = fmax(fmax_N, PL.truth.contact_max_force_N);
         rmax = fmax(rmax, hypot(PL.truth.rel_b_m[0], PL.truth.rel_b_m[1]));
     }
     printf("contact: max force %.1f N, max radius %.3f mm, %llu sub-steps\n", fmax_N, rmax * 1e3,
            (unsigned long long)PL.contact_steps);
-    assert_true(seen);
-    assert_true(fmax_N > 1.0);
-    assert_true(rmax < 6.5e-3 + 1e-3); /* the penalty stops it within ~1 mm */
+    TEST_ASSERT_TRUE(seen);
+    TEST_ASSERT_TRUE(fmax_N > 1.0);
+    TEST_ASSERT_TRUE(rmax < 6.5e-3 + 1e-3); /* the penalty stops it within ~1 mm */
     /* without contact stiffness the shaft would have gone further */
     P.contact_k_N_m = 0.0;
     P.contact_c_N_s_m = 0.0;
@@ -377,27 +364,26 @@ static void test_contact(void **state)
     plant_set_mech_state(&PL, q0, qd);
     double rfree = 0.0;
     for (int k = 0; k < 200; k++) {
-        assert_int_equal(plant_step_1ms(&PL, NULL, NULL), 0);
+        TEST_ASSERT_EQUAL_INT64(0, plant_step_1ms(&PL, NULL, NULL));
         rfree = fmax(rfree, hypot(PL.truth.rel_b_m[0], PL.truth.rel_b_m[1]));
     }
     printf("without contact: max radius %.3f mm\n", rfree * 1e3);
-    assert_true(rfree > rmax + 0.5e-3);
+    TEST_ASSERT_TRUE(rfree > rmax + 0.5e-3);
 }
 
 int main(void)
 {
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_energy_conservation),
-        cmocka_unit_test(test_step_halving_steel),
-        cmocka_unit_test(test_step_halving_sma),
-        cmocka_unit_test(test_determinism),
-        cmocka_unit_test(test_increments_match_libm),
-        cmocka_unit_test(test_spring_forces_match_spring_module),
-        cmocka_unit_test(test_nonfinite),
-        cmocka_unit_test(test_motor),
-        cmocka_unit_test(test_thermal),
-        cmocka_unit_test(test_sensors),
-        cmocka_unit_test(test_contact),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
+    UNITY_BEGIN();
+    RUN_TEST(test_energy_conservation);
+    RUN_TEST(test_step_halving_steel);
+    RUN_TEST(test_step_halving_sma);
+    RUN_TEST(test_determinism);
+    RUN_TEST(test_increments_match_libm);
+    RUN_TEST(test_spring_forces_match_spring_module);
+    RUN_TEST(test_nonfinite);
+    RUN_TEST(test_motor);
+    RUN_TEST(test_thermal);
+    RUN_TEST(test_sensors);
+    RUN_TEST(test_contact);
+    return UNITY_END();
 }

@@ -1,10 +1,8 @@
 /* Spring geometry (eqs. 16-18), steel law and the reduced SMA law's complex modulus. */
-#include <setjmp.h>
-#include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
 
-#include <cmocka.h>
+#include "unity.h"
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -39,23 +37,21 @@ static void spring_sum(const plant_params_t *p, double T, double x, double y, do
     }
 }
 
-static void test_cs_at_hp(void **state)
+static void test_cs_at_hp(void)
 {
-    (void)state;
-    assert_int_equal(plant_params_builtin(&P, "steel"), 0);
+    TEST_ASSERT_EQUAL_INT64(0, plant_params_builtin(&P, "steel"));
     const double cs_steel = plant_spring_cs(P.spring_hp_m, P.spring_r_m);
-    assert_true(fabs(cs_steel - 0.52) < 0.005);
-    assert_int_equal(plant_params_builtin(&P, "sma"), 0);
+    TEST_ASSERT_TRUE(fabs(cs_steel - 0.52) < 0.005);
+    TEST_ASSERT_EQUAL_INT64(0, plant_params_builtin(&P, "sma"));
     const double cs_sma = plant_spring_cs(P.spring_hp_m, P.spring_r_m);
-    assert_true(fabs(cs_sma - 0.24) < 0.005);
+    TEST_ASSERT_TRUE(fabs(cs_sma - 0.24) < 0.005);
     printf("cs(hp): steel %.4f, SMA %.4f\n", cs_steel, cs_sma);
 }
 
 /* eq. 18 from the exact geometry: central difference of the summed forces */
-static void test_steel_lateral_stiffness(void **state)
+static void test_steel_lateral_stiffness(void)
 {
-    (void)state;
-    assert_int_equal(plant_params_builtin(&P, "steel"), 0);
+    TEST_ASSERT_EQUAL_INT64(0, plant_params_builtin(&P, "steel"));
     const double d = 1e-6;
     double fxp, fyp, fxm, fym;
     spring_sum(&P, 25.0, d, 0.0, &fxp, &fyp);
@@ -65,100 +61,96 @@ static void test_steel_lateral_stiffness(void **state)
     spring_sum(&P, 25.0, 0.0, -d, &fxm, &fym);
     const double ky = -(fyp - fym) / (2.0 * d);
     printf("steel lateral stiffness: kx %.1f N/m, ky %.1f N/m\n", kx, ky);
-    assert_true(fabs(kx - 4024.0) < 40.24);
-    assert_true(fabs(ky - 4024.0) < 40.24);
+    TEST_ASSERT_TRUE(fabs(kx - 4024.0) < 40.24);
+    TEST_ASSERT_TRUE(fabs(ky - 4024.0) < 40.24);
     /* the closed form and the damping matrix's Kst agree with it */
-    assert_true(fabs(plant_spring_lateral_stiffness(&P, 25.0) - kx) < 1.0);
-    assert_true(fabs(P.ck_Kst_N_m - kx) < 1.0);
+    TEST_ASSERT_TRUE(fabs(plant_spring_lateral_stiffness(&P, 25.0) - kx) < 1.0);
+    TEST_ASSERT_TRUE(fabs(P.ck_Kst_N_m - kx) < 1.0);
 }
 
 /* at rest the pre-tensions cancel; the four faces are mirror images of each other */
-static void test_symmetry(void **state)
+static void test_symmetry(void)
 {
-    (void)state;
-    assert_int_equal(plant_params_builtin(&P, "steel"), 0);
+    TEST_ASSERT_EQUAL_INT64(0, plant_params_builtin(&P, "steel"));
     double fx, fy, gx, gy;
     spring_sum(&P, 25.0, 0.0, 0.0, &fx, &fy);
-    assert_true(fabs(fx) < 1e-12 && fabs(fy) < 1e-12);
+    TEST_ASSERT_TRUE(fabs(fx) < 1e-12 && fabs(fy) < 1e-12);
     spring_sum(&P, 25.0, 1.3e-3, -0.7e-3, &fx, &fy);
     spring_sum(&P, 25.0, -1.3e-3, -0.7e-3, &gx, &gy);
-    assert_true(fabs(fx + gx) < 1e-9 && fabs(fy - gy) < 1e-9);
+    TEST_ASSERT_TRUE(fabs(fx + gx) < 1e-9 && fabs(fy - gy) < 1e-9);
     /* swapping x and y swaps the force components */
     spring_sum(&P, 25.0, 1.3e-3, 0.0, &fx, &fy);
     spring_sum(&P, 25.0, 0.0, 1.3e-3, &gx, &gy);
-    assert_true(fabs(fx - gy) < 1e-9 && fabs(fy - gx) < 1e-9);
+    TEST_ASSERT_TRUE(fabs(fx - gy) < 1e-9 && fabs(fy - gx) < 1e-9);
     /* a spring pulls the housing back towards its own face */
     plant_spring_geom_t g;
     plant_spring_geometry(PLANT_SPRING_NEG_X, P.spring_hp_m, 1e-3, 0.0, 0.0, 0.0, &g);
     plant_spring_force(&g, P.spring_r_m, 10.0, &fx, &fy);
-    assert_true(fx < -9.99 && fabs(fy) < 1e-12);
+    TEST_ASSERT_TRUE(fx < -9.99 && fabs(fy) < 1e-12);
     /* clamping shear: lateral force larger than the pure-tension share N sin(phi0) */
     plant_spring_geometry(PLANT_SPRING_NEG_Y, P.spring_hp_m, 1e-3, 0.0, 0.0, 0.0, &g);
     plant_spring_force(&g, P.spring_r_m, 10.0, &fx, &fy);
-    assert_true(-fx > 10.0 * g.sphi * 1.4);
+    TEST_ASSERT_TRUE(-fx > 10.0 * g.sphi * 1.4);
 }
 
-static void test_steel_law(void **state)
+static void test_steel_law(void)
 {
-    (void)state;
-    assert_int_equal(plant_params_builtin(&P, "steel"), 0);
-    assert_true(fabs(plant_steel_tension(&P, 6e-3) - 9.6) < 1e-12);
-    assert_true(fabs(plant_steel_tension(&P, 0.0) - 3.0) < 1e-12);
-    assert_true(plant_steel_tension(&P, -1e-4) < 3.0);
+    TEST_ASSERT_EQUAL_INT64(0, plant_params_builtin(&P, "steel"));
+    TEST_ASSERT_TRUE(fabs(plant_steel_tension(&P, 6e-3) - 9.6) < 1e-12);
+    TEST_ASSERT_TRUE(fabs(plant_steel_tension(&P, 0.0) - 3.0) < 1e-12);
+    TEST_ASSERT_TRUE(plant_steel_tension(&P, -1e-4) < 3.0);
 }
 
 /* rate of the hysteretic force: elastic at z = 0, saturates at zs */
-static void test_sma_hysteretic_element(void **state)
+static void test_sma_hysteretic_element(void)
 {
-    (void)state;
-    assert_int_equal(plant_params_builtin(&P, "sma"), 0);
+    TEST_ASSERT_EQUAL_INT64(0, plant_params_builtin(&P, "sma"));
     plant_sma_coef_t c;
     plant_sma_coef(&P, 30.0, &c);
-    assert_true(fabs(plant_sma_zdot(&P, &c, 0.0, 1e-3) - c.kh_N_m * 1e-3) < 1e-12);
-    assert_true(fabs(plant_sma_zdot(&P, &c, c.zs_N, 1e-3)) < 1e-9);
-    assert_true(plant_sma_zdot(&P, &c, c.zs_N, -1e-3) < 0.0);
+    TEST_ASSERT_TRUE(fabs(plant_sma_zdot(&P, &c, 0.0, 1e-3) - c.kh_N_m * 1e-3) < 1e-12);
+    TEST_ASSERT_TRUE(fabs(plant_sma_zdot(&P, &c, c.zs_N, 1e-3)) < 1e-9);
+    TEST_ASSERT_TRUE(plant_sma_zdot(&P, &c, c.zs_N, -1e-3) < 0.0);
     /* backbone through (0,0), F0 and slope kb at u0 */
-    assert_true(fabs(plant_sma_backbone(&P, &c, 0.0)) < 1e-12);
-    assert_true(fabs(plant_sma_backbone(&P, &c, P.sma_u0_m) - c.F0_N) < 1e-9);
+    TEST_ASSERT_TRUE(fabs(plant_sma_backbone(&P, &c, 0.0)) < 1e-12);
+    TEST_ASSERT_TRUE(fabs(plant_sma_backbone(&P, &c, P.sma_u0_m) - c.F0_N) < 1e-9);
     const double h = 1e-7;
     const double slope =
         (plant_sma_backbone(&P, &c, P.sma_u0_m + h) - plant_sma_backbone(&P, &c, P.sma_u0_m - h)) /
         (2.0 * h);
-    assert_true(fabs(slope - c.kb_N_m) < 1e-3 * c.kb_N_m);
+    TEST_ASSERT_TRUE(fabs(slope - c.kb_N_m) < 1e-3 * c.kb_N_m);
     /* temperatures between nodes interpolate, outside are held */
     plant_sma_coef_t c40, c20;
     plant_sma_coef(&P, 40.0, &c40);
     plant_sma_coef(&P, 20.0, &c20);
-    assert_true(c40.F0_N > P.sma_F0_lo_N && c40.F0_N < P.sma_F0_mid_N);
-    assert_true(c20.F0_N == P.sma_F0_lo_N);
+    TEST_ASSERT_TRUE(c40.F0_N > P.sma_F0_lo_N && c40.F0_N < P.sma_F0_mid_N);
+    TEST_ASSERT_TRUE(c20.F0_N == P.sma_F0_lo_N);
 }
 
 /* the wide element: rate 1/uy2 per unit deflection rate at y = 0, saturates at |y| = 1,
  * unloads elastically; its strength falls with temperature (gone at 70 degC) */
-static void test_sma_wide_element(void **state)
+static void test_sma_wide_element(void)
 {
-    (void)state;
-    assert_int_equal(plant_params_builtin(&P, "sma"), 0);
-    assert_true(fabs(plant_sma_y2dot(&P, 0.0, 1e-3) - 1e-3 / P.sma_uy2_m) < 1e-12);
-    assert_true(fabs(plant_sma_y2dot(&P, 1.0, 1e-3)) < 1e-12);
-    assert_true(fabs(plant_sma_y2dot(&P, -1.0, -1e-3)) < 1e-12);
-    assert_true(plant_sma_y2dot(&P, 1.0, -1e-3) < -1e-3 / P.sma_uy2_m); /* stiffer unloading */
-    assert_true(plant_sma_y2dot(&P, 0.5, 1e-3) > 0.0 && plant_sma_y2dot(&P, 0.5, 1e-3) < 1.0);
+    TEST_ASSERT_EQUAL_INT64(0, plant_params_builtin(&P, "sma"));
+    TEST_ASSERT_TRUE(fabs(plant_sma_y2dot(&P, 0.0, 1e-3) - 1e-3 / P.sma_uy2_m) < 1e-12);
+    TEST_ASSERT_TRUE(fabs(plant_sma_y2dot(&P, 1.0, 1e-3)) < 1e-12);
+    TEST_ASSERT_TRUE(fabs(plant_sma_y2dot(&P, -1.0, -1e-3)) < 1e-12);
+    TEST_ASSERT_TRUE(plant_sma_y2dot(&P, 1.0, -1e-3) < -1e-3 / P.sma_uy2_m); /* stiffer unloading */
+    TEST_ASSERT_TRUE(plant_sma_y2dot(&P, 0.5, 1e-3) > 0.0 && plant_sma_y2dot(&P, 0.5, 1e-3) < 1.0);
     plant_sma_coef_t c30, c50, c70;
     plant_sma_coef(&P, 30.0, &c30);
     plant_sma_coef(&P, 50.0, &c50);
     plant_sma_coef(&P, 70.0, &c70);
-    assert_true(c30.zs2_N > c50.zs2_N && c50.zs2_N > c70.zs2_N && c70.zs2_N >= 0.0);
-    assert_true(c30.zs2_N == P.sma_zs2_lo_N && c70.zs2_N == P.sma_zs2_hi_N);
+    TEST_ASSERT_TRUE(c30.zs2_N > c50.zs2_N && c50.zs2_N > c70.zs2_N && c70.zs2_N >= 0.0);
+    TEST_ASSERT_TRUE(c30.zs2_N == P.sma_zs2_lo_N && c70.zs2_N == P.sma_zs2_hi_N);
     /* a bad yield deflection or exponent is refused */
     char err[256];
     P.sma_uy2_m = 0.0;
-    assert_int_equal(plant_params_validate(&P, err, sizeof err), PLANT_EINVAL);
-    assert_non_null(strstr(err, "sma_uy2_m"));
-    assert_int_equal(plant_params_builtin(&P, "sma"), 0);
+    TEST_ASSERT_EQUAL_INT64(PLANT_EINVAL, plant_params_validate(&P, err, sizeof err));
+    TEST_ASSERT_NOT_NULL(strstr(err, "sma_uy2_m"));
+    TEST_ASSERT_EQUAL_INT64(0, plant_params_builtin(&P, "sma"));
     P.sma_zs2_mid_N = -0.1;
-    assert_int_equal(plant_params_validate(&P, err, sizeof err), PLANT_EINVAL);
-    assert_non_null(strstr(err, "sma_zs2_mid_N"));
+    TEST_ASSERT_EQUAL_INT64(PLANT_EINVAL, plant_params_validate(&P, err, sizeof err));
+    TEST_ASSERT_NOT_NULL(strstr(err, "sma_zs2_mid_N"));
 }
 
 typedef struct {
@@ -172,10 +164,9 @@ static const band_t BANDS[] = {
     {70.0, 9.0, 10.0, 1.34, 1.46, 0.03, 0.06},
 };
 
-static void test_sma_complex_modulus_bands(void **state)
+static void test_sma_complex_modulus_bands(void)
 {
-    (void)state;
-    assert_int_equal(plant_params_builtin(&P, "sma"), 0);
+    TEST_ASSERT_EQUAL_INT64(0, plant_params_builtin(&P, "sma"));
     const double amps_mm[] = {0.25, 0.5, 0.75, 1.0};
     const double freqs[] = {5.0, 10.0, 15.0};
     int bad = 0;
@@ -184,9 +175,9 @@ static void test_sma_complex_modulus_bands(void **state)
         for (size_t ia = 0; ia < 4; ia++) {
             for (size_t jf = 0; jf < 3; jf++) {
                 plant_sma_modulus_t m;
-                assert_int_equal(plant_sma_complex_modulus(&P, B->T, amps_mm[ia] * 1e-3, freqs[jf],
-                                                           4, &m, NULL, NULL, 0, NULL),
-                                 0);
+                TEST_ASSERT_EQUAL_INT64(0, plant_sma_complex_modulus(&P, B->T, amps_mm[ia] * 1e-3,
+                                                                     freqs[jf], 4, &m, NULL, NULL,
+                                                                     0, NULL));
                 const double ks = m.ks_N_m * 1e-3;
                 bool ok = m.Fs0_N >= B->Fs0_lo && m.Fs0_N <= B->Fs0_hi && ks >= B->ks_lo &&
                           ks <= B->ks_hi;
@@ -199,71 +190,69 @@ static void test_sma_complex_modulus_bands(void **state)
             }
         }
     }
-    assert_int_equal(bad, 0);
+    TEST_ASSERT_EQUAL_INT64(0, bad);
 }
 
 /* loss grows with amplitude at 30 and 50 degC; hysteresis is much smaller at 70 degC */
-static void test_sma_trends(void **state)
+static void test_sma_trends(void)
 {
-    (void)state;
-    assert_int_equal(plant_params_builtin(&P, "sma"), 0);
+    TEST_ASSERT_EQUAL_INT64(0, plant_params_builtin(&P, "sma"));
     plant_sma_modulus_t a, b;
     for (int T = 30; T <= 50; T += 20) {
-        assert_int_equal(plant_sma_complex_modulus(&P, T, 0.5e-3, 10.0, 4, &a, NULL, NULL, 0, NULL),
-                         0);
-        assert_int_equal(plant_sma_complex_modulus(&P, T, 1.5e-3, 10.0, 4, &b, NULL, NULL, 0, NULL),
-                         0);
-        assert_true(b.eta > a.eta);
+        TEST_ASSERT_EQUAL_INT64(
+            0, plant_sma_complex_modulus(&P, T, 0.5e-3, 10.0, 4, &a, NULL, NULL, 0, NULL));
+        TEST_ASSERT_EQUAL_INT64(
+            0, plant_sma_complex_modulus(&P, T, 1.5e-3, 10.0, 4, &b, NULL, NULL, 0, NULL));
+        TEST_ASSERT_TRUE(b.eta > a.eta);
     }
     plant_sma_modulus_t m30, m70;
-    assert_int_equal(
-        plant_sma_complex_modulus(&P, 30.0, 1.5e-3, 10.0, 4, &m30, NULL, NULL, 0, NULL), 0);
-    assert_int_equal(
-        plant_sma_complex_modulus(&P, 70.0, 1.5e-3, 10.0, 4, &m70, NULL, NULL, 0, NULL), 0);
+    TEST_ASSERT_EQUAL_INT64(
+        0, plant_sma_complex_modulus(&P, 30.0, 1.5e-3, 10.0, 4, &m30, NULL, NULL, 0, NULL));
+    TEST_ASSERT_EQUAL_INT64(
+        0, plant_sma_complex_modulus(&P, 70.0, 1.5e-3, 10.0, 4, &m70, NULL, NULL, 0, NULL));
     printf("eta at 1.5 mm: 30 degC %.4f, 70 degC %.4f\n", m30.eta, m70.eta);
-    assert_true(m30.eta > 2.5 * m70.eta);
+    TEST_ASSERT_TRUE(m30.eta > 2.5 * m70.eta);
     /* 30 degC: the loss factor keeps growing to large amplitudes (the paper: ~14 %);
      * 70 degC: it peaks below 1 mm and falls to ~3 % at 2 mm, with a thin loop */
     plant_sma_modulus_t e30[3], e70[3];
     const double big_mm[3] = {1.0, 2.0, 3.0};
     for (int i = 0; i < 3; i++) {
-        assert_int_equal(plant_sma_complex_modulus(&P, 30.0, big_mm[i] * 1e-3, 10.0, 4, &e30[i],
-                                                   NULL, NULL, 0, NULL),
-                         0);
-        assert_int_equal(plant_sma_complex_modulus(&P, 70.0, big_mm[i] * 1e-3, 10.0, 4, &e70[i],
-                                                   NULL, NULL, 0, NULL),
-                         0);
+        TEST_ASSERT_EQUAL_INT64(0, plant_sma_complex_modulus(&P, 30.0, big_mm[i] * 1e-3, 10.0, 4,
+                                                             &e30[i], NULL, NULL, 0, NULL));
+        TEST_ASSERT_EQUAL_INT64(0, plant_sma_complex_modulus(&P, 70.0, big_mm[i] * 1e-3, 10.0, 4,
+                                                             &e70[i], NULL, NULL, 0, NULL));
         printf("A %.0f mm: eta 30 degC %.4f (loop %.3f mJ), 70 degC %.4f (loop %.3f mJ)\n",
                big_mm[i], e30[i].eta, 1e3 * e30[i].energy_J, e70[i].eta, 1e3 * e70[i].energy_J);
     }
-    assert_true(e30[2].eta > e30[1].eta && e30[1].eta > e30[0].eta && e30[1].eta > 0.11);
-    assert_true(e70[1].eta < e70[0].eta && e70[2].eta < e70[1].eta && e70[1].eta < 0.031);
-    assert_true(e70[1].energy_J < 0.5 * e30[1].energy_J);
+    TEST_ASSERT_TRUE(e30[2].eta > e30[1].eta && e30[1].eta > e30[0].eta && e30[1].eta > 0.11);
+    TEST_ASSERT_TRUE(e70[1].eta < e70[0].eta && e70[2].eta < e70[1].eta && e70[1].eta < 0.031);
+    TEST_ASSERT_TRUE(e70[1].energy_J < 0.5 * e30[1].energy_J);
     /* the loop area equals pi A^2 kl (consistency of the two measurements) */
-    assert_true(fabs(m30.energy_J - PLANT_PI * 1.5e-3 * 1.5e-3 * m30.kl_N_m) < 0.02 * m30.energy_J);
+    TEST_ASSERT_TRUE(fabs(m30.energy_J - PLANT_PI * 1.5e-3 * 1.5e-3 * m30.kl_N_m) <
+                     0.02 * m30.energy_J);
     /* rate independence: 5 and 15 Hz give the same loss factor */
-    assert_int_equal(plant_sma_complex_modulus(&P, 30.0, 1e-3, 5.0, 4, &a, NULL, NULL, 0, NULL), 0);
-    assert_int_equal(plant_sma_complex_modulus(&P, 30.0, 1e-3, 15.0, 4, &b, NULL, NULL, 0, NULL),
-                     0);
-    assert_true(fabs(a.eta - b.eta) < 0.002);
+    TEST_ASSERT_EQUAL_INT64(
+        0, plant_sma_complex_modulus(&P, 30.0, 1e-3, 5.0, 4, &a, NULL, NULL, 0, NULL));
+    TEST_ASSERT_EQUAL_INT64(
+        0, plant_sma_complex_modulus(&P, 30.0, 1e-3, 15.0, 4, &b, NULL, NULL, 0, NULL));
+    TEST_ASSERT_TRUE(fabs(a.eta - b.eta) < 0.002);
     /* bad arguments */
-    assert_int_equal(plant_sma_complex_modulus(&P, 30.0, 0.0, 10.0, 4, &a, NULL, NULL, 0, NULL),
-                     PLANT_EINVAL);
-    assert_int_equal(plant_sma_complex_modulus(&P, 30.0, 1e-3, 10.0, 1, &a, NULL, NULL, 0, NULL),
-                     PLANT_EINVAL);
+    TEST_ASSERT_EQUAL_INT64(
+        PLANT_EINVAL, plant_sma_complex_modulus(&P, 30.0, 0.0, 10.0, 4, &a, NULL, NULL, 0, NULL));
+    TEST_ASSERT_EQUAL_INT64(
+        PLANT_EINVAL, plant_sma_complex_modulus(&P, 30.0, 1e-3, 10.0, 1, &a, NULL, NULL, 0, NULL));
 }
 
 int main(void)
 {
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_cs_at_hp),
-        cmocka_unit_test(test_steel_lateral_stiffness),
-        cmocka_unit_test(test_symmetry),
-        cmocka_unit_test(test_steel_law),
-        cmocka_unit_test(test_sma_hysteretic_element),
-        cmocka_unit_test(test_sma_wide_element),
-        cmocka_unit_test(test_sma_complex_modulus_bands),
-        cmocka_unit_test(test_sma_trends),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
+    UNITY_BEGIN();
+    RUN_TEST(test_cs_at_hp);
+    RUN_TEST(test_steel_lateral_stiffness);
+    RUN_TEST(test_symmetry);
+    RUN_TEST(test_steel_law);
+    RUN_TEST(test_sma_hysteretic_element);
+    RUN_TEST(test_sma_wide_element);
+    RUN_TEST(test_sma_complex_modulus_bands);
+    RUN_TEST(test_sma_trends);
+    return UNITY_END();
 }

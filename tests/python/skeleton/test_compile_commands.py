@@ -21,7 +21,7 @@ def test_compile_commands_lists_every_component_with_its_flags() -> None:
         "hil_node/main.c",
     ):
         assert src in files, f"{src} not in {DB} ({len(entries)} entries)"
-    assert any(f.startswith("tests/c/") for f in files), "no cmocka test sources"
+    assert any(f.startswith("tests/c/") for f in files), "no Unity test sources"
     for e in entries:
         assert (ROOT / e["file"]).exists() or Path(e["file"]).exists(), e["file"]
         assert "-Werror" in e["command"] and "-std=c11" in e["command"], e
