@@ -2,6 +2,11 @@
 # codec generated from firmware/rig.dbc at build time, boards, SIL runner, cross builds.
 #
 #   $(B)/gen/firmware/rigcan.{c,h}   cantools generate_c_source output (never committed)
+#   $(B)/gen/firmware/rig_enums.h    the DBC's value tables as C enums and fault-bit masks
+#   $(B)/gen/python/rig_dbc_enums.py the same as Python enums (rig_host.dbc_enums loads it);
+#                                    both by rig_host.dbcgen, which also fails the build when
+#                                    a signal's value names or an LCM constant disagree with
+#                                    the value tables
 #   $(B)/libfirmware_protocol.a      codec + E2E (CRC-8, alive counter, rx validation)
 #                                    -- the HIL plant node links this too
 #   $(B)/libfirmware_core.a          controller core (needs libfirmware_protocol.a)
@@ -15,16 +20,23 @@ FW_DBC      := firmware/rig.dbc
 FW_GEN      := $(B)/gen/firmware
 FW_GEN_C    := $(FW_GEN)/rigcan.c
 FW_GEN_H    := $(FW_GEN)/rigcan.h
+FW_GEN_ENUMS := $(FW_GEN)/rig_enums.h
+FW_GEN_PY   := $(B)/gen/python/rig_dbc_enums.py
+FW_DBCGEN   := host_tools/src/rig_host/dbcgen.py
 FW_WARN     := -Wconversion -Wdouble-promotion -Wshadow -Wpedantic
 FW_PROTOCOL_INCLUDES = -Ifirmware/protocol -I$(B)/gen/firmware
 FW_INCLUDES = -Ifirmware/core -Ifirmware/node $(FW_PROTOCOL_INCLUDES)
 CANTOOLS    := .venv/bin/cantools
 FW_CANTOOLS_ARGS := generate_c_source --database-name rigcan --use-float --use-round
 
-# One cantools run writes both files (grouped target).
-$(FW_GEN_C) $(FW_GEN_H) &: $(FW_DBC) | $(BOOTSTRAP_STAMP)
+# One cantools run writes the codec, one dbcgen run the enumerations (grouped target, so
+# whatever waits for rigcan.h also finds rig_enums.h).
+$(FW_GEN_C) $(FW_GEN_H) $(FW_GEN_ENUMS) $(FW_GEN_PY) &: $(FW_DBC) $(FW_DBCGEN) \
+    $(wildcard lcm_types/*.lcm) | $(BOOTSTRAP_STAMP)
 	@mkdir -p $(FW_GEN)
 	$(CANTOOLS) $(FW_CANTOOLS_ARGS) -o $(FW_GEN) $(FW_DBC) >/dev/null
+	.venv/bin/python -m rig_host.dbcgen $(FW_DBC) --c $(FW_GEN_ENUMS) --py $(FW_GEN_PY) \
+	    --lcm $(wildcard lcm_types/*.lcm)
 
 $(B)/firmware/%.o: EXTRA_CFLAGS += $(FW_WARN)
 $(B)/firmware/%.o: INCLUDES += $(FW_INCLUDES)

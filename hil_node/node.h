@@ -116,7 +116,7 @@ typedef struct {
     uint32_t last_motor_us;    /* now_us when it was accepted */
     int32_t last_heater_tick;
     uint8_t ctrl_state;   /* State of the last accepted CTRL_STATUS */
-    uint16_t ctrl_faults; /* Faults of the last accepted CTRL_STATUS */
+    uint32_t ctrl_faults; /* Faults of the last accepted CTRL_STATUS */
     uint8_t tx_alive[4];  /* alive counters: THERMO, STATUS, ACCEL, ENC_PROBE */
     hil_node_counters_t cnt;
     rig_e2e_rx_t rx; /* E2E receiver (firmware/protocol/rig_e2e) */

@@ -125,7 +125,7 @@ int main(int argc, char **argv)
     uint8_t b[8];
     uint8_t al = 0;
     const rig_host_cmd_t cmd = {
-        .request = RIG_REQ_RUN, .target_speed_hz = 10.0f, .ramp_rate_hz_s = 5.0f};
+        .request = CTRL_REQ_RUN, .target_speed_hz = 10.0f, .ramp_rate_hz_s = 5.0f};
     rig_pack_host_cmd(&cmd, &al, b);
     (void)rig_node_rx(&node, RIG_ID_HOST_CMD, b, 8, 0);
     const rig_setpoint_t sp = {

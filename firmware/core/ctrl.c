@@ -237,10 +237,10 @@ static float motor_ff(const ctrl_calib_t *k, float ref_hz, float acc_hz_s)
     return k->motor_ke_V_s_rad * w + k->motor_R_ohm / k->motor_kt_N_m_A * torque;
 }
 
-static uint16_t fault_causes(ctrl_t *c, const ctrl_inputs_t *in, float dt_s)
+static uint32_t fault_causes(ctrl_t *c, const ctrl_inputs_t *in, float dt_s)
 {
     const ctrl_calib_t *k = &c->cal;
-    uint16_t f = 0u;
+    uint32_t f = 0u;
     if (in->estop) {
         f |= CTRL_F_ESTOP;
     }

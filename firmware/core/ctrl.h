@@ -74,7 +74,7 @@ typedef struct {
     float can_err_leak_1_s;   /**< [errors/s] leak rate of that bucket */
     float boot_min_s;         /**< [s] shortest BOOT (estimator settles) */
     uint32_t nonfinite_limit; /**< [steps] consecutive non-finite samples -> INPUT_INVALID */
-    uint16_t fault_mask;      /**< [-] causes that force FAULT (others are warnings) */
+    uint32_t fault_mask;      /**< [-] causes that force FAULT (others are warnings) */
     float sched_speed_max_hz; /**< [Hz] highest schedule entry speed accepted */
     float sched_hyst_hz;      /**< [Hz] schedule: step down only this far below a break */
 } ctrl_calib_t;
@@ -125,7 +125,7 @@ typedef struct {
     ramp_t ramp;
     pi_t speed_pi;
     ctrl_outputs_t out;
-    uint16_t causes;  /**< fault causes present in the last step */
+    uint32_t causes;  /**< fault causes present in the last step */
     float speed_hz;   /**< [Hz] estimated speed */
     float target_hz;  /**< [Hz] commanded target */
     float ramp_hz_s;  /**< [Hz/s] commanded ramp rate */

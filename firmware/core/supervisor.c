@@ -19,27 +19,27 @@ static void go(supervisor_t *s, uint8_t state)
     }
 }
 
-static void latch(supervisor_t *s, uint16_t causes, uint16_t mask)
+static void latch(supervisor_t *s, uint32_t causes, uint32_t mask)
 {
-    const uint16_t fresh = (uint16_t)(causes & (uint16_t) ~(s->faults | s->warnings));
-    for (unsigned i = 0; i < 16u; ++i) {
-        if (fresh & (1u << i)) {
+    const uint32_t fresh = causes & ~(s->faults | s->warnings);
+    for (unsigned i = 0; i < CTRL_F_WORD_BITS; ++i) {
+        if (fresh & (UINT32_C(1) << i)) {
             ctrl_inc(&s->cause_count[i]);
         }
     }
-    s->faults |= (uint16_t)(causes & mask);
-    s->warnings |= (uint16_t)(causes & (uint16_t)~mask);
+    s->faults |= causes & mask;
+    s->warnings |= causes & ~mask;
 }
 
-uint8_t supervisor_step(supervisor_t *s, const supervisor_in_t *in, uint16_t fault_mask)
+uint8_t supervisor_step(supervisor_t *s, const supervisor_in_t *in, uint32_t fault_mask)
 {
     /* CLEAR is evaluated against the causes present now, before they latch again. */
-    if (in->request == CTRL_REQ_CLEAR) {
+    if (in->request == CTRL_REQ_CLEAR_FAULTS) {
         if ((in->causes & fault_mask) != 0u) {
             ctrl_inc(&s->clear_refused);
         } else {
             s->faults = 0u;
-            s->warnings = (uint16_t)(in->causes & (uint16_t)~fault_mask);
+            s->warnings = in->causes & ~fault_mask;
             if (s->state == CTRL_STATE_FAULT) {
                 go(s, CTRL_STATE_IDLE);
             }
@@ -48,14 +48,14 @@ uint8_t supervisor_step(supervisor_t *s, const supervisor_in_t *in, uint16_t fau
     latch(s, in->causes, fault_mask);
     if (s->faults != 0u) {
         go(s, CTRL_STATE_FAULT);
-        if (in->request != CTRL_REQ_NONE && in->request != CTRL_REQ_CLEAR &&
+        if (in->request != CTRL_REQ_NONE && in->request != CTRL_REQ_CLEAR_FAULTS &&
             in->request != CTRL_REQ_SET_SPEED) {
             ctrl_inc(&s->req_ignored);
         }
         return s->state;
     }
     const uint8_t r = in->request;
-    bool used = r == CTRL_REQ_NONE || r == CTRL_REQ_CLEAR || r == CTRL_REQ_SET_SPEED;
+    bool used = r == CTRL_REQ_NONE || r == CTRL_REQ_CLEAR_FAULTS || r == CTRL_REQ_SET_SPEED;
     switch (s->state) {
     case CTRL_STATE_BOOT:
         if (in->ready) {

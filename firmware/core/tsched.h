@@ -60,30 +60,30 @@
 #define TSCHED_MAX_ENTRIES 16u
 #define TSCHED_N_TABLES    2u
 
-enum { TSCHED_RAMP = 0, TSCHED_STEADY = 1 };
+/* Generated from the DBC's value tables (firmware/rig.dbc): the tables TSCHED_RAMP,
+ * TSCHED_STEADY (TSCHED); the HOST_SCHED_COMMIT.Op values TSCHED_OP_COMMIT, _ON, _OFF, _CLEAR
+ * (TSCHED_OP); the rejection reasons TSCHED_E_* (TSCHED_E: last_error,
+ * CTRL_TELEM_SCHED.LastError; functions return -code):
+ *   TABLE      table id not 0 (ramp) or 1 (steady)
+ *   COUNT      count not 1..16, or not the open transfer's count
+ *   INDEX      index >= count
+ *   SEQUENCE   entry out of order, or no open transfer for that table
+ *   INCOMPLETE commit before all entries arrived
+ *   NONFINITE  NaN or Inf value
+ *   SPEED      speed outside [0, speed_max_hz]
+ *   SETPOINT   set-point outside [sp_min_degc, sp_max_degc]
+ *   FIRST      entry 0 is not at 0 Hz
+ *   ORDER      speeds not strictly increasing
+ *   CHECKSUM   CRC-16 mismatch
+ *   NO_TABLE   ON without an installed table
+ *   FOLLOW     ON without a chamber to follow
+ *   DECODE     a schedule frame outside its DBC range (from the node)
+ *   OP         unknown op */
+#include "rig_enums.h"
 
-/** HOST_SCHED_COMMIT.Op values. */
-enum { TSCHED_OP_COMMIT = 0, TSCHED_OP_ON = 1, TSCHED_OP_OFF = 2, TSCHED_OP_CLEAR = 3 };
-
-/** Rejection reasons (last_error, CTRL_TELEM_SCHED.LastError); functions return -code. */
-enum {
-    TSCHED_OK = 0,
-    TSCHED_E_TABLE = 1,      /**< table id not 0 (ramp) or 1 (steady) */
-    TSCHED_E_COUNT = 2,      /**< count not 1..16, or not the open transfer's count */
-    TSCHED_E_INDEX = 3,      /**< index >= count */
-    TSCHED_E_SEQUENCE = 4,   /**< entry out of order, or no open transfer for that table */
-    TSCHED_E_INCOMPLETE = 5, /**< commit before all entries arrived */
-    TSCHED_E_NONFINITE = 6,  /**< NaN or Inf value */
-    TSCHED_E_SPEED = 7,      /**< speed outside [0, speed_max_hz] */
-    TSCHED_E_SETPOINT = 8,   /**< set-point outside [sp_min_degc, sp_max_degc] */
-    TSCHED_E_FIRST = 9,      /**< entry 0 is not at 0 Hz */
-    TSCHED_E_ORDER = 10,     /**< speeds not strictly increasing */
-    TSCHED_E_CHECKSUM = 11,  /**< CRC-16 mismatch */
-    TSCHED_E_NO_TABLE = 12,  /**< ON without an installed table */
-    TSCHED_E_FOLLOW = 13,    /**< ON without a chamber to follow */
-    TSCHED_E_DECODE = 14,    /**< a schedule frame outside its DBC range (from the node) */
-    TSCHED_E_OP = 15,        /**< unknown op */
-};
+/** Success (TSCHED_E_NONE in last_error). */
+enum { TSCHED_OK = TSCHED_E_NONE };
+_Static_assert(RIG_N_TSCHED == TSCHED_N_TABLES, "DBC value table TSCHED: one name per table");
 
 typedef struct {
     float speed_max_hz; /**< [Hz] highest entry speed accepted */

@@ -1,11 +1,5 @@
 #include "rig_node.h"
 
-_Static_assert((int)CTRL_REQ_RUN == (int)RIG_REQ_RUN && (int)CTRL_REQ_HOLD == (int)RIG_REQ_HOLD &&
-                   (int)CTRL_REQ_STOP == (int)RIG_REQ_STOP &&
-                   (int)CTRL_REQ_CLEAR == (int)RIG_REQ_CLEAR_FAULTS &&
-                   (int)CTRL_REQ_SET_SPEED == (int)RIG_REQ_SET_SPEED,
-               "core requests must match HOST_CMD.Request");
-
 enum {
     RX_ENC,
     RX_ACCEL,
@@ -240,8 +234,9 @@ static void send_telemetry(rig_node_t *n, uint32_t s)
         send(n, RIG_ID_CTRL_TELEM_VIB, buf);
     }
     if (s % 100u == 3u) {
-        const rig_ctrl_status_t m = {
-            .state = c->sup.state, .faults = c->sup.faults, .uptime_ms = ctrl_uptime_ms(c)};
+        const rig_ctrl_status_t m = {.state = c->sup.state,
+                                     .faults = c->sup.faults,
+                                     .uptime_s = (uint16_t)(ctrl_uptime_ms(c) / 1000u)};
         rig_pack_ctrl_status(&m, &n->alive[RIG_NODE_TX_STATUS], buf);
         send(n, RIG_ID_CTRL_STATUS, buf);
     }

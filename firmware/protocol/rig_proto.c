@@ -74,7 +74,7 @@ void rig_pack_ctrl_status(const rig_ctrl_status_t *m, uint8_t *alive, uint8_t ou
     struct rigcan_ctrl_status_t s = {0};
     s.state = (uint8_t)(m->state & 0x0Fu);
     s.faults = m->faults;
-    s.uptime = m->uptime_ms;
+    s.uptime = m->uptime_s;
     FINISH(ctrl_status, RIG_ID_CTRL_STATUS);
 }
 
@@ -86,7 +86,7 @@ int rig_unpack_ctrl_status(const uint8_t in[8], rig_ctrl_status_t *m)
     }
     m->state = s.state;
     m->faults = s.faults;
-    m->uptime_ms = s.uptime;
+    m->uptime_s = s.uptime;
     return 0;
 }
 

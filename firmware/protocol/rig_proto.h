@@ -19,6 +19,7 @@
 #include <stdint.h>
 
 #include "rig_e2e.h"
+#include "rig_enums.h" /* the DBC value tables: CTRL_STATE_*, CTRL_REQ_*, CTRL_F_* ... */
 
 #ifdef __cplusplus
 extern "C" {
@@ -51,24 +52,14 @@ extern "C" {
 #define RIG_ENC_WIRE_BITS 12u
 #define RIG_ENC_WIRE_MASK 0x0FFFu
 
-/** HOST_CMD.Request values. */
-enum {
-    RIG_REQ_NONE = 0,
-    RIG_REQ_RUN = 1,
-    RIG_REQ_HOLD = 2,
-    RIG_REQ_STOP = 3,
-    RIG_REQ_CLEAR_FAULTS = 4,
-    RIG_REQ_SET_SPEED = 5,
-};
-
 typedef struct {
     bool estop; /**< [-] 1 = emergency stop requested */
 } rig_estop_t;
 
 typedef struct {
-    uint8_t state;      /**< [-] supervisor state, CTRL_STATE_* (0..5) */
-    uint16_t faults;    /**< [-] sticky fault bits */
-    uint32_t uptime_ms; /**< [ms] */
+    uint8_t state;     /**< [-] supervisor state, CTRL_STATE_* (0..5) */
+    uint32_t faults;   /**< [-] sticky fault bits, CTRL_F_* */
+    uint16_t uptime_s; /**< [s] controller uptime, wraps after 65536 s */
 } rig_ctrl_status_t;
 
 typedef struct {
@@ -114,7 +105,7 @@ typedef struct {
 } rig_thermo_t;
 
 typedef struct {
-    uint8_t request;       /**< [-] RIG_REQ_* */
+    uint8_t request;       /**< [-] CTRL_REQ_* */
     float target_speed_hz; /**< [Hz] 0..25 */
     float ramp_rate_hz_s;  /**< [Hz/s] 0..10 */
 } rig_host_cmd_t;

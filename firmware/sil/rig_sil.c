@@ -32,7 +32,7 @@ static const char USAGE[] =
     "  --seed N                 plant noise seed (default 1)\n"
     "  --ambient-drift A:P      ambient = T_amb + A sin(2 pi t / P) (A degC, P s)\n"
     "controller\n"
-    "  --fault-mask HEX         faults that stop the rig (default 0x0fff; others = warnings)\n"
+    "  --fault-mask HEX         faults that stop the rig (default: all; others = warnings)\n"
     "  --chamber-rate-up R      calibration: fastest rise of the chamber reference [K/s]\n"
     "                           (default 2; for experiments, e.g. with schedules)\n"
     "  --chamber-fast-tau S     calibration: time constant of the fast reference shaping\n"
@@ -229,7 +229,7 @@ static int parse_args(int argc, char **argv, args_t *a)
             char *end = NULL;
             errno = 0;
             a->fault_mask = strtoul(v, &end, 16);
-            if (*end != '\0' || errno != 0 || a->fault_mask > 0xFFFFu) {
+            if (*end != '\0' || errno != 0 || a->fault_mask > 0xFFFFFFFFuL) {
                 return bad("--fault-mask", v);
             }
         } else if (strcmp(o, "--at") == 0) {
@@ -824,19 +824,19 @@ static void apply_event(const event_t *e, rig_node_t *n, host_t *h, plant_t *pl,
     uint8_t buf[8];
     switch (e->kind) {
     case EV_RUN:
-        host_cmd(n, h, RIG_REQ_RUN, e->a, e->b, now);
+        host_cmd(n, h, CTRL_REQ_RUN, e->a, e->b, now);
         break;
     case EV_SPEED:
-        host_cmd(n, h, RIG_REQ_SET_SPEED, e->a, e->b, now);
+        host_cmd(n, h, CTRL_REQ_SET_SPEED, e->a, e->b, now);
         break;
     case EV_HOLD:
-        host_cmd(n, h, RIG_REQ_HOLD, 0, 0, now);
+        host_cmd(n, h, CTRL_REQ_HOLD, 0, 0, now);
         break;
     case EV_STOP:
-        host_cmd(n, h, RIG_REQ_STOP, 0, 0, now);
+        host_cmd(n, h, CTRL_REQ_STOP, 0, 0, now);
         break;
     case EV_CLEAR:
-        host_cmd(n, h, RIG_REQ_CLEAR_FAULTS, 0, 0, now);
+        host_cmd(n, h, CTRL_REQ_CLEAR_FAULTS, 0, 0, now);
         break;
     case EV_ESTOP:
         h->estop_until = k + 100;
@@ -941,7 +941,7 @@ int main(int argc, char **argv)
     static rig_node_t node;
     ctrl_calib_t cal;
     ctrl_calib_default(&cal);
-    cal.fault_mask = (uint16_t)a.fault_mask;
+    cal.fault_mask = (uint32_t)a.fault_mask;
     if (a.rate_up > 0.0) {
         cal.chamber.ref_rate_up = (float)a.rate_up;
     }

@@ -448,7 +448,7 @@ class Host:
                 continue
             self.state = (v >> 12) & 0xF
             if fr.can_id == 0x020:  # CTRL_STATUS
-                self.faults = (v >> 16) & 0xFFFF
+                self.faults = (v >> 16) & 0xFFFFFFFF
             else:  # CTRL_TELEM_SPEED
                 est = (v >> 16) & 0xFFFF
                 self.speed_hz = (est - 65536 if est >= 32768 else est) * 1e-3

@@ -109,7 +109,7 @@ def test_bad_traffic_from_a_third_node_is_rejected_and_counted(
     unknown-ID and replayed frames, then floods the bus for 10 s as fast as it takes frames.
     The controller accepts none (its target stays), keeps regulating, and its counters equal
     the numbers injected (kernel drops, reported by SO_RXQ_OVFL, must be 0). CAN_ERRORS is
-    configured as a warning (--fault-mask 0x0bff) so the flood is survived, and it must be
+    configured as a warning (--fault-mask 0x1fffbff) so the flood is survived, and it must be
     raised as one."""
     host = Host()
     evil = rigbus.Encoder()
@@ -120,7 +120,7 @@ def test_bad_traffic_from_a_third_node_is_rejected_and_counted(
         mode="lockstep",
         temp_degc=30.0,
         duration_s=0,
-        ctrl_args=("--fault-mask", "0bff"),
+        ctrl_args=("--fault-mask", "1fffbff"),
         plant_args=("--truth-every", "10"),
         with_bridge=False,
     ) as rig:

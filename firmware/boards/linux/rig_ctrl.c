@@ -33,7 +33,7 @@ static const char USAGE[] =
     "  --lockstep           one control step per plant tick (PLANT_ENC_PROBE frame) instead\n"
     "                       of the 1 kHz real-time clock\n"
     "  --duration-s S       stop after S seconds of wall time (default: run until SIGINT/TERM)\n"
-    "  --fault-mask HEX     faults that stop the rig (default 0x0fff; others are warnings)\n"
+    "  --fault-mask HEX     faults that stop the rig (default: all; others warn)\n"
     "  --rcvbuf BYTES       socket receive buffer to ask for (default 16777216)\n"
     "  --sensor-timeout-ms T  stale timeout of the 1 kHz sensor frames (default 5); the\n"
     "                       thermocouple and heartbeat timeouts scale with it (x10, x20)\n"
@@ -147,8 +147,8 @@ static int parse_args(int argc, char **argv, args_t *a)
             char *end = NULL;
             errno = 0;
             a->fault_mask = strtoul(v, &end, 16);
-            if (v[0] == '\0' || *end != '\0' || errno != 0 || a->fault_mask > 0xFFFFu) {
-                return bad_arg("--fault-mask needs a hex number <= ffff", v);
+            if (v[0] == '\0' || *end != '\0' || errno != 0 || a->fault_mask > 0xFFFFFFFFuL) {
+                return bad_arg("--fault-mask needs a hex number <= ffffffff", v);
             }
         } else if (strcmp(o, "--rcvbuf") == 0) {
             if (!parse_num(v, &d) || d < 0.0 || d > 1.0e9) {
@@ -373,7 +373,7 @@ int main(int argc, char **argv)
             b.can.rcvbuf_bytes < a.rcvbuf ? " -- capped by net.core.rmem_max" : "");
     ctrl_calib_t cal;
     ctrl_calib_default(&cal);
-    cal.fault_mask = (uint16_t)a.fault_mask;
+    cal.fault_mask = (uint32_t)a.fault_mask;
     const rig_node_io_t io = {.tx = tx_hook, .user = &b};
     if (rig_node_init(&b.node, &cal, &io, a.lockstep) != 0) {
         fprintf(stderr, "rig_ctrl: controller init failed\n");

@@ -207,7 +207,7 @@ class Bridge:
             st.utime_us = utime
             st.state = int(v["State"])
             st.fault_bits = int(v["Faults"])
-            st.uptime_s = float(v["Uptime"]) / 1000.0
+            st.uptime_s = float(v["Uptime"])
             return "CTRL_STATUS", st
         if name == "CTRL_TELEM_RXERR":
             self._status.rx_errors = int(

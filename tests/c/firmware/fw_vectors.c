@@ -52,8 +52,8 @@ int main(void)
             rig_ctrl_status_t m;
             if ((rc = rig_unpack_ctrl_status(in, &m)) == 0) {
                 rig_pack_ctrl_status(&m, &alive, out);
-                snprintf(vals, sizeof vals, "State=%u Faults=%u Uptime=%lu", m.state, m.faults,
-                         (unsigned long)m.uptime_ms);
+                snprintf(vals, sizeof vals, "State=%u Faults=%lu Uptime=%u", m.state,
+                         (unsigned long)m.faults, m.uptime_s);
             }
             break;
         }

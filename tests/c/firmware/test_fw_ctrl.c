@@ -124,7 +124,7 @@ static void test_fault_zeroes_outputs_same_step(void)
     rig_steps(&r, 100);
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, r.out.motor_voltage_V);
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, r.out.heater_duty[0]);
-    command(&r, CTRL_REQ_CLEAR, 0.0f, 0.0f);
+    command(&r, CTRL_REQ_CLEAR_FAULTS, 0.0f, 0.0f);
     rig_step(&r);
     TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, r.c.sup.state);
 }

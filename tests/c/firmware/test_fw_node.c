@@ -227,8 +227,8 @@ static void test_estop_hold_and_command_queue(void)
     }
     uint8_t b[8];
     /* 5 commands before one step: 4 queued, 1 dropped, applied one per step */
-    const uint8_t reqs[5] = {RIG_REQ_SET_SPEED, RIG_REQ_RUN, RIG_REQ_HOLD, RIG_REQ_RUN,
-                             RIG_REQ_STOP};
+    const uint8_t reqs[5] = {CTRL_REQ_SET_SPEED, CTRL_REQ_RUN, CTRL_REQ_HOLD, CTRL_REQ_RUN,
+                             CTRL_REQ_STOP};
     for (int i = 0; i < 5; ++i) {
         const rig_host_cmd_t c = {
             .request = reqs[i], .target_speed_hz = 3.0f, .ramp_rate_hz_s = 1.0f};

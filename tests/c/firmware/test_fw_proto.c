@@ -106,11 +106,11 @@ static void test_host_frames_and_range_errors(void)
     uint8_t alive = 0u;
     uint8_t buf[8];
     const rig_host_cmd_t c = {
-        .request = RIG_REQ_RUN, .target_speed_hz = 20.0f, .ramp_rate_hz_s = 0.8f};
+        .request = CTRL_REQ_RUN, .target_speed_hz = 20.0f, .ramp_rate_hz_s = 0.8f};
     rig_pack_host_cmd(&c, &alive, buf);
     rig_host_cmd_t cd = {0};
     TEST_ASSERT_EQUAL_INT64(0, rig_unpack_host_cmd(buf, &cd));
-    TEST_ASSERT_EQUAL_INT64(RIG_REQ_RUN, cd.request);
+    TEST_ASSERT_EQUAL_INT64(CTRL_REQ_RUN, cd.request);
     TEST_ASSERT_FLOAT_WITHIN(1e-4f, 20.0f, cd.target_speed_hz);
     TEST_ASSERT_FLOAT_WITHIN(1e-4f, 0.8f, cd.ramp_rate_hz_s);
 
@@ -138,13 +138,13 @@ static void test_status_and_telemetry_round_trip(void)
 {
     uint8_t alive = 0u;
     uint8_t buf[8];
-    const rig_ctrl_status_t st = {.state = 5, .faults = 0x0A05, .uptime_ms = 0xDEADBEEFu};
+    const rig_ctrl_status_t st = {.state = 5, .faults = 0x81000A05u, .uptime_s = 0xBEEFu};
     rig_pack_ctrl_status(&st, &alive, buf);
     rig_ctrl_status_t std;
     TEST_ASSERT_EQUAL_INT64(0, rig_unpack_ctrl_status(buf, &std));
     TEST_ASSERT_EQUAL_INT64(5, std.state);
-    TEST_ASSERT_EQUAL_INT64(0x0A05, std.faults);
-    TEST_ASSERT_EQUAL_INT64(0xDEADBEEFu, std.uptime_ms);
+    TEST_ASSERT_EQUAL_INT64(0x81000A05u, std.faults);
+    TEST_ASSERT_EQUAL_INT64(0xBEEFu, std.uptime_s);
 
     const rig_plant_status_t ps = {.contact = true, .tick = 5, .rx_crc = 200, .rx_other = 1};
     rig_pack_plant_status(&ps, &alive, buf);

@@ -7,7 +7,7 @@
 
 #include "supervisor.h"
 
-static uint8_t step(supervisor_t *s, uint16_t causes, bool ready, bool stopped, uint8_t req)
+static uint8_t step(supervisor_t *s, uint32_t causes, bool ready, bool stopped, uint8_t req)
 {
     const supervisor_in_t in = {
         .causes = causes, .ready = ready, .stopped = stopped, .request = req};
@@ -100,11 +100,12 @@ static void test_faults_sticky_and_clear_rules(void)
     TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT, step(&s, CTRL_F_ESTOP, true, false, CTRL_REQ_NONE));
     TEST_ASSERT_EQUAL_INT64(CTRL_F_OVERSPEED | CTRL_F_ESTOP, s.faults);
     /* clear while the e-stop is still present: refused */
-    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT, step(&s, CTRL_F_ESTOP, true, false, CTRL_REQ_CLEAR));
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT,
+                            step(&s, CTRL_F_ESTOP, true, false, CTRL_REQ_CLEAR_FAULTS));
     TEST_ASSERT_EQUAL_INT64(1, s.clear_refused);
     TEST_ASSERT_EQUAL_INT64(CTRL_F_OVERSPEED | CTRL_F_ESTOP, s.faults);
     /* cause gone: clear leaves FAULT to IDLE and resets the bits, counters stay */
-    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, step(&s, 0, true, false, CTRL_REQ_CLEAR));
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, step(&s, 0, true, false, CTRL_REQ_CLEAR_FAULTS));
     TEST_ASSERT_EQUAL_INT64(0, s.faults);
     TEST_ASSERT_EQUAL_INT64(1, s.fault_entries);
     TEST_ASSERT_EQUAL_INT64(1, s.cause_count[3]);
@@ -121,7 +122,7 @@ static void test_masked_causes_are_warnings(void)
 {
     supervisor_t s;
     supervisor_init(&s);
-    const uint16_t mask = (uint16_t)(CTRL_F_ALL & ~CTRL_F_CONTACT);
+    const uint32_t mask = CTRL_F_ALL & ~CTRL_F_CONTACT;
     supervisor_in_t in = {.causes = 0, .ready = true};
     TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, supervisor_step(&s, &in, mask));
     in.causes = CTRL_F_CONTACT;
@@ -129,7 +130,7 @@ static void test_masked_causes_are_warnings(void)
     TEST_ASSERT_EQUAL_INT64(CTRL_F_CONTACT, s.warnings);
     TEST_ASSERT_EQUAL_INT64(0, s.faults);
     in.causes = 0;
-    in.request = CTRL_REQ_CLEAR;
+    in.request = CTRL_REQ_CLEAR_FAULTS;
     TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, supervisor_step(&s, &in, mask));
     TEST_ASSERT_EQUAL_INT64(0, s.warnings);
 }
@@ -142,7 +143,8 @@ static void test_fault_in_same_step_as_request(void)
     /* RUN and a fault in the same step: FAULT wins */
     TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT, step(&s, CTRL_F_TC_A, true, false, CTRL_REQ_RUN));
     /* CLEAR with a fault cause that appears in the same step: refused */
-    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT, step(&s, CTRL_F_TC_A, true, false, CTRL_REQ_CLEAR));
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT,
+                            step(&s, CTRL_F_TC_A, true, false, CTRL_REQ_CLEAR_FAULTS));
     TEST_ASSERT_EQUAL_INT64(1, s.clear_refused);
 }
 

@@ -175,7 +175,9 @@ def test_contact_fault_stops_the_rig_or_warns_when_masked(tmp_path: Path) -> Non
     assert np.all(d["motor_voltage_V"][i:] == 0.0)
     assert d["speed_hz"][-1] < d["speed_hz"][i]  # coasting down
     # the same run with CONTACT masked: a sticky warning, the ramp goes on to 15 Hz
-    w = run_sil(tmp_path, "contact_masked", *args, "--fault-mask", "0dff", "--at", "0.5:run:15:0.5")
+    w = run_sil(
+        tmp_path, "contact_masked", *args, "--fault-mask", "1fffdff", "--at", "0.5:run:15:0.5"
+    )
     assert np.all(w["state"] != 5)
     assert int(w["warnings"][-1]) == 1 << 9
     assert w["speed_hz"][-1] == pytest.approx(15.0, abs=0.05)

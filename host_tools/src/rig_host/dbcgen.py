@@ -1,0 +1,229 @@
+"""Names and bounds generated from the DBC (firmware/rig.dbc), the one source of every
+enumeration of the protocol.
+
+The DBC's named value tables (``VAL_TABLE_ <NAME> <value> "<LABEL>" ...``) are the
+enumerations. Every table becomes, with its name as the prefix:
+
+- C (``rig_enums.h``): ``enum { <NAME>_<LABEL> = <value>, ... }`` and ``RIG_N_<NAME>``
+  (highest value + 1). A table whose name ends in ``_BIT`` lists bit numbers: besides the
+  ``<NAME>_<LABEL>`` bit numbers it gives the masks ``<PREFIX>_<LABEL> (1u << n)`` and
+  ``<PREFIX>_ALL`` (``<PREFIX>`` is the name without ``_BIT``), e.g. ``CTRL_F_BIT`` ->
+  ``CTRL_F_BIT_ESTOP`` = 0 and ``CTRL_F_ESTOP`` = ``(1u << 0)``;
+- Python (``rig_dbc_enums.py``): one ``IntEnum`` per table (an ``IntFlag`` of masks for a
+  ``_BIT`` table) named in CamelCase (``CTRL_STATE`` -> ``CtrlState``), plus ``TABLES``.
+
+Checks that fail the build (exit 1, one line per problem on stderr):
+
+- every signal with value names (``VAL_``) carries exactly the entries of one value table;
+- every LCM constant that mirrors a table (``STATE_<LABEL>`` -> CTRL_STATE, ``CMD_<LABEL>``
+  -> CTRL_REQ, see ``LCM_MIRRORS``) has the table's value.
+
+Usage: ``python -m rig_host.dbcgen DBC [--c OUT.h] [--py OUT.py] [--lcm FILE.lcm ...]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import cantools
+from cantools.database.can import Database
+
+#: LCM constant prefix -> the value table the constants mirror.
+LCM_MIRRORS = {"STATE": "CTRL_STATE", "CMD": "CTRL_REQ"}
+
+_NAME = re.compile(r"^[A-Z][A-Z0-9_]*$")
+
+
+@dataclass(frozen=True)
+class Table:
+    name: str
+    entries: tuple[tuple[int, str], ...]  # (value, label), ascending value
+
+    @property
+    def is_bits(self) -> bool:
+        return self.name.endswith("_BIT")
+
+    @property
+    def mask_prefix(self) -> str:
+        return self.name[: -len("_BIT")]
+
+    @property
+    def camel(self) -> str:
+        return "".join(p.capitalize() for p in self.name.split("_"))
+
+
+class GenError(Exception):
+    """A DBC or LCM file that breaks the single-source rules."""
+
+
+def load(dbc: Path) -> Database:
+    try:
+        db = cantools.database.load_file(str(dbc))
+    except Exception as exc:  # cantools raises several parser error types
+        raise GenError(f"{dbc}: cannot parse DBC: {exc}") from None
+    if not isinstance(db, Database):
+        raise GenError(f"{dbc}: not a CAN database")
+    return db
+
+
+def tables(db: Database) -> list[Table]:
+    """The DBC's value tables, checked: upper-case names, unique values and labels; a bit
+    table's values are 0..31."""
+    spec = db.dbc
+    raw = spec.value_tables if spec is not None else {}
+    out: list[Table] = []
+    problems: list[str] = []
+    for name, choices in raw.items():
+        entries = tuple(sorted((int(v), str(k)) for v, k in choices.items()))
+        if not _NAME.match(name):
+            problems.append(f"value table {name}: name must be upper case (C prefix)")
+        labels = [lab for _, lab in entries]
+        if len(set(labels)) != len(labels):
+            problems.append(f"value table {name}: duplicate label")
+        for v, lab in entries:
+            if not _NAME.match(lab):
+                problems.append(f"value table {name}: label {lab!r} is not an upper-case name")
+            if v < 0 or (name.endswith("_BIT") and v > 31):
+                problems.append(f"value table {name}: value {v} of {lab} out of range")
+        out.append(Table(name, entries))
+    if problems:
+        raise GenError("; ".join(problems))
+    return out
+
+
+def check_signals(db: Database, tabs: list[Table]) -> list[str]:
+    """Signals whose value names are not exactly one value table."""
+    known = {t.entries: t.name for t in tabs}
+    problems = []
+    for msg in db.messages:
+        for sig in msg.signals:
+            if not sig.choices:
+                continue
+            entries = tuple(sorted((int(v), str(k)) for v, k in sig.choices.items()))
+            if entries not in known:
+                problems.append(
+                    f"{msg.name}.{sig.name}: value names match no VAL_TABLE_ of the DBC"
+                )
+    return problems
+
+
+_LCM_CONST = re.compile(r"const\s+\w+\s+([A-Z][A-Z0-9_]*)\s*=\s*(-?\d+)\s*;")
+
+
+def check_lcm(path: Path, tabs: list[Table]) -> list[str]:
+    """LCM constants that mirror a value table with another value."""
+    by_name = {t.name: dict((lab, v) for v, lab in t.entries) for t in tabs}
+    problems = []
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        return [f"{path}: {exc.strerror}"]
+    for const, value in _LCM_CONST.findall(text):
+        prefix, _, label = const.partition("_")
+        table = LCM_MIRRORS.get(prefix)
+        if table is None or table not in by_name or label not in by_name[table]:
+            continue
+        want = by_name[table][label]
+        if int(value) != want:
+            problems.append(f"{path}: {const} = {value}, but DBC {table} {label} = {want}")
+    return problems
+
+
+def render_c(tabs: list[Table], source: str) -> str:
+    lines = [
+        f"/* Generated from {source} by rig_host.dbcgen: do not edit. */",
+        "#ifndef RIG_ENUMS_H",
+        "#define RIG_ENUMS_H",
+        "",
+    ]
+    for t in tabs:
+        lines.append(f"/* DBC value table {t.name} */")
+        lines.append("enum {")
+        lines += [f"    {t.name}_{lab} = {v}," for v, lab in t.entries]
+        lines.append("};")
+        count = max((v for v, _ in t.entries), default=-1) + 1
+        lines.append(f"#define RIG_N_{t.name} {count}u")
+        if t.is_bits:
+            mask = 0
+            for v, lab in t.entries:
+                lines.append(f"#define {t.mask_prefix}_{lab} (1u << {v})")
+                mask |= 1 << v
+            lines.append(f"#define {t.mask_prefix}_ALL 0x{mask:08X}u")
+        lines.append("")
+    lines.append("#endif /* RIG_ENUMS_H */")
+    return "\n".join(lines) + "\n"
+
+
+def render_py(tabs: list[Table], source: str) -> str:
+    lines = [
+        f'"""Generated from {source} by rig_host.dbcgen: do not edit."""',
+        "",
+        "from enum import IntEnum, IntFlag",
+        "",
+    ]
+    for t in tabs:
+        base = "IntFlag" if t.is_bits else "IntEnum"
+        lines += ["", f"class {t.camel}({base}):"]
+        if t.is_bits:
+            lines += [f"    {lab} = 1 << {v}" for v, lab in t.entries]
+        else:
+            lines += [f"    {lab} = {v}" for v, lab in t.entries]
+        lines.append("")
+    lines += ["", "TABLES = {"]
+    lines += [f'    "{t.name}": {t.camel},' for t in tabs]
+    lines.append("}")
+    return "\n".join(lines) + "\n"
+
+
+def _write(path: Path, text: str) -> None:
+    """Write atomically (a unique temporary file renamed over `path`), so concurrent
+    generators never leave a half-written file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def generate(dbc: Path, c_out: Path | None, py_out: Path | None, lcm: list[Path]) -> None:
+    db = load(dbc)
+    tabs = tables(db)
+    problems = check_signals(db, tabs)
+    for p in lcm:
+        problems += check_lcm(p, tabs)
+    if problems:
+        raise GenError("\n".join(problems))
+    if c_out is not None:
+        _write(c_out, render_c(tabs, dbc.name))
+    if py_out is not None:
+        _write(py_out, render_py(tabs, dbc.name))
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m rig_host.dbcgen", description=__doc__)
+    ap.add_argument("dbc", type=Path)
+    ap.add_argument("--c", type=Path, help="write the C header here")
+    ap.add_argument("--py", type=Path, help="write the Python module here")
+    ap.add_argument("--lcm", type=Path, nargs="*", default=[], help="LCM files to check")
+    a = ap.parse_args(argv)
+    try:
+        generate(a.dbc, a.c, a.py, a.lcm)
+    except (GenError, OSError) as exc:
+        for line in str(exc).splitlines():
+            print(f"dbcgen: {line}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
