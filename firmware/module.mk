@@ -30,11 +30,13 @@ CANTOOLS    := .venv/bin/cantools
 FW_CANTOOLS_ARGS := generate_c_source --database-name rigcan --use-float --use-round
 
 # One cantools run writes the codec, one dbcgen run the enumerations (grouped target, so
-# whatever waits for rigcan.h also finds rig_enums.h).
+# whatever waits for rigcan.h also finds rig_enums.h); float_only.py then makes the codec's
+# encode helper float -> uint32 (no software double or 64-bit conversion on the targets).
 $(FW_GEN_C) $(FW_GEN_H) $(FW_GEN_ENUMS) $(FW_GEN_PY) &: $(FW_DBC) $(FW_DBCGEN) \
-    $(wildcard lcm_types/*.lcm) | $(BOOTSTRAP_STAMP)
+    firmware/codegen/float_only.py $(wildcard lcm_types/*.lcm) | $(BOOTSTRAP_STAMP)
 	@mkdir -p $(FW_GEN)
 	$(CANTOOLS) $(FW_CANTOOLS_ARGS) -o $(FW_GEN) $(FW_DBC) >/dev/null
+	$(PYTHON) firmware/codegen/float_only.py $(FW_GEN_C)
 	.venv/bin/python -m rig_host.dbcgen $(FW_DBC) --c $(FW_GEN_ENUMS) --py $(FW_GEN_PY) \
 	    --lcm $(wildcard lcm_types/*.lcm)
 
@@ -160,12 +162,45 @@ $(M4_DIR)/rig_fw.elf: $(M4_OBJ) $(M4_LD)
 	    -Wl,--gc-sections -Wl,-Map=$(M4_DIR)/rig_fw.map -o $@ $(M4_OBJ) -lm
 
 ## cross-m4f: the Cortex-M4F firmware image and its size
+# No software double, 64-bit division or float->64-bit conversion in the image (the tick
+# runs on a single-precision FPU with a 32-bit divider).
+M4_NM        := arm-none-eabi-nm
+M4_FORBIDDEN := --forbid '__aeabi_d*' --forbid '__aeabi_*ldivmod' --forbid '__aeabi_f2*lz'
 cross-m4f: $(M4_DIR)/rig_fw.elf
 	@$(M4_SIZE) $<
 	@$(PYTHON) scripts/cross/m4f_size.py $< --flash-goal 20480 --ram-goal 4096
+	@$(PYTHON) scripts/cross/nm_check.py --nm $(M4_NM) $(M4_FORBIDDEN) --what cortex-m4f $<
 
-## cross: both cross builds (Cortex-M4F image + PowerPC tests)
-cross: cross-m4f cross-ppc
+# The firmware unit tests on an emulated Cortex-M4F with hard float: QEMU's mps2-an386 board
+# (boards/mps2_an386: start-up with FPU enable, linker script), newlib-nano with semihosting
+# (rdimon), the same objects as the image. `make test` runs them under
+# qemu-system-arm -M mps2-an386 -semihosting; main's return value is qemu's exit status.
+M4T_BOARD := firmware/boards/mps2_an386
+M4T_LD    := $(M4T_BOARD)/mps2_an386.ld
+M4_FW_OBJ := $(FW_PORTABLE_SRC:%.c=$(M4_DIR)/%.o) $(M4_DIR)/gen/firmware/rigcan.o
+M4T_OBJ   := $(M4_DIR)/$(M4T_BOARD)/startup.o $(M4_DIR)/third_party/unity/unity.o
+M4T_LDFLAGS := $(M4_ARCH) -nostartfiles --specs=nano.specs --specs=rdimon.specs -T $(M4T_LD) \
+    -Wl,--gc-sections
+FW_M4F_TESTS := $(patsubst tests/c/firmware/%.c,$(M4_DIR)/tests/firmware/%.elf,$(FW_TEST_SRC))
+
+$(M4_DIR)/third_party/unity/unity.o: $(UNITY_SRC)
+	@mkdir -p $(@D)
+	$(M4_CC) $(M4_ARCH) $(CSTD) -Os -g $(UNITY_DEFINES) -w -c $< -o $@
+$(M4_DIR)/tests/c/firmware/%.o: tests/c/firmware/%.c | $(FW_GEN_H) $(UNITY_SRC)
+	@mkdir -p $(@D)
+	$(M4_CC) $(M4_CFLAGS) $(UNITY_INCLUDES) -c $< -o $@
+$(M4_DIR)/tests/firmware/%.elf: $(M4_DIR)/tests/c/firmware/%.o $(M4_FW_OBJ) $(M4T_OBJ) $(M4T_LD)
+	@mkdir -p $(@D)
+	$(M4_CC) $(M4T_LDFLAGS) -o $@ $(filter %.o,$^) -lm
+
+.PHONY: cross-m4f-tests
+## cross-m4f-tests: the firmware unit tests for the emulated Cortex-M4F (run: see tests/run_tests.py)
+cross-m4f-tests: $(FW_M4F_TESTS)
+TEST_EXTRA_TARGETS += $(FW_M4F_TESTS)
+TEST_RUNNER_ARGS += --m4f-tests "$(FW_M4F_TESTS)"
+
+## cross: the cross builds (Cortex-M4F image and tests, PowerPC 750 tests)
+cross: cross-m4f cross-m4f-tests cross-ppc
 
 # ---- benchmark: callgrind instructions per 1 kHz tick (prints figures; not a test) ----
 $(B)/firmware/bench/bench_fw.o: | $(FW_GEN_H)

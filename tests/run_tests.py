@@ -6,6 +6,8 @@ Suites, in order:
   c-asan   the same executables built with ASan+UBSan
   c-ppc    the firmware's Unity executables cross-built for PowerPC 750 (32-bit big-endian),
            run under qemu-ppc -cpu 750gx
+  c-m4f    the same for an emulated Cortex-M4F with hard float (semihosting, bare metal),
+           run under qemu-system-arm -M mps2-an386
   format   clang-format --dry-run -Werror over all C sources
   ruff     ruff check over the Python sources
   pytest   tests/ (Python unit tests, integration and HIL tests)
@@ -33,6 +35,19 @@ C_TEST_TIMEOUT_S = 600
 UNITY_CASE = re.compile(r"([^\s:]+):(\d+):(\w+):(PASS|FAIL|IGNORE)(?::[ ]?(.*))?$", re.MULTILINE)
 UNITY_SUMMARY = re.compile(r"^(\d+) Tests (\d+) Failures (\d+) Ignored", re.MULTILINE)
 PPC_CPU = "750gx"
+M4F_QEMU = [
+    "qemu-system-arm",
+    "-M",
+    "mps2-an386",
+    "-display",
+    "none",
+    "-monitor",
+    "none",
+    "-serial",
+    "none",
+    "-semihosting",
+    "-kernel",
+]
 
 
 @dataclass
@@ -150,6 +165,12 @@ def main() -> int:
         default=[],
         help="space-separated PowerPC executables (may be given several times)",
     )
+    parser.add_argument(
+        "--m4f-tests",
+        action="append",
+        default=[],
+        help="space-separated Cortex-M4F ELF files for qemu-system-arm (may be repeated)",
+    )
     parser.add_argument("--only", default="", help="comma-separated suites to run (default all)")
     parser.add_argument("pytest_args", nargs="*", help="extra arguments for pytest")
     args = parser.parse_args()
@@ -187,6 +208,13 @@ def main() -> int:
         qemu = shutil.which("qemu-ppc") or shutil.which("qemu-ppc-static") or "qemu-ppc"
         for test in ppc_tests:
             run_unity(Path(test), s, [qemu, "-cpu", PPC_CPU])
+        s.seconds = time.monotonic() - t0
+    m4f_tests = " ".join(args.m4f_tests).split()
+    if wanted("c-m4f") and m4f_tests:
+        s = suite("c-m4f")
+        t0 = time.monotonic()
+        for test in m4f_tests:
+            run_unity(Path(test), s, M4F_QEMU)
         s.seconds = time.monotonic() - t0
     if wanted("format"):
         s = suite("format")

@@ -123,9 +123,18 @@ int ctrl_init(ctrl_t *c, const ctrl_calib_t *cal)
     return rc;
 }
 
+/* uptime_us / 1000 modulo 2^32, by long division in 16-bit digits: four 32-bit divisions
+ * (one instruction each on a Cortex-M4) instead of a 64-bit library division per tick. */
 uint32_t ctrl_uptime_ms(const ctrl_t *c)
 {
-    return (uint32_t)(c->uptime_us / 1000u);
+    uint32_t rem = 0u;
+    uint32_t ms = 0u;
+    for (int shift = 48; shift >= 0; shift -= 16) {
+        const uint32_t digit = rem << 16 | (uint32_t)(c->uptime_us >> shift & 0xFFFFu);
+        ms = ms << 16 | digit / 1000u; /* digit < 1000 * 2^16: the quotient fits 16 bits */
+        rem = digit % 1000u;
+    }
+    return ms;
 }
 
 /* Host command: returns the request the supervisor sees (NONE if refused). */
@@ -297,7 +306,7 @@ void ctrl_step(ctrl_t *c, const ctrl_inputs_t *in, float dt_s, ctrl_outputs_t *o
     }
     const ctrl_calib_t *k = &c->cal;
     ctrl_inc(&c->steps);
-    c->uptime_us += (uint64_t)(dt_s * 1.0e6f + 0.5f);
+    c->uptime_us += (uint32_t)(dt_s * 1.0e6f + 0.5f); /* dt_s <= 1 s: fits 32 bits */
 
     /* 1-2: sensors */
     speed_est_update(&c->est, &k->est, in->encoder_count, in->enc_new, dt_s);

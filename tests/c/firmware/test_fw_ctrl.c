@@ -316,6 +316,47 @@ static void test_calibration_checked(void)
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 24.0f, c.cal.max_target_hz);
 }
 
+/* Uptime: the sum of the accepted dt in whole microseconds; ctrl_uptime_ms divides it by 1000
+ * without a 64-bit library division (it runs every tick), exact over the whole 64-bit range
+ * and modulo 2^32 ms. */
+static void test_uptime_ms_exact_over_64_bits(void)
+{
+    ctrl_calib_t cal;
+    ctrl_calib_default(&cal);
+    static ctrl_t c;
+    TEST_ASSERT_EQUAL_INT64(0, ctrl_init(&c, &cal));
+    ctrl_inputs_t in = {0};
+    ctrl_outputs_t out;
+    ctrl_step(&c, &in, 0.001f, &out);
+    ctrl_step(&c, &in, 0.0004996f, &out); /* 499.6 us -> 500 us */
+    ctrl_step(&c, &in, 1.0f, &out);
+    TEST_ASSERT_EQUAL_INT64(1001500, c.uptime_us);
+    TEST_ASSERT_EQUAL_INT64(1001, ctrl_uptime_ms(&c));
+    ctrl_step(&c, &in, 2.0f, &out); /* refused: > 1 s */
+    TEST_ASSERT_EQUAL_INT64(1001500, c.uptime_us);
+    static const uint64_t edges[] = {0u,
+                                     999u,
+                                     1000u,
+                                     1999u,
+                                     4294967295u,
+                                     4294967296u,
+                                     UINT64_MAX,
+                                     UINT64_MAX - 999u,
+                                     1000u << 16,
+                                     (1000u << 16) - 1u,
+                                     0x0123456789ABCDEFu};
+    for (size_t i = 0; i < sizeof edges / sizeof edges[0]; ++i) {
+        c.uptime_us = edges[i];
+        TEST_ASSERT_EQUAL_INT64((uint32_t)(edges[i] / 1000u), ctrl_uptime_ms(&c));
+    }
+    uint64_t x = 0x9E3779B97F4A7C15u;
+    for (int i = 0; i < 10000; ++i) {
+        x = x * 6364136223846793005u + 1442695040888963407u;
+        c.uptime_us = x >> (i % 64);
+        TEST_ASSERT_EQUAL_INT64((uint32_t)(c.uptime_us / 1000u), ctrl_uptime_ms(&c));
+    }
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -327,5 +368,6 @@ int main(void)
     RUN_TEST(test_nan_inputs_held_out);
     RUN_TEST(test_commands_validated);
     RUN_TEST(test_calibration_checked);
+    RUN_TEST(test_uptime_ms_exact_over_64_bits);
     return UNITY_END();
 }
