@@ -146,7 +146,10 @@ M4_CC     := arm-none-eabi-gcc
 M4_SIZE   := arm-none-eabi-size
 M4_DIR    := $(B)/cortex-m4f
 M4_ARCH   := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
-M4_CFLAGS := $(FW_CROSS_CFLAGS) $(M4_ARCH) -Os -g -ffunction-sections -fdata-sections
+# -fstack-usage / -fcallgraph-info: per-function stack and call edges (.su, .ci next to each
+# object) for the deepest-chain figure of make bench-firmware.
+M4_CFLAGS := $(FW_CROSS_CFLAGS) $(M4_ARCH) -Os -g -ffunction-sections -fdata-sections \
+    -fstack-usage -fcallgraph-info=su
 M4_LD     := firmware/boards/cortex_m4f/rig_m4f.ld
 M4_OBJ    := $(FW_PORTABLE_SRC:%.c=$(M4_DIR)/%.o) $(M4_DIR)/gen/firmware/rigcan.o \
     $(patsubst %.c,$(M4_DIR)/%.o,$(wildcard firmware/boards/cortex_m4f/*.c))
@@ -202,15 +205,25 @@ TEST_RUNNER_ARGS += --m4f-tests "$(FW_M4F_TESTS)"
 ## cross: the cross builds (Cortex-M4F image and tests, PowerPC 750 tests)
 cross: cross-m4f cross-m4f-tests cross-ppc
 
-# ---- benchmark: callgrind instructions per 1 kHz tick (prints figures; not a test) ----
+# ---- benchmark: instructions per 1 kHz tick, stack, flash/RAM (prints figures; not a test) --
+# x86-64: callgrind counts inside the measured functions of bench_fw.c. Cortex-M4F: the same
+# program on the emulated mps2-an386 under qemu -icount shift=0 (1 ns of virtual time per
+# instruction), a timer read around the measured calls (boards/mps2_an386/bench_counter.c).
 $(B)/firmware/bench/bench_fw.o: | $(FW_GEN_H)
 $(B)/firmware/bench/bench_fw: $(B)/firmware/bench/bench_fw.o $(B)/libfirmware_core.a \
     $(B)/libfirmware_protocol.a
 	$(link_c)
+M4_BENCH_OBJ := $(M4_DIR)/firmware/bench/bench_fw.o $(M4_DIR)/$(M4T_BOARD)/bench_counter.o \
+    $(M4_DIR)/$(M4T_BOARD)/startup.o
+$(M4_DIR)/bench/bench_fw.elf: $(M4_BENCH_OBJ) $(M4_FW_OBJ) $(M4T_LD)
+	@mkdir -p $(@D)
+	$(M4_CC) $(M4T_LDFLAGS) -o $@ $(filter %.o,$^) -lm
 .PHONY: bench-firmware
-## bench-firmware: instructions per controller tick (valgrind callgrind), goal <= 5000
-bench-firmware: $(B)/firmware/bench/bench_fw | $(BOOTSTRAP_STAMP)
-	@$(PYTHON) firmware/bench/bench_fw.py --build $(B)
+## bench-firmware: instructions per controller tick and per ctrl_step on x86-64 (callgrind)
+## and on the emulated Cortex-M4F (qemu -icount), stack (deepest chain), flash/RAM
+bench-firmware: $(B)/firmware/bench/bench_fw $(M4_DIR)/bench/bench_fw.elf \
+    $(M4_DIR)/rig_fw.elf | $(BOOTSTRAP_STAMP)
+	@$(PYTHON) firmware/bench/bench_fw.py --build $(B) --doc firmware/README.md
 
 # ---- codec vector tool for tests/python/firmware/test_codec_vectors.py ----
 $(B)/tests/c/firmware/fw_vectors.o: | $(FW_GEN_H)

@@ -8,6 +8,10 @@
  * decodes, steps the core (RUN, both chambers on) and packs its frames. The plant's frames
  * are generated outside the measured functions: node_ticks() (the controller's full tick:
  * rx + step + tx) and core_steps() (ctrl_step only).
+ *
+ * The same program runs on x86-64 under callgrind (which counts inside those two functions)
+ * and on the emulated Cortex-M4F (boards/mps2_an386/bench_counter.c defines the hooks below
+ * around each measured call: a timer that qemu's -icount makes an instruction counter).
  */
 #include <stdint.h>
 #include <stdio.h>
@@ -79,6 +83,24 @@ static size_t plant_frames(plant_t *p, int ticks)
     return n;
 }
 
+/* Measurement hooks around the measured calls (BENCH_NODE, BENCH_CORE); empty on the host
+ * (callgrind needs none). bench_report prints what the hooks measured. */
+enum { BENCH_NODE, BENCH_CORE };
+__attribute__((weak)) void bench_begin(int which);
+__attribute__((weak)) void bench_end(int which);
+__attribute__((weak)) void bench_report(void);
+__attribute__((weak)) void bench_begin(int which)
+{
+    (void)which;
+}
+__attribute__((weak)) void bench_end(int which)
+{
+    (void)which;
+}
+__attribute__((weak)) void bench_report(void)
+{
+}
+
 __attribute__((noinline)) void node_ticks(rig_node_t *n, size_t n_frames);
 __attribute__((noinline)) void core_steps(ctrl_t *c, ctrl_inputs_t *in, int steps);
 
@@ -109,7 +131,10 @@ static void run_ticks(plant_t *p, rig_node_t *n, int ticks)
 {
     while (ticks > 0) {
         const int chunk = ticks > MAX_TICKS ? MAX_TICKS : ticks;
-        node_ticks(n, plant_frames(p, chunk));
+        const size_t n_frames = plant_frames(p, chunk);
+        bench_begin(BENCH_NODE);
+        node_ticks(n, n_frames);
+        bench_end(BENCH_NODE);
         ticks -= chunk;
     }
 }
@@ -176,7 +201,10 @@ int main(int argc, char **argv)
     ctrl_inputs_t in = node.in;
     in.cmd_new = false;
     in.sp_new = false;
+    bench_begin(BENCH_CORE);
     core_steps(&c2, &in, ticks);
+    bench_end(BENCH_CORE);
+    bench_report();
     printf("ticks %d state %u sink %u\n", ticks, (unsigned)node.ctrl.sup.state, (unsigned)sink);
     return 0;
 }

@@ -31,7 +31,7 @@ HELPER = re.compile(
     r"static uint64_t cantools_unsigned_from_double\(double value\)\s*\{\s*"
     r"if \(value < 0\) \{\s*return 0;\s*\}\s*return \(uint64_t\)value;\s*\}"
 )
-REPLACEMENT = """/* firmware/codegen/float_only.py: float -> uint32_t, single precision only, 32 bits
+REPLACEMENT = """/* firmware/codegen/float_only.py: float -> uint32_t, single precision, 32 bits
  * (every raw signal of rig.dbc fits 32 bits; negative and NaN -> 0, >= 2^32 saturates) */
 static uint32_t cantools_unsigned_from_float(float value)
 {

@@ -7,8 +7,10 @@
  *
  * Reset: copy .data, zero .bss, enable the FPU (CP10/CP11 full access in CPACR; code built
  * with -mfloat-abi=hard faults on its first float instruction without this), open the
- * semihosting stdio handles, exit(main()). A fault prints its name and the faulting PC and
- * exits with status 3, so a crashing test fails at once instead of hanging qemu.
+ * semihosting stdio handles, exit(main(argc, argv)) with the command line that semihosting
+ * hands over (qemu: the -kernel file and the words of -append). A fault prints its name and
+ * the faulting PC and exits with status 3, so a crashing test fails at once instead of
+ * hanging qemu.
  */
 #include <stdint.h>
 #include <stdio.h>
@@ -16,13 +18,51 @@
 
 extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _estack;
 extern void initialise_monitor_handles(void); /* newlib rdimon: semihosting stdio */
-int main(void);
+int main(int argc, char **argv);
 void Reset_Handler(void);
 void mps2_fault(const uint32_t *frame, uint32_t exc_return, const char *what);
 
 #define SCB_CPACR (*(volatile uint32_t *)0xE000ED88u)
 #define SCB_CFSR  (*(volatile uint32_t *)0xE000ED28u)
 #define SCB_HFSR  (*(volatile uint32_t *)0xE000ED2Cu)
+
+#define SYS_GET_CMDLINE 0x15
+#define MAX_ARGS        8
+
+static int semihost(int op, void *arg)
+{
+    register int r0 __asm("r0") = op;
+    register void *r1 __asm("r1") = arg;
+    __asm volatile("bkpt 0xAB" : "+r"(r0) : "r"(r1) : "memory");
+    return r0;
+}
+
+/* argv from the semihosting command line, split at spaces */
+static int command_line(char **argv)
+{
+    static char line[256];
+    struct {
+        char *buf;
+        int len;
+    } block = {line, (int)sizeof line - 1};
+    int argc = 0;
+    if (semihost(SYS_GET_CMDLINE, &block) != 0) {
+        return 0;
+    }
+    line[block.len] = '\0';
+    for (char *p = line; *p != '\0' && argc < MAX_ARGS;) {
+        while (*p == ' ') {
+            *p++ = '\0';
+        }
+        if (*p != '\0') {
+            argv[argc++] = p;
+        }
+        while (*p != '\0' && *p != ' ') {
+            ++p;
+        }
+    }
+    return argc;
+}
 
 void Reset_Handler(void)
 {
@@ -36,7 +76,9 @@ void Reset_Handler(void)
     SCB_CPACR |= (0xFu << 20); /* CP10, CP11: full access to the FPU */
     __asm volatile("dsb\n isb" ::: "memory");
     initialise_monitor_handles();
-    exit(main());
+    static char *argv[MAX_ARGS + 1];
+    const int argc = command_line(argv);
+    exit(main(argc, argv));
 }
 
 /* frame: the exception stack frame (r0-r3, r12, lr, pc, xpsr) */
