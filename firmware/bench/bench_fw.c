@@ -97,9 +97,7 @@ __attribute__((weak)) void bench_end(int which)
 {
     (void)which;
 }
-__attribute__((weak)) void bench_report(void)
-{
-}
+__attribute__((weak)) void bench_report(void) {}
 
 __attribute__((noinline)) void node_ticks(rig_node_t *n, size_t n_frames);
 __attribute__((noinline)) void core_steps(ctrl_t *c, ctrl_inputs_t *in, int steps);
