@@ -31,6 +31,14 @@ static const char USAGE[] =
     "  --temp-c T               initial temperature of air, springs, magnets (default 25)\n"
     "  --seed N                 plant noise seed (default 1)\n"
     "  --ambient-drift A:P      ambient = T_amb + A sin(2 pi t / P) (A degC, P s)\n"
+    "  --fault SPEC             inject a plant fault (repeatable, at most 16):\n"
+    "                           KIND[,key=value..] with start_s, duration_s, period_s, duty,\n"
+    "                           e.g. encoder_stuck,start_s=3 (hil_plant/README.md lists the\n"
+    "                           kinds). Bus kinds act on the plant's frames here: bus_silent\n"
+    "                           and bus_loss drop them, bus_babble repeats the last\n"
+    "                           PLANT_ENC_PROBE frame, clock_late/clock_frozen change their\n"
+    "                           Tick. A tick whose closing frame is lost is stepped by the\n"
+    "                           controller's own 1 ms clock. Onsets/ends go to stderr\n"
     "controller\n"
     "  --fault-mask HEX         faults that stop the rig (default: all; others = warnings)\n"
     "  --chamber-rate-up R      calibration: fastest rise of the chamber reference [K/s]\n"
@@ -110,6 +118,8 @@ typedef struct {
     double rate_up;
     double fast_tau;
     double fast_up, fast_dn;
+    plant_fault_t faults[PLANT_MAX_FAULTS];
+    int n_faults;
 } args_t;
 
 static int bad(const char *what, const char *v)
@@ -268,6 +278,16 @@ static int parse_args(int argc, char **argv, args_t *a)
                 a->fast_up <= 0.0 || a->fast_up > 1.0 || a->fast_dn <= 0.0 || a->fast_dn > 1.0) {
                 return bad("--chamber-fast-headroom needs U:D with 0 < U, D <= 1", v);
             }
+        } else if (strcmp(o, "--fault") == 0) {
+            char err[PLANT_ERR_MSG_SIZE];
+            if (a->n_faults >= PLANT_MAX_FAULTS) {
+                return bad("--fault: at most 16 faults", v);
+            }
+            if (plant_fault_parse(v, &a->faults[a->n_faults], err, sizeof err) != PLANT_OK) {
+                fprintf(stderr, "rig_sil: --fault '%s': %s\n", v, err);
+                return 2;
+            }
+            ++a->n_faults;
         } else if (strcmp(o, "--schedule") == 0) {
             a->schedule = v;
         } else if (strcmp(o, "--steady-schedule") == 0) {
@@ -689,6 +709,18 @@ static int bus_tx(void *user, uint32_t id, const uint8_t *data, uint8_t dlc)
     return 0;
 }
 
+/* One plant frame to the controller through the bus faults of the period: a silent plant
+ * sends nothing, frame loss drops it (the plant's fault stream decides, deterministically).
+ * Returns rig_node_rx's result, or 0 for a frame that never arrived. */
+static int plant_frame(rig_node_t *n, plant_t *pl, const plant_bus_fault_t *bf, uint32_t id,
+                       const uint8_t *buf, uint32_t now)
+{
+    if (bf->silent || plant_fault_bus_drop(pl, bf->loss_fraction)) {
+        return 0;
+    }
+    return rig_node_rx(n, id, buf, 8, now);
+}
+
 /* ---- CSV: the plant runner's columns (plant_csv.h, shared with hil_plant_sim), then the
  * controller's ---- */
 
@@ -932,6 +964,13 @@ int main(int argc, char **argv)
         fprintf(stderr, "rig_sil: plant: %s\n", plant_last_error(&pl));
         return 3;
     }
+    for (int i = 0; i < a.n_faults; ++i) {
+        char err[PLANT_ERR_MSG_SIZE];
+        if (plant_fault_inject(&pl, &a.faults[i], err, sizeof err) < 0) {
+            fprintf(stderr, "rig_sil: --fault: %s\n", err);
+            return 2;
+        }
+    }
     const double amb0 = p.ambient_degc;
     double amb = amb0;
 
@@ -981,27 +1020,35 @@ int main(int argc, char **argv)
             rc = 3;
             break;
         }
+        (void)plant_fault_log_events(&pl, stderr, "rig_sil");
         contact_10ms = contact_10ms || y.contact;
-        const uint16_t tick = (uint16_t)k;
+        plant_bus_fault_t bf;
+        plant_fault_bus(&pl, &bf);
+        /* the plant's clock as its frames carry it (clock_late / clock_frozen) */
+        const uint16_t tick = (uint16_t)((uint32_t)k - bf.clock_lag);
         const uint32_t now = (uint32_t)k * 1000u;
         uint8_t buf[8];
         if (k % 10 == 0) {
-            const rig_thermo_t th = {
-                .tick = tick, .temp_a_degc = (float)y.tc_a_degc, .temp_b_degc = (float)y.tc_b_degc};
+            const bool open_a = !isfinite(y.tc_a_degc), open_b = !isfinite(y.tc_b_degc);
+            const rig_thermo_t th = {.tick = tick,
+                                     .tc_fault_a = open_a,
+                                     .tc_fault_b = open_b,
+                                     .temp_a_degc = open_a ? 0.0f : (float)y.tc_a_degc,
+                                     .temp_b_degc = open_b ? 0.0f : (float)y.tc_b_degc};
             rig_pack_thermo(&th, &al_th, buf);
-            (void)rig_node_rx(&node, RIG_ID_PLANT_THERMO, buf, 8, now);
+            plant_frame(&node, &pl, &bf, RIG_ID_PLANT_THERMO, buf, now);
         }
         if (k % 10 == 5) {
             const rig_plant_status_t st = {.contact = contact_10ms, .tick = tick};
             rig_pack_plant_status(&st, &al_st, buf);
-            (void)rig_node_rx(&node, RIG_ID_PLANT_STATUS, buf, 8, now);
+            plant_frame(&node, &pl, &bf, RIG_ID_PLANT_STATUS, buf, now);
             contact_10ms = false;
         }
         const rig_accel_t ac = {.tick = tick,
                                 .accel_x_m_s2 = (float)y.accel_x_m_s2,
                                 .accel_y_m_s2 = (float)y.accel_y_m_s2};
         rig_pack_accel(&ac, &al_acc, buf);
-        (void)rig_node_rx(&node, RIG_ID_PLANT_ACCEL, buf, 8, now);
+        plant_frame(&node, &pl, &bf, RIG_ID_PLANT_ACCEL, buf, now);
 
         script_step(&script, &node, &host, k);
         for (int i = 0; i < a.n_ev; ++i) {
@@ -1021,8 +1068,13 @@ int main(int argc, char **argv)
                                     .probe_y_m = (float)y.probe_y_m};
         rig_pack_enc_probe(&ep, &al_enc, buf);
         bus.expect_tick = tick;
-        if (rig_node_rx(&node, RIG_ID_PLANT_ENC_PROBE, buf, 8, now) == RIG_NODE_TICK) {
+        if (plant_frame(&node, &pl, &bf, RIG_ID_PLANT_ENC_PROBE, buf, now) == RIG_NODE_TICK) {
             rig_node_step(&node, rig_node_tick_time_us(&node), 0.001f);
+        } else {
+            rig_node_step(&node, now, 0.001f); /* closing frame lost: the board's own clock */
+        }
+        for (int b = 0; b < bf.babble_frames && !bf.silent; ++b) {
+            (void)rig_node_rx(&node, RIG_ID_PLANT_ENC_PROBE, buf, 8, now); /* babbling node */
         }
         if (k % every == 0) {
             row(f, &pl.truth, &y, &node, &bus);

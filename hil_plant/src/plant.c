@@ -1,5 +1,6 @@
 /* The plant: 4-DOF rotor/housing dynamics (eq. 21), springs, motor, chambers, sensors.
  * One state vector, one derivative function, classic RK4 at physics_dt_s. */
+#include "fault_impl.h"
 #include "hil_plant/plant.h"
 #include "hil_plant/rng.h"
 #include "hil_plant/spring.h"
@@ -87,11 +88,10 @@ static double magnet_scale(const plant_params_t *p, double T_mag)
 
 /* Contact at one bearing. (xr, yr) relative displacement, (vx, vy) its rate; returns the
  * radial force and adds the force on the rotor into *fx, *fy and the shaft torque. */
-static double contact_force(const plant_params_t *p, double xr, double yr, double vx, double vy,
-                            double omega, double *fx, double *fy, double *torque)
+static double contact_force(const plant_params_t *p, double cl, double xr, double yr, double vx,
+                            double vy, double omega, double *fx, double *fy, double *torque)
 {
     const double r2 = xr * xr + yr * yr;
-    const double cl = p->contact_clearance_m;
     if (r2 <= cl * cl) {
         *fx = 0.0;
         *fy = 0.0;
@@ -368,6 +368,11 @@ static ALWAYS_INLINE void springs(const plant_t *restrict pl, const double *rest
             }
         }
     }
+    if (pl->fault_active & (1ull << PLANT_FAULT_SPRING_BROKEN)) { /* a broken spring: no force */
+        for (int j = 0; j < 2; j++) {
+            N[j] *= (v2){pl->fx.spring_gain[2 * j], pl->fx.spring_gain[2 * j + 1]};
+        }
+    }
     for (int j = 0; j < 2; j++) {
         /* eq. 17 (sp_force_local) with cs(h) (sp_cs_from_exp) */
         const v2 em1 = e_cs[j] - 1.0;
@@ -431,6 +436,11 @@ static ALWAYS_INLINE void deriv_impl(const plant_t *restrict pl, const inputs_t 
     if (p->spring_model == PLANT_SPRING_LINEAR) {
         fsx = -p->linear_K_N_m * hx;
         fsy = -p->linear_K_N_m * hy;
+        if (pl->fault_active & (1ull << PLANT_FAULT_SPRING_BROKEN)) { /* two springs per axis */
+            const double *g = pl->fx.spring_gain;
+            fsx *= 0.5 * (g[PLANT_SPRING_NEG_X] + g[PLANT_SPRING_POS_X]);
+            fsy *= 0.5 * (g[PLANT_SPRING_NEG_Y] + g[PLANT_SPRING_POS_Y]);
+        }
         for (int i = 0; i < PLANT_N_SPRINGS; i++) {
             dx[PLANT_X_Z + i] = 0.0;
             dx[PLANT_X_Y2 + i] = 0.0;
@@ -467,16 +477,17 @@ static ALWAYS_INLINE void deriv_impl(const plant_t *restrict pl, const inputs_t 
     const double ra = xa * xa + ya * ya, rb = xb * xb + yb * yb;
 
     /* contact (rare: the force routine only runs beyond the clearance) */
-    const double cl2 = p->contact_clearance_m * p->contact_clearance_m;
+    const double cl = pl->fx.clearance_m; /* contact_clearance_m, or a rub fault's */
+    const double cl2 = cl * cl;
     double torque_contact = 0.0, fna = 0.0, fnb = 0.0;
     double fca[2] = {0.0, 0.0}, fcb[2] = {0.0, 0.0};
     if (ra > cl2) {
         const double vxa = l1 * ald - e1 * s1 * om - hxd, vya = l1 * bed + e1 * c1 * om;
-        fna = contact_force(p, xa, ya, vxa, vya, om, &fca[0], &fca[1], &torque_contact);
+        fna = contact_force(p, cl, xa, ya, vxa, vya, om, &fca[0], &fca[1], &torque_contact);
     }
     if (rb > cl2) {
         const double vxb = l2 * ald - e2 * s2 * om - hxd, vyb = l2 * bed + e2 * c2 * om - hyd;
-        fnb = contact_force(p, xb, yb, vxb, vyb, om, &fcb[0], &fcb[1], &torque_contact);
+        fnb = contact_force(p, cl, xb, yb, vxb, vyb, om, &fcb[0], &fcb[1], &torque_contact);
     }
 
     /* shaft: prescribed speed or DC motor with H-bridge */
@@ -487,23 +498,37 @@ static ALWAYS_INLINE void deriv_impl(const plant_t *restrict pl, const inputs_t 
     } else {
         /* the bridge: supply limit, and the chopper caps the voltage so that the current
          * returns to the limit within motor_ilim_tau_s */
-        const double R = p->motor_R_ohm, il = p->motor_ilim_A, kl = pl->motor_kl_V_A;
-        const double vs = p->motor_supply_V, emf = p->motor_ke_V_s_rad * om;
-        const double v_hi = emf + pl->motor_Ril_V + kl * (il - cur);
-        const double v_lo = emf - pl->motor_Ril_V + kl * (-il - cur);
+        /* motor constants in effect: the parameters', or a shorted winding's (fault.h) */
+        const plant_fault_effects_t *fe = &pl->fx;
+        const double R = fe->motor_R_ohm, il = p->motor_ilim_A, kl = pl->motor_kl_V_A;
+        const double vs = p->motor_supply_V, emf = fe->motor_ke_V_s_rad * om;
+        const double v_hi = emf + fe->motor_Ril_V + kl * (il - cur);
+        const double v_lo = emf - fe->motor_Ril_V + kl * (-il - cur);
         v_eff = in->v_cmd_V;
         v_eff = v_eff < v_hi ? v_eff : v_hi;
         v_eff = v_eff > v_lo ? v_eff : v_lo;
         v_eff = clamp(v_eff, -vs, vs);
         curd = (v_eff - R * cur - emf) * pl->inv_L;
-        omd = (p->motor_kt_N_m_A * cur - p->motor_b_N_m_s * om - p->motor_Tc_N_m * th_om +
-               torque_contact) *
+        double t_motor = fe->motor_kt_N_m_A * cur;
+        if (fe->motor_open) { /* open armature: no current flows, whatever the bridge does */
+            curd = 0.0;
+            t_motor = 0.0;
+        }
+        if (t_motor > fe->slip_torque_N_m) { /* slipping coupling: the rest is lost in slip */
+            t_motor = fe->slip_torque_N_m;
+        } else if (t_motor < -fe->slip_torque_N_m) {
+            t_motor = -fe->slip_torque_N_m;
+        }
+        omd = (t_motor - p->motor_b_N_m_s * om - p->motor_Tc_N_m * th_om + torque_contact) *
               pl->inv_J;
+        if (fe->load_torque_N_m != 0.0) { /* extra load / jam, Coulomb-like */
+            omd -= fe->load_torque_N_m * th_om * pl->inv_J;
+        }
     }
 
     /* generalised forces: linear forcing (with omega_dot terms), cubic PMB, springs,
      * contact, minus stiffness, damping and gyroscopic terms */
-    const double ui = p->u_imb_kg_m2, om2 = om * om;
+    const double ui = pl->fx.imb_kg_m2, om2 = om * om; /* u_imb_kg_m2 (+ a mass loss) */
     const double kK = pl->kK_const + fz2 * l2 + k2 * l2 * l2;
     const double f[4] = {
         ui * (om2 * cu + omd * su) - (k1 * l1 + fz1) * e1 * c1 - (k2 * l2 + fz2) * e2 * c2 -
@@ -675,7 +700,6 @@ void plant_init(plant_t *pl, const plant_params_t *p, double initial_temp_degc, 
     pl->inv_L = 1.0 / p->motor_L_H;
     pl->inv_Tc_omega = 1.0 / p->motor_Tc_omega_rad_s;
     pl->motor_kl_V_A = p->motor_L_H / p->motor_ilim_tau_s;
-    pl->motor_Ril_V = p->motor_R_ohm * p->motor_ilim_A;
     pl->C_ch_J_K = p->chamber_tau_s * p->chamber_G_W_K;
     pl->inv_C_ch = 1.0 / pl->C_ch_J_K;
     pl->inv_tc_tau = 1.0 / p->tc_tau_s;
@@ -739,6 +763,7 @@ void plant_init(plant_t *pl, const plant_params_t *p, double initial_temp_degc, 
 
     pl->heater_line_len = (int)lround(p->heater_delay_s * 1000.0);
     plant_rng_seed(pl->rng, seed);
+    plant_fault_init(pl, seed);
     pl->initialised = true;
 
     /* truth of the initial state */
@@ -811,6 +836,7 @@ static void fill_truth(plant_t *pl, const aux_t *a)
     t->contact_force_N[1] = a->fn_N[1];
     t->contact_max_force_N = pl->contact_max_in_period_N;
     t->contact_steps = pl->contact_steps;
+    t->fault_active = pl->fault_active;
 }
 
 static double sense(double v, double noise, double range, bool *sat)
@@ -850,9 +876,12 @@ int plant_step_1ms(plant_t *pl, const plant_actuators_t *u, plant_sensors_t *y)
         duty[0] = clamp(u->heater_duty_a, 0.0, 1.0);
         duty[1] = clamp(u->heater_duty_b, 0.0, 1.0);
     }
+    plant_fault_begin_period(pl, (int64_t)(pl->steps / (uint64_t)pl->substeps));
     /* heater transport delay (1 ms resolution) */
     for (int c = 0; c < PLANT_N_CHAMBERS; c++) {
-        const double P = duty[c] * p->heater_max_W;
+        /* a failed-open heater gives nothing, a welded one full power (fault.h) */
+        const double d = pl->fx.heater[c] < 0 ? duty[c] : (double)pl->fx.heater[c];
+        const double P = d * p->heater_max_W;
         if (pl->heater_line_len == 0) {
             pl->heater_now_W[c] = P;
         } else {
@@ -927,6 +956,7 @@ int plant_step_1ms(plant_t *pl, const plant_actuators_t *u, plant_sensors_t *y)
         memset(y, 0, sizeof(*y));
         const double cnt = floor(t->theta_rad / (2.0 * PLANT_PI) * p->encoder_counts_rev);
         y->encoder_count = (uint32_t)(uint64_t)(int64_t)fmod(cnt, 4294967296.0);
+        const int64_t true_count = (int64_t)cnt;
         bool sat = false;
         y->probe_x_m =
             sense(p->probe_height_m * t->q[0], p->probe_noise_m * nz[0], p->probe_range_m, &sat);
@@ -941,6 +971,7 @@ int plant_step_1ms(plant_t *pl, const plant_actuators_t *u, plant_sensors_t *y)
         y->tc_a_degc = res * round((pl->x[PLANT_X_TC] + p->tc_noise_degc * nz[4]) / res);
         y->tc_b_degc = res * round((pl->x[PLANT_X_TC + 1] + p->tc_noise_degc * nz[5]) / res);
         y->contact = pl->contact_in_period;
+        plant_fault_sensors(pl, y, true_count, nz); /* sets encoder_count from true_count */
     }
     return PLANT_OK;
 }

@@ -25,7 +25,7 @@ int plant_csv_header(FILE *f)
         bad |= fprintf(f, ",spring_%s_degc", FACE[i]) < 0;
     }
     bad |= fprintf(f, ",magnet_degc,rel_b_m,contact_force_N,contact_flag,probe_x_m,probe_y_m,"
-                      "accel_x_m_s2,accel_y_m_s2") < 0;
+                      "accel_x_m_s2,accel_y_m_s2,fault_active_bits") < 0;
     return bad ? -1 : 0;
 }
 
@@ -49,9 +49,30 @@ int plant_csv_row(FILE *f, const plant_truth_t *t, const plant_sensors_t *y)
     for (int i = 0; i < PLANT_N_SPRINGS; i++) {
         bad |= fprintf(f, ",%.4f", t->spring_temp_degc[i]) < 0;
     }
-    bad |= fprintf(f, ",%.4f,%.6e,%.4f,%d,%.6e,%.6e,%.5f,%.5f", t->magnet_temp_degc,
+    bad |= fprintf(f, ",%.4f,%.6e,%.4f,%d,%.6e,%.6e,%.5f,%.5f,%llu", t->magnet_temp_degc,
                    hypot(t->rel_b_m[0], t->rel_b_m[1]),
                    fmax(t->contact_force_N[0], t->contact_force_N[1]), y->contact ? 1 : 0,
-                   y->probe_x_m, y->probe_y_m, y->accel_x_m_s2, y->accel_y_m_s2) < 0;
+                   y->probe_x_m, y->probe_y_m, y->accel_x_m_s2, y->accel_y_m_s2,
+                   (unsigned long long)t->fault_active) < 0;
+    return bad ? -1 : 0;
+}
+
+int plant_fault_log_events(plant_t *pl, FILE *f, const char *prefix)
+{
+    plant_fault_event_t ev[8];
+    size_t n;
+    int bad = 0;
+    while ((n = plant_fault_events(pl, ev, sizeof ev / sizeof ev[0])) > 0) {
+        for (size_t i = 0; i < n; i++) {
+            bad |= fprintf(f, "%s: fault %s t_s=%.3f kind=%s index=%d slot=%d\n", prefix,
+                           ev[i].onset ? "onset" : "end", ev[i].t_s,
+                           plant_fault_kind_name(ev[i].kind), ev[i].index, ev[i].slot) < 0;
+        }
+    }
+    if (pl->events_dropped > 0) {
+        bad |= fprintf(f, "%s: fault records dropped %llu\n", prefix,
+                       (unsigned long long)pl->events_dropped) < 0;
+        pl->events_dropped = 0;
+    }
     return bad ? -1 : 0;
 }

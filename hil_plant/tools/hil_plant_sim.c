@@ -23,6 +23,11 @@ static const char USAGE[] =
     "                           equilibrium with it (default 25)\n"
     "  --temp-switch-c T2:AT    at time AT s the chamber air steps to T2 degC\n"
     "  --seed N                 noise seed (default 1)\n"
+    "  --fault SPEC             inject a fault (repeatable, at most 16): KIND[,key=value..],\n"
+    "                           e.g. probe_stuck,axis=x,start_s=2 or\n"
+    "                           imbalance,imbalance_kg_m2=3e-5,start_s=5,duration_s=2;\n"
+    "                           kinds, keys, time patterns: hil_plant/README.md. Onsets and\n"
+    "                           ends go to stderr; column fault_active_bits has their bits\n"
     "\n"
     "scenario (exactly one)\n"
     "  --speed-hz F             constant speed F Hz from t = 0\n"
@@ -86,6 +91,8 @@ typedef struct {
     double duration_s;
     double rate_hz;
     const char *out;
+    plant_fault_t faults[PLANT_MAX_FAULTS];
+    int n_faults;
 } args_t;
 
 static int fail(const char *fmt, const char *a, const char *b)
@@ -161,6 +168,15 @@ static int parse_args(int argc, char **argv, args_t *a)
             a->config = v;
         } else if (strcmp(o, "--params") == 0) {
             a->params_file = v;
+        } else if (strcmp(o, "--fault") == 0) {
+            char err[PLANT_ERR_MSG_SIZE];
+            if (a->n_faults >= PLANT_MAX_FAULTS) {
+                return fail("--fault: more than 16 faults%s%s", "", "");
+            }
+            if (plant_fault_parse(v, &a->faults[a->n_faults], err, sizeof err) != PLANT_OK) {
+                return fail("--fault: %s%s", err, "");
+            }
+            a->n_faults++;
         } else if (strcmp(o, "--set") == 0) {
             if (a->n_sets >= 64) {
                 return fail("--set: more than 64 overrides%s%s", "", "");
@@ -333,6 +349,7 @@ static void row(FILE *f, const plant_truth_t *t, const plant_sensors_t *y)
 static int step(plant_t *pl, plant_sensors_t *y)
 {
     const int rc = plant_step_1ms(pl, NULL, y);
+    (void)plant_fault_log_events(pl, stderr, "hil_plant_sim");
     if (rc != PLANT_OK) {
         fprintf(stderr, "hil_plant_sim: simulation error: %s\n", plant_last_error(pl));
         return 3;
@@ -520,6 +537,13 @@ int main(int argc, char **argv)
     }
     plant_prescribe_air(&pl, PLANT_CHAMBER_A, a.temp_c);
     plant_prescribe_air(&pl, PLANT_CHAMBER_B, a.temp_c);
+    for (int i = 0; i < a.n_faults; i++) {
+        char err[PLANT_ERR_MSG_SIZE];
+        if (plant_fault_inject(&pl, &a.faults[i], err, sizeof err) < 0) {
+            fprintf(stderr, "hil_plant_sim: --fault: %s\n", err);
+            return 2;
+        }
+    }
     FILE *f = stdout;
     if (strcmp(a.out, "-") != 0) {
         f = fopen(a.out, "w");

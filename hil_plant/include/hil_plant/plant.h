@@ -28,6 +28,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "hil_plant/fault.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -274,6 +276,7 @@ typedef struct {
     double contact_force_N[2];  /* radial contact force at bearing a, b (>= 0) [N] */
     double contact_max_force_N; /* largest radial contact force during the period [N] */
     uint64_t contact_steps;     /* physics sub-steps spent in contact since init (grows) [-] */
+    uint64_t fault_active;      /* bit (1 << kind) of every injected fault active (fault.h) [-] */
 } plant_truth_t;
 
 /* ---- the plant --------------------------------------------------------------------------- */
@@ -312,6 +315,34 @@ typedef struct {
     int bw2_mode;       /* as bw_mode, for n2 */
 } plant_sma_const_t;
 
+/* One injected fault and its run-time state (private). */
+typedef struct {
+    plant_fault_t f;
+    bool used;
+    bool active;         /* active in the current period */
+    int64_t start_ms;    /* f.start_s in 1 ms periods */
+    int64_t end_ms;      /* first period after the window; INT64_MAX = permanent */
+    int64_t period_ms;   /* 0 = continuous */
+    int64_t on_ms;       /* active periods of each period */
+    int64_t onset_ms;    /* period of the last onset */
+    double hold[2];      /* STUCK kinds: the readings frozen at the onset, per lane */
+    double lag_degc;     /* TC_DETACHED: the detached junction's temperature [degC] */
+    double enc_lost_acc; /* ENCODER_LOST: missed edges not yet taken off [counts] */
+} plant_fault_slot_t;
+
+/* Fault effects on the physics of the current period, from the active faults (private). */
+typedef struct {
+    int heater[PLANT_N_CHAMBERS]; /* -1 duty, 0 failed open, 1 welded on */
+    bool motor_open;
+    double motor_R_ohm, motor_kt_N_m_A, motor_ke_V_s_rad,
+        motor_Ril_V;        /* [ohm, N m/A, V s/rad, V] */
+    double load_torque_N_m; /* extra Coulomb-like load [N m] */
+    double slip_torque_N_m; /* largest torque the coupling carries; INFINITY = no slip */
+    double imb_kg_m2;       /* imbalance moment in effect [kg m^2] */
+    double spring_gain[PLANT_N_SPRINGS]; /* 1 intact, 0 broken [-] */
+    double clearance_m;                  /* contact clearance in effect [m] */
+} plant_fault_effects_t;
+
 typedef struct {
     /* public, read-only for callers */
     plant_params_t p; /* copy of the parameters given to plant_init */
@@ -337,7 +368,6 @@ typedef struct {
     double J_kg_m2;                        /* shaft inertia for the motor model [kg m^2] */
     double inv_J, inv_L, inv_Tc_omega;     /* 1/J, 1/motor_L_H, 1/motor_Tc_omega_rad_s */
     double motor_kl_V_A;                   /* current-limit gain L / motor_ilim_tau_s [V/A] */
-    double motor_Ril_V;                    /* R * motor_ilim_A [V] */
     double C_ch_J_K;                       /* chamber heat capacity [J/K] */
     double tau_spring_s;                   /* spring thermal time constant [s] */
     double inv_tau_spring, inv_tc_tau, inv_mag_tau; /* reciprocals of the lags [1/s] */
@@ -352,7 +382,23 @@ typedef struct {
     uint64_t contact_steps;     /* sub-steps in contact since init */
     uint64_t steps;             /* physics sub-steps since init */
     bool exact_transcendentals; /* tests: every evaluation with libm, no increments */
-    int error;                  /* sticky error code, 0 = fine */
+    /* fault injection (fault.h) */
+    plant_fault_slot_t fault[PLANT_MAX_FAULTS];
+    int n_faults_used;        /* slots in use */
+    plant_fault_effects_t fx; /* effects on the physics of this period */
+    uint64_t fault_active;    /* kinds active in this period (bit per kind) */
+    uint64_t fault_rng[4];    /* xoshiro256** stream of the random faults */
+    bool fault_gauss_have;
+    double fault_gauss_next;
+    int64_t enc_prev_count; /* true encoder count of the last sample [counts] */
+    int64_t enc_offset;     /* reported - true encoder count [counts] */
+    bool enc_have_prev;
+    plant_sensors_t last_y; /* last sensor sample given out (STUCK kinds) */
+    plant_fault_event_t events[PLANT_FAULT_EVENT_QUEUE]; /* onsets/ends not yet read */
+    int n_events, event_head;
+    uint64_t event_seq;
+    uint64_t events_dropped; /* records lost to a full queue (grows) */
+    int error;               /* sticky error code, 0 = fine */
     char error_msg[PLANT_ERR_MSG_SIZE];
 } plant_t;
 
@@ -410,6 +456,27 @@ void plant_jacobian(const plant_t *pl, double J[PLANT_NX][PLANT_NX]);
  * + PLANT_SPRING_LINEAR springs. Exact for a conservative config (no damping, forcing,
  * contact, constant speed, linear springs). */
 double plant_mech_energy_J(const plant_t *pl);
+
+/* ---- fault injection (hil_plant/fault.h: kinds, spec syntax, time pattern) ---------------- */
+
+/* Add a fault (checked with plant_fault_check). Its time pattern runs in simulated time; a
+ * start_s in the past starts it at the next step. Returns its slot id (>= 0), PLANT_EINVAL
+ * (bad fault, message in err) or PLANT_ENOENT (all PLANT_MAX_FAULTS slots in use). */
+int plant_fault_inject(plant_t *pl, const plant_fault_t *f, char *err, size_t err_size);
+
+/* Remove the fault of slot id (id < 0: every fault); an active one ends now (recorded as an
+ * event). The stuck encoder count keeps the counts it lost. Returns 0 or PLANT_EINVAL. */
+int plant_fault_clear(plant_t *pl, int id);
+
+/* Move up to cap onset/end records, oldest first, into out; returns how many. Records that
+ * did not fit the queue are counted in pl->events_dropped. */
+size_t plant_fault_events(plant_t *pl, plant_fault_event_t *out, size_t cap);
+
+/* What the bus faults active in the current period ask of the plant's bus node. */
+void plant_fault_bus(const plant_t *pl, plant_bus_fault_t *out);
+
+/* One draw of the fault stream: true with probability fraction (BUS_LOSS frame drops). */
+bool plant_fault_bus_drop(plant_t *pl, double fraction);
 
 #ifdef __cplusplus
 }

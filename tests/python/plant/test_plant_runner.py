@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 from plantsim import MODULUS, csv, run
 
-UNIT = re.compile(r"_(s|hz|rad|rad_s|m|m_s|m_s2|N|degc|deg|flag|substeps|mm|N_mm|mJ|c)$")
+UNIT = re.compile(r"_(s|hz|rad|rad_s|m|m_s|m_s2|N|degc|deg|flag|substeps|bits|mm|N_mm|mJ|c)$")
 
 
 def test_help_documents_every_option():
