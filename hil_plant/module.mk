@@ -5,27 +5,33 @@
 #   $(B)/hil_plant_sim           offline open-loop runner (prescribed speed / air), CSV out
 #   $(B)/hil_plant_sma_modulus   complex modulus of the SMA law on a (T, A, f) grid
 #   make bench-plant             speed benchmark (steps/s, real-time factor, RSS, vs NumPy)
+#   $(B)/hil_plant               the HIL plant node on SocketCAN (hil_plant/node/module.mk)
+#
+# Every object of hil_plant/ compiles into $(B)/obj/hil_plant/ (hil_plant/src/x.c ->
+# $(B)/obj/hil_plant/src/x.o), so that $(B)/hil_plant is the node program.
 
 HIL_PLANT_INCLUDES := -Ihil_plant/include
 HIL_PLANT_SRC := $(wildcard hil_plant/src/*.c)
-HIL_PLANT_OBJ := $(HIL_PLANT_SRC:%.c=$(B)/%.o)
+HIL_PLANT_OBJ_DIR := $(B)/obj/hil_plant
+HIL_PLANT_OBJ := $(HIL_PLANT_SRC:hil_plant/%.c=$(HIL_PLANT_OBJ_DIR)/%.o)
+HIL_PLANT_MODEL_OBJS := $(foreach d,src tools bench,$(HIL_PLANT_OBJ_DIR)/$(d)/%.o)
 
-$(B)/hil_plant/%.o: INCLUDES += $(HIL_PLANT_INCLUDES)
-$(B)/hil_plant/%.o: EXTRA_CFLAGS += -Wshadow
+$(HIL_PLANT_OBJ_DIR)/%.o: INCLUDES += $(HIL_PLANT_INCLUDES)
+$(HIL_PLANT_MODEL_OBJS): EXTRA_CFLAGS += -Wshadow
 # Speed (make bench-plant), results unchanged: -O3 only adds vectorisation and unrolling (no
 # reassociation), -fno-math-errno lets sqrt be one instruction (errno is never read here).
 # Not for the sanitizer build, which keeps its -O1.
 ifneq ($(SAN),1)
-$(B)/hil_plant/%.o: EXTRA_CFLAGS += -O3 -fno-math-errno
+$(HIL_PLANT_MODEL_OBJS): EXTRA_CFLAGS += -O3 -fno-math-errno
 endif
 
 $(B)/libhil_plant.a: $(HIL_PLANT_OBJ)
 	$(archive)
 
-$(B)/hil_plant_sim: $(B)/hil_plant/tools/hil_plant_sim.o $(B)/libhil_plant.a
+$(B)/hil_plant_sim: $(HIL_PLANT_OBJ_DIR)/tools/hil_plant_sim.o $(B)/libhil_plant.a
 	$(link_c)
 
-$(B)/hil_plant_sma_modulus: $(B)/hil_plant/tools/hil_plant_sma_modulus.o $(B)/libhil_plant.a
+$(B)/hil_plant_sma_modulus: $(HIL_PLANT_OBJ_DIR)/tools/hil_plant_sma_modulus.o $(B)/libhil_plant.a
 	$(link_c)
 
 LIBS += $(B)/libhil_plant.a
@@ -50,8 +56,10 @@ C_TESTS += $(HIL_PLANT_TESTS)
 hil_plant: $(B)/libhil_plant.a $(B)/hil_plant_sim $(B)/hil_plant_sma_modulus $(HIL_PLANT_TESTS)
 
 ## bench-plant: speed of the plant (C vs NumPy), not a test
-bench-plant: $(B)/hil_plant_sim $(B)/hil_plant/bench/bench_plant | $(BOOTSTRAP_STAMP)
+bench-plant: $(B)/hil_plant_sim $(B)/hil_plant_bench | $(BOOTSTRAP_STAMP)
 	@$(PYTHON) hil_plant/bench/bench_plant.py --build $(B)
 
-$(B)/hil_plant/bench/bench_plant: $(B)/hil_plant/bench/bench_plant.o $(B)/libhil_plant.a
+$(B)/hil_plant_bench: $(HIL_PLANT_OBJ_DIR)/bench/bench_plant.o $(B)/libhil_plant.a
 	$(link_c)
+
+include hil_plant/node/module.mk

@@ -17,9 +17,9 @@
 #   LCM_TYPES_LIB      $(B)/liblcm_types.a
 #   LCM_TYPES_STAMP    $(B)/gen/lcm/.stamp -- make your objects that include the headers
 #                      depend on it (order-only is enough: | $(B)/gen/lcm/.stamp)
-# Example (hil_plant/module.mk):
-#   $(B)/hil_plant/%.o: INCLUDES += $(LCM_CFLAGS)
-#   $(B)/hil_plant/hil_node.o: | $(B)/gen/lcm/.stamp
+# Example (hil_plant/node/module.mk):
+#   $(B)/obj/hil_plant/node/main.o: INCLUDES += $(LCM_CFLAGS)
+#   $(B)/obj/hil_plant/node/main.o: | $(B)/gen/lcm/.stamp
 #   $(B)/hil_plant: ... $(B)/liblcm_types.a
 #   $(B)/hil_plant: EXTRA_LDFLAGS += $(LCM_LDFLAGS)
 #   LDLIBS_hil_plant := -llcm

@@ -62,7 +62,7 @@ paper-schedule: $(B)/hil_plant_sma_modulus $(B)/rig_sil | $(BOOTSTRAP_STAMP)
 PAPER_OUT    ?= out/paper
 PAPER_HIL    ?= 1
 PAPER_STRICT ?= 0
-PAPER_HIL_BINS := $(if $(filter 1,$(PAPER_HIL)),$(B)/hil_plant_node $(B)/rig_ctrl)
+PAPER_HIL_BINS := $(if $(filter 1,$(PAPER_HIL)),$(B)/hil_plant $(B)/rig_ctrl)
 .PHONY: paper paper-quick
 ## paper: the paper's figures on the rig, judged against it -> out/paper/report.html
 paper: paper-hb paper-schedule $(B)/hil_plant_sim $(B)/rig_sil $(PAPER_HIL_BINS) | $(BOOTSTRAP_STAMP)

@@ -127,7 +127,7 @@ def main() -> int:
     ap.add_argument("--numpy-ms", type=int, default=300, help="simulated ms for NumPy")
     args = ap.parse_args()
     build = Path(args.build)
-    bench = build / "hil_plant" / "bench" / "bench_plant"
+    bench = build / "hil_plant_bench"
     sim = build / "hil_plant_sim"
 
     print("== hil_plant benchmark (one core; physics at 10 kHz, RK4)")

@@ -8,7 +8,7 @@ Runs INSIDE the rig environment (scripts/hil/harness.py: vcan0 up, LCM multicast
   lcm     ``build/hil_lcm_logger`` (deep queue, loss report; 16 MiB UDP buffer) -> run.lcmlog
   ctrl    ``build/rig_ctrl --can IFACE [--lockstep]``      (when built)         -> ctrl.log
   bridge  ``rig bridge --can IFACE``                        (when installed)    -> bridge.log
-  plant   ``build/hil_plant_node --can IFACE ...``          (when built)        -> plant.log
+  plant   ``build/hil_plant --can IFACE ...``          (when built)        -> plant.log
 
 and stops bridge, controller, plant, then the loggers (SIGINT, then SIGKILL after a grace
 time). Every file of the run is in its out folder; ``rig.json`` records the command lines,
@@ -166,7 +166,7 @@ class Rig:
                 self._add("ctrl", self._pinned(argv + list(ctrl_args), 1))
             else:
                 self.missing.append(f"controller {ctrl} (firmware: make build/rig_ctrl)")
-        plant = BUILD / "hil_plant_node"
+        plant = BUILD / "hil_plant"
         if with_plant:
             if plant.exists():
                 argv = [
@@ -195,7 +195,7 @@ class Rig:
                 ]
                 self._add("plant", self._pinned(argv + list(plant_args), 0))
             else:
-                self.missing.append(f"plant node {plant} (make build/hil_plant_node)")
+                self.missing.append(f"plant node {plant} (make build/hil_plant)")
         rig_cli = VENV_BIN / "rig"
         if with_bridge is None:
             with_bridge = rig_cli.exists() and self._has_bridge(rig_cli)

@@ -1,4 +1,4 @@
-"""The plant node (build/hil_plant_node) on a real SocketCAN bus, driven by scripted traffic.
+"""The plant node (build/hil_plant) on a real SocketCAN bus, driven by scripted traffic.
 
 A scripted controller (tests/hil/drivers.py) answers the plant's frames so every frame on the
 bus is known: the plant must follow good commands, publish its ground truth on LCM every

@@ -1,6 +1,6 @@
 /*
  * can_linux - the Linux SocketCAN adapter: the only file that touches sockets. Used by the
- * rig_ctrl board and by the HIL plant node (build/hil_plant_node, hil_node/main.c).
+ * rig_ctrl board and by the HIL plant node (build/hil_plant, hil_plant/node/main.c).
  * Every fallible call returns 0 (or a count) on success and -errno on failure, so the board
  * logic never reads errno. Classic CAN, raw socket, non-blocking.
  */

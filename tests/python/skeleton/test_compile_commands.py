@@ -18,7 +18,7 @@ def test_compile_commands_lists_every_component_with_its_flags() -> None:
         "hil_plant/src/plant.c",
         "firmware/core/ctrl.c",
         "firmware/boards/linux/can_linux.c",
-        "hil_node/main.c",
+        "hil_plant/node/main.c",
     ):
         assert src in files, f"{src} not in {DB} ({len(entries)} entries)"
     assert any(f.startswith("tests/c/") for f in files), "no Unity test sources"

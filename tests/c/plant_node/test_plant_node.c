@@ -1,4 +1,4 @@
-/* Unit tests of hil_node/node.c: the plant node's frame checks, tick logic and tx frames. */
+/* Unit tests of hil_plant/node/node.c: the plant node's frame checks, tick logic and tx frames. */
 #include <math.h>
 #include <stddef.h>
 #include <stdint.h>

@@ -1,5 +1,5 @@
 /*
- * hil_plant_node - the HIL plant on a SocketCAN bus.
+ * hil_plant - the HIL plant on a SocketCAN bus.
  *
  * Runs the plant library (hil_plant/include/hil_plant/plant.h) in a 1 kHz I/O loop, sends its
  * sensors as the DBC frames of firmware/rig.dbc, drives the motor and heaters from the
@@ -122,22 +122,21 @@ static int64_t hist_pct(const hist_t *h, double p)
 
 static void usage(FILE *f)
 {
-    fprintf(f,
-            "usage: hil_plant_node --can IFACE --config steel|sma|FILE --mode realtime|lockstep\n"
-            "         [--duration-s S] [--seed N] [--temp-degc T] [--lockstep-timeout-ms MS]\n"
-            "         [--lost-after N] [--lost-after-ms MS] [--lcm URL | --no-lcm]\n"
-            "         [--truth-every N]\n"
-            "         [--stats FILE] [--no-rt] [--wait-controller-s S]\n"
-            "  --duration-s S          simulated seconds to run, 0 = until SIGINT/SIGTERM (0)\n"
-            "  --temp-degc T           initial air/spring/magnet temperature [degC] (30)\n"
-            "  --lockstep-timeout-ms   wait for the controller's frame per tick (100)\n"
-            "  --lost-after N          misses in a row before the safe state (lockstep 3,\n"
-            "                          real time 20 = 20 ms)\n"
-            "  --lost-after-ms MS      also safe state at a miss MS after the last accepted\n"
-            "                          command (0 = off) (0)\n"
-            "  --truth-every N         publish PLANT_TRUTH every N ticks (1)\n"
-            "  --wait-controller-s S   lockstep: resend tick 0 until the controller answers,\n"
-            "                          give up after S s (0 = wait forever) (30)\n");
+    fprintf(f, "usage: hil_plant --can IFACE --config steel|sma|FILE --mode realtime|lockstep\n"
+               "         [--duration-s S] [--seed N] [--temp-degc T] [--lockstep-timeout-ms MS]\n"
+               "         [--lost-after N] [--lost-after-ms MS] [--lcm URL | --no-lcm]\n"
+               "         [--truth-every N]\n"
+               "         [--stats FILE] [--no-rt] [--wait-controller-s S]\n"
+               "  --duration-s S          simulated seconds to run, 0 = until SIGINT/SIGTERM (0)\n"
+               "  --temp-degc T           initial air/spring/magnet temperature [degC] (30)\n"
+               "  --lockstep-timeout-ms   wait for the controller's frame per tick (100)\n"
+               "  --lost-after N          misses in a row before the safe state (lockstep 3,\n"
+               "                          real time 20 = 20 ms)\n"
+               "  --lost-after-ms MS      also safe state at a miss MS after the last accepted\n"
+               "                          command (0 = off) (0)\n"
+               "  --truth-every N         publish PLANT_TRUTH every N ticks (1)\n"
+               "  --wait-controller-s S   lockstep: resend tick 0 until the controller answers,\n"
+               "                          give up after S s (0 = wait forever) (30)\n");
 }
 
 static int parse_double(const char *s, double *out)
@@ -179,7 +178,7 @@ static int parse_args(int argc, char **argv, options_t *o)
             continue;
         }
         if (v == NULL) {
-            fprintf(stderr, "hil_plant_node: %s needs a value (or is unknown)\n", a);
+            fprintf(stderr, "hil_plant: %s needs a value (or is unknown)\n", a);
             return -1;
         }
         i++;
@@ -194,8 +193,7 @@ static int parse_args(int argc, char **argv, options_t *o)
             } else if (strcmp(v, "lockstep") == 0) {
                 o->mode = HIL_NODE_LOCKSTEP;
             } else {
-                fprintf(stderr, "hil_plant_node: --mode must be realtime or lockstep, not '%s'\n",
-                        v);
+                fprintf(stderr, "hil_plant: --mode must be realtime or lockstep, not '%s'\n", v);
                 return -1;
             }
         } else if (strcmp(a, "--lcm") == 0) {
@@ -203,7 +201,7 @@ static int parse_args(int argc, char **argv, options_t *o)
         } else if (strcmp(a, "--stats") == 0) {
             o->stats_path = v;
         } else if (parse_double(v, &d) != 0) {
-            fprintf(stderr, "hil_plant_node: %s: '%s' is not a number\n", a, v);
+            fprintf(stderr, "hil_plant: %s: '%s' is not a number\n", a, v);
             return -1;
         } else if (strcmp(a, "--duration-s") == 0 && d >= 0.0) {
             o->duration_s = d;
@@ -222,12 +220,12 @@ static int parse_args(int argc, char **argv, options_t *o)
         } else if (strcmp(a, "--wait-controller-s") == 0 && d >= 0.0) {
             o->wait_controller_s = d;
         } else {
-            fprintf(stderr, "hil_plant_node: unknown option or value out of range: %s %s\n", a, v);
+            fprintf(stderr, "hil_plant: unknown option or value out of range: %s %s\n", a, v);
             return -1;
         }
     }
     if (o->iface == NULL || o->config == NULL || !have_mode) {
-        fprintf(stderr, "hil_plant_node: --can, --config and --mode are required\n");
+        fprintf(stderr, "hil_plant: --can, --config and --mode are required\n");
         return -1;
     }
     if (o->lost_after < 0) {
@@ -242,18 +240,18 @@ static int load_params(const char *config, plant_params_t *p)
     int rc = plant_params_builtin(p, config);
     if (rc == PLANT_ENOENT) {
         if (plant_params_builtin(p, "sma") != 0) {
-            fprintf(stderr, "hil_plant_node: no builtin config\n");
+            fprintf(stderr, "hil_plant: no builtin config\n");
             return -1;
         }
         rc = plant_params_load_file(p, config, err, sizeof err);
         if (rc != 0) {
-            fprintf(stderr, "hil_plant_node: --config %s: not steel|sma, and as a file: %s\n",
-                    config, err);
+            fprintf(stderr, "hil_plant: --config %s: not steel|sma, and as a file: %s\n", config,
+                    err);
             return -1;
         }
     }
     if (plant_params_validate(p, err, sizeof err) != 0) {
-        fprintf(stderr, "hil_plant_node: config %s invalid: %s\n", config, err);
+        fprintf(stderr, "hil_plant: config %s invalid: %s\n", config, err);
         return -1;
     }
     return 0;
@@ -334,7 +332,7 @@ static void on_host_cmd(const lcm_recv_buf_t *rbuf, const char *channel,
     }
     if (!isfinite(msg->release_alpha_rad) || fabs(msg->release_alpha_rad) > RELEASE_MAX_RAD) {
         r->release_rejected++;
-        fprintf(stderr, "hil_plant_node: CMD_RELEASE rejected: alpha %g rad not within +/-5 deg\n",
+        fprintf(stderr, "hil_plant: CMD_RELEASE rejected: alpha %g rad not within +/-5 deg\n",
                 msg->release_alpha_rad);
         return;
     }
@@ -359,7 +357,7 @@ static void poll_lcm(run_t *r)
         plant_set_mech_state(&g_plant, q, qd);
         r->release_pending = false;
         r->releases++;
-        fprintf(stderr, "hil_plant_node: release at tick %u: alpha %.4f deg\n", r->node.tick,
+        fprintf(stderr, "hil_plant: release at tick %u: alpha %.4f deg\n", r->node.tick,
                 r->pending_release_rad * 180.0 / PLANT_PI);
     }
 }
@@ -406,7 +404,7 @@ static int send_tick(run_t *r)
             r->tx_errors++;
         }
         if (rc == -ENETDOWN || rc == -ENXIO || rc == -ENODEV) {
-            fprintf(stderr, "hil_plant_node: CAN interface %s went away: %s\n", r->opt.iface,
+            fprintf(stderr, "hil_plant: CAN interface %s went away: %s\n", r->opt.iface,
                     strerror(-rc));
             return rc;
         }
@@ -418,7 +416,7 @@ static void report_lost_change(run_t *r)
 {
     if (r->node.lost != r->was_lost) {
         int64_t w = wall_us();
-        fprintf(stderr, "hil_plant_node: %s at tick %u (wall %lld.%06lld)%s\n",
+        fprintf(stderr, "hil_plant: %s at tick %u (wall %lld.%06lld)%s\n",
                 r->node.lost ? "controller lost" : "controller back", r->node.tick,
                 (long long)(w / 1000000), (long long)(w % 1000000),
                 r->node.lost ? ": safe state, motor 0 V, heaters off" : "");
@@ -434,7 +432,7 @@ static int advance(run_t *r)
     report_lost_change(r);
     int rc = plant_step_1ms(&g_plant, &r->u, &r->y);
     if (rc != 0) {
-        fprintf(stderr, "hil_plant_node: plant step failed at tick %u: %s\n", r->node.tick,
+        fprintf(stderr, "hil_plant: plant step failed at tick %u: %s\n", r->node.tick,
                 plant_last_error(&g_plant));
         return rc;
     }
@@ -471,7 +469,7 @@ static int loop_realtime(run_t *r)
         hist_add(&g_lat, (wake - next) / 1000);
         int rc = drain_rx(r);
         if (rc < 0) {
-            fprintf(stderr, "hil_plant_node: CAN receive failed: %s\n", strerror(-rc));
+            fprintf(stderr, "hil_plant: CAN receive failed: %s\n", strerror(-rc));
             return rc;
         }
         rc = advance(r);
@@ -501,7 +499,7 @@ static int loop_lockstep(run_t *r)
         for (;;) {
             int rc = drain_rx(r);
             if (rc < 0) {
-                fprintf(stderr, "hil_plant_node: CAN receive failed: %s\n", strerror(-rc));
+                fprintf(stderr, "hil_plant: CAN receive failed: %s\n", strerror(-rc));
                 return rc;
             }
             if (r->node.motor_this_tick || stop_signal_requested()) {
@@ -513,7 +511,7 @@ static int loop_lockstep(run_t *r)
             }
             rc = can_linux_wait(&r->can, (deadline - now) / 1000);
             if (rc < 0 && rc != -EINTR) {
-                fprintf(stderr, "hil_plant_node: CAN wait failed: %s\n", strerror(-rc));
+                fprintf(stderr, "hil_plant: CAN wait failed: %s\n", strerror(-rc));
                 return rc;
             }
         }
@@ -524,7 +522,7 @@ static int loop_lockstep(run_t *r)
             /* The controller has not answered yet: send this tick again, count nothing. */
             double waited_s = (double)(mono_ns() - r->t_start_ns) * 1e-9;
             if (r->opt.wait_controller_s > 0.0 && waited_s > r->opt.wait_controller_s) {
-                fprintf(stderr, "hil_plant_node: no controller answered on %s within %.0f s\n",
+                fprintf(stderr, "hil_plant: no controller answered on %s within %.0f s\n",
                         r->opt.iface, r->opt.wait_controller_s);
                 return -ETIMEDOUT;
             }
@@ -554,8 +552,7 @@ static void write_stats(const run_t *r, double wall_s)
     double sim_s = (double)r->node.tick * 1e-3;
     FILE *f = r->opt.stats_path != NULL ? fopen(r->opt.stats_path, "w") : NULL;
     if (r->opt.stats_path != NULL && f == NULL) {
-        fprintf(stderr, "hil_plant_node: cannot write %s: %s\n", r->opt.stats_path,
-                strerror(errno));
+        fprintf(stderr, "hil_plant: cannot write %s: %s\n", r->opt.stats_path, strerror(errno));
     }
     FILE *outs[2] = {stderr, f};
     for (int k = 0; k < 2; k++) {
@@ -608,11 +605,10 @@ static void try_realtime(bool want)
     }
     struct sched_param sp = {.sched_priority = 50};
     if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
-        fprintf(stderr, "hil_plant_node: warning: SCHED_FIFO not permitted (%s)\n",
-                strerror(errno));
+        fprintf(stderr, "hil_plant: warning: SCHED_FIFO not permitted (%s)\n", strerror(errno));
     }
     if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
-        fprintf(stderr, "hil_plant_node: warning: mlockall failed (%s)\n", strerror(errno));
+        fprintf(stderr, "hil_plant: warning: mlockall failed (%s)\n", strerror(errno));
     }
 }
 
@@ -629,14 +625,14 @@ int main(int argc, char **argv)
     }
     plant_init(&g_plant, &params, r.opt.temp_degc, r.opt.seed);
     if (plant_last_error(&g_plant)[0] != '\0') {
-        fprintf(stderr, "hil_plant_node: plant init: %s\n", plant_last_error(&g_plant));
+        fprintf(stderr, "hil_plant: plant init: %s\n", plant_last_error(&g_plant));
         return 2;
     }
     hil_node_cfg_t cfg = {.mode = r.opt.mode,
                           .lost_after_misses = (uint32_t)r.opt.lost_after,
                           .lost_after_us = (uint32_t)(r.opt.lost_after_ms * 1000.0)};
     if (hil_node_init(&r.node, &cfg) != 0) {
-        fprintf(stderr, "hil_plant_node: bad node configuration\n");
+        fprintf(stderr, "hil_plant: bad node configuration\n");
         return 2;
     }
     /* exact 11-bit IDs; no error frames (the node has no use for bus states) */
@@ -646,20 +642,20 @@ int main(int argc, char **argv)
     int rc = can_linux_open(&r.can, r.opt.iface, filters, sizeof filters / sizeof filters[0],
                             RCVBUF, 0u);
     if (rc != 0) {
-        fprintf(stderr, "hil_plant_node: cannot open CAN interface '%s': %s\n", r.opt.iface,
+        fprintf(stderr, "hil_plant: cannot open CAN interface '%s': %s\n", r.opt.iface,
                 strerror(-rc));
         return 2;
     }
     if (r.can.rcvbuf_bytes < RCVBUF) {
         fprintf(stderr,
-                "hil_plant_node: warning: CAN receive buffer %d B < %d B asked "
+                "hil_plant: warning: CAN receive buffer %d B < %d B asked "
                 "(raise net.core.rmem_max)\n",
                 r.can.rcvbuf_bytes, RCVBUF);
     }
     if (!r.opt.no_lcm) {
         r.lcm = lcm_create(r.opt.lcm_url);
         if (r.lcm == NULL) {
-            fprintf(stderr, "hil_plant_node: cannot create LCM (%s); --no-lcm to run without\n",
+            fprintf(stderr, "hil_plant: cannot create LCM (%s); --no-lcm to run without\n",
                     r.opt.lcm_url != NULL ? r.opt.lcm_url : "default URL");
             can_linux_close(&r.can);
             return 2;
@@ -667,7 +663,7 @@ int main(int argc, char **argv)
         rig_host_command_t_subscription_t *sub =
             rig_host_command_t_subscribe(r.lcm, "HOST_CMD", on_host_cmd, &r);
         if (sub == NULL || rig_host_command_t_subscription_set_queue_capacity(sub, 1000) != 0) {
-            fprintf(stderr, "hil_plant_node: cannot subscribe to HOST_CMD on LCM\n");
+            fprintf(stderr, "hil_plant: cannot subscribe to HOST_CMD on LCM\n");
             lcm_destroy(r.lcm);
             can_linux_close(&r.can);
             return 2;

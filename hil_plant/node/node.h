@@ -1,5 +1,5 @@
 /*
- * hil_node - the HIL plant as a CAN node: protocol logic of build/hil_plant_node.
+ * hil_node - the HIL plant as a CAN node: protocol logic of build/hil_plant.
  *
  * This module turns the plant's sensors into the DBC frames of firmware/rig.dbc and the
  * controller's frames into held actuator commands. It includes no OS header and reads no

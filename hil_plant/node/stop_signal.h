@@ -1,6 +1,6 @@
 /*
  * stop_signal - SIGINT and SIGTERM ask a HIL program to stop: the handler only sets a flag
- * that the program's loop reads between two steps (hil_plant_node, hil_lcm_logger).
+ * that the program's loop reads between two steps (hil_plant, hil_lcm_logger).
  */
 #ifndef HIL_NODE_STOP_SIGNAL_H
 #define HIL_NODE_STOP_SIGNAL_H
