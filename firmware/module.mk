@@ -84,10 +84,11 @@ C_TESTS += $(FW_TESTS)
 firmware: $(B)/libfirmware_protocol.a $(B)/libfirmware_core.a $(FW_TESTS)
 
 # ---- rig_sil: controller node + plant library in one process (needs hil_plant) ----
-$(B)/firmware/sil/%.o: INCLUDES += -Ihil_plant/include
-$(B)/firmware/sil/rig_sil.o: | $(FW_GEN_H)
-$(B)/rig_sil: $(B)/firmware/sil/rig_sil.o $(B)/libfirmware_core.a $(B)/libfirmware_protocol.a \
-    $(B)/libhil_plant.a
+# sched_csv.c: the schedule-table reader (also a fuzz target, tests/fuzz/)
+$(B)/firmware/sil/%.o: INCLUDES += -Ihil_plant/include $(CLI_ARGS_INCLUDES)
+$(B)/firmware/sil/rig_sil.o $(B)/firmware/sil/sched_csv.o: | $(FW_GEN_H)
+$(B)/rig_sil: $(B)/firmware/sil/rig_sil.o $(B)/firmware/sil/sched_csv.o $(B)/libfirmware_core.a \
+    $(B)/libfirmware_protocol.a $(B)/libhil_plant.a $(CLI_ARGS_LIB)
 	$(link_c)
 BINS += $(B)/rig_sil
 

@@ -28,10 +28,14 @@ endif
 $(B)/libhil_plant.a: $(HIL_PLANT_OBJ)
 	$(archive)
 
-$(B)/hil_plant_sim: $(HIL_PLANT_OBJ_DIR)/tools/hil_plant_sim.o $(B)/libhil_plant.a
+# the tools parse their arguments with cli/ (checked numbers, outputs, exit codes)
+$(HIL_PLANT_OBJ_DIR)/tools/%.o: INCLUDES += $(CLI_ARGS_INCLUDES)
+
+$(B)/hil_plant_sim: $(HIL_PLANT_OBJ_DIR)/tools/hil_plant_sim.o $(B)/libhil_plant.a $(CLI_ARGS_LIB)
 	$(link_c)
 
-$(B)/hil_plant_sma_modulus: $(HIL_PLANT_OBJ_DIR)/tools/hil_plant_sma_modulus.o $(B)/libhil_plant.a
+$(B)/hil_plant_sma_modulus: $(HIL_PLANT_OBJ_DIR)/tools/hil_plant_sma_modulus.o $(B)/libhil_plant.a \
+    $(CLI_ARGS_LIB)
 	$(link_c)
 
 LIBS += $(B)/libhil_plant.a

@@ -19,7 +19,7 @@ BASE_CFLAGS  = $(CSTD) $(WARN_FLAGS) $(OPT_FLAGS) $(SAN_FLAGS) -D_POSIX_C_SOURCE
 BASE_LDFLAGS = $(SAN_FLAGS)
 
 # C sources that `make format` and the format check cover.
-C_FORMAT_FILES = $(shell find firmware hil_plant tests -name '*.[ch]' 2>/dev/null)
+C_FORMAT_FILES = $(shell find cli firmware hil_plant tests -name '*.[ch]' 2>/dev/null)
 
 # compile_c: the one C compile rule (source may be in the tree or generated under $(B)).
 define compile_c

@@ -144,7 +144,7 @@ def run_pytest(args: list[str], junit: Path, suite: SuiteResult) -> None:
 
 def c_sources() -> list[str]:
     files: list[str] = []
-    for top in ("firmware", "hil_plant", "tests"):
+    for top in ("cli", "firmware", "hil_plant", "tests"):
         for path in sorted((ROOT / top).rglob("*.[ch]")):
             files.append(str(path.relative_to(ROOT)))
     return files

@@ -8,14 +8,17 @@
  * schedule (the host planner's tables) as HOST_SCHED_ENTRY/COMMIT frames.
  */
 #include <errno.h>
+#include <getopt.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "cli_args.h"
 #include "hil_plant/plant.h"
 #include "hil_plant/plant_csv.h"
 #include "rig_node.h"
+#include "sched_csv.h"
 
 static const char USAGE[] =
     "usage: rig_sil [options] [--at T:EVENT ...]\n"
@@ -28,9 +31,11 @@ static const char USAGE[] =
     "  --config steel|sma       builtin plant parameters (default sma)\n"
     "  --params FILE            plant config file on top\n"
     "  --set FIELD=VALUE        override one plant parameter (repeatable)\n"
-    "  --temp-c T               initial temperature of air, springs, magnets (default 25)\n"
-    "  --seed N                 plant noise seed (default 1)\n"
-    "  --ambient-drift A:P      ambient = T_amb + A sin(2 pi t / P) (A degC, P s)\n"
+    "  --temp-c T               initial temperature of air, springs, magnets, -20..120 degC\n"
+    "                           (default 25)\n"
+    "  --seed N                 plant noise seed, 0..2^64-1 (default 1)\n"
+    "  --ambient-drift A:P      ambient = T_amb + A sin(2 pi t / P) (|A| <= 20 K,\n"
+    "                           P 0.001..86400 s)\n"
     "  --fault SPEC             inject a plant fault (repeatable, at most 16):\n"
     "                           KIND[,key=value..] with start_s, duration_s, period_s, duty,\n"
     "                           e.g. encoder_stuck,start_s=3 (hil_plant/README.md lists the\n"
@@ -40,29 +45,32 @@ static const char USAGE[] =
     "                           Tick. A tick whose closing frame is lost is stepped by the\n"
     "                           controller's own 1 ms clock. Onsets/ends go to stderr\n"
     "controller\n"
-    "  --fault-mask HEX         faults that stop the rig (default: all; others = warnings)\n"
+    "  --fault-mask HEX         faults that stop the rig, 0..0xffffffff (default: all; others\n"
+    "                           = warnings)\n"
     "  --chamber-rate-up R      calibration: fastest rise of the chamber reference [K/s]\n"
     "                           (default 2; for experiments, e.g. with schedules)\n"
     "  --chamber-fast-tau S     calibration: time constant of the fast reference shaping\n"
     "                           of scheduled chambers [s] (default 1)\n"
-    "  --chamber-fast-headroom U:D  calibration: fractions (0, 1] of the spare heater power\n"
+    "  --chamber-fast-headroom U:D  calibration: fractions 0.000001..1 of the spare heater power\n"
     "                           (up) and of free cooling (down) it may use (default 0.8:1)\n"
-    "  --schedule FILE          chamber set-point schedule in rig_host.schedule_planner's\n"
-    "                           format: schedule.json (its \"schedule\" = ramp table and\n"
-    "                           \"steady_schedule\" = steady table) or a CSV speed_hz,\n"
-    "                           setpoint_degc (= ramp table). Sent from t = 1 ms as\n"
+    "  --schedule CSV           the ramp table of a chamber set-point schedule, the CSV\n"
+    "                           rig_host.schedule_planner writes (schedule.csv: header\n"
+    "                           speed_hz,setpoint_degc, <= 16 rows, 0..50 Hz, 20..100 degC,\n"
+    "                           firmware/sil/sched_csv.h). Sent from t = 1 ms as\n"
     "                           HOST_SCHED_ENTRY/COMMIT frames 20 ms apart, then ON for both\n"
     "                           chambers (the firmware validates it; see firmware/README.md)\n"
     "  --steady-schedule CSV    the steady table from a CSV (steady_schedule.csv)\n"
-    "events (times in s, applied before the step at that time; repeatable, any order)\n"
-    "  --at T:run:F:R           RUN to F Hz at R Hz/s        --at T:speed:F:R  new target\n"
+    "events (times T in s, 0..--duration-s, applied before the step at that time; repeatable,\n"
+    "any order, at most 64; values in the DBC ranges of HOST_CMD / HOST_SETPOINT)\n"
+    "  --at T:run:F:R           RUN to F Hz (0..25) at R Hz/s (0.001..10)\n"
+    "  --at T:speed:F:R         new target, same ranges\n"
     "  --at T:hold  --at T:stop  --at T:clear  --at T:estop (pressed for 0.1 s)\n"
-    "  --at T:chambers:TA:TB    both chamber loops on at TA, TB degC\n"
+    "  --at T:chambers:TA:TB    both chamber loops on at TA, TB degC (20..85)\n"
     "  --at T:chambers-off      both chamber loops off\n"
-    "  --at T:ambient:TAMB      plant ambient temperature steps to TAMB degC\n"
+    "  --at T:ambient:TAMB      plant ambient temperature steps to TAMB degC (-20..60)\n"
     "  --at T:schedule-on  --at T:schedule-off  --at T:schedule-clear   schedule control\n"
     "output\n"
-    "  --duration-s D           simulated time (default 10)\n"
+    "  --duration-s D           simulated time, 0.001..86400 s (default 10)\n"
     "  --rate-hz R              CSV rows per second, divides 1000 (default 100)\n"
     "  --out PATH               CSV file, '-' = stdout (default '-')\n"
     "  --help\n"
@@ -73,7 +81,8 @@ static const char USAGE[] =
     "rx_errors, plant_rx_errors, sched_on, sched_table (0 ramp, 1 steady), sched_index,\n"
     "sched_setpoint_degc, sched_rejected (status bit), sched_reject_count,\n"
     "sched_entry_errors, sched_committed.\n"
-    "Exit status: 0 ok, 2 bad arguments, 3 simulation error.\n";
+    "Exit status (README.md): 0 ok, 2 bad arguments or input file, 3 simulation error or a\n"
+    "write that failed.\n";
 
 #define MAX_EVENTS 64
 #define MAX_SETS   64
@@ -95,6 +104,7 @@ typedef enum {
 
 typedef struct {
     long tick;
+    double t_s; /* [s] as given */
     ev_kind_t kind;
     double a, b;
 } event_t;
@@ -105,7 +115,7 @@ typedef struct {
     const char *sets[MAX_SETS];
     int n_sets;
     double temp_c;
-    unsigned long long seed;
+    uint64_t seed;
     double drift_amp, drift_period;
     unsigned long fault_mask;
     event_t ev[MAX_EVENTS];
@@ -122,71 +132,242 @@ typedef struct {
     int n_faults;
 } args_t;
 
+static const char PROG[] = "rig_sil";
+
 static int bad(const char *what, const char *v)
 {
-    fprintf(stderr, "rig_sil: %s: '%s' (see --help)\n", what, v ? v : "(missing)");
-    return 2;
+    fprintf(stderr, "%s: %s: '%s' (see rig_sil --help)\n", PROG, what, v ? v : "(missing)");
+    return RIG_EXIT_USAGE;
 }
 
-static bool num(const char *s, double *v)
-{
-    char *end = NULL;
-    errno = 0;
-    *v = strtod(s, &end);
-    return s[0] != '\0' && end != s && *end == '\0' && errno == 0 && isfinite(*v);
-}
+/* Argument ranges (closed; --help lists them). Host-command values are the DBC's ranges of
+ * HOST_CMD / HOST_SETPOINT (firmware/rig.dbc). */
+#define TEMP_MIN_DEGC     -20.0   /* [degC] initial temperature */
+#define TEMP_MAX_DEGC     120.0   /* [degC] */
+#define AMBIENT_MIN_DEGC  -20.0   /* [degC] ambient event */
+#define AMBIENT_MAX_DEGC  60.0    /* [degC] */
+#define DRIFT_MAX_K       20.0    /* [K] |ambient drift amplitude| */
+#define DURATION_MAX_S    86400.0 /* [s] simulated time */
+#define CMD_SPEED_MAX_HZ  25.0    /* [Hz] HOST_CMD.TargetSpeed */
+#define CMD_RAMP_MIN_HZ_S 0.001   /* [Hz/s] HOST_CMD.RampRate resolution (0 is refused) */
+#define CMD_RAMP_MAX_HZ_S 10.0    /* [Hz/s] HOST_CMD.RampRate */
+#define CMD_TREF_MIN_DEGC 20.0    /* [degC] HOST_SETPOINT.TrefA/B */
+#define CMD_TREF_MAX_DEGC 85.0    /* [degC] */
 
-/* Parse "T:kind[:a[:b]]". */
+/* Parse "T:kind[:a[:b]]"; the time is checked against --duration-s after all options. */
 static int parse_event(const char *s, event_t *e)
 {
-    char buf[128];
-    if (strlen(s) >= sizeof buf) {
-        return -1;
-    }
-    strcpy(buf, s);
-    char *f[4] = {0};
-    int n = 0;
-    for (char *tok = strtok(buf, ":"); tok != NULL && n < 4; tok = strtok(NULL, ":")) {
-        f[n++] = tok;
-    }
-    double t;
-    if (n < 2 || !num(f[0], &t) || t < 0.0) {
-        return -1;
-    }
-    e->tick = lround(t * 1000.0);
-    e->a = e->b = 0.0;
-    const struct {
+    static const cli_field_t RUN[2] = {{"F", 0.0, CMD_SPEED_MAX_HZ, "Hz"},
+                                       {"R", CMD_RAMP_MIN_HZ_S, CMD_RAMP_MAX_HZ_S, "Hz/s"}};
+    static const cli_field_t CHAMBERS[2] = {{"TA", CMD_TREF_MIN_DEGC, CMD_TREF_MAX_DEGC, "degC"},
+                                            {"TB", CMD_TREF_MIN_DEGC, CMD_TREF_MAX_DEGC, "degC"}};
+    static const cli_field_t AMBIENT[1] = {{"TAMB", AMBIENT_MIN_DEGC, AMBIENT_MAX_DEGC, "degC"}};
+    static const struct {
         const char *name;
         ev_kind_t kind;
-        int nargs;
-    } kinds[] = {{"run", EV_RUN, 2},
-                 {"speed", EV_SPEED, 2},
-                 {"hold", EV_HOLD, 0},
-                 {"stop", EV_STOP, 0},
-                 {"clear", EV_CLEAR, 0},
-                 {"estop", EV_ESTOP, 0},
-                 {"chambers", EV_CHAMBERS, 2},
-                 {"chambers-off", EV_CHAMBERS_OFF, 0},
-                 {"ambient", EV_AMBIENT, 1},
-                 {"schedule-on", EV_SCHED_ON, 0},
-                 {"schedule-off", EV_SCHED_OFF, 0},
-                 {"schedule-clear", EV_SCHED_CLEAR, 0}};
-    for (size_t i = 0; i < sizeof kinds / sizeof kinds[0]; ++i) {
-        if (strcmp(f[1], kinds[i].name) == 0) {
-            if (n != 2 + kinds[i].nargs) {
-                return -1;
-            }
-            e->kind = kinds[i].kind;
-            if (kinds[i].nargs >= 1 && !num(f[2], &e->a)) {
-                return -1;
-            }
-            if (kinds[i].nargs >= 2 && !num(f[3], &e->b)) {
-                return -1;
-            }
-            return 0;
-        }
+        size_t nargs;
+        const cli_field_t *fields;
+    } kinds[] = {{"run", EV_RUN, 2, RUN},
+                 {"speed", EV_SPEED, 2, RUN},
+                 {"hold", EV_HOLD, 0, NULL},
+                 {"stop", EV_STOP, 0, NULL},
+                 {"clear", EV_CLEAR, 0, NULL},
+                 {"estop", EV_ESTOP, 0, NULL},
+                 {"chambers", EV_CHAMBERS, 2, CHAMBERS},
+                 {"chambers-off", EV_CHAMBERS_OFF, 0, NULL},
+                 {"ambient", EV_AMBIENT, 1, AMBIENT},
+                 {"schedule-on", EV_SCHED_ON, 0, NULL},
+                 {"schedule-off", EV_SCHED_OFF, 0, NULL},
+                 {"schedule-clear", EV_SCHED_CLEAR, 0, NULL}};
+    char buf[128];
+    if (strlen(s) >= sizeof buf) {
+        return bad("--at: too long", s);
     }
-    return -1;
+    strcpy(buf, s);
+    char *kind = strchr(buf, ':');
+    if (kind == NULL) {
+        return bad("--at needs T:EVENT[:ARGS]", s);
+    }
+    *kind++ = '\0';
+    char *args = strchr(kind, ':');
+    if (args != NULL) {
+        *args++ = '\0';
+    }
+    double t = 0.0;
+    if (cli_parse_double(buf, 0.0, DURATION_MAX_S, &t) != 0) {
+        fprintf(stderr, "%s: --at: '%s': time '%s' is not a number in [0, %g] s\n", PROG, s, buf,
+                DURATION_MAX_S);
+        return RIG_EXIT_USAGE;
+    }
+    e->t_s = t;
+    e->tick = lround(t * 1000.0);
+    e->a = e->b = 0.0;
+    for (size_t i = 0; i < sizeof kinds / sizeof kinds[0]; ++i) {
+        if (strcmp(kind, kinds[i].name) != 0) {
+            continue;
+        }
+        e->kind = kinds[i].kind;
+        if (kinds[i].nargs == 0) {
+            return args == NULL ? 0 : bad("--at: this event takes no arguments", s);
+        }
+        double v[2] = {0.0, 0.0};
+        char opt[160];
+        snprintf(opt, sizeof opt, "--at %s", s);
+        if (args == NULL || cli_tuple(PROG, opt, args, ':', kinds[i].nargs, kinds[i].fields, v)) {
+            if (args == NULL) {
+                return bad("--at: missing event arguments", s);
+            }
+            return RIG_EXIT_USAGE;
+        }
+        e->a = v[0];
+        e->b = v[1];
+        return 0;
+    }
+    return bad("--at: unknown event (see --help)", s);
+}
+
+enum {
+    OPT_CONFIG = 256,
+    OPT_PARAMS,
+    OPT_SET,
+    OPT_TEMP,
+    OPT_SEED,
+    OPT_DRIFT,
+    OPT_FAULT_MASK,
+    OPT_AT,
+    OPT_DURATION,
+    OPT_RATE,
+    OPT_OUT,
+    OPT_RATE_UP,
+    OPT_FAST_TAU,
+    OPT_FAST_HEADROOM,
+    OPT_SCHEDULE,
+    OPT_STEADY,
+    OPT_FAULT
+};
+
+static const struct option LONG_OPTS[] = {
+    {"config", required_argument, NULL, OPT_CONFIG},
+    {"params", required_argument, NULL, OPT_PARAMS},
+    {"set", required_argument, NULL, OPT_SET},
+    {"temp-c", required_argument, NULL, OPT_TEMP},
+    {"seed", required_argument, NULL, OPT_SEED},
+    {"ambient-drift", required_argument, NULL, OPT_DRIFT},
+    {"fault-mask", required_argument, NULL, OPT_FAULT_MASK},
+    {"at", required_argument, NULL, OPT_AT},
+    {"duration-s", required_argument, NULL, OPT_DURATION},
+    {"rate-hz", required_argument, NULL, OPT_RATE},
+    {"out", required_argument, NULL, OPT_OUT},
+    {"chamber-rate-up", required_argument, NULL, OPT_RATE_UP},
+    {"chamber-fast-tau", required_argument, NULL, OPT_FAST_TAU},
+    {"chamber-fast-headroom", required_argument, NULL, OPT_FAST_HEADROOM},
+    {"schedule", required_argument, NULL, OPT_SCHEDULE},
+    {"steady-schedule", required_argument, NULL, OPT_STEADY},
+    {"fault", required_argument, NULL, OPT_FAULT},
+    {"help", no_argument, NULL, 'h'},
+    {NULL, 0, NULL, 0},
+};
+
+static int parse_option(int opt, const char *v, args_t *a)
+{
+    static const cli_field_t DRIFT[2] = {{"A", -DRIFT_MAX_K, DRIFT_MAX_K, "K"},
+                                         {"P", 1e-3, DURATION_MAX_S, "s"}};
+    static const cli_field_t HEADROOM[2] = {{"U", 1e-6, 1.0, ""}, {"D", 1e-6, 1.0, ""}};
+    double d2[2] = {0.0, 0.0};
+    uint64_t u = 0;
+    int rc = 0;
+    switch (opt) {
+    case OPT_CONFIG:
+        if (strcmp(v, "steel") != 0 && strcmp(v, "sma") != 0) {
+            return bad("--config must be steel or sma", v);
+        }
+        a->config = v;
+        break;
+    case OPT_PARAMS:
+        a->params_file = v;
+        break;
+    case OPT_SET:
+        if (a->n_sets >= MAX_SETS || strchr(v, '=') == NULL) {
+            return bad("--set needs FIELD=VALUE (at most 64)", v);
+        }
+        a->sets[a->n_sets++] = v;
+        break;
+    case OPT_TEMP:
+        rc = cli_double(PROG, "--temp-c", v, TEMP_MIN_DEGC, TEMP_MAX_DEGC, "degC", &a->temp_c);
+        break;
+    case OPT_SEED:
+        rc = cli_u64(PROG, "--seed", v, 0, UINT64_MAX, &u);
+        a->seed = u;
+        break;
+    case OPT_DRIFT:
+        rc = cli_tuple(PROG, "--ambient-drift", v, ':', 2, DRIFT, d2);
+        a->drift_amp = d2[0];
+        a->drift_period = d2[1];
+        break;
+    case OPT_FAULT_MASK: {
+        char *end = NULL;
+        errno = 0;
+        const unsigned long long m = strtoull(v, &end, 16);
+        if (v[0] == '\0' || v[0] == '-' || *end != '\0' || errno != 0 || m > 0xFFFFFFFFu) {
+            return bad("--fault-mask is not a hexadecimal mask in 0..0xffffffff", v);
+        }
+        a->fault_mask = (unsigned long)m;
+        break;
+    }
+    case OPT_AT:
+        if (a->n_ev >= MAX_EVENTS) {
+            return bad("--at: more than 64 events", v);
+        }
+        if (parse_event(v, &a->ev[a->n_ev]) != 0) {
+            return RIG_EXIT_USAGE;
+        }
+        ++a->n_ev;
+        break;
+    case OPT_DURATION:
+        rc = cli_double(PROG, "--duration-s", v, 1e-3, DURATION_MAX_S, "s", &a->duration_s);
+        break;
+    case OPT_RATE:
+        rc = cli_double(PROG, "--rate-hz", v, 1e-3, 1000.0, "Hz", &a->rate_hz);
+        if (rc == 0 && fabs(1000.0 / a->rate_hz - round(1000.0 / a->rate_hz)) > 1e-9) {
+            return bad("--rate-hz must divide 1000", v);
+        }
+        break;
+    case OPT_OUT:
+        a->out = v;
+        break;
+    case OPT_RATE_UP:
+        rc = cli_double(PROG, "--chamber-rate-up", v, 1e-3, 100.0, "K/s", &a->rate_up);
+        break;
+    case OPT_FAST_TAU:
+        rc = cli_double(PROG, "--chamber-fast-tau", v, 1e-3, 100.0, "s", &a->fast_tau);
+        break;
+    case OPT_FAST_HEADROOM:
+        rc = cli_tuple(PROG, "--chamber-fast-headroom", v, ':', 2, HEADROOM, d2);
+        a->fast_up = d2[0];
+        a->fast_dn = d2[1];
+        break;
+    case OPT_SCHEDULE:
+        a->schedule = v;
+        break;
+    case OPT_STEADY:
+        a->steady_schedule = v;
+        break;
+    case OPT_FAULT: {
+        char err[PLANT_ERR_MSG_SIZE];
+        if (a->n_faults >= PLANT_MAX_FAULTS) {
+            return bad("--fault: at most 16 faults", v);
+        }
+        if (plant_fault_parse(v, &a->faults[a->n_faults], err, sizeof err) != PLANT_OK) {
+            fprintf(stderr, "rig_sil: --fault '%s': %s\n", v, err);
+            return RIG_EXIT_USAGE;
+        }
+        ++a->n_faults;
+        break;
+    }
+    default:
+        return RIG_EXIT_USAGE;
+    }
+    return rc == 0 ? 0 : RIG_EXIT_USAGE;
 }
 
 static int parse_args(int argc, char **argv, args_t *a)
@@ -198,465 +379,75 @@ static int parse_args(int argc, char **argv, args_t *a)
                   .duration_s = 10.0,
                   .rate_hz = 100.0,
                   .out = "-"};
-    for (int i = 1; i < argc; ++i) {
-        const char *o = argv[i];
-        const char *v = (i + 1 < argc) ? argv[i + 1] : NULL;
-        double d;
-        if (strcmp(o, "--help") == 0 || strcmp(o, "-h") == 0) {
+    opterr = 0;
+    optind = 1;
+    int opt;
+    while ((opt = getopt_long(argc, argv, ":h", LONG_OPTS, NULL)) != -1) {
+        if (opt == 'h') {
             fputs(USAGE, stdout);
-            exit(0);
+            exit(RIG_EXIT_OK);
         }
-        if (v == NULL) {
-            return bad("option needs a value", o);
+        if (opt == '?' || opt == ':') {
+            return cli_getopt_error(PROG, opt, argv, optind);
         }
-        ++i;
-        if (strcmp(o, "--config") == 0) {
-            a->config = v;
-        } else if (strcmp(o, "--params") == 0) {
-            a->params_file = v;
-        } else if (strcmp(o, "--set") == 0) {
-            if (a->n_sets >= MAX_SETS || strchr(v, '=') == NULL) {
-                return bad("--set needs FIELD=VALUE", v);
-            }
-            a->sets[a->n_sets++] = v;
-        } else if (strcmp(o, "--temp-c") == 0) {
-            if (!num(v, &a->temp_c)) {
-                return bad("--temp-c", v);
-            }
-        } else if (strcmp(o, "--seed") == 0) {
-            char *end = NULL;
-            errno = 0;
-            a->seed = strtoull(v, &end, 0);
-            if (*end != '\0' || errno != 0 || v[0] == '-') {
-                return bad("--seed", v);
-            }
-        } else if (strcmp(o, "--ambient-drift") == 0) {
-            if (sscanf(v, "%lf:%lf", &a->drift_amp, &a->drift_period) != 2 ||
-                !(a->drift_period > 0.0) || !isfinite(a->drift_amp)) {
-                return bad("--ambient-drift needs A:P with P > 0", v);
-            }
-        } else if (strcmp(o, "--fault-mask") == 0) {
-            char *end = NULL;
-            errno = 0;
-            a->fault_mask = strtoul(v, &end, 16);
-            if (*end != '\0' || errno != 0 || a->fault_mask > 0xFFFFFFFFuL) {
-                return bad("--fault-mask", v);
-            }
-        } else if (strcmp(o, "--at") == 0) {
-            if (a->n_ev >= MAX_EVENTS || parse_event(v, &a->ev[a->n_ev]) != 0) {
-                return bad("--at needs T:EVENT[:ARGS] (see --help)", v);
-            }
-            ++a->n_ev;
-        } else if (strcmp(o, "--duration-s") == 0) {
-            if (!num(v, &d) || d <= 0.0 || d > 1e6) {
-                return bad("--duration-s", v);
-            }
-            a->duration_s = d;
-        } else if (strcmp(o, "--rate-hz") == 0) {
-            if (!num(v, &d) || d <= 0.0 || d > 1000.0 ||
-                fabs(1000.0 / d - round(1000.0 / d)) > 1e-9) {
-                return bad("--rate-hz must divide 1000", v);
-            }
-            a->rate_hz = d;
-        } else if (strcmp(o, "--out") == 0) {
-            a->out = v;
-        } else if (strcmp(o, "--chamber-rate-up") == 0) {
-            if (!num(v, &a->rate_up) || a->rate_up <= 0.0 || a->rate_up > 100.0) {
-                return bad("--chamber-rate-up needs 0 < R <= 100 K/s", v);
-            }
-        } else if (strcmp(o, "--chamber-fast-tau") == 0) {
-            if (!num(v, &a->fast_tau) || a->fast_tau <= 0.0 || a->fast_tau > 100.0) {
-                return bad("--chamber-fast-tau needs 0 < S <= 100 s", v);
-            }
-        } else if (strcmp(o, "--chamber-fast-headroom") == 0) {
-            char hb[64];
-            char *colon = strlen(v) < sizeof hb ? strchr(strcpy(hb, v), ':') : NULL;
-            if (colon != NULL) {
-                *colon = '\0';
-            }
-            if (colon == NULL || !num(hb, &a->fast_up) || !num(colon + 1, &a->fast_dn) ||
-                a->fast_up <= 0.0 || a->fast_up > 1.0 || a->fast_dn <= 0.0 || a->fast_dn > 1.0) {
-                return bad("--chamber-fast-headroom needs U:D with 0 < U, D <= 1", v);
-            }
-        } else if (strcmp(o, "--fault") == 0) {
-            char err[PLANT_ERR_MSG_SIZE];
-            if (a->n_faults >= PLANT_MAX_FAULTS) {
-                return bad("--fault: at most 16 faults", v);
-            }
-            if (plant_fault_parse(v, &a->faults[a->n_faults], err, sizeof err) != PLANT_OK) {
-                fprintf(stderr, "rig_sil: --fault '%s': %s\n", v, err);
-                return 2;
-            }
-            ++a->n_faults;
-        } else if (strcmp(o, "--schedule") == 0) {
-            a->schedule = v;
-        } else if (strcmp(o, "--steady-schedule") == 0) {
-            a->steady_schedule = v;
-        } else {
-            --i;
-            return bad("unknown option", o);
+        const int rc = parse_option(opt, optarg, a);
+        if (rc != 0) {
+            return rc;
+        }
+    }
+    if (optind < argc) {
+        return bad("unexpected argument", argv[optind]);
+    }
+    for (int i = 0; i < a->n_ev; ++i) {
+        if (a->ev[i].tick > lround(a->duration_s * 1000.0)) {
+            fprintf(stderr, "%s: --at: event at %g s is after --duration-s %g (it never fires)\n",
+                    PROG, a->ev[i].t_s, a->duration_s);
+            return RIG_EXIT_USAGE;
         }
     }
     return 0;
 }
 
-/* ---- schedule files (rig_host.schedule_planner's output) ---- */
+/* ---- schedule files (rig_host.schedule_planner's CSV tables, sched_csv.h) ---- */
 
-typedef struct {
-    int n;                             /* entries, 0 = no table */
-    uint16_t mhz[TSCHED_MAX_ENTRIES];  /* [mHz] raw wire value */
-    uint16_t cdeg[TSCHED_MAX_ENTRIES]; /* [0.01 degC] raw wire value */
-} sil_table_t;
-
-static int sched_err(const char *file, const char *what)
-{
-    fprintf(stderr, "rig_sil: schedule %s: %s\n", file, what);
-    return 2;
-}
-
-/* Add one (speed, set-point) row, quantised to the wire's resolution. The wire's range is
- * checked here (rig_sil cannot send other values); every other rule is the firmware's. */
-static int table_add(sil_table_t *t, double hz, double degc, const char *file)
-{
-    char msg[160];
-    if (t->n >= (int)TSCHED_MAX_ENTRIES) {
-        snprintf(msg, sizeof msg, "more than %u entries (the controller holds %u)",
-                 TSCHED_MAX_ENTRIES, TSCHED_MAX_ENTRIES);
-        return sched_err(file, msg);
-    }
-    if (!isfinite(hz) || hz < 0.0 || hz > 50.0 || !isfinite(degc) || degc < 20.0 || degc > 100.0) {
-        snprintf(msg, sizeof msg,
-                 "entry %d (%g Hz, %g degC) outside the wire range 0..50 Hz, 20..100 degC", t->n,
-                 hz, degc);
-        return sched_err(file, msg);
-    }
-    t->mhz[t->n] = (uint16_t)llround(hz * 1000.0);
-    t->cdeg[t->n] = (uint16_t)llround(degc * 100.0);
-    ++t->n;
-    return 0;
-}
-
-static char *read_file(const char *path, const char **err)
+static int load_table(const char *opt, const char *path, sched_table_t *t)
 {
     FILE *f = fopen(path, "rb");
     if (f == NULL) {
-        *err = strerror(errno);
-        return NULL;
+        fprintf(stderr, "%s: %s %s: %s\n", PROG, opt, path, strerror(errno));
+        return RIG_EXIT_USAGE;
     }
-    size_t cap = 4096, len = 0;
-    char *buf = malloc(cap);
-    while (buf != NULL) {
-        const size_t got = fread(buf + len, 1, cap - len - 1, f);
-        len += got;
-        if (got == 0) {
-            break;
-        }
-        if (len + 1 >= cap) {
-            char *nb = cap < (1u << 24) ? realloc(buf, cap * 2) : NULL;
-            if (nb == NULL) {
-                free(buf);
-                buf = NULL;
-                break;
-            }
-            buf = nb;
-            cap *= 2;
-        }
-    }
-    const bool bad = ferror(f) != 0;
+    static char text[SCHED_CSV_MAX_BYTES + 1];
+    const size_t len = fread(text, 1, sizeof text, f);
+    const int read_error = ferror(f);
     fclose(f);
-    if (buf == NULL || bad) {
-        free(buf);
-        *err = buf == NULL ? "file too large" : "read error";
-        return NULL;
-    }
-    buf[len] = '\0';
-    return buf;
-}
-
-/* CSV: a header naming speed_hz and setpoint_degc (any order), then one row per entry. */
-static int parse_csv(const char *file, char *text, sil_table_t *t)
-{
-    int col_s = -1, col_t = -1, ncol = 0, line_no = 0;
-    char *save = NULL;
-    for (char *line = strtok_r(text, "\n", &save); line != NULL;
-         line = strtok_r(NULL, "\n", &save)) {
-        ++line_no;
-        const size_t l = strlen(line);
-        if (l > 0 && line[l - 1] == '\r') {
-            line[l - 1] = '\0';
-        }
-        if (line[0] == '\0') {
-            continue;
-        }
-        char *cells[8];
-        int nc = 0;
-        char *save2 = NULL;
-        for (char *c = strtok_r(line, ",", &save2); c != NULL && nc < 8;
-             c = strtok_r(NULL, ",", &save2)) {
-            while (*c == ' ') {
-                ++c;
-            }
-            cells[nc++] = c;
-        }
-        if (col_s < 0) {
-            for (int i = 0; i < nc; ++i) {
-                if (strcmp(cells[i], "speed_hz") == 0) {
-                    col_s = i;
-                } else if (strcmp(cells[i], "setpoint_degc") == 0) {
-                    col_t = i;
-                }
-            }
-            if (col_s < 0 || col_t < 0) {
-                return sched_err(file, "CSV header must name speed_hz and setpoint_degc");
-            }
-            ncol = nc;
-            continue;
-        }
-        double hz, degc;
-        if (nc != ncol || !num(cells[col_s], &hz) || !num(cells[col_t], &degc)) {
-            char msg[96];
-            snprintf(msg, sizeof msg, "line %d: expected %d numeric columns", line_no, ncol);
-            return sched_err(file, msg);
-        }
-        const int rc = table_add(t, hz, degc, file);
-        if (rc != 0) {
-            return rc;
-        }
-    }
-    return t->n > 0 ? 0 : sched_err(file, "no entries");
-}
-
-/* A small JSON reader: enough to walk any document and pick out the planner's tables. */
-typedef struct {
-    const char *p;
-    int depth;
-} js_t;
-
-static void js_ws(js_t *j)
-{
-    while (*j->p == ' ' || *j->p == '\t' || *j->p == '\n' || *j->p == '\r') {
-        ++j->p;
-    }
-}
-
-static bool js_lit(js_t *j, char c)
-{
-    js_ws(j);
-    if (*j->p != c) {
-        return false;
-    }
-    ++j->p;
-    return true;
-}
-
-static bool js_string(js_t *j, char *out, size_t cap)
-{
-    if (!js_lit(j, '"')) {
-        return false;
-    }
-    size_t k = 0;
-    while (*j->p != '"') {
-        char c = *j->p;
-        if (c == '\0') {
-            return false;
-        }
-        if (c == '\\') {
-            ++j->p;
-            if (*j->p == '\0') {
-                return false;
-            }
-            c = *j->p == 'u' ? '?' : *j->p;
-            if (*j->p == 'u') {
-                for (int i = 0; i < 4; ++i) {
-                    if (j->p[1] == '\0') {
-                        return false;
-                    }
-                    ++j->p;
-                }
-            }
-        }
-        if (k + 1 < cap) {
-            out[k++] = c;
-        }
-        ++j->p;
-    }
-    ++j->p;
-    if (cap > 0) {
-        out[k] = '\0';
-    }
-    return true;
-}
-
-static bool js_number(js_t *j, double *v)
-{
-    js_ws(j);
-    char *end = NULL;
-    *v = strtod(j->p, &end);
-    if (end == j->p) {
-        return false;
-    }
-    j->p = end;
-    return true;
-}
-
-static bool js_skip(js_t *j)
-{
-    js_ws(j);
-    if (++j->depth > 64) {
-        return false;
-    }
-    bool ok = true;
-    const char c = *j->p;
-    if (c == '"') {
-        ok = js_string(j, NULL, 0);
-    } else if (c == '{' || c == '[') {
-        const char close = c == '{' ? '}' : ']';
-        ++j->p;
-        if (!js_lit(j, close)) {
-            do {
-                if (c == '{' && (!js_string(j, NULL, 0) || !js_lit(j, ':'))) {
-                    ok = false;
-                    break;
-                }
-                if (!js_skip(j)) {
-                    ok = false;
-                    break;
-                }
-            } while (js_lit(j, ','));
-            ok = ok && js_lit(j, close);
-        }
-    } else if (strncmp(j->p, "true", 4) == 0 || strncmp(j->p, "null", 4) == 0) {
-        j->p += 4;
-    } else if (strncmp(j->p, "false", 5) == 0) {
-        j->p += 5;
+    char err[200];
+    int rc = -EIO;
+    if (read_error) {
+        snprintf(err, sizeof err, "read error");
     } else {
-        double v;
-        ok = js_number(j, &v);
+        rc = sched_csv_parse(text, len, t, err, sizeof err);
     }
-    --j->depth;
-    return ok;
-}
-
-/* [ {"speed_hz": F, "setpoint_degc": T, ...}, ... ] */
-static int js_table(js_t *j, sil_table_t *t, const char *file)
-{
-    if (!js_lit(j, '[')) {
-        return sched_err(file, "a table must be a JSON array");
-    }
-    if (js_lit(j, ']')) {
-        return 0;
-    }
-    do {
-        if (!js_lit(j, '{')) {
-            return sched_err(file, "a table entry must be an object");
-        }
-        double hz = NAN, degc = NAN;
-        bool have_s = false, have_t = false;
-        if (!js_lit(j, '}')) {
-            do {
-                char key[32];
-                if (!js_string(j, key, sizeof key) || !js_lit(j, ':')) {
-                    return sched_err(file, "bad JSON object");
-                }
-                if (strcmp(key, "speed_hz") == 0) {
-                    have_s = js_number(j, &hz);
-                    if (!have_s) {
-                        return sched_err(file, "speed_hz must be a number");
-                    }
-                } else if (strcmp(key, "setpoint_degc") == 0) {
-                    have_t = js_number(j, &degc);
-                    if (!have_t) {
-                        return sched_err(file, "setpoint_degc must be a number");
-                    }
-                } else if (!js_skip(j)) {
-                    return sched_err(file, "bad JSON value");
-                }
-            } while (js_lit(j, ','));
-            if (!js_lit(j, '}')) {
-                return sched_err(file, "bad JSON object");
-            }
-        }
-        if (!have_s || !have_t) {
-            return sched_err(file, "an entry needs speed_hz and setpoint_degc");
-        }
-        const int rc = table_add(t, hz, degc, file);
-        if (rc != 0) {
-            return rc;
-        }
-    } while (js_lit(j, ','));
-    return js_lit(j, ']') ? 0 : sched_err(file, "bad JSON array");
-}
-
-static int parse_json(const char *file, const char *text, sil_table_t *ramp, sil_table_t *steady)
-{
-    js_t j = {.p = text};
-    if (!js_lit(&j, '{')) {
-        return sched_err(file, "JSON document must be an object");
-    }
-    bool found = false;
-    if (!js_lit(&j, '}')) {
-        do {
-            char key[64];
-            if (!js_string(&j, key, sizeof key) || !js_lit(&j, ':')) {
-                return sched_err(file, "bad JSON object");
-            }
-            if (strcmp(key, "schedule") == 0 || strcmp(key, "steady_schedule") == 0) {
-                const int rc = js_table(&j, key[0] == 's' && key[1] == 'c' ? ramp : steady, file);
-                if (rc != 0) {
-                    return rc;
-                }
-                found = true;
-            } else if (!js_skip(&j)) {
-                return sched_err(file, "bad JSON value");
-            }
-        } while (js_lit(&j, ','));
-        if (!js_lit(&j, '}')) {
-            return sched_err(file, "bad JSON object");
-        }
-    }
-    js_ws(&j);
-    if (*j.p != '\0') {
-        return sched_err(file, "trailing data after the JSON document");
-    }
-    if (!found || (ramp->n == 0 && steady->n == 0)) {
-        return sched_err(file, "no \"schedule\" or \"steady_schedule\" table");
+    if (rc != 0) {
+        fprintf(stderr, "%s: %s %s: %s\n", PROG, opt, path, err);
+        return RIG_EXIT_USAGE;
     }
     return 0;
 }
 
-static bool ends_with(const char *s, const char *suffix)
+/* Load --schedule (the ramp table) and --steady-schedule (the steady table). */
+static int load_schedules(const args_t *a, sched_table_t *ramp, sched_table_t *steady)
 {
-    const size_t a = strlen(s), b = strlen(suffix);
-    return a >= b && strcmp(s + a - b, suffix) == 0;
-}
-
-/* Load --schedule (JSON: both tables; CSV: ramp) and --steady-schedule (CSV). */
-static int load_schedules(const args_t *a, sil_table_t *ramp, sil_table_t *steady)
-{
-    *ramp = (sil_table_t){0};
-    *steady = (sil_table_t){0};
-    const char *files[2] = {a->schedule, a->steady_schedule};
-    for (int k = 0; k < 2; ++k) {
-        if (files[k] == NULL) {
-            continue;
-        }
-        const char *err = NULL;
-        char *text = read_file(files[k], &err);
-        if (text == NULL) {
-            return sched_err(files[k], err);
-        }
-        int rc;
-        if (k == 0 && ends_with(files[k], ".json")) {
-            rc = parse_json(files[k], text, ramp, steady);
-        } else {
-            sil_table_t *t = k == 0 ? ramp : steady;
-            *t = (sil_table_t){0};
-            rc = parse_csv(files[k], text, t);
-        }
-        free(text);
+    *ramp = (sched_table_t){0};
+    *steady = (sched_table_t){0};
+    if (a->schedule != NULL) {
+        const int rc = load_table("--schedule", a->schedule, ramp);
         if (rc != 0) {
             return rc;
         }
+    }
+    if (a->steady_schedule != NULL) {
+        return load_table("--steady-schedule", a->steady_schedule, steady);
     }
     return 0;
 }
@@ -789,12 +580,12 @@ typedef struct {
 } sched_msg_t;
 
 typedef struct {
-    const sil_table_t *tab[TSCHED_N_TABLES];
+    const sched_table_t *tab[TSCHED_N_TABLES];
     sched_msg_t msg[TSCHED_N_TABLES * (TSCHED_MAX_ENTRIES + 1u) + 1u];
     int n, next;
 } sched_script_t;
 
-static void script_init(sched_script_t *sc, const sil_table_t *ramp, const sil_table_t *steady)
+static void script_init(sched_script_t *sc, const sched_table_t *ramp, const sched_table_t *steady)
 {
     *sc = (sched_script_t){.tab = {ramp, steady}};
     for (uint8_t t = 0; t < TSCHED_N_TABLES; ++t) {
@@ -810,7 +601,7 @@ static void script_init(sched_script_t *sc, const sil_table_t *ramp, const sil_t
     }
 }
 
-static uint16_t table_checksum(const sil_table_t *t, uint8_t table)
+static uint16_t table_checksum(const sched_table_t *t, uint8_t table)
 {
     return tsched_checksum(table, (uint8_t)t->n, t->mhz, t->cdeg);
 }
@@ -822,7 +613,7 @@ static void script_step(sched_script_t *sc, rig_node_t *n, host_t *h, long k)
     }
     const sched_msg_t *m = &sc->msg[sc->next++];
     const uint32_t now = (uint32_t)k * 1000u;
-    const sil_table_t *t = sc->tab[m->table];
+    const sched_table_t *t = sc->tab[m->table];
     if (m->kind == 0) {
         /* the raw values go out exactly: decode(raw) re-encodes to raw */
         const rig_sched_entry_t e = {.table = m->table,
@@ -909,14 +700,14 @@ static int setup_plant(const args_t *a, plant_params_t *p)
     if (a->params_file != NULL &&
         plant_params_load_file(p, a->params_file, err, sizeof err) != PLANT_OK) {
         fprintf(stderr, "rig_sil: %s\n", err);
-        return 2;
+        return RIG_EXIT_USAGE;
     }
     for (int i = 0; i < a->n_sets; ++i) {
         char field[96];
         const char *eq = strchr(a->sets[i], '=');
         const size_t len = (size_t)(eq - a->sets[i]);
         double v;
-        if (len == 0 || len >= sizeof field || !num(eq + 1, &v)) {
+        if (len == 0 || len >= sizeof field || cli_parse_double(eq + 1, -1e300, 1e300, &v) != 0) {
             return bad("--set needs FIELD=VALUE", a->sets[i]);
         }
         memcpy(field, a->sets[i], len);
@@ -927,7 +718,7 @@ static int setup_plant(const args_t *a, plant_params_t *p)
     }
     if (plant_params_validate(p, err, sizeof err) != PLANT_OK) {
         fprintf(stderr, "rig_sil: plant parameters: %s\n", err);
-        return 2;
+        return RIG_EXIT_USAGE;
     }
     return 0;
 }
@@ -944,7 +735,7 @@ int main(int argc, char **argv)
     if (rc != 0) {
         return rc;
     }
-    static sil_table_t sched_tab[TSCHED_N_TABLES];
+    static sched_table_t sched_tab[TSCHED_N_TABLES];
     rc = load_schedules(&a, &sched_tab[TSCHED_RAMP], &sched_tab[TSCHED_STEADY]);
     if (rc != 0) {
         return rc;
@@ -962,13 +753,13 @@ int main(int argc, char **argv)
     plant_init(&pl, &p, a.temp_c, (uint64_t)a.seed);
     if (plant_last_error(&pl)[0] != '\0') {
         fprintf(stderr, "rig_sil: plant: %s\n", plant_last_error(&pl));
-        return 3;
+        return RIG_EXIT_USAGE;
     }
     for (int i = 0; i < a.n_faults; ++i) {
         char err[PLANT_ERR_MSG_SIZE];
         if (plant_fault_inject(&pl, &a.faults[i], err, sizeof err) < 0) {
             fprintf(stderr, "rig_sil: --fault: %s\n", err);
-            return 2;
+            return RIG_EXIT_USAGE;
         }
     }
     const double amb0 = p.ambient_degc;
@@ -993,13 +784,12 @@ int main(int argc, char **argv)
     }
     if (rig_node_init(&node, &cal, &io, true) != 0) {
         fprintf(stderr, "rig_sil: controller init failed\n");
-        return 3;
+        return RIG_EXIT_RUNTIME;
     }
 
-    FILE *f = strcmp(a.out, "-") == 0 ? stdout : fopen(a.out, "w");
-    if (f == NULL) {
-        fprintf(stderr, "rig_sil: cannot write %s: %s\n", a.out, strerror(errno));
-        return 2;
+    FILE *f = NULL;
+    if (cli_output_open(PROG, "--out", a.out, &f) != 0) {
+        return RIG_EXIT_USAGE;
     }
     header(f);
 
@@ -1017,7 +807,7 @@ int main(int argc, char **argv)
         if (plant_step_1ms(&pl, &bus.act, &y) != PLANT_OK) {
             fprintf(stderr, "rig_sil: simulation error at t = %.3f s: %s\n", (double)k * 1e-3,
                     plant_last_error(&pl));
-            rc = 3;
+            rc = RIG_EXIT_RUNTIME;
             break;
         }
         (void)plant_fault_log_events(&pl, stderr, "rig_sil");
@@ -1080,8 +870,8 @@ int main(int argc, char **argv)
             row(f, &pl.truth, &y, &node, &bus);
         }
     }
-    if (f != stdout) {
-        fclose(f);
+    if (cli_output_close(PROG, "--out", a.out, f) != 0 && rc == 0) {
+        rc = RIG_EXIT_RUNTIME;
     }
     fprintf(stderr,
             "rig_sil: %ld ticks, state %u, faults 0x%04x, warnings 0x%04x, rx errors %lu, "

@@ -2,7 +2,11 @@
 #include "hil_plant/plant.h"
 #include "hil_plant/plant_csv.h"
 
+#include "cli_args.h"
+
 #include <errno.h>
+#include <float.h>
+#include <getopt.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -19,10 +23,10 @@ static const char USAGE[] =
     "  --config steel|sma       builtin parameter set (default steel)\n"
     "  --params FILE            apply a config file on top (format: hil_plant/README.md)\n"
     "  --set FIELD=VALUE        override one parameter (repeatable; after --params)\n"
-    "  --temp-c T               both chambers held at T degC; springs and magnets start in\n"
-    "                           equilibrium with it (default 25)\n"
-    "  --temp-switch-c T2:AT    at time AT s the chamber air steps to T2 degC\n"
-    "  --seed N                 noise seed (default 1)\n"
+    "  --temp-c T               both chambers held at T degC, -20..120; springs and magnets\n"
+    "                           start in equilibrium with it (default 25)\n"
+    "  --temp-switch-c T2:AT    at time AT s (0..--duration-s) the air steps to T2 degC\n"
+    "  --seed N                 noise seed, 0..2^64-1 (default 1)\n"
     "  --fault SPEC             inject a fault (repeatable, at most 16): KIND[,key=value..],\n"
     "                           e.g. probe_stuck,axis=x,start_s=2 or\n"
     "                           imbalance,imbalance_kg_m2=3e-5,start_s=5,duration_s=2;\n"
@@ -30,26 +34,30 @@ static const char USAGE[] =
     "                           ends go to stderr; column fault_active_bits has their bits\n"
     "\n"
     "scenario (exactly one)\n"
-    "  --speed-hz F             constant speed F Hz from t = 0\n"
-    "  --ramp-hz F0:F1:S        constant acceleration from F0 to F1 Hz in S s, then hold F1\n"
-    "  --release-alpha-deg A    no rotation; release from alpha = A deg at rest\n"
-    "  --release-beta-deg B     no rotation; release from beta = B deg at rest\n"
+    "  --speed-hz F             constant speed F Hz from t = 0, |F| <= 50\n"
+    "  --ramp-hz F0:F1:S        constant acceleration from F0 to F1 Hz (|F| <= 50) in S s\n"
+    "                           (0.001..86400), then hold F1\n"
+    "  --release-alpha-deg A    no rotation; release from alpha = A deg at rest, |A| <= 5\n"
+    "  --release-beta-deg B     no rotation; release from beta = B deg at rest, |B| <= 5\n"
     "  --dump-params            print every parameter as a config file (field = value) and\n"
     "                           exit (after --config, --params, --set)\n"
     "  --linearise              print the Jacobian of the state derivative at the initial\n"
     "                           state (speed --speed-hz, default 0) as CSV, one row per\n"
     "                           state, header = state names (plant.h PLANT_X_* layout)\n"
     "  --sweep-hz SPEC          stepped steady-state sweep; SPEC = F0:F1:STEP[,F0:F1:STEP..]\n"
-    "                           (F1 < F0 sweeps down); at each speed: ramp for --step-ramp-s,\n"
+    "                           (0 <= F <= 50 Hz, STEP >= 0.001 Hz, at most 16 segments and\n"
+    "                           10000 speeds; F1 < F0 sweeps down); at each speed: ramp for\n"
+    "                           --step-ramp-s,\n"
     "                           dwell --dwell-s, measure the fundamental harmonic over the\n"
     "                           last --measure-s (whole revolutions). One CSV row per speed.\n"
-    "  --dwell-s D              sweep: time at each speed including measurement (default 6)\n"
-    "  --measure-s M            sweep: measurement window (default 2)\n"
-    "  --step-ramp-s R          sweep: speed-change ramp between steps (default 0.2)\n"
-    "  --settle-s S             sweep: extra dwell at the first speed (default 10)\n"
+    "  --dwell-s D              sweep: time at each speed including measurement, 0.001..3600\n"
+    "                           (default 6)\n"
+    "  --measure-s M            sweep: measurement window, 0.001..D (default 2)\n"
+    "  --step-ramp-s R          sweep: speed-change ramp between steps, 0..3600 (default 0.2)\n"
+    "  --settle-s S             sweep: extra dwell at the first speed, 0..3600 (default 10)\n"
     "\n"
     "output\n"
-    "  --duration-s D           simulated time (time-series scenarios; default 10)\n"
+    "  --duration-s D           simulated time, 0.001..86400 (time series; default 10)\n"
     "  --rate-hz R              output rate, divides 1000 (default 1000)\n"
     "  --out PATH               CSV file, '-' = stdout (default '-')\n"
     "  --help                   this text\n"
@@ -60,7 +68,18 @@ static const char USAGE[] =
     "contact force and flag, probe and accelerometer readings.\n"
     "Sweep CSV columns: speed_hz, alpha_amp_deg, beta_amp_deg, x_amp_m, y_amp_m,\n"
     "rel_b_max_m, contact_flag, contact_substeps.\n"
-    "Exit status: 0 ok, 2 bad arguments or parameters, 3 simulation error (NaN/Inf).\n";
+    "Exit status (README.md): 0 ok, 2 bad arguments or parameters, 3 simulation error\n"
+    "(NaN/Inf) or a write that failed.\n";
+
+/* Argument ranges (closed intervals; --help lists them). */
+#define SPEED_MAX_HZ      50.0    /* [Hz] |prescribed speed| (schedule wire range 0..50 Hz) */
+#define TEMP_MIN_DEGC     -20.0   /* [degC] chamber air / initial temperature */
+#define TEMP_MAX_DEGC     120.0   /* [degC] */
+#define RELEASE_MAX_DEG   5.0     /* [deg] release tilt (the node's CMD_RELEASE bound) */
+#define DURATION_MAX_S    86400.0 /* [s] simulated time of one run (one day) */
+#define SWEEP_TIME_MAX_S  3600.0  /* [s] dwell, measure, step ramp, settle of a sweep */
+#define SWEEP_STEP_MIN_HZ 1e-3    /* [Hz] smallest sweep step */
+#define SWEEP_MAX_POINTS  10000   /* speeds of one sweep, all segments */
 
 typedef enum { SC_NONE, SC_SPEED, SC_RAMP, SC_RELEASE, SC_SWEEP, SC_LINEARISE } scenario_t;
 
@@ -95,39 +114,235 @@ typedef struct {
     int n_faults;
 } args_t;
 
+static const char PROG[] = "hil_plant_sim";
+
 static int fail(const char *fmt, const char *a, const char *b)
 {
-    fprintf(stderr, "hil_plant_sim: ");
+    fprintf(stderr, "%s: ", PROG);
     fprintf(stderr, fmt, a, b);
-    fprintf(stderr, "\n(see hil_plant_sim --help)\n");
-    return 2;
+    fprintf(stderr, " (see hil_plant_sim --help)\n");
+    return RIG_EXIT_USAGE;
 }
 
 static bool parse_double(const char *s, double *v)
 {
-    char *end;
-    errno = 0;
-    *v = strtod(s, &end);
-    return end != s && *end == '\0' && errno == 0 && isfinite(*v);
+    return cli_parse_double(s, -DBL_MAX, DBL_MAX, v) == 0;
 }
 
-/* Parse "a:b:c" into up to n doubles; true if exactly n. */
-static bool parse_tuple(const char *s, double *v, int n)
+enum {
+    OPT_CONFIG = 256,
+    OPT_PARAMS,
+    OPT_FAULT,
+    OPT_SET,
+    OPT_TEMP,
+    OPT_TEMP_SWITCH,
+    OPT_SEED,
+    OPT_SPEED,
+    OPT_RAMP,
+    OPT_REL_A,
+    OPT_REL_B,
+    OPT_DUMP,
+    OPT_LIN,
+    OPT_SWEEP,
+    OPT_DWELL,
+    OPT_MEASURE,
+    OPT_STEP_RAMP,
+    OPT_SETTLE,
+    OPT_DURATION,
+    OPT_RATE,
+    OPT_OUT,
+    OPT_HELP
+};
+
+static const struct option LONG_OPTS[] = {
+    {"config", required_argument, NULL, OPT_CONFIG},
+    {"params", required_argument, NULL, OPT_PARAMS},
+    {"fault", required_argument, NULL, OPT_FAULT},
+    {"set", required_argument, NULL, OPT_SET},
+    {"temp-c", required_argument, NULL, OPT_TEMP},
+    {"temp-switch-c", required_argument, NULL, OPT_TEMP_SWITCH},
+    {"seed", required_argument, NULL, OPT_SEED},
+    {"speed-hz", required_argument, NULL, OPT_SPEED},
+    {"ramp-hz", required_argument, NULL, OPT_RAMP},
+    {"release-alpha-deg", required_argument, NULL, OPT_REL_A},
+    {"release-beta-deg", required_argument, NULL, OPT_REL_B},
+    {"dump-params", no_argument, NULL, OPT_DUMP},
+    {"linearise", no_argument, NULL, OPT_LIN},
+    {"sweep-hz", required_argument, NULL, OPT_SWEEP},
+    {"dwell-s", required_argument, NULL, OPT_DWELL},
+    {"measure-s", required_argument, NULL, OPT_MEASURE},
+    {"step-ramp-s", required_argument, NULL, OPT_STEP_RAMP},
+    {"settle-s", required_argument, NULL, OPT_SETTLE},
+    {"duration-s", required_argument, NULL, OPT_DURATION},
+    {"rate-hz", required_argument, NULL, OPT_RATE},
+    {"out", required_argument, NULL, OPT_OUT},
+    {"help", no_argument, NULL, OPT_HELP},
+    {NULL, 0, NULL, 0},
+};
+
+/* Parse one --sweep-hz segment list into a->seg. */
+static int parse_sweep(const char *v, args_t *a)
 {
-    char buf[128];
-    if (strlen(s) >= sizeof buf) {
-        return false;
+    static const cli_field_t SEG[3] = {{"F0", 0.0, SPEED_MAX_HZ, "Hz"},
+                                       {"F1", 0.0, SPEED_MAX_HZ, "Hz"},
+                                       {"STEP", SWEEP_STEP_MIN_HZ, SPEED_MAX_HZ, "Hz"}};
+    char buf[512];
+    if (strlen(v) >= sizeof buf) {
+        return fail("--sweep-hz: '%s' is too long%s", v, "");
     }
-    strcpy(buf, s);
-    int k = 0;
+    strcpy(buf, v);
+    long points = 0;
     char *save = NULL;
-    for (char *tok = strtok_r(buf, ":", &save); tok != NULL; tok = strtok_r(NULL, ":", &save)) {
-        if (k >= n || !parse_double(tok, &v[k])) {
-            return false;
+    for (char *tok = strtok_r(buf, ",", &save); tok != NULL; tok = strtok_r(NULL, ",", &save)) {
+        double t3[3];
+        if (a->n_seg >= MAX_SEGMENTS) {
+            return fail("--sweep-hz: more than 16 segments in '%s'%s", v, "");
         }
-        k++;
+        if (cli_tuple(PROG, "--sweep-hz", tok, ':', 3, SEG, t3) != 0) {
+            return RIG_EXIT_USAGE;
+        }
+        points += lround(floor(fabs(t3[1] - t3[0]) / t3[2] + 1e-9)) + 1;
+        if (points > SWEEP_MAX_POINTS) {
+            char n[32];
+            snprintf(n, sizeof n, "%d", SWEEP_MAX_POINTS);
+            return fail("--sweep-hz: '%s' has more than %s speeds", v, n);
+        }
+        a->seg[a->n_seg++] = (segment_t){t3[0], t3[1], t3[2]};
     }
-    return k == n;
+    if (a->n_seg == 0) {
+        return fail("--sweep-hz: '%s' has no segment%s", v, "");
+    }
+    return 0;
+}
+
+static int set_scenario(args_t *a, scenario_t sc, const char *opt)
+{
+    if (a->sc != SC_NONE) {
+        return fail("%s: only one of --speed-hz, --ramp-hz, --release-alpha-deg, "
+                    "--release-beta-deg, --sweep-hz%s",
+                    opt, "");
+    }
+    a->sc = sc;
+    return 0;
+}
+
+static int parse_option(int opt, const char *v, args_t *a)
+{
+    static const cli_field_t SWITCH[2] = {{"T2", TEMP_MIN_DEGC, TEMP_MAX_DEGC, "degC"},
+                                          {"AT", 0.0, DURATION_MAX_S, "s"}};
+    static const cli_field_t RAMP[3] = {{"F0", -SPEED_MAX_HZ, SPEED_MAX_HZ, "Hz"},
+                                        {"F1", -SPEED_MAX_HZ, SPEED_MAX_HZ, "Hz"},
+                                        {"SECONDS", 1e-3, DURATION_MAX_S, "s"}};
+    int rc = 0;
+    switch (opt) {
+    case OPT_CONFIG:
+        if (strcmp(v, "steel") != 0 && strcmp(v, "sma") != 0) {
+            return fail("--config: '%s' is not steel or sma%s", v, "");
+        }
+        a->config = v;
+        break;
+    case OPT_PARAMS:
+        a->params_file = v;
+        break;
+    case OPT_FAULT: {
+        char err[PLANT_ERR_MSG_SIZE];
+        if (a->n_faults >= PLANT_MAX_FAULTS) {
+            return fail("--fault: more than 16 faults ('%s')%s", v, "");
+        }
+        if (plant_fault_parse(v, &a->faults[a->n_faults], err, sizeof err) != PLANT_OK) {
+            return fail("--fault: %s%s", err, "");
+        }
+        a->n_faults++;
+        break;
+    }
+    case OPT_SET:
+        if (a->n_sets >= 64) {
+            return fail("--set: more than 64 overrides ('%s')%s", v, "");
+        }
+        a->sets[a->n_sets++] = v;
+        break;
+    case OPT_TEMP:
+        rc = cli_double(PROG, "--temp-c", v, TEMP_MIN_DEGC, TEMP_MAX_DEGC, "degC", &a->temp_c);
+        break;
+    case OPT_TEMP_SWITCH: {
+        double t2[2] = {0.0, 0.0};
+        rc = cli_tuple(PROG, "--temp-switch-c", v, ':', 2, SWITCH, t2);
+        a->switch_temp_c = t2[0];
+        a->switch_at_s = t2[1];
+        a->has_switch = true;
+        break;
+    }
+    case OPT_SEED:
+        rc = cli_u64(PROG, "--seed", v, 0, UINT64_MAX, &a->seed);
+        break;
+    case OPT_SPEED:
+        rc = set_scenario(a, SC_SPEED, "--speed-hz");
+        if (rc == 0) {
+            rc = cli_double(PROG, "--speed-hz", v, -SPEED_MAX_HZ, SPEED_MAX_HZ, "Hz", &a->speed_hz);
+        }
+        break;
+    case OPT_RAMP: {
+        double t3[3] = {0.0, 0.0, 0.0};
+        rc = set_scenario(a, SC_RAMP, "--ramp-hz");
+        if (rc == 0) {
+            rc = cli_tuple(PROG, "--ramp-hz", v, ':', 3, RAMP, t3);
+        }
+        a->ramp_f0 = t3[0];
+        a->ramp_f1 = t3[1];
+        a->ramp_s = t3[2];
+        break;
+    }
+    case OPT_REL_A:
+    case OPT_REL_B: {
+        const char *name = opt == OPT_REL_A ? "--release-alpha-deg" : "--release-beta-deg";
+        rc = set_scenario(a, SC_RELEASE, name);
+        a->release_axis = opt == OPT_REL_B ? 1 : 0;
+        if (rc == 0) {
+            rc = cli_double(PROG, name, v, -RELEASE_MAX_DEG, RELEASE_MAX_DEG, "deg",
+                            &a->release_deg);
+        }
+        break;
+    }
+    case OPT_DUMP:
+        a->dump = true;
+        break;
+    case OPT_LIN:
+        a->linearise = true;
+        break;
+    case OPT_SWEEP:
+        rc = set_scenario(a, SC_SWEEP, "--sweep-hz");
+        if (rc == 0) {
+            rc = parse_sweep(v, a);
+        }
+        break;
+    case OPT_DWELL:
+        rc = cli_double(PROG, "--dwell-s", v, 1e-3, SWEEP_TIME_MAX_S, "s", &a->dwell_s);
+        break;
+    case OPT_MEASURE:
+        rc = cli_double(PROG, "--measure-s", v, 1e-3, SWEEP_TIME_MAX_S, "s", &a->measure_s);
+        break;
+    case OPT_STEP_RAMP:
+        rc = cli_double(PROG, "--step-ramp-s", v, 0.0, SWEEP_TIME_MAX_S, "s", &a->step_ramp_s);
+        break;
+    case OPT_SETTLE:
+        rc = cli_double(PROG, "--settle-s", v, 0.0, SWEEP_TIME_MAX_S, "s", &a->settle_s);
+        break;
+    case OPT_DURATION:
+        rc = cli_double(PROG, "--duration-s", v, 1e-3, DURATION_MAX_S, "s", &a->duration_s);
+        break;
+    case OPT_RATE:
+        rc = cli_double(PROG, "--rate-hz", v, 1e-3, 1000.0, "Hz", &a->rate_hz);
+        if (rc == 0 && fabs(1000.0 / a->rate_hz - round(1000.0 / a->rate_hz)) > 1e-9) {
+            return fail("--rate-hz: '%s' does not divide 1000 Hz%s", v, "");
+        }
+        break;
+    case OPT_OUT:
+        a->out = v;
+        break;
+    default:
+        return RIG_EXIT_USAGE; /* getopt_long printed the reason */
+    }
+    return rc == 0 ? 0 : RIG_EXIT_USAGE;
 }
 
 static int parse_args(int argc, char **argv, args_t *a)
@@ -143,148 +358,24 @@ static int parse_args(int argc, char **argv, args_t *a)
     a->duration_s = 10.0;
     a->rate_hz = 1000.0;
     a->out = "-";
-    for (int i = 1; i < argc; i++) {
-        const char *o = argv[i];
-        if (strcmp(o, "--help") == 0 || strcmp(o, "-h") == 0) {
+    opterr = 0;
+    optind = 1;
+    int opt;
+    while ((opt = getopt_long(argc, argv, ":h", LONG_OPTS, NULL)) != -1) {
+        if (opt == 'h' || opt == OPT_HELP) {
             fputs(USAGE, stdout);
-            exit(0);
+            exit(RIG_EXIT_OK);
         }
-        if (strcmp(o, "--linearise") == 0) {
-            a->linearise = true;
-            continue;
+        if (opt == '?' || opt == ':') {
+            return cli_getopt_error(PROG, opt, argv, optind);
         }
-        if (strcmp(o, "--dump-params") == 0) {
-            a->dump = true;
-            continue;
+        const int rc = parse_option(opt, optarg, a);
+        if (rc != 0) {
+            return rc;
         }
-        if (i + 1 >= argc) {
-            return fail("%s: missing value%s", o, "");
-        }
-        const char *v = argv[++i];
-        if (strcmp(o, "--config") == 0) {
-            if (strcmp(v, "steel") != 0 && strcmp(v, "sma") != 0) {
-                return fail("--config: '%s' is not steel or sma%s", v, "");
-            }
-            a->config = v;
-        } else if (strcmp(o, "--params") == 0) {
-            a->params_file = v;
-        } else if (strcmp(o, "--fault") == 0) {
-            char err[PLANT_ERR_MSG_SIZE];
-            if (a->n_faults >= PLANT_MAX_FAULTS) {
-                return fail("--fault: more than 16 faults%s%s", "", "");
-            }
-            if (plant_fault_parse(v, &a->faults[a->n_faults], err, sizeof err) != PLANT_OK) {
-                return fail("--fault: %s%s", err, "");
-            }
-            a->n_faults++;
-        } else if (strcmp(o, "--set") == 0) {
-            if (a->n_sets >= 64) {
-                return fail("--set: more than 64 overrides%s%s", "", "");
-            }
-            a->sets[a->n_sets++] = v;
-        } else if (strcmp(o, "--temp-c") == 0) {
-            if (!parse_double(v, &a->temp_c)) {
-                return fail("--temp-c: '%s' is not a number%s", v, "");
-            }
-        } else if (strcmp(o, "--temp-switch-c") == 0) {
-            double t2[2];
-            if (!parse_tuple(v, t2, 2) || t2[1] < 0.0) {
-                return fail("--temp-switch-c: '%s' is not T2:AT_S%s", v, "");
-            }
-            a->switch_temp_c = t2[0];
-            a->switch_at_s = t2[1];
-            a->has_switch = true;
-        } else if (strcmp(o, "--seed") == 0) {
-            char *end;
-            errno = 0;
-            unsigned long long s = strtoull(v, &end, 0);
-            if (end == v || *end != '\0' || errno != 0 || v[0] == '-') {
-                return fail("--seed: '%s' is not a non-negative integer%s", v, "");
-            }
-            a->seed = (uint64_t)s;
-        } else if (strcmp(o, "--speed-hz") == 0 || strcmp(o, "--ramp-hz") == 0 ||
-                   strcmp(o, "--release-alpha-deg") == 0 || strcmp(o, "--sweep-hz") == 0 ||
-                   strcmp(o, "--release-beta-deg") == 0) {
-            if (a->sc != SC_NONE) {
-                return fail("%s: only one of --speed-hz, --ramp-hz, --release-alpha-deg, "
-                            "--sweep-hz%s",
-                            o, "");
-            }
-            if (strcmp(o, "--speed-hz") == 0) {
-                a->sc = SC_SPEED;
-                if (!parse_double(v, &a->speed_hz)) {
-                    return fail("--speed-hz: '%s' is not a number%s", v, "");
-                }
-            } else if (strcmp(o, "--ramp-hz") == 0) {
-                double t3[3];
-                a->sc = SC_RAMP;
-                if (!parse_tuple(v, t3, 3) || !(t3[2] > 0.0)) {
-                    return fail("--ramp-hz: '%s' is not F0:F1:SECONDS (SECONDS > 0)%s", v, "");
-                }
-                a->ramp_f0 = t3[0];
-                a->ramp_f1 = t3[1];
-                a->ramp_s = t3[2];
-            } else if (strcmp(o, "--release-alpha-deg") == 0 ||
-                       strcmp(o, "--release-beta-deg") == 0) {
-                a->sc = SC_RELEASE;
-                a->release_axis = (strcmp(o, "--release-beta-deg") == 0) ? 1 : 0;
-                if (!parse_double(v, &a->release_deg)) {
-                    return fail("%s: '%s' is not a number", o, v);
-                }
-            } else {
-                a->sc = SC_SWEEP;
-                char buf[512];
-                if (strlen(v) >= sizeof buf) {
-                    return fail("--sweep-hz: too long%s%s", "", "");
-                }
-                strcpy(buf, v);
-                char *save = NULL;
-                for (char *tok = strtok_r(buf, ",", &save); tok != NULL;
-                     tok = strtok_r(NULL, ",", &save)) {
-                    double t3[3];
-                    if (a->n_seg >= MAX_SEGMENTS || !parse_tuple(tok, t3, 3) || !(t3[2] > 0.0) ||
-                        t3[0] < 0.0 || t3[1] < 0.0) {
-                        return fail("--sweep-hz: bad segment '%s' (F0:F1:STEP, STEP > 0, at "
-                                    "most 16)%s",
-                                    tok, "");
-                    }
-                    a->seg[a->n_seg++] = (segment_t){t3[0], t3[1], t3[2]};
-                }
-                if (a->n_seg == 0) {
-                    return fail("--sweep-hz: empty%s%s", "", "");
-                }
-            }
-        } else if (strcmp(o, "--dwell-s") == 0) {
-            if (!parse_double(v, &a->dwell_s) || !(a->dwell_s > 0.0)) {
-                return fail("--dwell-s: '%s' is not a positive number%s", v, "");
-            }
-        } else if (strcmp(o, "--measure-s") == 0) {
-            if (!parse_double(v, &a->measure_s) || !(a->measure_s > 0.0)) {
-                return fail("--measure-s: '%s' is not a positive number%s", v, "");
-            }
-        } else if (strcmp(o, "--step-ramp-s") == 0) {
-            if (!parse_double(v, &a->step_ramp_s) || a->step_ramp_s < 0.0) {
-                return fail("--step-ramp-s: '%s' is not a number >= 0%s", v, "");
-            }
-        } else if (strcmp(o, "--settle-s") == 0) {
-            if (!parse_double(v, &a->settle_s) || a->settle_s < 0.0) {
-                return fail("--settle-s: '%s' is not a number >= 0%s", v, "");
-            }
-        } else if (strcmp(o, "--duration-s") == 0) {
-            if (!parse_double(v, &a->duration_s) || !(a->duration_s > 0.0)) {
-                return fail("--duration-s: '%s' is not a positive number%s", v, "");
-            }
-        } else if (strcmp(o, "--rate-hz") == 0) {
-            if (!parse_double(v, &a->rate_hz) || !(a->rate_hz > 0.0) ||
-                fabs(1000.0 / a->rate_hz - round(1000.0 / a->rate_hz)) > 1e-9) {
-                return fail("--rate-hz: '%s' must divide 1000 Hz%s", v, "");
-            }
-        } else if (strcmp(o, "--out") == 0) {
-            a->out = v;
-        } else {
-            i--;
-            return fail("unknown option '%s'%s", o, "");
-        }
+    }
+    if (optind < argc) {
+        return fail("unexpected argument '%s'%s", argv[optind], "");
     }
     if (a->linearise) {
         if (a->sc != SC_NONE && a->sc != SC_SPEED) {
@@ -293,12 +384,15 @@ static int parse_args(int argc, char **argv, args_t *a)
         a->sc = SC_LINEARISE;
     }
     if (a->sc == SC_NONE && !a->dump) {
-        return fail("no scenario: give --speed-hz, --ramp-hz, --release-alpha-deg or "
-                    "--sweep-hz%s%s",
+        return fail("no scenario: give --speed-hz, --ramp-hz, --release-alpha-deg, "
+                    "--release-beta-deg or --sweep-hz%s%s",
                     "", "");
     }
     if (a->sc == SC_SWEEP && a->measure_s > a->dwell_s) {
         return fail("--measure-s must not exceed --dwell-s%s%s", "", "");
+    }
+    if (a->has_switch && a->sc != SC_SWEEP && a->switch_at_s > a->duration_s) {
+        return fail("--temp-switch-c: AT is after --duration-s%s%s", "", "");
     }
     return 0;
 }
@@ -309,7 +403,7 @@ static int setup_params(const args_t *a, plant_params_t *p)
     char err[256];
     if (a->params_file != NULL && plant_params_load_file(p, a->params_file, err, sizeof err)) {
         fprintf(stderr, "hil_plant_sim: %s\n", err);
-        return 2;
+        return RIG_EXIT_USAGE;
     }
     for (int i = 0; i < a->n_sets; i++) {
         char field[96];
@@ -317,18 +411,18 @@ static int setup_params(const args_t *a, plant_params_t *p)
         double v;
         if (eq == NULL || (size_t)(eq - a->sets[i]) >= sizeof field || !parse_double(eq + 1, &v)) {
             fprintf(stderr, "hil_plant_sim: --set '%s': expected FIELD=NUMBER\n", a->sets[i]);
-            return 2;
+            return RIG_EXIT_USAGE;
         }
         memcpy(field, a->sets[i], (size_t)(eq - a->sets[i]));
         field[eq - a->sets[i]] = '\0';
         if (plant_params_set(p, field, v) != PLANT_OK) {
             fprintf(stderr, "hil_plant_sim: --set: unknown field '%s'\n", field);
-            return 2;
+            return RIG_EXIT_USAGE;
         }
     }
     if (plant_params_validate(p, err, sizeof err) != PLANT_OK) {
         fprintf(stderr, "hil_plant_sim: parameters: %s\n", err);
-        return 2;
+        return RIG_EXIT_USAGE;
     }
     return 0;
 }
@@ -352,7 +446,7 @@ static int step(plant_t *pl, plant_sensors_t *y)
     (void)plant_fault_log_events(pl, stderr, "hil_plant_sim");
     if (rc != PLANT_OK) {
         fprintf(stderr, "hil_plant_sim: simulation error: %s\n", plant_last_error(pl));
-        return 3;
+        return RIG_EXIT_RUNTIME;
     }
     return 0;
 }
@@ -479,7 +573,12 @@ static int run_sweep(plant_t *pl, const args_t *a, FILE *f)
             }
             double amp[4];
             for (int i = 0; i < 4; i++) {
-                amp[i] = 2.0 * hypot(h.re[i], h.im[i]) / (double)h.n;
+                amp[i] = h.n > 0 ? 2.0 * hypot(h.re[i], h.im[i]) / (double)h.n : NAN;
+                if (!isfinite(amp[i])) {
+                    fprintf(stderr, "%s: simulation error: amplitude at %.4f Hz not finite\n", PROG,
+                            ft);
+                    return RIG_EXIT_RUNTIME;
+                }
             }
             fprintf(f, "%.4f,%.6f,%.6f,%.6e,%.6e,%.6e,%d,%llu\n", ft, amp[0] * 180.0 / PLANT_PI,
                     amp[1] * 180.0 / PLANT_PI, amp[2], amp[3], h.rel_b_max, h.contact ? 1 : 0,
@@ -494,6 +593,15 @@ static int run_linearise(plant_t *pl, const args_t *a, FILE *f)
     static double J[PLANT_NX][PLANT_NX];
     plant_prescribe_speed(pl, 2.0 * PLANT_PI * a->speed_hz, 0.0);
     plant_jacobian(pl, J);
+    for (int i = 0; i < PLANT_NX; i++) {
+        for (int j = 0; j < PLANT_NX; j++) {
+            if (!isfinite(J[i][j])) {
+                fprintf(stderr, "%s: simulation error: Jacobian d%s/d%s is not finite\n", PROG,
+                        plant_state_name(i), plant_state_name(j));
+                return RIG_EXIT_RUNTIME;
+            }
+        }
+    }
     for (int j = 0; j < PLANT_NX; j++) {
         fprintf(f, "%s%s", j ? "," : "", plant_state_name(j));
     }
@@ -527,13 +635,13 @@ int main(int argc, char **argv)
             printf("%-24s = %.17g  # [%s] %s\n", plant_param_name(i), v, plant_param_unit(i),
                    plant_param_doc(i));
         }
-        return 0;
+        return cli_output_close(PROG, "stdout", "-", stdout) == 0 ? RIG_EXIT_OK : RIG_EXIT_RUNTIME;
     }
     static plant_t pl;
     plant_init(&pl, &p, a.temp_c, a.seed);
     if (pl.error != 0) {
         fprintf(stderr, "hil_plant_sim: %s\n", plant_last_error(&pl));
-        return 2;
+        return RIG_EXIT_USAGE;
     }
     plant_prescribe_air(&pl, PLANT_CHAMBER_A, a.temp_c);
     plant_prescribe_air(&pl, PLANT_CHAMBER_B, a.temp_c);
@@ -541,16 +649,12 @@ int main(int argc, char **argv)
         char err[PLANT_ERR_MSG_SIZE];
         if (plant_fault_inject(&pl, &a.faults[i], err, sizeof err) < 0) {
             fprintf(stderr, "hil_plant_sim: --fault: %s\n", err);
-            return 2;
+            return RIG_EXIT_USAGE;
         }
     }
-    FILE *f = stdout;
-    if (strcmp(a.out, "-") != 0) {
-        f = fopen(a.out, "w");
-        if (f == NULL) {
-            fprintf(stderr, "hil_plant_sim: --out %s: %s\n", a.out, strerror(errno));
-            return 2;
-        }
+    FILE *f = NULL;
+    if (cli_output_open(PROG, "--out", a.out, &f) != 0) {
+        return RIG_EXIT_USAGE;
     }
     if (a.sc == SC_SWEEP) {
         rc = run_sweep(&pl, &a, f);
@@ -559,13 +663,8 @@ int main(int argc, char **argv)
     } else {
         rc = run_series(&pl, &a, f);
     }
-    if (f != stdout) {
-        if (fclose(f) != 0 && rc == 0) {
-            fprintf(stderr, "hil_plant_sim: --out %s: write failed\n", a.out);
-            rc = 2;
-        }
-    } else if (fflush(f) != 0 && rc == 0) {
-        rc = 2;
+    if (cli_output_close(PROG, "--out", a.out, f) != 0 && rc == 0) {
+        rc = RIG_EXIT_RUNTIME;
     }
     return rc;
 }

@@ -3,7 +3,11 @@
 #include "hil_plant/plant.h"
 #include "hil_plant/spring.h"
 
+#include "cli_args.h"
+
 #include <errno.h>
+#include <float.h>
+#include <getopt.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -19,153 +23,182 @@ static const char USAGE[] =
     "integrating its hysteretic state with RK4 at physics_dt_s, and evaluates the last cycle:\n"
     "  Fs0 mean force [N], ks storage stiffness [N/mm], kl loss stiffness [N/mm],\n"
     "  eta = kl / ks, energy dissipated per cycle [mJ].\n"
-    "LISTs are comma-separated. Defaults: temps 30,50,70; amps 0.25,0.5,0.75,1,1.5,2,3;\n"
-    "freqs 5,10,15.\n"
+    "LISTs are comma-separated, at most 32 items. Defaults: temps 30,50,70 (each -20..120);\n"
+    "amps 0.25,0.5,0.75,1,1.5,2,3 (each 0.001..10); freqs 5,10,15 (each 0.1..200);\n"
+    "cycles 2..1000.\n"
     "--out writes the table as CSV (default '-' = stdout); --loops-out writes the\n"
     "force-deflection loop of each (T, A) at the first frequency as CSV\n"
-    "(temp_c, amp_mm, u_mm, force_N) for plotting (hil_plant/tools/plot_sma_modulus.py).\n";
+    "(temp_c, amp_mm, u_mm, force_N) for plotting (hil_plant/tools/plot_sma_modulus.py).\n"
+    "Exit status (README.md): 0 ok, 2 bad arguments or parameters, 3 a non-finite result or a\n"
+    "write that failed.\n";
 
 #define MAXN 32
 
-static int parse_list(const char *s, double *v, int *n)
+/* Argument ranges (closed; --help lists them). */
+#define TEMP_MIN_DEGC -20.0 /* [degC] spring temperature */
+#define TEMP_MAX_DEGC 120.0 /* [degC] */
+#define AMP_MIN_MM    1e-3  /* [mm] deflection amplitude */
+#define AMP_MAX_MM    10.0  /* [mm] */
+#define FREQ_MIN_HZ   0.1   /* [Hz] */
+#define FREQ_MAX_HZ   200.0 /* [Hz] */
+
+static const char PROG[] = "hil_plant_sma_modulus";
+
+enum { OPT_TEMPS = 256, OPT_AMPS, OPT_FREQS, OPT_CYCLES, OPT_PARAMS, OPT_SET, OPT_OUT, OPT_LOOPS };
+
+static const struct option LONG_OPTS[] = {
+    {"temps-c", required_argument, NULL, OPT_TEMPS},
+    {"amps-mm", required_argument, NULL, OPT_AMPS},
+    {"freqs-hz", required_argument, NULL, OPT_FREQS},
+    {"cycles", required_argument, NULL, OPT_CYCLES},
+    {"params", required_argument, NULL, OPT_PARAMS},
+    {"set", required_argument, NULL, OPT_SET},
+    {"out", required_argument, NULL, OPT_OUT},
+    {"loops-out", required_argument, NULL, OPT_LOOPS},
+    {"help", no_argument, NULL, 'h'},
+    {NULL, 0, NULL, 0},
+};
+
+static int set_field(plant_params_t *p, const char *v)
 {
-    char buf[512];
-    if (strlen(s) >= sizeof buf) {
-        return -1;
+    char field[96];
+    const char *eq = strchr(v, '=');
+    double d = 0.0;
+    if (eq == NULL || eq == v || (size_t)(eq - v) >= sizeof field ||
+        cli_parse_double(eq + 1, -DBL_MAX, DBL_MAX, &d) != 0) {
+        fprintf(stderr, "%s: --set: '%s' is not FIELD=NUMBER\n", PROG, v);
+        return RIG_EXIT_USAGE;
     }
-    strcpy(buf, s);
-    *n = 0;
-    char *save = NULL;
-    for (char *t = strtok_r(buf, ",", &save); t != NULL; t = strtok_r(NULL, ",", &save)) {
-        char *end;
-        errno = 0;
-        const double d = strtod(t, &end);
-        if (end == t || *end != '\0' || errno != 0 || !isfinite(d) || *n >= MAXN) {
-            return -1;
-        }
-        v[(*n)++] = d;
+    memcpy(field, v, (size_t)(eq - v));
+    field[eq - v] = '\0';
+    if (plant_params_set(p, field, d) != PLANT_OK) {
+        fprintf(stderr, "%s: --set: '%s': unknown field '%s'\n", PROG, v, field);
+        return RIG_EXIT_USAGE;
     }
-    return *n > 0 ? 0 : -1;
+    return 0;
 }
 
-static int bad(const char *what, const char *v)
+/* The last column must be finite: a NaN never reaches the table as a number. */
+static bool modulus_finite(const plant_sma_modulus_t *m)
 {
-    fprintf(stderr, "hil_plant_sma_modulus: %s: bad value '%s' (see --help)\n", what, v);
-    return 2;
+    return isfinite(m->Fs0_N) && isfinite(m->ks_N_m) && isfinite(m->kl_N_m) && isfinite(m->eta) &&
+           isfinite(m->energy_J);
 }
 
 int main(int argc, char **argv)
 {
     double temps[MAXN] = {30, 50, 70}, amps[MAXN] = {0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0};
     double freqs[MAXN] = {5, 10, 15};
-    int nt = 3, na = 7, nf = 3, cycles = 6;
+    size_t nt = 3, na = 7, nf = 3;
+    long cycles = 6;
     const char *out = "-", *loops = NULL;
     static plant_params_t p;
     (void)plant_params_builtin(&p, "sma");
     char err[256];
-    for (int i = 1; i < argc; i++) {
-        const char *o = argv[i];
-        if (strcmp(o, "--help") == 0 || strcmp(o, "-h") == 0) {
+    opterr = 0;
+    int opt, rc = 0;
+    while ((opt = getopt_long(argc, argv, ":h", LONG_OPTS, NULL)) != -1) {
+        switch (opt) {
+        case 'h':
             fputs(USAGE, stdout);
-            return 0;
+            return RIG_EXIT_OK;
+        case OPT_TEMPS:
+            rc = cli_list(PROG, "--temps-c", optarg, ',', TEMP_MIN_DEGC, TEMP_MAX_DEGC, "degC",
+                          temps, MAXN, &nt);
+            break;
+        case OPT_AMPS:
+            rc = cli_list(PROG, "--amps-mm", optarg, ',', AMP_MIN_MM, AMP_MAX_MM, "mm", amps, MAXN,
+                          &na);
+            break;
+        case OPT_FREQS:
+            rc = cli_list(PROG, "--freqs-hz", optarg, ',', FREQ_MIN_HZ, FREQ_MAX_HZ, "Hz", freqs,
+                          MAXN, &nf);
+            break;
+        case OPT_CYCLES:
+            rc = cli_long(PROG, "--cycles", optarg, 2, 1000, &cycles);
+            break;
+        case OPT_PARAMS:
+            if (plant_params_load_file(&p, optarg, err, sizeof err) != PLANT_OK) {
+                fprintf(stderr, "%s: %s\n", PROG, err);
+                return RIG_EXIT_USAGE;
+            }
+            break;
+        case OPT_SET:
+            rc = set_field(&p, optarg);
+            break;
+        case OPT_OUT:
+            out = optarg;
+            break;
+        case OPT_LOOPS:
+            loops = optarg;
+            break;
+        default:
+            return cli_getopt_error(PROG, opt, argv, optind);
         }
-        if (i + 1 >= argc) {
-            return bad(o, "(missing)");
+        if (rc != 0) {
+            return RIG_EXIT_USAGE;
         }
-        const char *v = argv[++i];
-        if (strcmp(o, "--temps-c") == 0) {
-            if (parse_list(v, temps, &nt) != 0) {
-                return bad(o, v);
-            }
-        } else if (strcmp(o, "--amps-mm") == 0) {
-            if (parse_list(v, amps, &na) != 0) {
-                return bad(o, v);
-            }
-        } else if (strcmp(o, "--freqs-hz") == 0) {
-            if (parse_list(v, freqs, &nf) != 0) {
-                return bad(o, v);
-            }
-        } else if (strcmp(o, "--cycles") == 0) {
-            char *end;
-            long c = strtol(v, &end, 10);
-            if (end == v || *end != '\0' || c < 2 || c > 1000) {
-                return bad(o, v);
-            }
-            cycles = (int)c;
-        } else if (strcmp(o, "--params") == 0) {
-            if (plant_params_load_file(&p, v, err, sizeof err) != PLANT_OK) {
-                fprintf(stderr, "hil_plant_sma_modulus: %s\n", err);
-                return 2;
-            }
-        } else if (strcmp(o, "--set") == 0) {
-            char field[96];
-            const char *eq = strchr(v, '=');
-            char *end;
-            if (eq == NULL || (size_t)(eq - v) >= sizeof field) {
-                return bad(o, v);
-            }
-            memcpy(field, v, (size_t)(eq - v));
-            field[eq - v] = '\0';
-            const double d = strtod(eq + 1, &end);
-            if (end == eq + 1 || *end != '\0' || plant_params_set(&p, field, d) != PLANT_OK) {
-                return bad(o, v);
-            }
-        } else if (strcmp(o, "--out") == 0) {
-            out = v;
-        } else if (strcmp(o, "--loops-out") == 0) {
-            loops = v;
-        } else {
-            fprintf(stderr, "hil_plant_sma_modulus: unknown option '%s' (see --help)\n", o);
-            return 2;
-        }
+    }
+    if (optind < argc) {
+        fprintf(stderr, "%s: unexpected argument '%s' (see %s --help)\n", PROG, argv[optind], PROG);
+        return RIG_EXIT_USAGE;
     }
     if (plant_params_validate(&p, err, sizeof err) != PLANT_OK) {
-        fprintf(stderr, "hil_plant_sma_modulus: parameters: %s\n", err);
-        return 2;
+        fprintf(stderr, "%s: parameters: %s\n", PROG, err);
+        return RIG_EXIT_USAGE;
     }
-    FILE *f = strcmp(out, "-") == 0 ? stdout : fopen(out, "w");
-    if (f == NULL) {
-        fprintf(stderr, "hil_plant_sma_modulus: --out %s: %s\n", out, strerror(errno));
-        return 2;
+    FILE *f = NULL, *lf = NULL;
+    if (cli_output_open(PROG, "--out", out, &f) != 0) {
+        return RIG_EXIT_USAGE;
     }
-    FILE *lf = NULL;
-    if (loops != NULL) {
-        lf = fopen(loops, "w");
-        if (lf == NULL) {
-            fprintf(stderr, "hil_plant_sma_modulus: --loops-out %s: %s\n", loops, strerror(errno));
-            return 2;
-        }
+    if (loops != NULL && cli_output_open(PROG, "--loops-out", loops, &lf) != 0) {
+        (void)cli_output_close(PROG, "--out", out, f);
+        return RIG_EXIT_USAGE;
+    }
+    if (lf != NULL) {
         fprintf(lf, "temp_c,amp_mm,u_mm,force_N\n");
     }
     static double lu[200000], lN[200000];
     fprintf(f, "temp_c,amp_mm,freq_hz,Fs0_N,ks_N_mm,kl_N_mm,eta,energy_mJ\n");
-    for (int it = 0; it < nt; it++) {
-        for (int ia = 0; ia < na; ia++) {
-            for (int jf = 0; jf < nf; jf++) {
+    for (size_t it = 0; it < nt && rc == 0; it++) {
+        for (size_t ia = 0; ia < na && rc == 0; ia++) {
+            for (size_t jf = 0; jf < nf && rc == 0; jf++) {
                 plant_sma_modulus_t m;
                 size_t nl = 0;
                 const bool want = (lf != NULL && jf == 0);
-                if (plant_sma_complex_modulus(&p, temps[it], amps[ia] * 1e-3, freqs[jf], cycles, &m,
-                                              want ? lu : NULL, want ? lN : NULL,
+                if (plant_sma_complex_modulus(&p, temps[it], amps[ia] * 1e-3, freqs[jf],
+                                              (int)cycles, &m, want ? lu : NULL, want ? lN : NULL,
                                               sizeof lu / sizeof lu[0], &nl) != PLANT_OK) {
-                    fprintf(stderr, "hil_plant_sma_modulus: bad grid point T=%g A=%g f=%g\n",
-                            temps[it], amps[ia], freqs[jf]);
-                    return 2;
+                    fprintf(stderr, "%s: bad grid point T=%g A=%g f=%g\n", PROG, temps[it],
+                            amps[ia], freqs[jf]);
+                    rc = RIG_EXIT_USAGE;
+                    break;
+                }
+                if (!modulus_finite(&m)) {
+                    fprintf(stderr,
+                            "%s: simulation error: modulus at T=%g degC A=%g mm f=%g Hz is "
+                            "not finite\n",
+                            PROG, temps[it], amps[ia], freqs[jf]);
+                    rc = RIG_EXIT_RUNTIME;
+                    break;
                 }
                 fprintf(f, "%.2f,%.4f,%.3f,%.5f,%.6f,%.6f,%.6f,%.6f\n", temps[it], amps[ia],
                         freqs[jf], m.Fs0_N, m.ks_N_m * 1e-3, m.kl_N_m * 1e-3, m.eta,
                         m.energy_J * 1e3);
                 for (size_t k = 0; want && k < nl; k += 10) {
-                    fprintf(lf, "%.2f,%.4f,%.6f,%.6f\n", temps[it], amps[ia], lu[k] * 1e3, lN[k]);
+                    if (isfinite(lu[k]) && isfinite(lN[k])) {
+                        fprintf(lf, "%.2f,%.4f,%.6f,%.6f\n", temps[it], amps[ia], lu[k] * 1e3,
+                                lN[k]);
+                    }
                 }
             }
         }
     }
-    if (lf != NULL) {
-        fclose(lf);
+    if (loops != NULL && cli_output_close(PROG, "--loops-out", loops, lf) != 0 && rc == 0) {
+        rc = RIG_EXIT_RUNTIME;
     }
-    if (f != stdout) {
-        fclose(f);
+    if (cli_output_close(PROG, "--out", out, f) != 0 && rc == 0) {
+        rc = RIG_EXIT_RUNTIME;
     }
-    return 0;
+    return rc;
 }

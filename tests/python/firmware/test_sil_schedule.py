@@ -8,11 +8,10 @@ shaping) meets the chamber acceptance figures.
 The tables are an earlier result of the planner (rig_host.schedule_planner) for the 25 s ramp,
 kept fixed here because this file tests the transfer and the following, not the plan (that is
 test_schedule_closed_loop.py); they are checked with the planner's own validate_schedule and
-written in its two output formats (schedule.json, schedule.csv + steady_schedule.csv)."""
+written as the planner writes them for rig_sil (schedule.csv + steady_schedule.csv)."""
 
 from __future__ import annotations
 
-import json
 import re
 import subprocess
 from pathlib import Path
@@ -52,16 +51,11 @@ def table_checksum(table_id: int, sched: Schedule) -> int:
     return crc16_ccitt_false(bytes(data))
 
 
-def write_json(path: Path, ramp: Schedule, steady: Schedule) -> Path:
-    doc = {
-        "tool": "rig_host.schedule_planner",
-        "ramp": {"f0_hz": 0.0, "f1_hz": 20.0, "duration_s": 25.0},
-        "schedule": ramp.to_rows(),
-        "steady_schedule": steady.to_rows(),
-        "max_envelope_deg": {"scheduled": 0.547},
-    }
-    path.write_text(json.dumps(doc, indent=1))
-    return path
+def write_tables(d: Path, ramp: Schedule, steady: Schedule) -> tuple[str, ...]:
+    """The planner's two CSV tables and the rig_sil arguments that send them."""
+    r = write_csv(d / "schedule.csv", ramp)
+    st = write_csv(d / "steady_schedule.csv", steady)
+    return ("--schedule", str(r), "--steady-schedule", str(st))
 
 
 def write_csv(path: Path, sched: Schedule) -> Path:
@@ -92,9 +86,9 @@ def near_break(speed: np.ndarray, sched: Schedule) -> np.ndarray:
 
 
 def test_ramp_follows_the_planner_tables(tmp_path: Path) -> None:
-    sched = write_json(tmp_path / "schedule.json", RAMP, STEADY)
+    tables = write_tables(tmp_path, RAMP, STEADY)
     out = tmp_path / "ramp.csv"
-    proc = run(out, *RAMP_ARGS, "--schedule", str(sched))
+    proc = run(out, *RAMP_ARGS, *tables)
     assert proc.returncode == 0, proc.stderr
     # the checksums rig_sil put on the wire are the README's CRC-16, and both were accepted
     sums = dict(re.findall(r"schedule (\w+) table: \d+ entries, checksum 0x([0-9a-f]{4})",
@@ -147,17 +141,12 @@ def test_ramp_follows_the_planner_tables(tmp_path: Path) -> None:
     assert 49.0 < air[-1] < 51.0
 
 
-def test_schedule_run_is_deterministic_and_format_independent(tmp_path: Path) -> None:
-    sched = write_json(tmp_path / "schedule.json", RAMP, STEADY)
-    a, b, c = tmp_path / "a.csv", tmp_path / "b.csv", tmp_path / "c.csv"
+def test_schedule_run_is_deterministic(tmp_path: Path) -> None:
+    tables = write_tables(tmp_path, RAMP, STEADY)
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
     for out in (a, b):
-        assert run(out, *RAMP_ARGS, "--schedule", str(sched)).returncode == 0
-    ramp_csv = write_csv(tmp_path / "schedule.csv", RAMP)
-    steady_csv = write_csv(tmp_path / "steady_schedule.csv", STEADY)
-    csv_args = ("--schedule", str(ramp_csv), "--steady-schedule", str(steady_csv))
-    assert run(c, *RAMP_ARGS, *csv_args).returncode == 0
+        assert run(out, *RAMP_ARGS, *tables).returncode == 0
     assert a.read_bytes() == b.read_bytes()
-    assert a.read_bytes() == c.read_bytes()
 
 
 def test_rejected_table_is_counted_and_never_used(tmp_path: Path) -> None:
@@ -180,10 +169,10 @@ def test_rejected_table_is_counted_and_never_used(tmp_path: Path) -> None:
 
 
 def test_setpoint_and_off_events_end_scheduling(tmp_path: Path) -> None:
-    sched = write_json(tmp_path / "schedule.json", RAMP, STEADY)
+    tables = write_tables(tmp_path, RAMP, STEADY)
     out = tmp_path / "off.csv"
     events = ("--at", "1:chambers:45:45", "--at", "2:schedule-on", "--at", "2.5:schedule-off")
-    proc = run(out, "--duration-s", "3", "--rate-hz", "100", "--schedule", str(sched), *events)
+    proc = run(out, "--duration-s", "3", "--rate-hz", "100", *tables, *events)
     assert proc.returncode == 0, proc.stderr
     d = np.genfromtxt(out, delimiter=",", names=True)
     t = d["t_s"]
@@ -203,9 +192,11 @@ def test_setpoint_and_off_events_end_scheduling(tmp_path: Path) -> None:
         ("speed_hz,setpoint_degc\n0,30\n5,120\n", ".csv", "outside the wire range"),
         ("speed,temp\n0,30\n", ".csv", "must name speed_hz and setpoint_degc"),
         ("speed_hz,setpoint_degc\n0,abc\n", ".csv", "numeric"),
-        ('{"schedule": [{"speed_hz": 0, "setpoint_degc": 30}', ".json", "bad JSON"),
-        ('{"levels_degc": [30, 70]}', ".json", "no \"schedule\""),
-        ('{"schedule": [{"speed_hz": 0}]}', ".json", "needs speed_hz and setpoint_degc"),
+        ("speed_hz,setpoint_degc\n0,30,1\n", ".csv", "line 2: expected 2 columns"),
+        ("speed_hz,setpoint_degc\n0,nan\n", ".csv", "line 2:"),
+        ("speed_hz,setpoint_degc\n", ".csv", "no entries"),
+        ("", ".csv", "no CSV header"),
+        ('{"schedule": [{"speed_hz": 0, "setpoint_degc": 30}]}', ".json", "must name speed_hz"),
     ],
 )  # fmt: skip
 def test_bad_schedule_files_are_refused(
@@ -216,7 +207,7 @@ def test_bad_schedule_files_are_refused(
     proc = run(tmp_path / "x.csv", "--duration-s", "0.1", "--schedule", str(f))
     assert proc.returncode == 2
     assert message in proc.stderr, proc.stderr
-    missing = run(tmp_path / "x.csv", "--schedule", str(tmp_path / "nope.json"))
+    missing = run(tmp_path / "x.csv", "--schedule", str(tmp_path / "nope.csv"))
     assert missing.returncode == 2 and "No such file" in missing.stderr
 
 
