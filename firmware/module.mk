@@ -75,9 +75,20 @@ $(FW_TEST_SRC:%.c=$(B)/%.o): | $(FW_GEN_H) $(UNITY_SRC)
 
 $(B)/tests/firmware/%: $(B)/tests/c/firmware/%.o $(B)/libfirmware_core.a \
     $(B)/libfirmware_protocol.a $(UNITY_OBJ)
-	$(link_c)
+	@mkdir -p $(@D)
+	$(CC) $(BASE_LDFLAGS) -o $@ $(filter %.o,$^) $(filter %.a,$^) $(LDLIBS)
 
 C_TESTS += $(FW_TESTS)
+
+# The DS1103-like board's glue (boards/ds1103_like) is tested on every target against the
+# simulated HAL of its test (interrupts driven by the test).
+FW_DS_DIR      := firmware/boards/ds1103_like
+FW_DS_INCLUDES := -I$(FW_DS_DIR)
+FW_DS_SRC      := $(FW_DS_DIR)/ds_board.c
+$(B)/$(FW_DS_DIR)/%.o: INCLUDES += $(FW_DS_INCLUDES)
+$(B)/tests/c/firmware/test_fw_ds1103.o: INCLUDES += $(FW_DS_INCLUDES)
+$(FW_DS_SRC:%.c=$(B)/%.o): | $(FW_GEN_H)
+$(B)/tests/firmware/test_fw_ds1103: $(FW_DS_SRC:%.c=$(B)/%.o)
 
 .PHONY: firmware
 ## firmware: every firmware target of the host build
@@ -130,7 +141,9 @@ $(PPC_DIR)/gen/firmware/rigcan.o: $(FW_GEN_C)
 	$(PPC_CC) $(PPC_CFLAGS) -c $< -o $@
 $(PPC_DIR)/tests/c/firmware/%.o: tests/c/firmware/%.c | $(FW_GEN_H) $(UNITY_SRC)
 	@mkdir -p $(@D)
-	$(PPC_CC) $(PPC_CFLAGS) -c $< -o $@
+	$(PPC_CC) $(PPC_CFLAGS) $(FW_DS_INCLUDES) -c $< -o $@
+$(PPC_DIR)/tests/firmware/test_fw_ds1103: $(FW_DS_SRC:%.c=$(PPC_DIR)/%.o)
+$(FW_DS_SRC:%.c=$(PPC_DIR)/%.o): PPC_CFLAGS += $(FW_DS_INCLUDES)
 $(PPC_DIR)/tests/firmware/%: $(PPC_DIR)/tests/c/firmware/%.o $(PPC_FW_OBJ) $(PPC_UNITY_OBJ)
 	@mkdir -p $(@D)
 	$(PPC_CC) $(PPC_ARCH) -static -o $@ $(filter %.o,$^) -lm
@@ -192,7 +205,9 @@ $(M4_DIR)/third_party/unity/unity.o: $(UNITY_SRC)
 	$(M4_CC) $(M4_ARCH) $(CSTD) -Os -g $(UNITY_DEFINES) -w -c $< -o $@
 $(M4_DIR)/tests/c/firmware/%.o: tests/c/firmware/%.c | $(FW_GEN_H) $(UNITY_SRC)
 	@mkdir -p $(@D)
-	$(M4_CC) $(M4_CFLAGS) $(UNITY_INCLUDES) -c $< -o $@
+	$(M4_CC) $(M4_CFLAGS) $(UNITY_INCLUDES) $(FW_DS_INCLUDES) -c $< -o $@
+$(M4_DIR)/tests/firmware/test_fw_ds1103.elf: $(FW_DS_SRC:%.c=$(M4_DIR)/%.o)
+$(FW_DS_SRC:%.c=$(M4_DIR)/%.o): M4_CFLAGS += $(FW_DS_INCLUDES)
 $(M4_DIR)/tests/firmware/%.elf: $(M4_DIR)/tests/c/firmware/%.o $(M4_FW_OBJ) $(M4T_OBJ) $(M4T_LD)
 	@mkdir -p $(@D)
 	$(M4_CC) $(M4T_LDFLAGS) -o $@ $(filter %.o,$^) -lm
@@ -203,8 +218,32 @@ cross-m4f-tests: $(FW_M4F_TESTS)
 TEST_EXTRA_TARGETS += $(FW_M4F_TESTS)
 TEST_RUNNER_ARGS += --m4f-tests "$(FW_M4F_TESTS)"
 
-## cross: the cross builds (Cortex-M4F image and tests, PowerPC 750 tests)
-cross: cross-m4f cross-m4f-tests cross-ppc
+# The DS1103-like board for its processor: PowerPC 750, freestanding (no hosted libc), the
+# portable sources + codec + the board glue partially linked into one object; nm checks that
+# it needs nothing outside the board's HAL (ds_hal_*) and this list of libc functions.
+DS_PPC_DIR    := $(B)/ds1103-ppc750
+DS_PPC_CFLAGS := $(FW_CROSS_CFLAGS) $(FW_DS_INCLUDES) -mcpu=750 -ffreestanding -O2 -g
+DS_PPC_OBJ    := $(patsubst %.c,$(DS_PPC_DIR)/%.o,$(FW_PORTABLE_SRC) $(FW_DS_SRC)) \
+    $(DS_PPC_DIR)/gen/firmware/rigcan.o
+DS_PPC_LIBC   := memcpy,memset,memmove,floorf,roundf
+$(DS_PPC_DIR)/%.o: %.c | $(FW_GEN_H)
+	@mkdir -p $(@D)
+	$(PPC_CC) $(DS_PPC_CFLAGS) -c $< -o $@
+$(DS_PPC_DIR)/gen/firmware/rigcan.o: $(FW_GEN_C)
+	@mkdir -p $(@D)
+	$(PPC_CC) $(DS_PPC_CFLAGS) -c $< -o $@
+$(DS_PPC_DIR)/ds1103_fw.o: $(DS_PPC_OBJ)
+	powerpc-linux-gnu-ld -r -o $@ $^
+
+.PHONY: cross-ds1103
+## cross-ds1103: the DS1103-like board for PowerPC 750 (freestanding) + its externals check
+cross-ds1103: $(DS_PPC_DIR)/ds1103_fw.o
+	@powerpc-linux-gnu-size $<
+	@$(PYTHON) scripts/cross/nm_check.py --nm powerpc-linux-gnu-nm --what ds1103-ppc750 \
+	    --allow '$(DS_PPC_LIBC)' --allow 'ds_hal_*' $<
+
+## cross: the cross builds (Cortex-M4F image and tests, PowerPC 750 tests, DS1103-like board)
+cross: cross-m4f cross-m4f-tests cross-ppc cross-ds1103
 
 # ---- benchmark: instructions per 1 kHz tick, stack, flash/RAM (prints figures; not a test) --
 # x86-64: callgrind counts inside the measured functions of bench_fw.c. Cortex-M4F: the same

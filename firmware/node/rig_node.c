@@ -356,3 +356,9 @@ void rig_node_set_bus_off(rig_node_t *n, bool bus_off)
 {
     n->in.bus_off = bus_off;
 }
+
+void rig_node_estop_input(rig_node_t *n, uint32_t now_us)
+{
+    n->estop_active = true;
+    n->estop_last_us = now_us;
+}

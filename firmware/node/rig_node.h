@@ -125,6 +125,10 @@ void rig_node_send_safe(rig_node_t *n);
 void rig_node_set_timing(rig_node_t *n, uint32_t overruns, uint32_t jitter_max_us,
                          uint32_t rxq_drops);
 
+/** A board's hard-wired e-stop input is asserted at now_us: the same as a HOST_ESTOP frame
+ * with EStop=1 (held RIG_NODE_ESTOP_HOLD_US after the last call). */
+void rig_node_estop_input(rig_node_t *n, uint32_t now_us);
+
 /** Bus-off reported by the CAN driver (raises CTRL_F_CAN_ERRORS while set). */
 void rig_node_set_bus_off(rig_node_t *n, bool bus_off);
 

@@ -4,9 +4,9 @@
   --forbid GLOB    no symbol of the files may match GLOB (defined or not), e.g. the
                    Cortex-M4F image must not contain software double ('__aeabi_d*'),
                    64-bit division ('__aeabi_*ldivmod') or float->64-bit ('__aeabi_f2*lz')
-  --allow NAME     every undefined symbol of the files together (after resolving the ones
-                   they define for each other) must be in the list: the externals a
-                   freestanding board build may call
+  --allow NAMES    every undefined symbol of the files together (after resolving the ones
+                   they define for each other) must match one of the comma-separated names
+                   or globs ('ds_hal_*'): the externals a freestanding board build may call
 
 One line per offending symbol, naming the file that has or needs it; exit 1 if any.
 """
@@ -40,7 +40,7 @@ def main() -> int:
     ap.add_argument("files", nargs="+")
     ap.add_argument("--nm", default="nm")
     ap.add_argument("--forbid", action="append", default=[], metavar="GLOB")
-    ap.add_argument("--allow", action="append", default=None, metavar="NAME")
+    ap.add_argument("--allow", action="append", default=None, metavar="NAMES")
     ap.add_argument("--what", default="", help="name of the build in the messages")
     a = ap.parse_args()
     rows = [r for f in a.files for r in symbols(a.nm, f)]
@@ -55,7 +55,8 @@ def main() -> int:
         allowed = {n for item in a.allow for n in item.split(",") if n}
         defined = {name for _, kind, name in rows if kind not in "Uuvw"}
         for where, kind, name in rows:
-            if kind == "U" and name not in defined and name not in allowed:
+            ok = any(fnmatch.fnmatchcase(name, pattern) for pattern in allowed)
+            if kind == "U" and name not in defined and not ok:
                 print(f"{what}: external {name} needed by {where} is not in the allowed list")
                 bad += 1
     if bad:
