@@ -23,6 +23,12 @@
 # Both use the plant's SMA complex-modulus tool to build the table the harmonic balance
 # interpolates, so the two methods share one SMA law.
 
+# The simulations run as tasks on Dask (rig_host.tasks): an embedded 2-worker cluster on
+# 127.0.0.1, or PAPER_SCHEDULER=tcp://HOST:PORT for a running scheduler and its workers.
+PAPER_WORKERS   ?= 2
+PAPER_SCHEDULER ?=
+PAPER_ENGINE    := --workers $(PAPER_WORKERS) $(if $(PAPER_SCHEDULER),--scheduler $(PAPER_SCHEDULER))
+
 PAPER_HB_OUT   ?= out/paper/hb
 PAPER_HB_BENCH ?= out/paper/hb_bench
 PAPER_HB_CASES ?= sma:30,sma:50,sma:70,sma:50:nocubic,steel:25
@@ -33,13 +39,13 @@ PAPER_HB_CASES ?= sma:30,sma:50,sma:70,sma:50:nocubic,steel:25
 paper-hb: $(B)/hil_plant_sim $(B)/hil_plant_sma_modulus | $(BOOTSTRAP_STAMP)
 	@$(PYTHON) paper/scripts/hb_fig11.py --sim $(B)/hil_plant_sim \
 	    --modulus-tool $(B)/hil_plant_sma_modulus --out $(PAPER_HB_OUT) \
-	    --cases $(PAPER_HB_CASES) --jobs 2
+	    --cases $(PAPER_HB_CASES) $(PAPER_ENGINE)
 
 ## paper-hb-quick: the same with coarse, short sweeps (smoke run, ~20 s)
 paper-hb-quick: $(B)/hil_plant_sim $(B)/hil_plant_sma_modulus | $(BOOTSTRAP_STAMP)
 	@$(PYTHON) paper/scripts/hb_fig11.py --sim $(B)/hil_plant_sim \
 	    --modulus-tool $(B)/hil_plant_sma_modulus --out $(PAPER_HB_OUT)-quick \
-	    --cases sma:50,steel:25 --quick --jobs 2
+	    --cases sma:50,steel:25 --quick $(PAPER_ENGINE)
 
 ## bench-hb: speed-up of continuation over time simulation (not a test)
 bench-hb: $(B)/hil_plant_sim $(B)/hil_plant_sma_modulus | $(BOOTSTRAP_STAMP)
@@ -67,10 +73,10 @@ PAPER_HIL_BINS := $(if $(filter 1,$(PAPER_HIL)),$(B)/hil_plant $(B)/rig_ctrl)
 ## paper: the paper's figures on the rig, judged against it -> out/paper/report.html
 paper: paper-hb paper-schedule $(B)/hil_plant_sim $(B)/rig_sil $(PAPER_HIL_BINS) | $(BOOTSTRAP_STAMP)
 	@$(PYTHON) paper/scripts/campaign.py --sim $(B)/hil_plant_sim --sil $(B)/rig_sil \
-	    --hb-dir $(PAPER_HB_OUT) --schedule-dir $(PAPER_SCHED_OUT) --out $(PAPER_OUT) --jobs 2 \
+	    --hb-dir $(PAPER_HB_OUT) --schedule-dir $(PAPER_SCHED_OUT) --out $(PAPER_OUT) $(PAPER_ENGINE) \
 	    $(if $(filter 1,$(PAPER_HIL)),--hil) $(if $(filter 1,$(PAPER_STRICT)),--strict)
 
 ## paper-quick: the campaign's pipeline on tiny durations (seconds; what the pytest runs)
 paper-quick: $(B)/hil_plant_sim $(B)/rig_sil | $(BOOTSTRAP_STAMP)
 	@$(PYTHON) paper/scripts/campaign.py --sim $(B)/hil_plant_sim --sil $(B)/rig_sil \
-	    --out $(PAPER_OUT)-quick --quick --jobs 2
+	    --out $(PAPER_OUT)-quick --quick $(PAPER_ENGINE)

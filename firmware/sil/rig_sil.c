@@ -68,11 +68,15 @@ static const char USAGE[] =
     "  --at T:chambers:TA:TB    both chamber loops on at TA, TB degC (20..85)\n"
     "  --at T:chambers-off      both chamber loops off\n"
     "  --at T:ambient:TAMB      plant ambient temperature steps to TAMB degC (-20..60)\n"
-    "  --at T:schedule-on  --at T:schedule-off  --at T:schedule-clear   schedule control\n"
+    "  --at T:schedule-on  --at T:schedule-off  --at T:schedule-clear   schedule control\n";
+/* The rest of --help (one literal of at most 4095 characters each, C99's limit). */
+static const char USAGE_OUTPUT[] =
     "output\n"
     "  --duration-s D           simulated time, 0.001..86400 s (default 10)\n"
     "  --rate-hz R              CSV rows per second, divides 1000 (default 100)\n"
     "  --out PATH               CSV file, '-' = stdout (default '-')\n"
+    "  --result PATH            the verdict as JSON: ticks, state, faults, rx/tick errors,\n"
+    "                           schedule tables committed/rejected/entry errors\n"
     "  --help\n"
     "\n"
     "Extra CSV columns: state, faults, warnings, speed_est_hz, speed_ref_hz, speed_target_hz,\n"
@@ -123,6 +127,7 @@ typedef struct {
     double duration_s;
     double rate_hz;
     const char *out;
+    const char *result;
     const char *schedule;
     const char *steady_schedule;
     double rate_up;
@@ -238,6 +243,7 @@ enum {
     OPT_DURATION,
     OPT_RATE,
     OPT_OUT,
+    OPT_RESULT,
     OPT_RATE_UP,
     OPT_FAST_TAU,
     OPT_FAST_HEADROOM,
@@ -258,6 +264,7 @@ static const struct option LONG_OPTS[] = {
     {"duration-s", required_argument, NULL, OPT_DURATION},
     {"rate-hz", required_argument, NULL, OPT_RATE},
     {"out", required_argument, NULL, OPT_OUT},
+    {"result", required_argument, NULL, OPT_RESULT},
     {"chamber-rate-up", required_argument, NULL, OPT_RATE_UP},
     {"chamber-fast-tau", required_argument, NULL, OPT_FAST_TAU},
     {"chamber-fast-headroom", required_argument, NULL, OPT_FAST_HEADROOM},
@@ -335,6 +342,9 @@ static int parse_option(int opt, const char *v, args_t *a)
     case OPT_OUT:
         a->out = v;
         break;
+    case OPT_RESULT:
+        a->result = v;
+        break;
     case OPT_RATE_UP:
         rc = cli_double(PROG, "--chamber-rate-up", v, 1e-3, 100.0, "K/s", &a->rate_up);
         break;
@@ -385,6 +395,7 @@ static int parse_args(int argc, char **argv, args_t *a)
     while ((opt = getopt_long(argc, argv, ":h", LONG_OPTS, NULL)) != -1) {
         if (opt == 'h') {
             fputs(USAGE, stdout);
+            fputs(USAGE_OUTPUT, stdout);
             exit(RIG_EXIT_OK);
         }
         if (opt == '?' || opt == ':') {
@@ -723,6 +734,33 @@ static int setup_plant(const args_t *a, plant_params_t *p)
     return 0;
 }
 
+/* The run's verdict for programs (--result): one JSON object, every count a number. */
+static int write_result(const char *path, long n_ticks, const rig_node_t *node,
+                        const sil_bus_t *bus)
+{
+    FILE *f = fopen(path, "w");
+    if (f == NULL) {
+        return -errno;
+    }
+    const tsched_t *ts = &node->ctrl.sched;
+    fprintf(f,
+            "{\"ticks\": %ld, \"state\": %u, \"faults\": %lu, \"warnings\": %lu, "
+            "\"rx_errors\": %lu, \"tick_errors\": %ld, \"plant_rx_errors\": %lu, "
+            "\"sched_committed\": %lu, \"sched_rejected\": %lu, \"sched_entry_errors\": %lu, "
+            "\"sched_last_error\": %u, \"sched_on\": %s, \"sched_table_changes\": %lu}\n",
+            n_ticks, (unsigned)node->ctrl.sup.state, (unsigned long)node->ctrl.sup.faults,
+            (unsigned long)node->ctrl.sup.warnings, (unsigned long)node->in.rx_errors,
+            bus->tick_errors, (unsigned long)rig_e2e_error_total(&bus->rx.cnt),
+            (unsigned long)ts->committed, (unsigned long)ts->rejected,
+            (unsigned long)ts->entry_errors, (unsigned)ts->last_error, ts->on ? "true" : "false",
+            (unsigned long)ts->table_changes);
+    const int werr = ferror(f);
+    if (fclose(f) != 0 || werr) {
+        return errno != 0 ? -errno : -EIO;
+    }
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     static args_t a;
@@ -887,6 +925,10 @@ int main(int argc, char **argv)
                 (unsigned long)ts->committed, (unsigned long)ts->rejected,
                 (unsigned long)ts->entry_errors, (unsigned)ts->last_error, ts->on ? "on" : "off",
                 (unsigned long)ts->table_changes);
+    }
+    if (a.result != NULL && write_result(a.result, n_ticks, &node, &bus) != 0) {
+        fprintf(stderr, "rig_sil: cannot write %s: %s\n", a.result, strerror(errno));
+        return 3;
     }
     return rc;
 }

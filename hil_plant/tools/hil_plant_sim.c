@@ -39,6 +39,8 @@ static const char USAGE[] =
     "                           (0.001..86400), then hold F1\n"
     "  --release-alpha-deg A    no rotation; release from alpha = A deg at rest, |A| <= 5\n"
     "  --release-beta-deg B     no rotation; release from beta = B deg at rest, |B| <= 5\n"
+    "  --release-housing-mm X:Y with a release: the upper housing starts at (X, Y) mm too,\n"
+    "                           |X|, |Y| <= 20 (a release in a mode shape, e.g. the first's)\n"
     "  --dump-params            print every parameter as a config file (field = value) and\n"
     "                           exit (after --config, --params, --set)\n"
     "  --linearise              print the Jacobian of the state derivative at the initial\n"
@@ -101,7 +103,8 @@ typedef struct {
     double speed_hz;
     double ramp_f0, ramp_f1, ramp_s;
     double release_deg;
-    int release_axis; /* 0 alpha, 1 beta */
+    int release_axis;          /* 0 alpha, 1 beta */
+    double release_housing[2]; /* [m] x, y of the upper housing at the release */
     bool linearise;
     bool dump;
     segment_t seg[MAX_SEGMENTS];
@@ -141,6 +144,7 @@ enum {
     OPT_RAMP,
     OPT_REL_A,
     OPT_REL_B,
+    OPT_REL_HOUSING,
     OPT_DUMP,
     OPT_LIN,
     OPT_SWEEP,
@@ -166,6 +170,7 @@ static const struct option LONG_OPTS[] = {
     {"ramp-hz", required_argument, NULL, OPT_RAMP},
     {"release-alpha-deg", required_argument, NULL, OPT_REL_A},
     {"release-beta-deg", required_argument, NULL, OPT_REL_B},
+    {"release-housing-mm", required_argument, NULL, OPT_REL_HOUSING},
     {"dump-params", no_argument, NULL, OPT_DUMP},
     {"linearise", no_argument, NULL, OPT_LIN},
     {"sweep-hz", required_argument, NULL, OPT_SWEEP},
@@ -301,6 +306,14 @@ static int parse_option(int opt, const char *v, args_t *a)
             rc = cli_double(PROG, name, v, -RELEASE_MAX_DEG, RELEASE_MAX_DEG, "deg",
                             &a->release_deg);
         }
+        break;
+    }
+    case OPT_REL_HOUSING: {
+        static const cli_field_t HOUSING[2] = {{"X", -20.0, 20.0, "mm"}, {"Y", -20.0, 20.0, "mm"}};
+        double xy[2] = {0.0, 0.0};
+        rc = cli_tuple(PROG, "--release-housing-mm", v, ':', 2, HOUSING, xy);
+        a->release_housing[0] = xy[0] * 1e-3;
+        a->release_housing[1] = xy[1] * 1e-3;
         break;
     }
     case OPT_DUMP:
@@ -471,6 +484,8 @@ static int run_series(plant_t *pl, const args_t *a, FILE *f)
         plant_prescribe_speed(pl, 0.0, 0.0);
         double q[4] = {0.0, 0.0, 0.0, 0.0};
         q[a->release_axis] = a->release_deg * PLANT_PI / 180.0;
+        q[2] = a->release_housing[0];
+        q[3] = a->release_housing[1];
         const double qd[4] = {0.0, 0.0, 0.0, 0.0};
         plant_set_mech_state(pl, q, qd);
     }

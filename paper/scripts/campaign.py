@@ -45,6 +45,7 @@ from campaign_checks import (
     all_statuses,
 )
 from campaign_runs import CampaignError, Run, RunResult, Tools, execute
+from rig_host.tasks import Engine, EngineOptions, TaskError, add_engine_arguments
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -89,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--hb-dir", default=None, help="make paper-hb output (its sweeps)")
     ap.add_argument("--schedule-dir", default=None, help="make paper-schedule output")
     ap.add_argument("--out", default="out/paper", help="report directory")
-    ap.add_argument("--jobs", type=int, default=2, choices=(1, 2))
+    add_engine_arguments(ap)
     ap.add_argument("--quick", action="store_true", help="tiny durations (pipeline test)")
     ap.add_argument("--hil", action="store_true", help="also one ramp-up over HIL")
     ap.add_argument("--strict", action="store_true", help="exit 1 if a check failed")
@@ -130,16 +131,17 @@ def main(argv: list[str] | None = None) -> int:
     runs.sort(key=lambda r: -r.simulated_s)
     print(
         f"paper: {len(runs)} runs ({sum(r.simulated_s for r in runs):.0f} s simulated), "
-        f"{args.jobs} at a time; rig_sil --schedule: "
+        f"on {args.scheduler or f'{args.workers} local workers'}; rig_sil --schedule: "
         f"{'yes' if sil_has_schedule else 'not built (emulated)'}",
         file=sys.stderr,
     )
     try:
-        results = execute(runs, tools, run_dir, jobs=args.jobs)
+        with Engine(EngineOptions.from_args(args)) as engine:
+            results = execute(runs, tools, run_dir, engine)
         # the HIL run needs the whole machine (the VM): alone, after the rest
         hil_cmd = [r for r in hil_runs if r.tool == "cmd"]
         if hil_cmd:
-            results.update(execute(hil_cmd, tools, run_dir, jobs=1))
+            results.update(execute(hil_cmd, tools, run_dir, engine))
         ctx = Context(results, fig_dir, profile, hb_dir, sched_dir, sil_has_schedule, args.hil)
         f7, f8 = fig7.analyse(ctx)
         sections: list[Section] = [
@@ -152,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
             sched.analyse(ctx),
             hil.analyse(ctx, ROOT, hil_run_dir),
         ]
-    except CampaignError as exc:
+    except (CampaignError, TaskError) as exc:
         print(f"paper: error: {exc}", file=sys.stderr)
         return 3
     wall = time.perf_counter() - t_start

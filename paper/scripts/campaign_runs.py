@@ -3,8 +3,11 @@
 A `Run` is one invocation of the offline plant runner (build/hil_plant_sim: prescribed speed
 and air temperature, as the paper's simulations), of the software-in-the-loop runner
 (build/rig_sil: controller firmware + plant in lockstep, chambers and speed closed-loop) or
-of any other command (the HIL harness). `execute` runs a batch, at most `jobs` at a time,
-and fails with the command line and the tool's own message when one fails.
+of any other command (the HIL harness). `execute` runs a batch as tasks on a
+`rig_host.tasks.Engine` (an embedded Dask cluster or a given scheduler: the runner writes its
+CSV in the task's scratch folder and the bytes come back here), and fails with the command
+line and the tool's own message when one fails. "cmd" runs (the HIL harness: it needs this
+machine's bus or VM) run here, one after the other.
 
 `load` reads the columns a figure needs from a time-series CSV (numpy's C parser, a few
 columns out of ~60: the Python CSV reader of rig_host.logio is exact but slow on 10^5 rows)
@@ -19,12 +22,12 @@ import subprocess
 import sys
 import time
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
 
 import numpy as np
+from rig_host.tasks import CommandResult, CommandTask, Engine
 
 
 class CampaignError(RuntimeError):
@@ -60,7 +63,7 @@ class Tools:
         return proc.stdout + proc.stderr
 
 
-def command_of(run: Run, tools: Tools, csv: Path) -> list[str]:
+def command_of(run: Run, tools: Tools, csv: Path | str) -> list[str]:
     if run.tool == "sim":
         return [str(tools.sim), *run.args, "--out", str(csv)]
     if run.tool == "sil":
@@ -70,9 +73,15 @@ def command_of(run: Run, tools: Tools, csv: Path) -> list[str]:
     raise CampaignError(f"run {run.name}: unknown tool {run.tool!r}")
 
 
-def _one(run: Run, tools: Tools, out: Path, log: TextIO) -> RunResult:
-    csv = out / f"{run.name}.csv"
-    cmd = command_of(run, tools, csv)
+def _failed(run: Run, cmd: list[str], status: int, text: str) -> CampaignError:
+    return CampaignError(
+        f"run {run.name} failed with status {status}:\n  {shlex.join(cmd)}\n{text.strip()[-1500:]}"
+    )
+
+
+def _local(run: Run, tools: Tools, out: Path, log: TextIO) -> RunResult:
+    """A "cmd" run (the HIL harness) in this process's machine."""
+    cmd = command_of(run, tools, out / f"{run.name}.csv")
     t0 = time.perf_counter()
     c0 = _children_cpu()
     try:
@@ -83,14 +92,10 @@ def _one(run: Run, tools: Tools, out: Path, log: TextIO) -> RunResult:
         ) from None
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
-        raise CampaignError(
-            f"run {run.name} failed with status {proc.returncode}:\n  {shlex.join(cmd)}\n"
-            f"{(proc.stderr or proc.stdout).strip()[-1500:]}"
-        )
-    cpu = max(0.0, _children_cpu() - c0)  # approximate when runs overlap
+        raise _failed(run, cmd, proc.returncode, proc.stderr or proc.stdout)
     log.write(f"paper: {run.name}: {wall:.1f} s wall, {run.simulated_s:g} s simulated\n")
     log.flush()
-    return RunResult(run, csv, wall, cpu, cmd)
+    return RunResult(run, out / f"{run.name}.csv", wall, max(0.0, _children_cpu() - c0), cmd)
 
 
 def _children_cpu() -> float:
@@ -101,18 +106,41 @@ def _children_cpu() -> float:
 
 
 def execute(
-    runs: Sequence[Run], tools: Tools, out: Path, jobs: int = 2, log: TextIO = sys.stderr
+    runs: Sequence[Run], tools: Tools, out: Path, engine: Engine, log: TextIO = sys.stderr
 ) -> dict[str, RunResult]:
-    """Run every `run` (at most `jobs` at a time); results by name."""
+    """Run every `run` as a task on `engine` ("cmd" runs here, in order); results by name."""
     names = [r.name for r in runs]
     dup = {n for n in names if names.count(n) > 1}
     if dup:
         raise CampaignError(f"duplicate run names: {sorted(dup)}")
     out.mkdir(parents=True, exist_ok=True)
-    with ThreadPoolExecutor(max_workers=max(1, min(2, jobs))) as pool:
-        futs = [pool.submit(_one, r, tools, out, log) for r in runs]
-        results = [f.result() for f in futs]
-    return {r.run.name: r for r in results}
+    remote = [r for r in runs if r.tool != "cmd"]
+    tasks = [
+        CommandTask(
+            tuple(command_of(r, tools, "@out.csv@")),
+            outputs=("out.csv",),
+            label=r.name,
+            cwd=str(tools.root),
+        )
+        for r in remote
+    ]
+    results: dict[str, RunResult] = {}
+    done: list[CommandResult] = engine.run_commands(tasks, label="paper runs") if tasks else []
+    for run, task, res in zip(remote, tasks, done, strict=True):
+        cmd = command_of(run, tools, out / f"{run.name}.csv")
+        if res.returncode != 0:
+            raise _failed(run, cmd, res.returncode, res.stderr or res.stdout)
+        if "out.csv" not in res.outputs:
+            raise CampaignError(f"run {run.name}: {task.argv[0]} wrote no CSV")
+        path = out / f"{run.name}.csv"
+        path.write_bytes(res.outputs["out.csv"])
+        log.write(f"paper: {run.name}: {res.wall_s:.1f} s wall, {run.simulated_s:g} s simulated\n")
+        results[run.name] = RunResult(run, path, res.wall_s, res.cpu_s, cmd)
+    for run in runs:
+        if run.tool == "cmd":
+            results[run.name] = _local(run, tools, out, log)
+    log.flush()
+    return {n: results[n] for n in names}
 
 
 # ---------------------------------------------------------------- reading -----

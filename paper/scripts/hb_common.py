@@ -15,6 +15,7 @@ import subprocess
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from rig_host.harmonic_balance import HBResult, RotorHB, solve_response
@@ -111,7 +112,7 @@ def simulated_seconds(spec: str, dwell_s: float, step_ramp_s: float, settle_s: f
     return settle_s + n * (dwell_s + step_ramp_s)
 
 
-def run_td_sweep(
+def td_sweep_command(
     sim: Path,
     case: Case,
     direction: int,
@@ -121,35 +122,31 @@ def run_td_sweep(
     measure_s: float = 2.0,
     step_ramp_s: float = 0.2,
     settle_s: float = 10.0,
-) -> Sweep:
+    out: str = "-",
+) -> tuple[list[str], float]:
+    """The stepped-sweep command of the offline plant runner and its simulated time [s]."""
     spec = spec or sweep_spec(direction)
     cmd = [
         str(sim),
-        "--config",
-        case.config,
-        "--temp-c",
-        f"{case.temp_c:g}",
-        "--sweep-hz",
-        spec,
-        "--dwell-s",
-        f"{dwell_s:g}",
-        "--measure-s",
-        f"{measure_s:g}",
-        "--step-ramp-s",
-        f"{step_ramp_s:g}",
-        "--settle-s",
-        f"{settle_s:g}",
-        "--out",
-        "-",
-    ]
+        "--config", case.config,
+        "--temp-c", f"{case.temp_c:g}",
+        "--sweep-hz", spec,
+        "--dwell-s", f"{dwell_s:g}",
+        "--measure-s", f"{measure_s:g}",
+        "--step-ramp-s", f"{step_ramp_s:g}",
+        "--settle-s", f"{settle_s:g}",
+        "--out", out,
+    ]  # fmt: skip
     if not case.cubic:
         cmd += ["--set", "kappa1_N_m3=0", "--set", "kappa2_N_m3=0"]
-    t0 = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    seconds = time.perf_counter() - t0
-    if proc.returncode != 0:
-        raise CampaignError(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr.strip()}")
-    rows = list(csv.DictReader(io.StringIO(proc.stdout)))
+    return cmd, simulated_seconds(spec, dwell_s, step_ramp_s, settle_s)
+
+
+def parse_td_sweep(
+    cmd: list[str], text: str, direction: int, seconds: float, simulated_s: float
+) -> Sweep:
+    """A stepped sweep from the runner's sweep CSV (one row per speed)."""
+    rows = list(csv.DictReader(io.StringIO(text)))
     # Column names of the runner's sweep CSV (alternatives: earlier spellings).
     names = {
         "speed": ("speed_hz",),
@@ -177,7 +174,18 @@ def run_td_sweep(
         rel_b_max_mm=col("rel_b") * 1e3,
         contact=col("contact").astype(bool),
         seconds=seconds,
-        simulated_s=simulated_seconds(spec, dwell_s, step_ramp_s, settle_s),
+        simulated_s=simulated_s,
         command=cmd,
-        csv_text=proc.stdout,
+        csv_text=text,
     )
+
+
+def run_td_sweep(sim: Path, case: Case, direction: int, **kw: Any) -> Sweep:
+    """One stepped sweep run here (timed alone: the benchmark's reference)."""
+    cmd, simulated = td_sweep_command(sim, case, direction, **kw)
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    seconds = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise CampaignError(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr.strip()}")
+    return parse_td_sweep(cmd, proc.stdout, direction, seconds, simulated)

@@ -18,7 +18,6 @@ import argparse
 import json
 import math
 import sys
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -27,12 +26,14 @@ from hb_common import (
     Case,
     Sweep,
     make_modulus_table,
+    parse_td_sweep,
     run_hb,
-    run_td_sweep,
     sweep_spec,
+    td_sweep_command,
 )
 from rig_host.harmonic_balance import HBResult, plot_result, result_to_json
 from rig_host.sma_modulus import ModulusTable
+from rig_host.tasks import CommandTask, Engine, EngineOptions, TaskError, add_engine_arguments
 
 # The paper's Table 3, simulation column: peak rotor amplitude [deg] and frequency [Hz] of
 # modes 1 (alpha), 2 (beta), 3 (beta), 4 (alpha). Steel modes 3-4 ended in impacts.
@@ -179,7 +180,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--dwell-s", type=float, default=6.0)
     ap.add_argument("--measure-s", type=float, default=2.0)
     ap.add_argument("--quick", action="store_true", help="0.1 Hz steps, 3 s dwell (smoke run)")
-    ap.add_argument("--jobs", type=int, default=1, choices=(1, 2), help="parallel sweeps")
+    add_engine_arguments(ap)
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -213,26 +214,42 @@ def main(argv: list[str] | None = None) -> int:
         " | speed-up |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
+    # every time-domain sweep of every case as one batch of tasks, the HB solves here
+    specs = {d: sweep_spec(d) for d in (1, -1)}
+    if args.quick:
+        specs = {1: "5:15:0.1", -1: "15:5:0.1"}
+    jobs = [(case, d) for case in cases for d in (1, -1)]
+    commands = [
+        td_sweep_command(
+            Path(args.sim).resolve(), c, d, spec=specs[d], dwell_s=dwell, measure_s=measure,
+            out="@sweep.csv@",
+        )
+        for c, d in jobs
+    ]  # fmt: skip
+    tasks = [
+        CommandTask(
+            tuple(cmd), outputs=("sweep.csv",), label=f"{c.name} {'up' if d > 0 else 'down'}"
+        )
+        for (cmd, _), (c, d) in zip(commands, jobs, strict=True)
+    ]
+    try:
+        with Engine(EngineOptions.from_args(args)) as engine:
+            done = engine.run_commands(tasks, label="paper-hb sweeps")
+        sweeps: dict[tuple[str, int], Sweep] = {}
+        for (cmd, simulated), (c, d), res_td in zip(commands, jobs, done, strict=True):
+            if res_td.returncode != 0 or "sweep.csv" not in res_td.outputs:
+                raise CampaignError(
+                    f"{' '.join(cmd)} failed ({res_td.returncode}): {res_td.stderr.strip()}"
+                )
+            text = res_td.outputs["sweep.csv"].decode()
+            sweeps[(c.name, d)] = parse_td_sweep(cmd, text, d, res_td.wall_s, simulated)
+    except (CampaignError, TaskError) as exc:
+        print(f"hb_fig11: error: {exc}", file=sys.stderr)
+        return 2
     for case in cases:
         try:
             res = run_hb(case, table)
-            specs = {d: sweep_spec(d) for d in (1, -1)}
-            if args.quick:
-                specs = {1: "5:15:0.1", -1: "15:5:0.1"}
-            with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-                futs = {
-                    d: pool.submit(
-                        run_td_sweep,
-                        Path(args.sim),
-                        case,
-                        d,
-                        spec=specs[d],
-                        dwell_s=dwell,
-                        measure_s=measure,
-                    )
-                    for d in (1, -1)
-                }
-                up, down = futs[1].result(), futs[-1].result()
+            up, down = sweeps[(case.name, 1)], sweeps[(case.name, -1)]
         except (CampaignError, RuntimeError, ValueError) as exc:
             print(f"hb_fig11: {case.name}: error: {exc}", file=sys.stderr)
             return 2

@@ -37,6 +37,7 @@ from rig_host.schedule_planner import (
     ThermalModel,
     plan_schedule,
 )
+from rig_host.tasks import Engine
 
 ROOT = Path(__file__).resolve().parents[3]
 RIG_SIL = ROOT / "build" / "rig_sil"
@@ -94,14 +95,18 @@ def max_envelope(d: dict[str, np.ndarray]) -> tuple[float, float]:
 
 
 @pytest.fixture(scope="module")
-def plans(tmp_path_factory: pytest.TempPathFactory) -> dict[float, Plan]:
+def plans(
+    tmp_path_factory: pytest.TempPathFactory, request: pytest.FixtureRequest
+) -> dict[float, Plan]:
     if not RIG_SIL.exists():
         pytest.fail(f"{RIG_SIL} not built (make build/rig_sil)")
     tmp = tmp_path_factory.mktemp("planner")
     modulus = find_modulus_table(None, tmp)  # the plant's SMA law (build/hil_plant_sma_modulus)
     grid = np.arange(0.0, 20.0001, 0.02)
     resp = ResponseSet.from_hb(LEVELS, 1, grid, modulus, 1.0, 20.0, magnet_temps_degc=LEVELS)
-    sil = SilRunner(RIG_SIL, jobs=2, workdir=tmp / "sil")
+    engine = Engine(workers=2)
+    request.addfinalizer(engine.close)
+    sil = SilRunner(RIG_SIL, engine=engine)
     out = {}
     for d in (25.0, 50.0):
         plan = plan_schedule(
@@ -132,9 +137,7 @@ def test_scheduled_ramp_beats_every_constant_temperature(
         assert np.all(d["faults"] == 0)
         const[level] = max_envelope(d)
     t0 = plan.schedule.setpoint_degc[0]
-    d, log = rig_sil(
-        tmp_path, "sched", *start_at(t0), *write_tables(tmp_path, plan, "p"), *motion
-    )
+    d, log = rig_sil(tmp_path, "sched", *start_at(t0), *write_tables(tmp_path, plan, "p"), *motion)
     assert "2 tables committed, 0 rejected, 0 entry errors" in log
     assert np.all(d["faults"] == 0) and np.all(d["sched_on"][d["t_s"] >= 0.35] == 1)
     sched, at = max_envelope(d)

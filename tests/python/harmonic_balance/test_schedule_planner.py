@@ -3,6 +3,8 @@ table contract (the firmware's limits), planning, the closed-loop refinement's s
 
 import json
 import math
+import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -202,7 +204,7 @@ def test_magnet_axis_interpolates_and_defaults_to_the_diagonal():
 
 def test_neighbour_moves_respect_the_table_rules():
     s = sp.validate_schedule([0.0, 0.1, 6.0], [70.0, 30.0, 70.0])
-    moves = sp._neighbours(s, 0.5, [30.0, 50.0, 70.0], 20.0)
+    moves = sp.neighbours(s, 0.5, [30.0, 50.0, 70.0], 20.0)
     rows = [m.to_rows() for m in moves]
     assert len({json.dumps(r) for r in rows}) == len(rows)  # no duplicates, not s itself
     assert s.to_rows() not in rows
@@ -216,7 +218,7 @@ def test_neighbour_moves_respect_the_table_rules():
     assert "0 Hz -> 70 degC, 0.1 Hz -> 30 degC, 6 Hz -> 50 degC" in texts  # one down
     assert "0 Hz -> 70 degC, 0.1 Hz -> 30 degC, 6 Hz -> 30 degC" not in texts  # never merged
     # a table without a ramp-start entry may get one (another level at rest)
-    pre = {m.describe() for m in sp._neighbours(sp.validate_schedule([0.0, 7.0], [30.0, 70.0]),
+    pre = {m.describe() for m in sp.neighbours(sp.validate_schedule([0.0, 7.0], [30.0, 70.0]),
                                                  0.5, [30.0, 50.0], 20.0)}  # fmt: skip
     assert "0 Hz -> 50 degC, 0.1 Hz -> 30 degC, 7 Hz -> 70 degC" in pre
 
@@ -245,7 +247,7 @@ def test_closed_loop_refinement_finds_the_objectives_optimum():
     fake = FakeSil()
     seed = sp.validate_schedule([0.0, 0.1, 4.0], [70.0, 50.0, 70.0])
     steady = sp.validate_schedule([0.0], [50.0])
-    best, res, history = sp._sil_refine(
+    best, res, history = sp.sil_refine(
         fake, sp.Ramp(0.0, 20.0, 25.0), steady, [seed], [30.0, 50.0, 70.0], budget=200
     )
     assert best.setpoint_degc == (70.0, 30.0, 70.0)
@@ -255,7 +257,7 @@ def test_closed_loop_refinement_finds_the_objectives_optimum():
     assert fake.runs == len(history) <= 200
     # the budget is a hard limit
     fake2 = FakeSil()
-    _, _, h2 = sp._sil_refine(
+    _, _, h2 = sp.sil_refine(
         fake2, sp.Ramp(0.0, 20.0, 25.0), steady, [seed], [30.0, 50.0, 70.0], budget=7
     )
     assert fake2.runs == len(h2) == 7
@@ -265,17 +267,17 @@ def test_extrapolate_continues_a_move():
     lv = [30.0, 50.0, 70.0]
     a = sp.validate_schedule([0.0, 0.1, 4.0], [70.0, 50.0, 70.0])
     b = sp.validate_schedule([0.0, 0.1, 4.5], [70.0, 30.0, 70.0])
-    c = sp._extrapolate(a, b, lv, 20.0)
+    c = sp.extrapolate(a, b, lv, 20.0)
     assert c is None  # 50 -> 30 -> (below the lowest level)
     b = sp.validate_schedule([0.0, 0.1, 4.5], [70.0, 50.0, 70.0])
-    assert sp._extrapolate(a, b, lv, 20.0).describe() == (
+    assert sp.extrapolate(a, b, lv, 20.0).describe() == (
         "0 Hz -> 70 degC, 0.1 Hz -> 50 degC, 5 Hz -> 70 degC"
     )
     # shapes differ, or the move leaves the speed range: nothing to continue
-    assert sp._extrapolate(a, sp.validate_schedule([0.0, 4.0], [50.0, 70.0]), lv, 20.0) is None
+    assert sp.extrapolate(a, sp.validate_schedule([0.0, 4.0], [50.0, 70.0]), lv, 20.0) is None
     far = sp.validate_schedule([0.0, 0.1, 19.8], [70.0, 50.0, 70.0])
     near = sp.validate_schedule([0.0, 0.1, 19.6], [70.0, 50.0, 70.0])
-    assert sp._extrapolate(near, far, lv, 20.0) is None
+    assert sp.extrapolate(near, far, lv, 20.0) is None
 
 
 class TwoValleys(FakeSil):
@@ -302,9 +304,43 @@ def test_refinement_starts_in_each_rest_level_valley():
     ]
     steady = sp.validate_schedule([0.0], [50.0])
     ramp = sp.Ramp(0.0, 20.0, 25.0)
-    best, res, _ = sp._sil_refine(TwoValleys(), ramp, steady, seeds, [30.0, 50.0, 70.0], 60)
+    best, res, _ = sp.sil_refine(TwoValleys(), ramp, steady, seeds, [30.0, 50.0, 70.0], 60)
     assert best.setpoint_degc[0] == 70.0 and res.max_deg == pytest.approx(0.45, abs=0.005)
-    one, res1, _ = sp._sil_refine(
+    one, res1, _ = sp.sil_refine(
         TwoValleys(), ramp, steady, seeds, [30.0, 50.0, 70.0], 60, starts=1
     )
     assert one.setpoint_degc[0] == 30.0 and res1.max_deg == pytest.approx(0.47, abs=0.005)
+
+
+def test_rig_sil_verdict_is_read_from_its_result_not_its_messages() -> None:
+    """rig_sil --result counts decide; '10 rejected' no longer passes for '0 rejected'."""
+    from rig_host.schedule_planner.sil import sil_verdict
+
+    ok = b'{"sched_committed": 2, "sched_rejected": 0, "sched_entry_errors": 0}'
+    assert sil_verdict(ok, True, "run")["sched_committed"] == 2
+    for bad in (
+        b'{"sched_committed": 2, "sched_rejected": 10, "sched_entry_errors": 0}',
+        b'{"sched_committed": 0, "sched_rejected": 0, "sched_entry_errors": 0}',
+        b'{"sched_committed": 1, "sched_rejected": 0, "sched_entry_errors": 3}',
+        b"not json",
+    ):
+        with pytest.raises(sp.ScheduleError):
+            sil_verdict(bad, True, "run")
+    # without a schedule the counts do not matter
+    assert sil_verdict(b'{"sched_rejected": 10}', False, "run")["sched_rejected"] == 10
+
+
+def test_rig_sil_writes_its_result(tmp_path: Path) -> None:
+    exe = Path(__file__).resolve().parents[3] / "build" / "rig_sil"
+    if not exe.exists():
+        pytest.fail(f"{exe} not built")
+    table = tmp_path / "t.csv"
+    table.write_text("speed_hz,setpoint_degc\n0.000,30.00\n5.000,70.00\n")
+    res = tmp_path / "r.json"
+    cmd = [str(exe), "--duration-s", "0.5", "--schedule", str(table), "--out", "/dev/null",
+           "--result", str(res)]  # fmt: skip
+    subprocess.run(cmd, check=True, capture_output=True)
+    doc = json.loads(res.read_text())
+    assert doc["ticks"] == 500 and doc["sched_committed"] == 1 and doc["sched_rejected"] == 0
+    bad = subprocess.run([*cmd[:-1], str(tmp_path / "no" / "r.json")], capture_output=True)
+    assert bad.returncode == 3 and b"cannot write" in bad.stderr

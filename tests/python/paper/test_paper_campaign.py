@@ -48,7 +48,7 @@ def test_quick_campaign_writes_the_report(tmp_path: Path, capsys: pytest.Capture
     out = tmp_path / "paper"
     rc = campaign.main(
         ["--quick", "--sim", str(SIM), "--sil", str(SIL), "--out", str(out),
-         "--schedule-dir", str(_schedule_dir(tmp_path)), "--jobs", "2"]
+         "--schedule-dir", str(_schedule_dir(tmp_path)), "--workers", "2"]
     )  # fmt: skip
     assert rc == 0
     text = capsys.readouterr().out

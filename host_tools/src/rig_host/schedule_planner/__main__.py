@@ -1,0 +1,7 @@
+"""`python -m rig_host.schedule_planner`."""
+
+import sys
+
+from rig_host.schedule_planner.cli import main
+
+sys.exit(main())
