@@ -18,6 +18,7 @@ deb_packages=(
     gcc-powerpc-linux-gnu libc6-dev-powerpc-cross qemu-user
     dpkg-dev # apt-get source (Unity from the cjson source package)
     default-jdk-headless # javac/jar: Java LCM types for lcm-spy (lcm_types/module.mk)
+    clang-14 libclang-rt-14-dev # libFuzzer + ASan/UBSan fuzz targets (tests/module.mk)
 )
 
 missing_packages() {

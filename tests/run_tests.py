@@ -8,6 +8,8 @@ Suites, in order:
            run under qemu-ppc -cpu 750gx
   c-m4f    the same for an emulated Cortex-M4F with hard float (semihosting, bare metal),
            run under qemu-system-arm -M mps2-an386
+  fuzz     each libFuzzer target of tests/fuzz/ (ASan+UBSan) over its committed corpus plus a
+           short budget (--fuzz-seconds each; tests/fuzz/run_fuzz.py, `make fuzz` for longer)
   format   clang-format --dry-run -Werror over all C sources
   ruff     ruff check over the Python sources
   pytest   tests/ (Python unit tests, integration and HIL tests)
@@ -171,6 +173,12 @@ def main() -> int:
         default=[],
         help="space-separated Cortex-M4F ELF files for qemu-system-arm (may be repeated)",
     )
+    parser.add_argument(
+        "--fuzz-targets", default="", help="space-separated fuzz target names (tests/fuzz/)"
+    )
+    parser.add_argument(
+        "--fuzz-seconds", type=int, default=10, help="fuzzing budget per target [s] (default 10)"
+    )
     parser.add_argument("--only", default="", help="comma-separated suites to run (default all)")
     parser.add_argument("pytest_args", nargs="*", help="extra arguments for pytest")
     args = parser.parse_args()
@@ -215,6 +223,21 @@ def main() -> int:
         t0 = time.monotonic()
         for test in m4f_tests:
             run_unity(Path(test), s, M4F_QEMU)
+        s.seconds = time.monotonic() - t0
+    fuzz_targets = args.fuzz_targets.split()
+    if wanted("fuzz") and fuzz_targets:
+        s = suite("fuzz")
+        t0 = time.monotonic()
+        for target in fuzz_targets:
+            cmd = [sys.executable, "tests/fuzz/run_fuzz.py", "--build", str(build),
+                   "--seconds", str(args.fuzz_seconds), target]  # fmt: skip
+            proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+            print(proc.stdout.strip().splitlines()[-1] if proc.stdout.strip() else target)
+            if proc.returncode == 0:
+                s.passed += 1
+            else:
+                s.fail(f"fuzz_{target}")
+                sys.stdout.write((proc.stdout + proc.stderr)[-6000:])
         s.seconds = time.monotonic() - t0
     if wanted("format"):
         s = suite("format")

@@ -107,8 +107,8 @@ typedef struct {
 extern const rig_e2e_rx_spec_t rig_node_rx_spec[];
 extern const size_t rig_node_rx_spec_len;
 
-/** Initialise (cal may be NULL for the defaults). Returns 0, or -1 on a bad calibration or
- * io without tx. */
+/** Initialise (cal NULL: the default calibration, and -1 as for a bad one). Returns 0, or -1 on
+ * a bad calibration or io without tx. */
 int rig_node_init(rig_node_t *n, const ctrl_calib_t *cal, const rig_node_io_t *io, bool lockstep);
 
 /** One received frame. @retval RIG_NODE_TICK closing frame of a plant tick (lockstep: step

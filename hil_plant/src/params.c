@@ -366,6 +366,14 @@ int plant_params_load_file(plant_params_t *p, const char *path, char *err, size_
         fmt(err, err_size, "%s: cannot open: %s", path, strerror(errno));
         return PLANT_EIO;
     }
+    const int rc = plant_params_load_stream(p, f, path, err, err_size);
+    fclose(f);
+    return rc;
+}
+
+int plant_params_load_stream(plant_params_t *p, FILE *f, const char *path, char *err,
+                             size_t err_size)
+{
     char line[512];
     int lineno = 0;
     int rc = PLANT_OK;
@@ -450,7 +458,6 @@ int plant_params_load_file(plant_params_t *p, const char *path, char *err, size_
         fmt(err, err_size, "%s: read error", path);
         rc = PLANT_EIO;
     }
-    fclose(f);
     if (rc == PLANT_OK) {
         char verr[PLANT_ERR_MSG_SIZE];
         rc = plant_params_validate(p, verr, sizeof verr);

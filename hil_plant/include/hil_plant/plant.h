@@ -27,6 +27,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 
 #include "hil_plant/fault.h"
 
@@ -219,6 +220,10 @@ const char *plant_param_doc(size_t i);
  * into err (err_size bytes, may be NULL/0). On error *p may hold the lines before the bad one.
  */
 int plant_params_load_file(plant_params_t *p, const char *path, char *err, size_t err_size);
+
+/* The same from an open stream (not closed here); path names it in messages. */
+int plant_params_load_stream(plant_params_t *p, FILE *f, const char *path, char *err,
+                             size_t err_size);
 
 /* Check ranges and consistency (positive masses, dt divides 1 ms, delay fits the buffer, ...).
  * Returns 0 or PLANT_EINVAL with a message naming the field. */
