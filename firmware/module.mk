@@ -25,7 +25,7 @@ FW_GEN_PY   := $(B)/gen/python/rig_dbc_enums.py
 FW_DBCGEN   := host_tools/src/rig_host/dbcgen.py
 FW_WARN     := -Wconversion -Wdouble-promotion -Wshadow -Wpedantic
 FW_PROTOCOL_INCLUDES = -Ifirmware/protocol -I$(B)/gen/firmware
-FW_INCLUDES = -Ifirmware/core -Ifirmware/node $(FW_PROTOCOL_INCLUDES)
+FW_INCLUDES = -Ifirmware/core -Ifirmware/node -Ifirmware/flat $(FW_PROTOCOL_INCLUDES)
 CANTOOLS    := .venv/bin/cantools
 FW_CANTOOLS_ARGS := generate_c_source --database-name rigcan --use-float --use-round
 
@@ -54,7 +54,8 @@ $(B)/libfirmware_protocol.a: $(FW_PROTOCOL_OBJ)
 
 LIBS += $(B)/libfirmware_protocol.a
 
-FW_CORE_SRC := $(wildcard firmware/core/*.c) $(wildcard firmware/node/*.c)
+FW_CORE_SRC := $(wildcard firmware/core/*.c) $(wildcard firmware/node/*.c) \
+    $(wildcard firmware/flat/*.c)
 FW_CORE_OBJ := $(FW_CORE_SRC:%.c=$(B)/%.o)
 $(FW_CORE_OBJ): | $(FW_GEN_H)
 $(B)/firmware/node/%.o: INCLUDES += -Ifirmware/node
@@ -118,7 +119,7 @@ firmware: $(B)/rig_ctrl $(B)/rig_sil
 # The same portable sources (core, node, protocol, generated codec) for other targets.
 FW_PORTABLE_SRC := $(FW_CORE_SRC) $(FW_PROTOCOL_SRC)
 FW_CROSS_CFLAGS := -std=c11 -Wall -Wextra -Werror $(FW_WARN) -Ifirmware/core -Ifirmware/node \
-    -Ifirmware/protocol -I$(FW_GEN) -MMD -MP
+    -Ifirmware/flat -Ifirmware/protocol -I$(FW_GEN) -MMD -MP
 
 # PowerPC 750 (32-bit big-endian, the DS1103's processor family): the firmware unit tests,
 # static, run by `make test` under `qemu-ppc -cpu 750gx`.
@@ -165,6 +166,7 @@ M4_ARCH   := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 M4_CFLAGS := $(FW_CROSS_CFLAGS) $(M4_ARCH) -Os -g -ffunction-sections -fdata-sections \
     -fstack-usage -fcallgraph-info=su
 M4_LD     := firmware/boards/cortex_m4f/rig_m4f.ld
+M4_FW_OBJ := $(FW_PORTABLE_SRC:%.c=$(M4_DIR)/%.o) $(M4_DIR)/gen/firmware/rigcan.o
 M4_OBJ    := $(FW_PORTABLE_SRC:%.c=$(M4_DIR)/%.o) $(M4_DIR)/gen/firmware/rigcan.o \
     $(patsubst %.c,$(M4_DIR)/%.o,$(wildcard firmware/boards/cortex_m4f/*.c))
 
@@ -183,10 +185,12 @@ $(M4_DIR)/rig_fw.elf: $(M4_OBJ) $(M4_LD)
 # runs on a single-precision FPU with a 32-bit divider).
 M4_NM        := arm-none-eabi-nm
 M4_FORBIDDEN := --forbid '__aeabi_d*' --forbid '__aeabi_*ldivmod' --forbid '__aeabi_f2*lz'
-cross-m4f: $(M4_DIR)/rig_fw.elf
+# (the image, and every portable object: also those the image does not link, rig_flat)
+cross-m4f: $(M4_DIR)/rig_fw.elf $(M4_FW_OBJ)
 	@$(M4_SIZE) $<
 	@$(PYTHON) scripts/cross/m4f_size.py $< --flash-goal 20480 --ram-goal 4096
-	@$(PYTHON) scripts/cross/nm_check.py --nm $(M4_NM) $(M4_FORBIDDEN) --what cortex-m4f $<
+	@$(PYTHON) scripts/cross/nm_check.py --nm $(M4_NM) $(M4_FORBIDDEN) --what cortex-m4f \
+	    $< $(M4_FW_OBJ)
 
 # The firmware unit tests on an emulated Cortex-M4F with hard float: QEMU's mps2-an386 board
 # (boards/mps2_an386: start-up with FPU enable, linker script), newlib-nano with semihosting
@@ -194,7 +198,6 @@ cross-m4f: $(M4_DIR)/rig_fw.elf
 # qemu-system-arm -M mps2-an386 -semihosting; main's return value is qemu's exit status.
 M4T_BOARD := firmware/boards/mps2_an386
 M4T_LD    := $(M4T_BOARD)/mps2_an386.ld
-M4_FW_OBJ := $(FW_PORTABLE_SRC:%.c=$(M4_DIR)/%.o) $(M4_DIR)/gen/firmware/rigcan.o
 M4T_OBJ   := $(M4_DIR)/$(M4T_BOARD)/startup.o $(M4_DIR)/third_party/unity/unity.o
 M4T_LDFLAGS := $(M4_ARCH) -nostartfiles --specs=nano.specs --specs=rdimon.specs -T $(M4T_LD) \
     -Wl,--gc-sections
@@ -225,7 +228,7 @@ DS_PPC_DIR    := $(B)/ds1103-ppc750
 DS_PPC_CFLAGS := $(FW_CROSS_CFLAGS) $(FW_DS_INCLUDES) -mcpu=750 -ffreestanding -O2 -g
 DS_PPC_OBJ    := $(patsubst %.c,$(DS_PPC_DIR)/%.o,$(FW_PORTABLE_SRC) $(FW_DS_SRC)) \
     $(DS_PPC_DIR)/gen/firmware/rigcan.o
-DS_PPC_LIBC   := memcpy,memset,memmove,floorf,roundf
+DS_PPC_LIBC   := memcpy,memset,memmove,memcmp,floorf,roundf
 $(DS_PPC_DIR)/%.o: %.c | $(FW_GEN_H)
 	@mkdir -p $(@D)
 	$(PPC_CC) $(DS_PPC_CFLAGS) -c $< -o $@
