@@ -274,3 +274,9 @@ $(B)/tests/firmware/fw_vectors: $(B)/tests/c/firmware/fw_vectors.o $(B)/libfirmw
 	$(link_c)
 TEST_EXTRA_TARGETS += build/tests/firmware/fw_vectors build/rig_sil
 firmware: $(B)/tests/firmware/fw_vectors
+
+.PHONY: faults
+## faults: the FMEA matrix (firmware/SAFETY.md) in SIL: every plant fault in build/rig_sil and
+## 20 normal runs -> out/faults/report.html, out/faults/faults.json, SAFETY.md's measured table
+faults: $(B)/rig_sil | $(BOOTSTRAP_STAMP)
+	@$(PYTHON) -m rig_host.cli faults --build $(B) --out out/faults --doc firmware/SAFETY.md

@@ -313,6 +313,31 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 1 if args.strict and rep["failed"] else 0
 
 
+def cmd_faults(args: argparse.Namespace) -> int:
+    from rig_host import faults
+
+    if args.list:
+        for r in faults.ROWS:
+            print(f"{r.id:28s} {r.fault or ' '.join(r.events)}")
+        return 0
+    t0 = time.monotonic()
+    when = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    results = faults.run_matrix(Path(args.build), Path(args.out), only=args.only or ())
+    jpath, hpath = faults.write_outputs(Path(args.out), results, when)
+    if args.doc:
+        faults.write_doc(Path(args.doc), results, when)
+    for r in results:
+        print(f"[{'pass' if r.passed else 'FAIL'}] {r.id}: {faults.result_text(r)}")
+    s = faults.summary(results)
+    print(
+        f"rig faults: {s['rows_passed']} of {s['rows']} rows pass ({s['rows_open']} open), "
+        f"{s['normal_passed']} of {s['normal_runs']} normal runs clean, "
+        f"{time.monotonic() - t0:.1f} s; {jpath}, {hpath}"
+    )
+    failed = s["rows_failed"] + s["normal_runs"] - s["normal_passed"]
+    return 1 if args.strict and failed else 0
+
+
 # ---------------------------------------------------------------- parser
 
 
@@ -495,6 +520,23 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
     d.add_argument("--strict", action="store_true", help="exit 1 when a check fails")
     d.set_defaults(func=cmd_demo)
+
+    f = sub.add_parser(
+        "faults",
+        help="the FMEA matrix in SIL -> out/faults/report.html, faults.json",
+        description="Runs every row of the FMEA matrix (rig_host.faults, firmware/SAFETY.md) "
+        "and the normal runs in build/rig_sil and judges detection, reaction and the worst "
+        "consequence from the plant's ground truth.",
+    )
+    f.add_argument("--build", default="build", help="build folder with rig_sil (default build)")
+    f.add_argument("--out", default="out/faults", help="output folder (default out/faults)")
+    f.add_argument(
+        "--only", nargs="+", metavar="ROW", help="these rows only ('normal': the normal runs)"
+    )
+    f.add_argument("--doc", metavar="SAFETY_MD", help="rewrite the generated block of this file")
+    f.add_argument("--list", action="store_true", help="list the rows and exit")
+    f.add_argument("--strict", action="store_true", help="exit 1 when a row or run fails")
+    f.set_defaults(func=cmd_faults)
     return p
 
 
