@@ -322,7 +322,12 @@ def cmd_faults(args: argparse.Namespace) -> int:
         return 0
     t0 = time.monotonic()
     when = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
-    results = faults.run_matrix(Path(args.build), Path(args.out), only=args.only or ())
+    from rig_host.tasks import Engine, EngineOptions
+
+    with Engine(EngineOptions.from_args(args)) as engine:
+        results = faults.run_matrix(
+            Path(args.build), Path(args.out), only=args.only or (), engine=engine
+        )
     jpath, hpath = faults.write_outputs(Path(args.out), results, when)
     if args.doc:
         faults.write_doc(Path(args.doc), results, when)
@@ -536,6 +541,9 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--doc", metavar="SAFETY_MD", help="rewrite the generated block of this file")
     f.add_argument("--list", action="store_true", help="list the rows and exit")
     f.add_argument("--strict", action="store_true", help="exit 1 when a row or run fails")
+    from rig_host.tasks import add_engine_arguments
+
+    add_engine_arguments(f)
     f.set_defaults(func=cmd_faults)
     return p
 

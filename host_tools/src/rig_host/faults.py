@@ -22,7 +22,8 @@ Rows whose detection the firmware does not have yet carry `open` (why): they sti
 fail in the report; the test suite expects them to fail (strictly, so a row that starts to
 pass must lose its `open`).
 
-The runs are independent tasks, run one after the other as subprocesses.
+The runs are independent tasks on the project's Dask engine (rig_host.tasks: an embedded
+loopback cluster, or a given scheduler).
 """
 
 from __future__ import annotations
@@ -30,9 +31,7 @@ from __future__ import annotations
 import html
 import json
 import math
-import subprocess
-import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -41,6 +40,7 @@ import numpy as np
 
 from rig_host.dbc_enums import CtrlFBit, CtrlState, fault_names
 from rig_host.errors import RigError
+from rig_host.tasks import CommandTask, Engine, EngineOptions
 
 OVERSPEED_TRIP_HZ = 25.0  # [Hz] the firmware's over-speed trip (ctrl_calib_default overspeed_hz)
 SPEED_OVER_CMD_HZ = 1.0  # [Hz] shaft speed allowed above the highest commanded speed
@@ -609,43 +609,39 @@ def judge(
         res.reaction = ", ".join(parts)
 
 
-Task = tuple[str, list[str]]
-
-
-def run_task(task: Task) -> tuple[str, int, str, str, float]:
-    """One rig_sil run: (id, exit status, CSV text, stderr, wall seconds)."""
-    key, cmd = task
-    t0 = time.monotonic()
-    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-    return key, proc.returncode, proc.stdout, proc.stderr, time.monotonic() - t0
-
-
-def sequential(tasks: Sequence[Task]) -> list[tuple[str, int, str, str, float]]:
-    """The plain runner: one task after the other."""
-    return [run_task(t) for t in tasks]
-
-
 def run_matrix(
     build: Path,
     out: Path,
     *,
     only: Sequence[str] = (),
     normal_seeds: int = N_NORMAL_SEEDS,
-    runner: Callable[[Sequence[Task]], list[tuple[str, int, str, str, float]]] = sequential,
+    engine: Engine | None = None,
 ) -> list[Result]:
+    """Every row (or `only` these; "normal" = the normal runs) and the normal runs, each one
+    rig_sil task on `engine` (default: an embedded local cluster for this call); the run logs
+    (rig_sil's stderr, with the fault onsets) go to out/logs/ROW.log."""
     rows = [r for r in ROWS if not only or r.id in only]
     unknown = set(only) - {r.id for r in ROWS} - {"normal"}
     if unknown:
         raise RigError(f"no FMEA row {', '.join(sorted(unknown))} (rig faults --list)")
     if only and "normal" not in only:
         normal_seeds = 0
-    tasks: list[Task] = [(r.id, command(r, build)) for r in rows]
-    tasks += [(f"normal_seed{s}", normal_command(build, s)) for s in range(1, normal_seeds + 1)]
+    tasks = [CommandTask(tuple(command(r, build)), label=r.id) for r in rows]
+    tasks += [
+        CommandTask(tuple(normal_command(build, s)), label=f"normal_seed{s}")
+        for s in range(1, normal_seeds + 1)
+    ]
     logs = out / "logs"
     logs.mkdir(parents=True, exist_ok=True)
+    if engine is None:
+        with Engine(EngineOptions()) as own:
+            done = own.run_commands(tasks, label="rig faults")
+    else:
+        done = engine.run_commands(tasks, label="rig faults")
     by_id = {r.id: r for r in rows}
     results: list[Result] = []
-    for key, rc, csv_text, err, wall in runner(tasks):
+    for task, cr in zip(tasks, done, strict=True):
+        key, rc, csv_text, err, wall = task.label, cr.returncode, cr.stdout, cr.stderr, cr.wall_s
         (logs / f"{key}.log").write_text(err, encoding="utf-8")
         row = by_id.get(key)
         if row is not None:
