@@ -81,6 +81,13 @@ $(B)/tests/firmware/%: $(B)/tests/c/firmware/%.o $(B)/libfirmware_core.a \
 
 C_TESTS += $(FW_TESTS)
 
+# The E2E test vectors (firmware/e2e_vectors.csv) as a C array for test_fw_e2e_vectors.c.
+FW_E2E_VECTORS_H := $(FW_GEN)/e2e_vectors.h
+$(FW_E2E_VECTORS_H): firmware/e2e_vectors.csv firmware/codegen/e2e_vectors_h.py | $(BOOTSTRAP_STAMP)
+	@mkdir -p $(@D)
+	$(PYTHON) firmware/codegen/e2e_vectors_h.py $< $@
+$(B)/tests/c/firmware/test_fw_e2e_vectors.o: $(FW_E2E_VECTORS_H)
+
 # The DS1103-like board's glue (boards/ds1103_like) is tested on every target against the
 # simulated HAL of its test (interrupts driven by the test).
 FW_DS_DIR      := firmware/boards/ds1103_like
@@ -144,6 +151,7 @@ $(PPC_DIR)/tests/c/firmware/%.o: tests/c/firmware/%.c | $(FW_GEN_H) $(UNITY_SRC)
 	@mkdir -p $(@D)
 	$(PPC_CC) $(PPC_CFLAGS) $(FW_DS_INCLUDES) -c $< -o $@
 $(PPC_DIR)/tests/firmware/test_fw_ds1103: $(FW_DS_SRC:%.c=$(PPC_DIR)/%.o)
+$(PPC_DIR)/tests/c/firmware/test_fw_e2e_vectors.o: $(FW_E2E_VECTORS_H)
 $(FW_DS_SRC:%.c=$(PPC_DIR)/%.o): PPC_CFLAGS += $(FW_DS_INCLUDES)
 $(PPC_DIR)/tests/firmware/%: $(PPC_DIR)/tests/c/firmware/%.o $(PPC_FW_OBJ) $(PPC_UNITY_OBJ)
 	@mkdir -p $(@D)
@@ -210,6 +218,7 @@ $(M4_DIR)/tests/c/firmware/%.o: tests/c/firmware/%.c | $(FW_GEN_H) $(UNITY_SRC)
 	@mkdir -p $(@D)
 	$(M4_CC) $(M4_CFLAGS) $(UNITY_INCLUDES) $(FW_DS_INCLUDES) -c $< -o $@
 $(M4_DIR)/tests/firmware/test_fw_ds1103.elf: $(FW_DS_SRC:%.c=$(M4_DIR)/%.o)
+$(M4_DIR)/tests/c/firmware/test_fw_e2e_vectors.o: $(FW_E2E_VECTORS_H)
 $(FW_DS_SRC:%.c=$(M4_DIR)/%.o): M4_CFLAGS += $(FW_DS_INCLUDES)
 $(M4_DIR)/tests/firmware/%.elf: $(M4_DIR)/tests/c/firmware/%.o $(M4_FW_OBJ) $(M4T_OBJ) $(M4T_LD)
 	@mkdir -p $(@D)
