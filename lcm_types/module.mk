@@ -123,6 +123,6 @@ $(LCM_JAVA_CHECK): lcm_types/java/LogDecodeCheck.java | $(BOOTSTRAP_STAMP)
 lcm-types-java: $(LCM_TYPES_JAR) $(LCM_JAVA_CHECK)
 
 ifeq ($(SAN),0)
-all: $(LCM_TYPES_JAR) $(LCM_JAVA_CHECK)
+all: $(LCM_TYPES_JAR) $(LCM_JAVA_CHECK) $(LCM_PY_STAMP)
 endif
 TEST_EXTRA_TARGETS += build/lcm_types/rig_lcm_types.jar build/lcm_types/check/LogDecodeCheck.class

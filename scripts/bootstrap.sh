@@ -53,6 +53,11 @@ if [[ ! -f $venv_stamp || requirements.txt -nt $venv_stamp || host_tools/pyproje
     touch "$venv_stamp"
 fi
 
+# The checkout's generated LCM Python types (build/gen/python/rig, written by make) on the
+# venv's import path, as an installed rig-host carries them: nothing edits sys.path.
+purelib=$(.venv/bin/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')
+echo "$PWD/build/gen/python" >"$purelib/rig_lcm_types.pth"
+
 if [[ -x scripts/vm/fetch_kernel.sh ]]; then
     scripts/vm/fetch_kernel.sh
 fi

@@ -343,6 +343,53 @@ def cmd_faults(args: argparse.Namespace) -> int:
     return 1 if args.strict and failed else 0
 
 
+# ---------------------------------------------------------------- export / check-can
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from rig_host import export
+
+    run = export.read_run(args.run, args.dbc)
+    out = Path(args.out) if args.out else export.default_output(args.run, args.to)
+    files = export.export(run, args.to, out)
+    n = sum(len(s) for s in run.series)
+    print(
+        f"rig export: {len(run.series)} series, {n} samples -> "
+        + (str(files[0]) if len(files) == 1 else f"{out}/ ({len(files)} files)")
+    )
+    return EXIT_INPUT_PROBLEMS if _print_issues(run.issues) else 0
+
+
+def cmd_check_can(args: argparse.Namespace) -> int:
+    from rig_host import checkcan, protocol
+
+    rep = checkcan.check(
+        args.log,
+        args.dbc,
+        clock=args.clock,
+        cycle_tol=args.cycle_tol,
+        bitrate=args.bitrate,
+        max_load_pct=args.max_load,
+        load_window_s=args.load_window,
+    )
+    names = {m.frame_id: m.name for m in protocol.load_dbc(args.dbc).messages}
+    print(checkcan.frame_table(rep, names, every=args.all))
+    print(checkcan.id_table(rep))
+    print(checkcan.summary_text(rep))
+    if args.json:
+        checkcan.write_json(rep, Path(args.json))
+    problems = _print_issues(rep.issues)
+    if not rep.ok:
+        return 1
+    return EXIT_INPUT_PROBLEMS if problems else 0
+
+
+def _print_issues(issues: list[str]) -> int:
+    for issue in issues:
+        print(f"rig: {issue}", file=sys.stderr)
+    return len(issues)
+
+
 # ---------------------------------------------------------------- parser
 
 
@@ -545,6 +592,75 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_engine_arguments(f)
     f.set_defaults(func=cmd_faults)
+
+    x = sub.add_parser(
+        "export",
+        help="a run's CAN and LCM logs as MF4, MCAP, CSV or Parquet",
+        description="Write every CAN message of the run's can.log (decoded with the DBC: "
+        "units, value names) and every LCM channel of its run.lcmlog (PLANT_TRUTH, "
+        "telemetry, markers, ...) as ASAM MDF 4 (asammdf), MCAP with JSON schemas "
+        "(Foxglove, PlotJuggler), one CSV or one Parquet file per series.",
+    )
+    x.add_argument("run", metavar="RUN_DIR|LOG", help="run folder, run.lcmlog or a CAN log")
+    x.add_argument("--to", required=True, choices=("mf4", "mcap", "csv", "parquet"))
+    x.add_argument(
+        "--out",
+        metavar="PATH",
+        help="output file (mf4, mcap) or folder (csv, parquet); default beside the logs: "
+        "run.mf4, run.mcap, run_csv/, run_parquet/",
+    )
+    x.add_argument("--dbc", metavar="PATH", help="DBC file (default: the package's rig.dbc)")
+    x.set_defaults(func=cmd_export)
+
+    c = sub.add_parser(
+        "check-can",
+        help="check a CAN log against the DBC and the E2E rules (exit 1 on findings)",
+        description="Every frame of a CAN log (candump .log; .asc, .blf through python-can) "
+        "against the DBC and the E2E rules: unknown ID, DLC, CRC-8, alive counter "
+        "(repeats, skips), cycle time against the DBC's GenMsgCycleTime (late, missing, "
+        "bursts) and bus load. Prints the flagged frames, a table per ID and a summary; "
+        "exit 0 clean, 1 findings, 2 bad input, 4 a truncated log (findings of the rest).",
+    )
+    c.add_argument("log", metavar="CAN_LOG", help="candump .log, .asc or .blf")
+    c.add_argument("--dbc", metavar="PATH", help="DBC file (default: the package's rig.dbc)")
+    c.add_argument(
+        "--clock",
+        choices=("auto", "plant", "log"),
+        default="auto",
+        help="cycle times on the plant's tick (PLANT_ENC_PROBE Tick: right for lockstep "
+        "runs) or on the log's time stamps; auto: plant when the log has its frames",
+    )
+    c.add_argument(
+        "--cycle-tol",
+        type=float,
+        default=0.1,
+        metavar="F",
+        help="cycle-time tolerance, fraction of the cycle (default 0.1)",
+    )
+    c.add_argument(
+        "-b",
+        "--bitrate",
+        type=int,
+        metavar="BIT_S",
+        help="bus bitrate for the load (default: the DBC's Baudrate, else 1000000)",
+    )
+    c.add_argument(
+        "--max-load",
+        type=float,
+        default=50.0,
+        metavar="PCT",
+        help="bus-load limit per window [%%] (default 50, the DBC's budget)",
+    )
+    c.add_argument(
+        "--load-window",
+        type=float,
+        default=0.1,
+        metavar="S",
+        help="bus-load window [s] (default 0.1)",
+    )
+    c.add_argument("--all", action="store_true", help="list every frame, not only flagged ones")
+    c.add_argument("--json", metavar="PATH", help="also write the findings as JSON")
+    c.set_defaults(func=cmd_check_can)
     return p
 
 
