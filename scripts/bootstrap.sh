@@ -48,7 +48,7 @@ if [[ ! -f $venv_stamp || requirements.txt -nt $venv_stamp || host_tools/pyproje
     [[ -x .venv/bin/python ]] || python3 -m venv .venv
     .venv/bin/python -m pip install -q --disable-pip-version-check -r requirements.txt
     if [[ -f host_tools/pyproject.toml ]]; then
-        .venv/bin/python -m pip install -q --disable-pip-version-check --no-deps -e host_tools
+        .venv/bin/python -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e host_tools
     fi
     touch "$venv_stamp"
 fi

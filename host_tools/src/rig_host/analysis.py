@@ -553,8 +553,10 @@ class RunAnalysis:
 
 
 def classify(t: np.ndarray, speed_hz: np.ndarray) -> str:
-    """ramp (speed grows over > 5 Hz, mostly monotonic), sweep (both directions or steps),
-    release (no rotation), constant (one speed), idle (nothing rotating, nothing moving)."""
+    """ramp (up to its highest speed, the speed grows over > 5 Hz, mostly monotonic and
+    without dwells; whatever follows the top, a stop or run-down, does not count), sweep
+    (both directions, or steps with dwells), release (no rotation), constant (one speed),
+    idle (nothing rotating, nothing moving)."""
     if len(speed_hz) == 0:
         return "idle"
     s = np.asarray(speed_hz, dtype=float)
@@ -564,13 +566,32 @@ def classify(t: np.ndarray, speed_hz: np.ndarray) -> str:
     span = float(np.max(s) - np.min(s))
     if span < 0.5:
         return "constant"
-    step = max(1, len(s) // 200)
-    ds = np.diff(s[::step])
+    top = ramp_top_index(s)
+    # from the last standstill (or lowest speed) before the top: waiting for the chambers
+    # before a ramp is no dwell of a sweep
+    low = float(np.min(s[: top + 1]))
+    start = int(np.flatnonzero(s[: top + 1] <= low + 0.01 * span)[-1])
+    rise = s[start : top + 1]
+    step = max(1, len(rise) // 200)
+    ds = np.diff(rise[::step])
     up = float(np.sum(ds[ds > 0]))
     down = float(-np.sum(ds[ds < 0]))
-    if span > 5.0 and down < 0.1 * up:
+    rise_span = float(np.max(rise) - np.min(rise)) if len(rise) else 0.0
+    # a stepped sweep dwells: many windows without change between the steps
+    dwelling = float(np.mean(np.abs(ds) < 1e-3 * max(rise_span, 1e-9))) if len(ds) else 1.0
+    if rise_span > 5.0 and down < 0.1 * up and dwelling < 0.5:
         return "ramp"
     return "sweep"
+
+
+def ramp_top_index(speed_hz: np.ndarray) -> int:
+    """The sample where a ramp-up reaches its highest speed (first time within 0.1 % of it):
+    what comes after (a hold, a stop, a run-down) is not the ramp."""
+    s = np.asarray(speed_hz, dtype=float)
+    if len(s) == 0:
+        return 0
+    top = float(np.max(s))
+    return int(np.flatnonzero(s >= top - 1e-3 * max(abs(top), 1e-9))[0])
 
 
 def analyze(
@@ -595,13 +616,17 @@ def analyze(
         issues=list(run.issues),
     )
     theta = run.columns.get("theta_rad")
+    # a ramp-up is judged up to its top speed, not on the run-down after a stop
+    upto = ramp_top_index(speed) + 1 if kind == "ramp" else len(t)
+    if upto < len(t):
+        res.summary["ramp_top_s"] = float(t[upto - 1])
     for sig in ("alpha", "beta"):
         col = f"{sig}_rad"
         if col not in run.columns:
             continue
         x = run.columns[col]
         if theta is not None and kind != "release":
-            res.envelopes[sig] = revolution_envelope(t, theta, x, speed)
+            res.envelopes[sig] = revolution_envelope(t[:upto], theta[:upto], x[:upto], speed[:upto])
             res.harmonics[sig] = harmonic_vs_speed(t, theta, x)
         elif kind == "release":
             res.release[sig] = release_fit(t, x)

@@ -393,11 +393,28 @@ def _print_issues(issues: list[str]) -> int:
 # ---------------------------------------------------------------- parser
 
 
+def _version() -> str:
+    """rig-host's version and where it runs from, with the versions of the tools it uses."""
+    from importlib import metadata
+
+    def ver(name: str) -> str:
+        try:
+            return metadata.version(name)
+        except metadata.PackageNotFoundError:
+            return "not installed"
+
+    import rig_host
+
+    tools = ", ".join(f"{n} {ver(n)}" for n in ("python-can", "cantools", "lcm", "asammdf", "mcap"))
+    return f"{ver('rig-host')} ({Path(rig_host.__file__).parent}; {tools})"
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="rig", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     p.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
+    p.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     lcm_help = (
         "LCM URL (default: $LCM_DEFAULT_URL or "

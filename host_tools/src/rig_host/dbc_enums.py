@@ -9,6 +9,7 @@ the flag `CtrlFBit`, whose members are masks).
 
 from __future__ import annotations
 
+import importlib
 import importlib.util
 import sys
 from enum import IntEnum, IntFlag
@@ -24,8 +25,11 @@ MODULE = "rig_dbc_enums"
 
 def _load() -> ModuleType:
     root = repo_root()
-    if root is None:
-        raise RigError("no project checkout: cannot find firmware/rig.dbc for the enumerations")
+    if root is None:  # an installed rig-host: its build generated the module into the wheel
+        try:
+            return importlib.import_module(MODULE)
+        except ImportError:
+            raise RigError(f"{MODULE} not installed: reinstall rig-host") from None
     dbc = root / "firmware" / "rig.dbc"
     out = root / "build" / "gen" / "python" / f"{MODULE}.py"
     gen_src = Path(dbcgen.__file__)

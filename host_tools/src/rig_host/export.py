@@ -251,6 +251,7 @@ def _lcm_series(path: Path, t0_us: int, issues: list[str]) -> list[Series]:
     info = lcm_type_info()
     per_channel: dict[str, list[tuple[int, Any]]] = {}
     unknown: dict[str, int] = {}
+    lcmtypes.by_fingerprint()  # missing or stale generated types: an error, not corrupt events
     for ev in log.events:
         try:
             msg = lcmtypes.decode_any(ev.data)

@@ -159,6 +159,7 @@ def decode_channel(log: LcmLog, channel: str) -> tuple[Table, list[Any]]:
     """
     msgs: list[Any] = []
     receipt: list[int] = []
+    lcmtypes.by_fingerprint()  # missing or stale generated types: an error, not corrupt events
     for ev in log.events:
         if ev.channel != channel:
             continue

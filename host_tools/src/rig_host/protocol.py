@@ -19,7 +19,7 @@ import cantools
 from cantools.database.can import Database
 
 from rig_host.errors import RigError
-from rig_host.lcmtypes import repo_root
+from rig_host.lcmtypes import package_data, repo_root
 
 CRC8_POLY = 0x1D
 CRC8_INIT = 0xFF
@@ -94,10 +94,14 @@ class AliveChecker:
 
 
 def default_dbc() -> Path:
+    """The checkout's firmware/rig.dbc, else the copy an installed rig-host carries."""
     root = repo_root()
-    if root is None:
-        raise RigError("no --dbc given and no project checkout to find firmware/rig.dbc in")
-    return root / "firmware" / "rig.dbc"
+    if root is not None:
+        return root / "firmware" / "rig.dbc"
+    packaged = package_data("rig.dbc")
+    if packaged is None:
+        raise RigError("no --dbc given, and neither a checkout nor an installed rig.dbc")
+    return packaged
 
 
 def load_dbc(path: str | Path | None = None) -> Database:

@@ -203,3 +203,19 @@ def test_classify_kinds():
     assert A.classify(t, np.zeros_like(t)) == "release"
     assert A.classify(t, np.full_like(t, 8.2)) == "constant"
     assert A.classify(t, 10 + 5 * np.sin(t / 4)) == "sweep"
+
+
+def test_a_hil_ramp_up_with_wait_hold_and_stop_is_a_ramp_and_a_stepped_sweep_is_not():
+    """A HIL ramp-up run: 90 s standstill while the chambers heat, 0 -> 20 Hz in 25 s, a
+    hold, then the stop ramps the speed down. The run-down is no sweep, and the ramp-up's
+    peaks are searched up to the top speed only."""
+    t = np.arange(0, 140, 0.01)
+    speed = np.clip(0.8 * (t - 90.0), 0.0, 20.0)
+    speed = np.where(t > 120.0, np.clip(20.0 - 2.0 * (t - 120.0), 0.0, None), speed)
+    assert A.classify(t, speed) == "ramp"
+    assert A.ramp_top_index(speed) == int(np.flatnonzero(speed >= 20.0 - 0.02)[0])
+    # up and down the same way, in steps with dwells: a steady-state sweep
+    steps = np.repeat(np.r_[np.arange(2.0, 20.0, 1.0), np.arange(20.0, 1.0, -1.0)], 300)
+    assert A.classify(np.arange(len(steps)) * 0.01, steps) == "sweep"
+    up_only = np.repeat(np.arange(2.0, 20.0, 1.0), 300)
+    assert A.classify(np.arange(len(up_only)) * 0.01, up_only) == "sweep"

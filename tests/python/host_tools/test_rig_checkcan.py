@@ -48,7 +48,7 @@ class Traffic:
         if n % 20 == 0:
             self.send(n, "CTRL_TELEM_SPEED", 5e-3, State=2)
         if n % 100 == 3:
-            self.send(n, "CTRL_STATUS", 6e-3, State=2, Uptime=n)
+            self.send(n, "CTRL_STATUS", 6e-3, State=2, Uptime=n // 1000)
 
     def write(self, path: Path) -> Path:
         with can.Logger(str(path)) as log:
