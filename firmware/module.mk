@@ -254,6 +254,9 @@ cross-ds1103: $(DS_PPC_DIR)/ds1103_fw.o
 	@$(PYTHON) scripts/cross/nm_check.py --nm powerpc-linux-gnu-nm --what ds1103-ppc750 \
 	    --allow '$(DS_PPC_LIBC)' --allow 'ds_hal_*' $<
 
+# make test also runs the two symbol checks (no soft double on the M4F, the board's externals)
+TEST_EXTRA_TARGETS += cross-m4f cross-ds1103
+
 ## cross: the cross builds (Cortex-M4F image and tests, PowerPC 750 tests, DS1103-like board)
 cross: cross-m4f cross-m4f-tests cross-ppc cross-ds1103
 

@@ -31,25 +31,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "scripts" / "cross"))
+import qemu_m4f  # noqa: E402  (the emulated Cortex-M4F command line)
+
 C_TEST_TIMEOUT_S = 600
 # Unity prints one line per test case, "FILE:LINE:NAME:PASS" (or ":FAIL: message",
 # ":IGNORE"), then "N Tests N Failures N Ignored" and OK/FAIL.
 UNITY_CASE = re.compile(r"([^\s:]+):(\d+):(\w+):(PASS|FAIL|IGNORE)(?::[ ]?(.*))?$", re.MULTILINE)
 UNITY_SUMMARY = re.compile(r"^(\d+) Tests (\d+) Failures (\d+) Ignored", re.MULTILINE)
 PPC_CPU = "750gx"
-M4F_QEMU = [
-    "qemu-system-arm",
-    "-M",
-    "mps2-an386",
-    "-display",
-    "none",
-    "-monitor",
-    "none",
-    "-serial",
-    "none",
-    "-semihosting",
-    "-kernel",
-]
 
 
 @dataclass
@@ -65,8 +55,8 @@ class SuiteResult:
         self.failures.append(what)
 
 
-def run_unity(binary: Path, suite: SuiteResult, wrapper: list[str]) -> None:
-    """Run one Unity executable and add its test-case counts to the suite.
+def run_unity(binary: Path, suite: SuiteResult, argv: list[str]) -> None:
+    """Run one Unity executable (argv: the command that runs it) and add its case counts.
 
     Passed = cases that printed PASS. Each FAIL is named (binary, case, file:line, message).
     A run that ends without Unity's summary line (a crash, a sanitizer abort, a hang) or
@@ -80,7 +70,7 @@ def run_unity(binary: Path, suite: SuiteResult, wrapper: list[str]) -> None:
     env.setdefault("UBSAN_OPTIONS", "print_stacktrace=1:halt_on_error=1")
     try:
         proc = subprocess.run(
-            [*wrapper, str(binary)],
+            argv,
             cwd=ROOT,
             env=env,
             capture_output=True,
@@ -201,13 +191,14 @@ def main() -> int:
         s = suite("c")
         t0 = time.monotonic()
         for test in c_tests:
-            run_unity(test, s, [])
+            run_unity(test, s, [str(test)])
         s.seconds = time.monotonic() - t0
     if wanted("c-asan"):
         s = suite("c-asan")
         t0 = time.monotonic()
         for test in c_tests:
-            run_unity(Path(args.asan_build) / test.relative_to(build), s, [])
+            asan_test = Path(args.asan_build) / test.relative_to(build)
+            run_unity(asan_test, s, [str(asan_test)])
         s.seconds = time.monotonic() - t0
     ppc_tests = " ".join(args.ppc_tests).split()
     if wanted("c-ppc") and ppc_tests:
@@ -215,14 +206,14 @@ def main() -> int:
         t0 = time.monotonic()
         qemu = shutil.which("qemu-ppc") or shutil.which("qemu-ppc-static") or "qemu-ppc"
         for test in ppc_tests:
-            run_unity(Path(test), s, [qemu, "-cpu", PPC_CPU])
+            run_unity(Path(test), s, [qemu, "-cpu", PPC_CPU, test])
         s.seconds = time.monotonic() - t0
     m4f_tests = " ".join(args.m4f_tests).split()
     if wanted("c-m4f") and m4f_tests:
         s = suite("c-m4f")
         t0 = time.monotonic()
         for test in m4f_tests:
-            run_unity(Path(test), s, M4F_QEMU)
+            run_unity(Path(test), s, qemu_m4f.command(test))
         s.seconds = time.monotonic() - t0
     fuzz_targets = args.fuzz_targets.split()
     if wanted("fuzz") and fuzz_targets:

@@ -34,25 +34,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "scripts" / "cross"))
 
 import m4f_size
+import qemu_m4f
 import stack_depth
 
 GOAL = 5000
 FLASH_GOAL = 20480
 RAM_GOAL = 4096
-QEMU_M4F = [
-    "qemu-system-arm",
-    "-M",
-    "mps2-an386",
-    "-icount",
-    "shift=0",
-    "-display",
-    "none",
-    "-monitor",
-    "none",
-    "-serial",
-    "none",
-    "-semihosting",
-]
 M4F_LINE = re.compile(r"bench-m4f node (\d+) core (\d+) calibration (\d+)/(\d+)")
 BEGIN = "<!-- bench-firmware:begin (written by make bench-firmware) -->"
 END = "<!-- bench-firmware:end -->"
@@ -83,7 +70,7 @@ def callgrind(binary: Path, func: str, ticks: int) -> int:
 def m4f_run(elf: Path, ticks: int) -> tuple[Fraction, Fraction]:
     """(node, core) instructions of one run of the M4F bench with `ticks` measured ticks."""
     proc = subprocess.run(
-        [*QEMU_M4F, "-kernel", str(elf), "-append", str(ticks)],
+        qemu_m4f.command(str(elf), icount=True, args=[str(ticks)]),
         capture_output=True,
         text=True,
         timeout=600,
@@ -119,7 +106,7 @@ def main() -> int:
 
     host_node = (callgrind(binary, "node_ticks", 2 * n) - callgrind(binary, "node_ticks", n)) / n
     host_core = (callgrind(binary, "core_steps", 2 * n) - callgrind(binary, "core_steps", n)) / n
-    if shutil.which(QEMU_M4F[0]) is None:
+    if shutil.which(qemu_m4f.QEMU) is None:
         print("bench-firmware: qemu-system-arm not found (scripts/bootstrap.sh installs it)")
         return 1
     n1, c1 = m4f_run(m4_dir / "bench" / "bench_fw.elf", n)
