@@ -17,6 +17,10 @@
 #                     fig11_<case>.png, hb_<case>.json/png (about 2-3 min on 2 cores)
 #   make paper-schedule  speed -> chamber set-point tables (rig_host.schedule_planner) for the
 #                     25 s and 50 s ramp-ups 0-20 Hz -> $(PAPER_SCHED_OUT)/ramp{25,50}/
+#   make bench-identify  speed-up of 2 Dask workers over 1 on an identification batch and
+#                     the tasks per second (a benchmark, not a test)
+#   make twin         refit the rig's twin (rig identify on hil_plant/configs/experiment) into
+#                     hil_plant/configs/{steel,sma}_rig.cfg and out/identify/report.html
 #   make bench-hb     speed-up of continuation over time-domain sweeps (prints the ratio;
 #                     a benchmark, not a test)
 #
@@ -33,7 +37,7 @@ PAPER_HB_OUT   ?= out/paper/hb
 PAPER_HB_BENCH ?= out/paper/hb_bench
 PAPER_HB_CASES ?= sma:30,sma:50,sma:70,sma:50:nocubic,steel:25
 
-.PHONY: paper-hb paper-hb-quick bench-hb
+.PHONY: paper-hb paper-hb-quick bench-hb bench-identify twin
 
 ## paper-hb: harmonic balance vs time-domain sweeps (paper Fig. 11) -> out/paper/hb/summary.md
 paper-hb: $(B)/hil_plant_sim $(B)/hil_plant_sma_modulus | $(BOOTSTRAP_STAMP)
@@ -46,6 +50,19 @@ paper-hb-quick: $(B)/hil_plant_sim $(B)/hil_plant_sma_modulus | $(BOOTSTRAP_STAM
 	@$(PYTHON) paper/scripts/hb_fig11.py --sim $(B)/hil_plant_sim \
 	    --modulus-tool $(B)/hil_plant_sma_modulus --out $(PAPER_HB_OUT)-quick \
 	    --cases sma:50,steel:25 --quick $(PAPER_ENGINE)
+
+## bench-identify: speed-up of 2 Dask workers over 1 on an identification batch (not a test)
+bench-identify: $(B)/hil_plant_sim $(B)/hil_plant_sma_modulus | $(BOOTSTRAP_STAMP)
+	@$(PYTHON) -m rig_host.identify.bench --out out/identify/bench.json
+
+TWIN_EXPERIMENT := hil_plant/configs/experiment
+TWIN_CONFIGS    := hil_plant/configs
+## twin: refit the rig's twin to the paper's rig -> hil_plant/configs/*_rig.cfg (minutes)
+twin: $(B)/hil_plant_sim $(B)/hil_plant_sma_modulus | $(BOOTSTRAP_STAMP)
+	@nice -n 10 .venv/bin/rig identify --peaks $(TWIN_EXPERIMENT)/peaks.csv \
+	    --release $(TWIN_EXPERIMENT)/release.csv --fit @all \
+	    --start $(TWIN_CONFIGS)/steel_rig.cfg --start $(TWIN_CONFIGS)/sma_rig.cfg \
+	    --config-dir $(TWIN_CONFIGS) --out out/identify $(PAPER_ENGINE)
 
 ## bench-hb: speed-up of continuation over time simulation (not a test)
 bench-hb: $(B)/hil_plant_sim $(B)/hil_plant_sma_modulus | $(BOOTSTRAP_STAMP)
@@ -73,7 +90,8 @@ PAPER_HIL_BINS := $(if $(filter 1,$(PAPER_HIL)),$(B)/hil_plant $(B)/rig_ctrl)
 ## paper: the paper's figures on the rig, judged against it -> out/paper/report.html
 paper: paper-hb paper-schedule $(B)/hil_plant_sim $(B)/rig_sil $(PAPER_HIL_BINS) | $(BOOTSTRAP_STAMP)
 	@$(PYTHON) paper/scripts/campaign.py --sim $(B)/hil_plant_sim --sil $(B)/rig_sil \
-	    --hb-dir $(PAPER_HB_OUT) --schedule-dir $(PAPER_SCHED_OUT) --out $(PAPER_OUT) $(PAPER_ENGINE) \
+	    --hb-dir $(PAPER_HB_OUT) --schedule-dir $(PAPER_SCHED_OUT) --twin-dir $(TWIN_CONFIGS) \
+	    --out $(PAPER_OUT) $(PAPER_ENGINE) \
 	    $(if $(filter 1,$(PAPER_HIL)),--hil) $(if $(filter 1,$(PAPER_STRICT)),--strict)
 
 ## paper-quick: the campaign's pipeline on tiny durations (seconds; what the pytest runs)

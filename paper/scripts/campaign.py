@@ -31,20 +31,8 @@ from dataclasses import asdict
 from pathlib import Path
 
 import campaign_report
-from campaign_checks import (
-    Context,
-    Fig6Release,
-    Fig7Ramps,
-    Fig12Temperature,
-    Fig14Switch,
-    HilRamp,
-    Profile,
-    Schedule,
-    Section,
-    Table3Sweeps,
-    all_statuses,
-)
 from campaign_runs import CampaignError, Run, RunResult, Tools, execute
+from figures import FIGURES, Context, Profile, Section, Setup, all_statuses
 from rig_host.tasks import Engine, EngineOptions, TaskError, add_engine_arguments
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -89,6 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sil", default="build/rig_sil", help="software-in-the-loop runner")
     ap.add_argument("--hb-dir", default=None, help="make paper-hb output (its sweeps)")
     ap.add_argument("--schedule-dir", default=None, help="make paper-schedule output")
+    ap.add_argument("--twin-dir", default=None, help="the twin's <config>_rig.cfg folder")
     ap.add_argument("--out", default="out/paper", help="report directory")
     add_engine_arguments(ap)
     ap.add_argument("--quick", action="store_true", help="tiny durations (pipeline test)")
@@ -114,19 +103,12 @@ def main(argv: list[str] | None = None) -> int:
     sil_has_schedule = "--schedule" in tools.sil_help()
     hil_run_dir = "paper_hil_sma30" if not args.quick else "paper_hil_quick"
 
-    fig6, fig7, tab3 = Fig6Release(), Fig7Ramps(), Table3Sweeps()
-    fig12, fig14 = Fig12Temperature(), Fig14Switch()
-    sched, hil = Schedule(sched_dir, sil_has_schedule), HilRamp()
-    hil_runs = hil.runs(profile, ROOT, args.hil, hil_run_dir)
-    runs: list[Run] = [
-        *fig6.runs(profile),
-        *fig7.runs(profile),
-        *tab3.runs(profile, hb_dir),
-        *fig12.runs(profile),
-        *fig14.runs(profile),
-        *sched.runs(profile),
-        *(r for r in hil_runs if r.tool != "cmd"),
-    ]
+    setup = Setup(profile, ROOT, hb_dir, sched_dir, sil_has_schedule, args.hil, hil_run_dir,
+                  Path(args.twin_dir) if args.twin_dir else None)  # fmt: skip
+    figures = [fig(setup) for fig in FIGURES]
+    planned = [r for f in figures for r in f.runs()]
+    hil_runs = [r for r in planned if r.tool == "cmd"]
+    runs: list[Run] = [r for r in planned if r.tool != "cmd"]
     # longest first, so the two workers finish together
     runs.sort(key=lambda r: -r.simulated_s)
     print(
@@ -143,17 +125,7 @@ def main(argv: list[str] | None = None) -> int:
         if hil_cmd:
             results.update(execute(hil_cmd, tools, run_dir, engine))
         ctx = Context(results, fig_dir, profile, hb_dir, sched_dir, sil_has_schedule, args.hil)
-        f7, f8 = fig7.analyse(ctx)
-        sections: list[Section] = [
-            fig6.analyse(ctx),
-            f7,
-            f8,
-            tab3.analyse(ctx),
-            fig12.analyse(ctx),
-            fig14.analyse(ctx),
-            sched.analyse(ctx),
-            hil.analyse(ctx, ROOT, hil_run_dir),
-        ]
+        sections: list[Section] = [s for f in figures for s in f.analyse(ctx)]
     except (CampaignError, TaskError) as exc:
         print(f"paper: error: {exc}", file=sys.stderr)
         return 3

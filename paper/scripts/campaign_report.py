@@ -10,7 +10,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from campaign_checks import Check, Section, all_statuses
+from figures import Check, Section, all_statuses
 from rig_host import report
 
 STATUS_ORDER = ("fail", "pending", "pass", "info")

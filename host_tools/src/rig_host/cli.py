@@ -678,6 +678,10 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--all", action="store_true", help="list every frame, not only flagged ones")
     c.add_argument("--json", metavar="PATH", help="also write the findings as JSON")
     c.set_defaults(func=cmd_check_can)
+
+    from rig_host.identify.cli import add_parser as add_identify
+
+    add_identify(sub)
     return p
 
 

@@ -17,14 +17,15 @@ ROOT = Path(__file__).resolve().parents[3]
 sys.path.insert(0, str(ROOT / "paper" / "scripts"))
 
 import campaign  # noqa: E402
-import campaign_checks as cc  # noqa: E402
+import figures as cc  # noqa: E402
+from figures import table3  # noqa: E402
 from rig_host import analysis  # noqa: E402
 from rig_host.rig_params import RigParams  # noqa: E402
 
 SIM = ROOT / "build" / "hil_plant_sim"
 SIL = ROOT / "build" / "rig_sil"
 STATUSES = {"pass", "fail", "info", "pending"}
-SECTIONS = {"fig6", "fig7", "fig8", "table3", "fig12", "fig14", "schedule", "hil"}
+SECTIONS = {"fig6", "fig7", "fig8", "table3", "twin", "fig12", "fig14", "schedule", "hil"}
 
 
 def _schedule_dir(tmp_path: Path) -> Path:
@@ -46,9 +47,14 @@ def test_quick_campaign_writes_the_report(tmp_path: Path, capsys: pytest.Capture
         if not b.exists():
             pytest.fail(f"{b} not built (make {b.relative_to(ROOT)})")
     out = tmp_path / "paper"
+    twin = tmp_path / "twin"  # a stand-in twin: the builtin sets with more imbalance
+    twin.mkdir()
+    for config in ("steel", "sma"):
+        (twin / f"{config}_rig.cfg").write_text(f"base = {config}\nu_imb_kg_m2 = 2e-5\n")
     rc = campaign.main(
         ["--quick", "--sim", str(SIM), "--sil", str(SIL), "--out", str(out),
-         "--schedule-dir", str(_schedule_dir(tmp_path)), "--workers", "2"]
+         "--schedule-dir", str(_schedule_dir(tmp_path)), "--workers", "2",
+         "--twin-dir", str(twin)]
     )  # fmt: skip
     assert rc == 0
     text = capsys.readouterr().out
@@ -80,6 +86,9 @@ def test_quick_campaign_writes_the_report(tmp_path: Path, capsys: pytest.Capture
     # every run wrote its CSV; the HIL part is reported, not silently dropped
     assert all((out / "runs" / f"{n}.csv").exists() for n in doc["runs"])
     assert any(c["status"] == "pending" for c in sec["hil"]["checks"])
+    # the twin section ran the twin's sweeps and releases beside the paper model's
+    assert "twin_sma30_up" in doc["runs"] and "paper_release_steel25" in doc["runs"]
+    assert len(sec["twin"]["data"]["rows"]) == 18  # 11 peaks + 7 release values
 
 
 def test_campaign_refuses_missing_inputs(tmp_path: Path) -> None:
@@ -125,8 +134,8 @@ def test_up_down_split_sees_a_jump_and_not_its_absence() -> None:
     down = _sweep(f[::-1], jumped[::-1])
     h0, _ = cc.Table3Sweeps.hysteresis(up, same)
     h1, at = cc.Table3Sweeps.hysteresis(up, down)
-    assert h0 < 1e-12 < cc.JUMP_WITHOUT
-    assert h1 > cc.JUMP_WITH and 12.6 < at < 12.9
+    assert h0 < 1e-12 < table3.JUMP_WITHOUT
+    assert h1 > table3.JUMP_WITH and 12.6 < at < 12.9
 
 
 def test_schedule_events_hit_the_table_speeds_on_a_ramp() -> None:

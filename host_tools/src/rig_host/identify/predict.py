@@ -1,0 +1,293 @@
+"""What the model predicts for one case (configuration, temperature): a task function.
+
+`predict_case` runs on a Dask worker (rig_host.tasks) and needs only the plant's two C tools
+(`build/hil_plant_sma_modulus`, `build/hil_plant_sim`, same path on every worker): the plant
+configuration travels with the task as text.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import subprocess
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from rig_host.identify.model import DEG, IdentifyError, mode1_shape, rig_params_of
+
+# The modulus grid the harmonic balance interpolates (spring amplitude [mm]); the law is
+# rate independent (hil_plant/README.md), so one frequency serves.
+MODULUS_AMPS_MM = "0.02,0.05,0.1,0.2,0.35,0.5,0.75,1,1.25,1.5,1.75,2,2.5,3,4,5,6"
+MODULUS_FREQ_HZ = "10"
+HB_RANGE_HZ = (5.0, 15.5)
+MODE_SPLIT_HZ = 10.0  # modes 1-2 below, 3-4 above (Table 3)
+MODES = {1: ("alpha_deg", 0.0, MODE_SPLIT_HZ), 2: ("beta_deg", 0.0, MODE_SPLIT_HZ),
+         3: ("beta_deg", MODE_SPLIT_HZ, 99.0), 4: ("alpha_deg", MODE_SPLIT_HZ, 99.0)}  # fmt: skip
+RELEASE_START_DEG = 1.45  # first-mode release amplitude: the first eq.-39 fit lands near 1 deg
+RELEASE_S = 8.0  # simulated decay [s]
+RELEASE_MIN_POINTS = 4
+
+
+@dataclass(frozen=True)
+class Tools:
+    sim: str  # build/hil_plant_sim
+    modulus: str  # build/hil_plant_sma_modulus
+
+
+@dataclass(frozen=True)
+class CaseRequest:
+    config: str  # "steel" or "sma"
+    temp_c: float  # air = spring = magnet temperature [degC]
+    plant: dict[str, float]  # every plant field of this configuration
+    config_file: str  # the same as a plant configuration file (for the C tools)
+    tools: Tools
+    peaks: bool = True  # steady peaks by harmonic balance
+    release: bool = False  # release trend in the time domain
+    ramps: tuple[tuple[float, float, float], ...] = ()  # ramp-ups F0, F1, s (time domain)
+
+
+@dataclass
+class ReleaseTrend:
+    amp_deg: np.ndarray  # amplitude of each eq.-39 fit [deg]
+    zeta: np.ndarray  # damping ratio [-]
+    f_hz: np.ndarray  # undamped frequency [Hz]
+
+    def at(self, amp_deg: float, what: str) -> float:
+        """Smoothed trend (least-squares quadratic in amplitude) at amp_deg."""
+        y = self.zeta if what == "zeta" else self.f_hz
+        if len(self.amp_deg) < RELEASE_MIN_POINTS:
+            return math.nan
+        deg = 2 if len(self.amp_deg) >= 6 else 1
+        c = np.polyfit(self.amp_deg, y, deg)
+        lo, hi = float(np.min(self.amp_deg)), float(np.max(self.amp_deg))
+        a = min(max(amp_deg, lo), hi)  # no extrapolation beyond the measured range
+        return float(np.polyval(c, a))
+
+
+@dataclass
+class CasePrediction:
+    config: str
+    temp_c: float
+    peaks: dict[str, dict[int, tuple[float, float]]] = field(default_factory=dict)
+    # direction ("up"/"down") -> mode -> (amplitude [deg], frequency [Hz])
+    release: ReleaseTrend | None = None
+    ramp_peaks: dict[tuple[float, float, float], dict[int, tuple[float, float]]] = field(
+        default_factory=dict
+    )
+    branch: dict[str, list[float]] = field(default_factory=dict)  # HB curves for the plots
+    seconds: float = 0.0
+    note: str = ""
+
+    def peak(self, mode: int, sweep: str) -> tuple[float, float]:
+        """(amp, f) of a mode in the up or down sweep, or the larger of both ("max")."""
+        cands = [self.peaks[d][mode] for d in ("up", "down") if mode in self.peaks.get(d, {})]
+        if sweep in ("up", "down"):
+            cands = [self.peaks[sweep][mode]] if mode in self.peaks.get(sweep, {}) else []
+        if not cands:
+            return math.nan, math.nan
+        return max(cands, key=lambda v: v[0])
+
+
+def _modulus_table(req: CaseRequest, cfg: Path, scratch: Path) -> object:
+    from rig_host.sma_modulus import ModulusTable
+
+    out = scratch / "modulus.csv"
+    cmd = [req.tools.modulus, "--params", str(cfg), "--temps-c", f"{req.temp_c:g}",
+           "--amps-mm", MODULUS_AMPS_MM, "--freqs-hz", MODULUS_FREQ_HZ,
+           "--out", str(out)]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise IdentifyError(f"{' '.join(cmd)}: {proc.stderr.strip()}")
+    return ModulusTable.from_csv(out)
+
+
+GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+PEAK_TOL_HZ = 0.004  # golden-section refinement of an interior peak [Hz]
+
+
+def _refine(model: object, res: object, idx: np.ndarray, key: str, j: int) -> tuple[float, float]:
+    """A peak inside a monotone stretch of the sweep: golden-section search on the amplitude
+    of Newton solutions at fixed speed between the neighbouring branch points (the branch's
+    own points are up to 0.15 Hz apart, a 1 %-damped peak is 0.14 Hz wide); a peak at a
+    jump (fold) stays the branch point."""
+    from rig_host.continuation import ContinuationError, newton_fixed_lam
+    from rig_host.harmonic_balance import RAD2DEG, SCALE
+
+    f = res.f_hz[idx]  # type: ignore[attr-defined]
+    y = res.branch.y[idx]  # type: ignore[attr-defined]
+    amp = res.amplitudes()[key][idx]  # type: ignore[attr-defined]
+    if not (0 < j < len(f) - 1 and (f[j - 1] - f[j]) * (f[j + 1] - f[j]) < 0):
+        return float(amp[j]), float(f[j])
+    k = 0 if key == "alpha_deg" else 1
+
+    def amp_at(fq: float) -> float:
+        i = j - 1 if (fq - f[j]) * (f[j - 1] - f[j]) > 0 else j + 1
+        w = (fq - f[j]) / (f[i] - f[j])
+        guess = y[j] + w * (y[i] - y[j])
+        guess[8] = fq
+        sol, _ = newton_fixed_lam(model.residual, guess)  # type: ignore[attr-defined]
+        z = sol[:8] / SCALE
+        return math.hypot(z[k], z[k + 4]) * RAD2DEG
+
+    a, b = sorted((float(f[j - 1]), float(f[j + 1])))
+    try:
+        c, d = b - GOLDEN * (b - a), a + GOLDEN * (b - a)
+        fc, fd = amp_at(c), amp_at(d)
+        while b - a > PEAK_TOL_HZ:
+            if fc > fd:
+                b, d, fd = d, c, fc
+                c = b - GOLDEN * (b - a)
+                fc = amp_at(c)
+            else:
+                a, c, fc = c, d, fd
+                d = a + GOLDEN * (b - a)
+                fd = amp_at(d)
+    except (ContinuationError, np.linalg.LinAlgError):
+        return float(amp[j]), float(f[j])
+    best = max((fc, c), (fd, d), (float(amp[j]), float(f[j])))
+    return best[0], best[1]
+
+
+def hb_peaks(req: CaseRequest, modulus: object | None) -> tuple[dict, dict[str, list[float]]]:
+    from rig_host.continuation import ContinuationError
+    from rig_host.harmonic_balance import HBError, RotorHB, solve_response
+
+    try:
+        model = RotorHB(rig_params_of(req.plant), req.config, req.temp_c, modulus)  # type: ignore[arg-type]
+        res = solve_response(model, *HB_RANGE_HZ, hill=False)
+    except (HBError, ContinuationError, np.linalg.LinAlgError) as exc:
+        raise IdentifyError(f"{req.config} {req.temp_c:g} degC: harmonic balance: {exc}") from None
+    amp = res.amplitudes()
+    out: dict[str, dict[int, tuple[float, float]]] = {}
+    for name, direction in (("up", 1), ("down", -1)):
+        idx = res.sweep(direction)
+        f = res.f_hz[idx]
+        modes: dict[int, tuple[float, float]] = {}
+        for mode, (key, lo, hi) in MODES.items():
+            sel = np.flatnonzero((f >= lo) & (f < hi))
+            if len(sel) < 3:
+                continue
+            a = amp[key][idx]
+            j = sel[int(np.argmax(a[sel]))]
+            modes[mode] = _refine(model, res, idx, key, int(j))
+        out[name] = modes
+    branch = {"f_hz": res.f_hz.tolist(), "alpha_deg": amp["alpha_deg"].tolist(),
+              "beta_deg": amp["beta_deg"].tolist(),
+              "up": res.sweep(1).tolist(), "down": res.sweep(-1).tolist()}  # fmt: skip
+    return out, branch
+
+
+def release_trend(req: CaseRequest, cfg: Path, modulus: object | None) -> ReleaseTrend:
+    """Release in the first mode's shape at standstill; eq.-39 fits of the free decay."""
+    from rig_host import analysis
+    from rig_host.rig_params import sma_lateral_transverse_stiffness_n_m
+
+    if req.config == "steel":
+        spring = rig_params_of(req.plant).steel_lateral_stiffness_n_m()  # type: ignore[attr-defined]
+    else:
+        fs0, ks, _ = modulus.lookup(req.temp_c, np.array([2e-3]), np.array([10.0]))  # type: ignore[attr-defined]
+        spring = float(2.0 * ks[0] + sma_lateral_transverse_stiffness_n_m(float(fs0[0])))
+    shape = mode1_shape(req.plant, spring)
+    x_mm = RELEASE_START_DEG * DEG * shape[2] * 1e3
+    cmd = [req.tools.sim, "--config", req.config, "--params", str(cfg),
+           "--temp-c", f"{req.temp_c:g}", "--release-alpha-deg", f"{RELEASE_START_DEG:g}",
+           "--release-housing-mm", f"{x_mm:.5f}:0", "--duration-s", f"{RELEASE_S:g}",
+           "--rate-hz", "1000", "--out", "-"]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise IdentifyError(f"{' '.join(cmd)}: {proc.stderr.strip()}")
+    header = proc.stdout.split("\n", 1)[0].split(",")
+    try:
+        cols = [header.index("t_s"), header.index("alpha_rad")]
+    except ValueError:
+        raise IdentifyError(f"{cmd[0]}: CSV without t_s/alpha_rad") from None
+    d = np.loadtxt(io.StringIO(proc.stdout), delimiter=",", skiprows=1, usecols=cols)
+    return trend_of(analysis.release_fit(d[:, 0], d[:, 1]))
+
+
+def ramp_run(req: CaseRequest, cfg: Path, ramp: tuple[float, float, float]) -> dict:
+    """A ramp-up in the time-domain plant (prescribed speed, as the paper's simulations)."""
+    f0, f1, dur = ramp
+    cmd = [req.tools.sim, "--config", req.config, "--params", str(cfg),
+           "--temp-c", f"{req.temp_c:g}", "--ramp-hz", f"{f0:g}:{f1:g}:{dur:g}",
+           "--duration-s", f"{dur + 0.5:g}", "--rate-hz", "1000", "--out", "-"]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise IdentifyError(f"{' '.join(cmd)}: {proc.stderr.strip()}")
+    header = proc.stdout.split("\n", 1)[0].split(",")
+    names = ("t_s", "speed_hz", "alpha_rad", "beta_rad")
+    try:
+        cols = [header.index(c) for c in names]
+    except ValueError:
+        raise IdentifyError(f"{cmd[0]}: CSV without {names}") from None
+    d = np.loadtxt(io.StringIO(proc.stdout), delimiter=",", skiprows=1, usecols=cols)
+    t, f = d[:, 0], d[:, 1]
+    theta = 2 * math.pi * np.concatenate(([0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(t))))
+    return ramp_peaks(t, theta, d[:, 2], d[:, 3], f)
+
+
+def trend_of(points: list) -> ReleaseTrend:
+    return ReleaseTrend(
+        np.array([p.amplitude / DEG for p in points]),
+        np.array([p.zeta for p in points]),
+        np.array([p.freq_undamped_hz for p in points]),
+    )
+
+
+def _parabola_peak(f: np.ndarray, a: np.ndarray, j: int) -> tuple[float, float]:
+    if 0 < j < len(a) - 1 and (f[j - 1] - f[j]) * (f[j + 1] - f[j]) < 0:
+        x = f[j - 1 : j + 2] - f[j]
+        c2, c1, c0 = np.polyfit(x, a[j - 1 : j + 2], 2)
+        if c2 < 0 and abs(-c1 / (2 * c2)) <= np.max(np.abs(x)):
+            xm = -c1 / (2 * c2)
+            return float(c0 - c1 * c1 / (4 * c2)), float(f[j] + xm)
+    return float(a[j]), float(f[j])
+
+
+def mode_peaks(f: np.ndarray, amps: dict[str, np.ndarray]) -> dict[int, tuple[float, float]]:
+    """Per mode window (predict.MODES), the largest amplitude [deg] and its speed [Hz]."""
+    out = {}
+    for mode, (key, lo, hi) in MODES.items():
+        sel = np.flatnonzero((f >= lo) & (f < hi))
+        if len(sel) < 3:
+            continue
+        a = amps[key]
+        j = sel[int(np.argmax(a[sel]))]
+        if j in (sel[0], sel[-1]):  # the window's edge: no resonance peak inside
+            continue
+        out[mode] = _parabola_peak(f, a, int(j))
+    return out
+
+
+def ramp_peaks(t: np.ndarray, theta: np.ndarray, alpha: np.ndarray, beta: np.ndarray,
+               speed: np.ndarray) -> dict[int, tuple[float, float]]:  # fmt: skip
+    from rig_host.analysis import revolution_envelope
+
+    ea = revolution_envelope(t, theta, alpha, speed)
+    eb = revolution_envelope(t, theta, beta, speed)
+    n = min(len(ea.speed_hz), len(eb.speed_hz))
+    amps = {"alpha_deg": ea.amplitude[:n] / DEG, "beta_deg": eb.amplitude[:n] / DEG}
+    return mode_peaks(ea.speed_hz[:n], amps)
+
+
+def predict_case(req: CaseRequest) -> CasePrediction:
+    """Peaks (harmonic balance) and release trend (time domain) of one case."""
+    t0 = time.perf_counter()
+    pred = CasePrediction(req.config, req.temp_c)
+    with tempfile.TemporaryDirectory(prefix="rig_identify_") as tmp:
+        scratch = Path(tmp)
+        cfg = scratch / "plant.cfg"
+        cfg.write_text(req.config_file)
+        modulus = _modulus_table(req, cfg, scratch) if req.config == "sma" else None
+        if req.peaks:
+            pred.peaks, pred.branch = hb_peaks(req, modulus)
+        if req.release:
+            pred.release = release_trend(req, cfg, modulus)
+        for ramp in req.ramps:
+            pred.ramp_peaks[ramp] = ramp_run(req, cfg, ramp)
+    pred.seconds = time.perf_counter() - t0
+    return pred

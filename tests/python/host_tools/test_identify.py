@@ -1,0 +1,107 @@
+"""rig identify: measurement files, the parameter space, and a small identification on a
+2-worker local Dask cluster that recovers known parameters from synthetic peaks."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+from rig_host.cli import main as rig_main
+from rig_host.identify.model import PARAMETERS, FitSpace, IdentifyError, base_params, config_text
+from rig_host.identify.predict import CaseRequest, Tools, predict_case
+from rig_host.identify.targets import PeakTarget, read_peaks, read_release, write_peaks
+
+ROOT = Path(__file__).resolve().parents[3]
+SIM = ROOT / "build" / "hil_plant_sim"
+MODULUS = ROOT / "build" / "hil_plant_sma_modulus"
+
+
+@pytest.fixture(scope="module")
+def base() -> dict[str, dict[str, float]]:
+    if not SIM.exists():
+        pytest.fail(f"{SIM} not built")
+    return {c: base_params(c, SIM) for c in ("steel", "sma")}
+
+
+def test_peak_and_release_files_of_the_paper_rig_read() -> None:
+    d = ROOT / "hil_plant" / "configs" / "experiment"
+    peaks = read_peaks(d / "peaks.csv")
+    assert len(peaks) == 11 and {(p.config, p.temp_c) for p in peaks} == {
+        ("steel", 25.0), ("sma", 30.0), ("sma", 70.0)}  # fmt: skip
+    rel = read_release(d / "release.csv")
+    assert next(r for r in rel if not r.fitted).temp_c == 50.0  # 50 degC is predicted only
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("config,temp_degc,mode,amp_deg\nsma,30,1,0.4\n", "header lacks"),
+        ("config,temp_degc,mode,amp_deg,f_hz\nbrass,30,1,0.4,7\n", "steel or sma"),
+        ("config,temp_degc,mode,amp_deg,f_hz\nsma,30,5,0.4,7\n", "mode must be 1..4"),
+        ("config,temp_degc,mode,amp_deg,f_hz\nsma,30,1,x,7\n", "amp_deg: not a number"),
+        ("config,temp_degc,mode,amp_deg,f_hz\nsma,30,1,nan,7\n", "not finite"),
+    ],
+)
+def test_bad_peak_tables_name_file_and_line(tmp_path: Path, text: str, message: str) -> None:
+    p = tmp_path / "p.csv"
+    p.write_text(text)
+    with pytest.raises(IdentifyError, match=message):
+        read_peaks(p)
+
+
+def test_cli_errors_are_one_line_and_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    assert rig_main(["identify", "--out", str(tmp_path)]) == 2
+    assert "no measurements" in capsys.readouterr().err
+    p = tmp_path / "p.csv"
+    p.write_text("config,temp_degc,mode,amp_deg,f_hz\nsteel,25,1,1.0,7.0\n")
+    assert (
+        rig_main(["identify", "--peaks", str(p), "--fit", "nonsense", "--out", str(tmp_path)]) == 2
+    )
+    assert "unknown parameter" in capsys.readouterr().err
+
+
+def test_sma_law_between_fitted_temperatures_is_the_linear_law(base: dict) -> None:
+    space = FitSpace(["sma_F0_lo_N", "sma_F0_hi_N"], base)
+    f = space.fields("sma", space.values(space.start({"sma_F0_lo_N": 4.0, "sma_F0_hi_N": 10.0})))
+    assert f["sma_F0_mid_N"] == pytest.approx(7.0)  # 50 degC halfway between 30 and 70 degC
+    assert "steel_Ft0_N" not in f
+
+
+def _synthetic_peaks(base: dict, true: dict[str, float], path: Path) -> None:
+    space = FitSpace([], base, fixed=true)
+    f = space.fields("steel", space.values(space.start()))
+    req = CaseRequest("steel", 25.0, {**base["steel"], **f}, config_text("steel", f, []),
+                      Tools(str(SIM), str(MODULUS)), peaks=True)  # fmt: skip
+    pred = predict_case(req)
+    targets = []
+    for mode, sweep in ((1, "max"), (2, "max")):
+        a, fr = pred.peak(mode, sweep)
+        targets.append(PeakTarget("steel", 25.0, mode, a, fr, sweep, 1.0, 0.01, "synthetic"))
+    write_peaks(path, targets)
+
+
+def test_small_identification_on_two_local_workers(base: dict, tmp_path: Path) -> None:
+    """Imbalance and steel pre-tension moved by +30 % and +50 %: the fit on the synthetic
+    mode 1-2 peaks (tight weights) finds them again from the builtin values."""
+    true = {"u_imb_kg_m2": 14.8e-6 * 1.3, "steel_Ft0_N": 4.5}
+    peaks = tmp_path / "peaks.csv"
+    _synthetic_peaks(base, true, peaks)
+    out = tmp_path / "fit"
+    rc = rig_main(["identify", "--peaks", str(peaks), "--fit", "u_imb_kg_m2,steel_Ft0_N",
+                   "--out", str(out), "--workers", "2", "--max-evaluations", "12",
+                   "--no-report"])  # fmt: skip
+    assert rc == 0
+    doc = json.loads((out / "fit.json").read_text())
+    got = {p["name"]: p for p in doc["parameters"]}
+    for name, value in true.items():
+        p = got[name]
+        print(f"{name}: true {value:.5g}, fitted {p['value']:.5g} +- {p['sigma']}")
+        assert p["value"] == pytest.approx(value, rel=0.02), name
+        assert p["sigma"] is not None and math.isfinite(p["sigma"])
+    cfg = (out / "steel_rig.cfg").read_text()
+    assert cfg.splitlines()[-3:] and "base = steel" in cfg and "u_imb_kg_m2 = " in cfg
+    assert doc["summary"]["within_goal"] == 2
+    assert all(PARAMETERS[p["name"]].lo <= p["value"] <= PARAMETERS[p["name"]].hi
+               for p in doc["parameters"])  # fmt: skip
