@@ -14,7 +14,12 @@
  *
  * It also subscribes to LCM channel HOST_CMD for the one plant-side command, CMD_RELEASE
  * (release test: the rotor is set to tilt release_alpha_rad at rest, |alpha| <= 5 deg);
- * every other command is for the controller and ignored here.
+ * every other command is for the controller and ignored here. On LCM channel
+ * PLANT_FAULT_CMD (lcm_types/plant_fault_t.lcm) it takes fault injections (INJECT with a
+ * spec, CLEAR) between two steps; every onset and end goes to stderr and, with its plant tick
+ * and time, to channel PLANT_FAULT, and PLANT_TRUTH.fault_active has the active kinds. The
+ * bus kinds act on the frames it sends (bus_silent, bus_loss, bus_babble, clock_late,
+ * clock_frozen; hil_plant/README.md "Fault injection").
  *
  * Exit status: 0 clean stop (duration reached or SIGINT/SIGTERM), 1 run-time error (CAN
  * interface gone, plant non-finite), 2 bad arguments or setup. A summary goes to stderr and,
@@ -34,6 +39,7 @@
 #include "can_linux.h"
 #include "hil_plant/plant.h"
 #include "lcm_types/rig_host_command_t.h"
+#include "lcm_types/rig_plant_fault_t.h"
 #include "lcm_types/rig_plant_truth_t.h"
 #include "node.h"
 #include "rigcan.h"
@@ -296,6 +302,7 @@ static void publish_truth(lcm_t *lcm, const hil_node_t *node, const plant_actuat
     m.contact_force_N = t->contact_force_N[0] + t->contact_force_N[1];
     m.lockstep_misses = (int64_t)node->cnt.misses;
     m.rx_rejected = (int64_t)hil_node_rejected(&node->cnt);
+    m.fault_active = (int64_t)t->fault_active;
     (void)rig_plant_truth_t_publish(lcm, "PLANT_TRUTH", &m);
 }
 
@@ -317,6 +324,11 @@ typedef struct {
     uint64_t release_rejected; /* CMD_RELEASE with a non-finite or too large tilt */
     double pending_release_rad;
     bool release_pending;
+    uint64_t faults_injected;   /* PLANT_FAULT_CMD INJECT accepted */
+    uint64_t faults_rejected;   /* PLANT_FAULT_CMD INJECT refused */
+    uint64_t frames_fault_lost; /* frames not sent: bus_silent / bus_loss */
+    uint64_t frames_babbled;    /* extra frames sent: bus_babble */
+    int64_t fault_seq;          /* seq of the PLANT_FAULT records */
 } run_t;
 
 #define RELEASE_MAX_RAD (5.0 * PLANT_PI / 180.0)
@@ -338,6 +350,83 @@ static void on_host_cmd(const lcm_recv_buf_t *rbuf, const char *channel,
     }
     r->pending_release_rad = msg->release_alpha_rad;
     r->release_pending = true;
+}
+
+/* One PLANT_FAULT record (ONSET, END, REJECTED). */
+static void publish_fault(run_t *r, int8_t action, const char *spec, int slot, const char *kind,
+                          int index, int64_t tick, double t_s)
+{
+    if (r->lcm == NULL) {
+        return;
+    }
+    rig_plant_fault_t m;
+    memset(&m, 0, sizeof m);
+    m.utime_us = wall_us();
+    m.seq = r->fault_seq++;
+    m.action = action;
+    m.spec = (char *)spec;
+    m.slot = slot;
+    m.kind = (char *)kind;
+    m.index = (int8_t)index;
+    m.tick = tick;
+    m.t_s = t_s;
+    (void)rig_plant_fault_t_publish(r->lcm, "PLANT_FAULT", &m);
+}
+
+/* PLANT_FAULT_CMD: inject (the spec's start_s is plant time; none = the next tick) or clear.
+ * Runs between two steps (poll_lcm). */
+static void on_fault_cmd(const lcm_recv_buf_t *rbuf, const char *channel,
+                         const rig_plant_fault_t *msg, void *user)
+{
+    (void)rbuf;
+    (void)channel;
+    run_t *r = user;
+    char err[PLANT_ERR_MSG_SIZE] = "";
+    const double t_now = (double)r->node.tick * 1e-3;
+    if (msg->action == RIG_PLANT_FAULT_T_ACTION_CLEAR) {
+        if (plant_fault_clear(&g_plant, msg->slot) != PLANT_OK) {
+            fprintf(stderr, "hil_plant: fault clear: no fault in slot %d\n", (int)msg->slot);
+        }
+        return;
+    }
+    if (msg->action != RIG_PLANT_FAULT_T_ACTION_INJECT) {
+        return; /* records (ours or another plant's) */
+    }
+    plant_fault_t f;
+    int rc = plant_fault_parse(msg->spec, &f, err, sizeof err);
+    if (rc == PLANT_OK) {
+        rc = plant_fault_inject(&g_plant, &f, err, sizeof err);
+    }
+    if (rc < 0) {
+        r->faults_rejected++;
+        fprintf(stderr, "hil_plant: fault '%s' rejected at tick %u: %s\n", msg->spec, r->node.tick,
+                err);
+        publish_fault(r, RIG_PLANT_FAULT_T_ACTION_REJECTED, err, -1, "", -1, (int64_t)r->node.tick,
+                      t_now);
+        return;
+    }
+    r->faults_injected++;
+}
+
+/* Log and publish the onsets/ends of the last step. */
+static void report_faults(run_t *r)
+{
+    plant_fault_event_t ev[8];
+    size_t n;
+    while ((n = plant_fault_events(&g_plant, ev, sizeof ev / sizeof ev[0])) > 0) {
+        for (size_t i = 0; i < n; i++) {
+            char spec[PLANT_FAULT_SPEC_SIZE] = "";
+            (void)plant_fault_format(&g_plant.fault[ev[i].slot].f, spec, sizeof spec);
+            const char *kind = plant_fault_kind_name(ev[i].kind);
+            const int64_t tick = llround(ev[i].t_s * 1000.0);
+            fprintf(stderr, "hil_plant: fault %s t_s=%.3f tick=%lld kind=%s index=%d slot=%d\n",
+                    ev[i].onset ? "onset" : "end", ev[i].t_s, (long long)tick, kind, ev[i].index,
+                    ev[i].slot);
+            publish_fault(
+                r, ev[i].onset ? RIG_PLANT_FAULT_T_ACTION_ONSET : RIG_PLANT_FAULT_T_ACTION_END,
+                spec, ev[i].slot, kind, ev[i].index, tick, ev[i].t_s);
+        }
+    }
 }
 
 /* Handle waiting LCM messages without blocking; apply a release between two steps. */
@@ -394,12 +483,25 @@ static int send_frame(run_t *r, const hil_node_frame_t *fr)
     return -ENOBUFS;
 }
 
+/* The tick's frames through the bus faults of the plant (plant_fault_bus): a silent plant
+ * sends nothing, frame loss drops frames (the plant's fault stream decides), a babbling plant
+ * repeats its closing frame, a late or frozen clock changes the frames' Tick. */
 static int send_tick(run_t *r)
 {
     hil_node_frame_t frames[HIL_NODE_MAX_TX_FRAMES];
+    plant_bus_fault_t bf;
+    plant_fault_bus(&g_plant, &bf);
+    r->node.clock_lag = bf.clock_lag;
     size_t n = hil_node_tx_frames(&r->node, &r->y, r->y.contact, frames, HIL_NODE_MAX_TX_FRAMES);
-    for (size_t i = 0; i < n; i++) {
-        int rc = send_frame(r, &frames[i]);
+    const int babble = (n > 0 && !bf.silent) ? bf.babble_frames : 0;
+    for (size_t i = 0; i < n + (size_t)babble; i++) {
+        const hil_node_frame_t *fr = &frames[i < n ? i : n - 1];
+        if (bf.silent || plant_fault_bus_drop(&g_plant, bf.loss_fraction)) {
+            r->frames_fault_lost++;
+            continue;
+        }
+        r->frames_babbled += i >= n;
+        int rc = send_frame(r, fr);
         if (rc < 0) {
             r->tx_errors++;
         }
@@ -436,6 +538,7 @@ static int advance(run_t *r)
                 plant_last_error(&g_plant));
         return rc;
     }
+    report_faults(r);
     rc = send_tick(r);
     if (rc != 0) {
         return rc;
@@ -574,7 +677,9 @@ static void write_stats(const run_t *r, double wall_s)
                 "\"rej_unknown\": %llu, \"rej_range\": %llu, \"rej_past\": %llu, "
                 "\"rej_future\": %llu, \"seq_skipped\": %llu,\n"
                 " \"rxq_drops\": %u, \"rcvbuf_bytes\": %d, \"tx_errors\": %llu, "
-                "\"releases\": %llu, \"release_rejected\": %llu, \"exit_code\": %d}\n",
+                "\"releases\": %llu, \"release_rejected\": %llu,\n"
+                " \"faults_injected\": %llu, \"faults_rejected\": %llu, "
+                "\"frames_fault_lost\": %llu, \"frames_babbled\": %llu, \"exit_code\": %d}\n",
                 r->opt.mode == HIL_NODE_REALTIME ? "realtime" : "lockstep", r->node.tick, sim_s,
                 wall_s, wall_s > 0.0 ? sim_s / wall_s : 0.0,
                 r->opt.mode == HIL_NODE_REALTIME ? "wakeup_lateness" : "sensor_to_command",
@@ -591,6 +696,8 @@ static void write_stats(const run_t *r, double wall_s)
                 (unsigned long long)c->rej_future, (unsigned long long)c->seq_skipped,
                 r->can.rxq_drops, r->can.rcvbuf_bytes, (unsigned long long)r->tx_errors,
                 (unsigned long long)r->releases, (unsigned long long)r->release_rejected,
+                (unsigned long long)r->faults_injected, (unsigned long long)r->faults_rejected,
+                (unsigned long long)r->frames_fault_lost, (unsigned long long)r->frames_babbled,
                 r->exit_code);
     }
     if (f != NULL) {
@@ -664,6 +771,14 @@ int main(int argc, char **argv)
             rig_host_command_t_subscribe(r.lcm, "HOST_CMD", on_host_cmd, &r);
         if (sub == NULL || rig_host_command_t_subscription_set_queue_capacity(sub, 1000) != 0) {
             fprintf(stderr, "hil_plant: cannot subscribe to HOST_CMD on LCM\n");
+            lcm_destroy(r.lcm);
+            can_linux_close(&r.can);
+            return 2;
+        }
+        rig_plant_fault_t_subscription_t *fsub =
+            rig_plant_fault_t_subscribe(r.lcm, "PLANT_FAULT_CMD", on_fault_cmd, &r);
+        if (fsub == NULL || rig_plant_fault_t_subscription_set_queue_capacity(fsub, 100) != 0) {
+            fprintf(stderr, "hil_plant: cannot subscribe to PLANT_FAULT_CMD on LCM\n");
             lcm_destroy(r.lcm);
             can_linux_close(&r.can);
             return 2;

@@ -238,7 +238,7 @@ size_t hil_node_tx_frames(hil_node_t *node, const plant_sensors_t *y, bool conta
                           hil_node_frame_t *out, size_t cap)
 {
     size_t n = 0;
-    uint16_t tick = hil_node_wire_tick(node->tick);
+    uint16_t tick = hil_node_wire_tick(node->tick - node->clock_lag);
     if (node->tick % 10u == 0u && n < cap) {
         struct rigcan_plant_thermo_t t;
         memset(&t, 0, sizeof t);

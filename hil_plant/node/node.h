@@ -118,6 +118,8 @@ typedef struct {
     uint8_t ctrl_state;   /* State of the last accepted CTRL_STATUS */
     uint32_t ctrl_faults; /* Faults of the last accepted CTRL_STATUS */
     uint8_t tx_alive[4];  /* alive counters: THERMO, STATUS, ACCEL, ENC_PROBE */
+    uint32_t clock_lag;   /* the frames carry tick - clock_lag: a late or frozen plant clock
+                             (fault injection, plant_fault_bus); 0 normally [ticks] */
     hil_node_counters_t cnt;
     rig_e2e_rx_t rx; /* E2E receiver (firmware/protocol/rig_e2e) */
 } hil_node_t;

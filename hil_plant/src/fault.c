@@ -263,8 +263,19 @@ int plant_fault_parse(const char *spec, plant_fault_t *f, char *err, size_t err_
     return plant_fault_check(f, err, err_size);
 }
 
+/* Shortest of %.15g / %.17g that reads back to v. */
+static const char *num_text(double v, char *buf, size_t size)
+{
+    snprintf(buf, size, "%.15g", v);
+    if (strtod(buf, NULL) != v) {
+        snprintf(buf, size, "%.17g", v);
+    }
+    return buf;
+}
+
 int plant_fault_format(const plant_fault_t *f, char *buf, size_t size)
 {
+    char a[32], b[32];
     const char *name = plant_fault_kind_name(f->kind);
     if (name == NULL || buf == NULL || size == 0) {
         return PLANT_EINVAL;
@@ -272,14 +283,14 @@ int plant_fault_format(const plant_fault_t *f, char *buf, size_t size)
     const kind_info_t *k = &KINDS[f->kind];
     int n = snprintf(buf, size, "%s,index=%d", name, f->index);
     if (k->v1[0] != '\0' && n >= 0 && (size_t)n < size) {
-        n += snprintf(buf + n, size - (size_t)n, ",%s=%.17g", k->v1, f->value);
+        n += snprintf(buf + n, size - (size_t)n, ",%s=%s", k->v1, num_text(f->value, a, sizeof a));
     }
     if (k->v2[0] != '\0' && n >= 0 && (size_t)n < size) {
-        n += snprintf(buf + n, size - (size_t)n, ",%s=%.17g", k->v2, f->value2);
+        n += snprintf(buf + n, size - (size_t)n, ",%s=%s", k->v2, num_text(f->value2, a, sizeof a));
     }
     if (n >= 0 && (size_t)n < size) {
-        n += snprintf(buf + n, size - (size_t)n, ",start_s=%.17g,duration_s=%.17g", f->start_s,
-                      f->duration_s);
+        n += snprintf(buf + n, size - (size_t)n, ",start_s=%s,duration_s=%s",
+                      num_text(f->start_s, a, sizeof a), num_text(f->duration_s, b, sizeof b));
     }
     if (f->period_s > 0.0 && n >= 0 && (size_t)n < size) {
         n +=

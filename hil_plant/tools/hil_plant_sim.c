@@ -41,6 +41,8 @@ static const char USAGE[] =
     "  --release-beta-deg B     no rotation; release from beta = B deg at rest, |B| <= 5\n"
     "  --release-housing-mm X:Y with a release: the upper housing starts at (X, Y) mm too,\n"
     "                           |X|, |Y| <= 20 (a release in a mode shape, e.g. the first's)\n"
+    "  --check-fault SPEC       check a fault spec: print it in canonical form and exit 0, or\n"
+    "                           its error and exit 2 (the scenario loader uses this)\n"
     "  --dump-params            print every parameter as a config file (field = value) and\n"
     "                           exit (after --config, --params, --set)\n"
     "  --linearise              print the Jacobian of the state derivative at the initial\n"
@@ -146,6 +148,7 @@ enum {
     OPT_REL_B,
     OPT_REL_HOUSING,
     OPT_DUMP,
+    OPT_CHECK_FAULT,
     OPT_LIN,
     OPT_SWEEP,
     OPT_DWELL,
@@ -172,6 +175,7 @@ static const struct option LONG_OPTS[] = {
     {"release-beta-deg", required_argument, NULL, OPT_REL_B},
     {"release-housing-mm", required_argument, NULL, OPT_REL_HOUSING},
     {"dump-params", no_argument, NULL, OPT_DUMP},
+    {"check-fault", required_argument, NULL, OPT_CHECK_FAULT},
     {"linearise", no_argument, NULL, OPT_LIN},
     {"sweep-hz", required_argument, NULL, OPT_SWEEP},
     {"dwell-s", required_argument, NULL, OPT_DWELL},
@@ -249,6 +253,18 @@ static int parse_option(int opt, const char *v, args_t *a)
     case OPT_PARAMS:
         a->params_file = v;
         break;
+    case OPT_CHECK_FAULT: {
+        char err[PLANT_ERR_MSG_SIZE], text[PLANT_FAULT_SPEC_SIZE];
+        plant_fault_t f;
+        if (plant_fault_parse(v, &f, err, sizeof err) != PLANT_OK) {
+            fprintf(stderr, "hil_plant_sim: --check-fault: %s\n", err);
+            exit(2);
+        }
+        if (plant_fault_format(&f, text, sizeof text) < 0 || puts(text) < 0 || fflush(stdout)) {
+            exit(3);
+        }
+        exit(0);
+    }
     case OPT_FAULT: {
         char err[PLANT_ERR_MSG_SIZE];
         if (a->n_faults >= PLANT_MAX_FAULTS) {

@@ -102,6 +102,7 @@ TYPE_NAMES = (
     "run_marker_t",
     "can_signals_t",
     "bridge_stats_t",
+    "plant_fault_t",
 )
 
 

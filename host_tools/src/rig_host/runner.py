@@ -240,7 +240,26 @@ class ScenarioRunner:
         m.detail_json = json.dumps(detail)
         self.lc.publish("RUN_MARKER", m.encode())
 
+    def fault(self, spec: str) -> Any:
+        """Inject a plant fault now (PLANT_FAULT_CMD; the HIL plant records its onset with
+        the plant time on PLANT_FAULT)."""
+        F = self.rig.plant_fault_t
+        m = F()
+        m.utime_us = int(self.wall() * 1e6)
+        m.seq = self.seq
+        self.seq += 1
+        m.action = F.ACTION_INJECT
+        m.spec = spec
+        m.slot = -1
+        m.kind = ""
+        m.index = -1
+        self.lc.publish("PLANT_FAULT_CMD", m.encode())
+        self.sent.append({"seq": m.seq, "command": "fault", "spec": spec})
+        return m
+
     def command(self, name: str, args: dict[str, Any] | None = None) -> Any:
+        if name == "fault":
+            return self.fault(str((args or {})["spec"]))
         H = self.rig.host_command_t
         codes = {
             "run": H.CMD_RUN,

@@ -30,6 +30,9 @@ Format (scenarios/README.md has the full reference and examples):
     alpha_deg = 0.5
     duration_s = 10
     [[step]]
+    kind = "fault"             # plant fault injection from now on (hil_plant/README.md)
+    spec = "encoder_stuck,duration_s=2"
+    [[step]]
     kind = "clear_faults"      # or "stop", "hold"
 
 Errors name the file, the line of the offending step (or TOML syntax error) and the field.
@@ -39,12 +42,14 @@ from __future__ import annotations
 
 import math
 import re
+import subprocess
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from rig_host.errors import RigError
+from rig_host.lcmtypes import repo_root
 
 SPEED_MAX_HZ = 25.0
 RAMP_MAX_HZ_S = 10.0
@@ -86,7 +91,7 @@ class Scenario:
         return max([0.0, *ends])
 
 
-KINDS = {"setpoint", "dwell", "ramp", "sweep", "release", "stop", "hold", "clear_faults"}
+KINDS = {"setpoint", "dwell", "ramp", "sweep", "release", "stop", "hold", "clear_faults", "fault"}
 FIELDS: dict[str, set[str]] = {
     "setpoint": {"a_degc", "b_degc", "degc", "a_enable", "b_enable"},
     "dwell": {"duration_s"},
@@ -96,6 +101,7 @@ FIELDS: dict[str, set[str]] = {
     "stop": {"duration_s"},
     "hold": {"duration_s"},
     "clear_faults": set(),
+    "fault": {"spec"},
 }
 
 
@@ -145,6 +151,30 @@ def _num(
     if not lo <= float(v) <= hi:
         raise where.error(k, key, f"{v} outside {lo:g}..{hi:g}")
     return float(v)
+
+
+def check_fault_spec(where: _Where, k: int, step: dict[str, Any]) -> str:
+    """A `fault` step's spec, checked by the plant library's own parser (build/hil_plant_sim
+    --check-fault: one grammar for the runners, LCM and scenarios); its canonical form. The
+    step's time is the onset, so the spec may not name a start_s."""
+    spec = step.get("spec")
+    if not isinstance(spec, str) or not spec.strip():
+        raise where.error(
+            k, "spec" if "spec" in step else None, 'needs spec = "KIND[,key=value...]"'
+        )
+    if re.search(r"(^|,)\s*start_s\s*=", spec):
+        raise where.error(k, "spec", "start_s is the step's time; leave it out of the spec")
+    root = repo_root()
+    exe = root / "build" / "hil_plant_sim" if root is not None else None
+    if exe is None or not exe.exists():
+        raise where.error(k, "spec", f"cannot check the fault: {exe} not built (make all)")
+    proc = subprocess.run(
+        [str(exe), "--check-fault", spec], capture_output=True, text=True, check=False
+    )
+    if proc.returncode != 0:
+        msg = proc.stderr.strip().removeprefix("hil_plant_sim: --check-fault: ")
+        raise where.error(k, "spec", msg or f"hil_plant_sim exit status {proc.returncode}")
+    return proc.stdout.strip()
 
 
 def load(path: str | Path) -> Scenario:
@@ -286,5 +316,9 @@ def parse(p: Path, text: str, doc: dict[str, Any]) -> Scenario:
             t += _num(where, k, step, "duration_s", 0.0, 1e6, default=0.0)
         elif kind == "clear_faults":
             cmds.append(Command(t, "clear_faults", {}, k, label))
+        elif kind == "fault":
+            spec = check_fault_spec(where, k, step)
+            cmds.append(Command(t, "fault", {"spec": spec}, k, label))
+            detail.update(spec=spec)
         segs.append(Segment(k, kind, t0, t - t0, detail))
     return Scenario(p, str(doc.get("name", p.stem)), dict(rig), cmds, segs)

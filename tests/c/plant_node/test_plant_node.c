@@ -334,6 +334,27 @@ static void test_tx_frames_order_content_and_crc(void)
     TEST_ASSERT_EQUAL_INT64(2, rig_e2e_alive(f[2].data));
 }
 
+/* a late or frozen plant clock (fault injection): the frames carry tick - clock_lag, the
+ * schedule of the frames stays the node's own */
+static void test_clock_lag_changes_the_wire_tick_only(void)
+{
+    setup_node(HIL_NODE_LOCKSTEP, 3);
+    plant_actuators_t u;
+    for (int i = 0; i < 23; i++) {
+        hil_node_end_tick(&g_node, (uint32_t)i, &u);
+    }
+    plant_sensors_t y;
+    memset(&y, 0, sizeof y);
+    g_node.clock_lag = 20;
+    hil_node_frame_t f[HIL_NODE_MAX_TX_FRAMES];
+    const size_t n = hil_node_tx_frames(&g_node, &y, false, f, HIL_NODE_MAX_TX_FRAMES);
+    TEST_ASSERT_EQUAL_INT64(2, n); /* tick 23: ACCEL, ENC_PROBE */
+    struct rigcan_plant_enc_probe_t e;
+    TEST_ASSERT_EQUAL_INT64(0, rigcan_plant_enc_probe_unpack(&e, f[1].data, 8u));
+    TEST_ASSERT_EQUAL_INT64(3, e.tick);
+    TEST_ASSERT_EQUAL_INT64(23, g_node.tick);
+}
+
 static void test_random_traffic_never_breaks_the_node(void)
 {
     setup_node(HIL_NODE_REALTIME, 20);
@@ -381,6 +402,7 @@ int main(void)
     RUN_TEST(test_lost_after_time_bound);
     RUN_TEST(test_no_misses_before_controller_heard);
     RUN_TEST(test_tx_frames_order_content_and_crc);
+    RUN_TEST(test_clock_lag_changes_the_wire_tick_only);
     RUN_TEST(test_random_traffic_never_breaks_the_node);
     return UNITY_END();
 }

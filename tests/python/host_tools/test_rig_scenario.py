@@ -95,3 +95,53 @@ def test_bad_scenarios_name_file_line_field(tmp_path: Path, text: str, message: 
 def test_missing_scenario_file(tmp_path: Path):
     with pytest.raises(RigError, match="no such scenario file"):
         scenario.load(tmp_path / "absent.toml")
+
+
+def test_fault_step_checked_by_the_plant_parser(tmp_path: Path):
+    """A `fault` step goes out at its scenario time with the plant library's canonical spec;
+    a spec the plant would refuse stops the file at its line."""
+    sc = scenario.load(
+        write(
+            tmp_path,
+            '[[step]]\nkind = "ramp"\nto_hz = 10\nrate_hz_s = 2\n'
+            '[[step]]\nkind = "fault"\nspec = "tc_detached,chamber=b,tau_s=5"\n'
+            '[[step]]\nkind = "dwell"\nduration_s = 3\n',
+        )
+    )
+    fault = [c for c in sc.commands if c.command == "fault"]
+    assert len(fault) == 1 and fault[0].t_s == pytest.approx(5.0)
+    assert fault[0].args["spec"].startswith("tc_detached,index=1,ambient_weight=0.7,tau_s=5")
+    bad = [
+        ('spec = "encoder_melted"', "line 3", "unknown fault kind 'encoder_melted'"),
+        ('spec = "tc_open,chamber=c"', "line 3", "bad target 'c'"),
+        ('spec = "motor_open,start_s=3"', "line 3", "start_s is the step's time"),
+        ("spec = 3", "line 3", "needs spec"),
+    ]
+    for text, line, msg in bad:
+        p = write(tmp_path, f'[[step]]\nkind = "fault"\n{text}\n')
+        with pytest.raises(RigError) as err:
+            scenario.load(p)
+        assert f"{p}:{line[5:]}: step 1, field 'spec'" in str(err.value), str(err.value)
+        assert msg in str(err.value)
+
+
+def test_fault_step_published_on_plant_fault_cmd(tmp_path: Path):
+    import lcm
+    from rig_host import lcmtypes
+    from rig_host.runner import ScenarioRunner
+
+    sc = scenario.load(
+        write(tmp_path, '[[step]]\nkind = "fault"\nspec = "encoder_stuck,duration_s=0.5"\n')
+    )
+    lc = lcm.LCM("memq://")
+    got: list[bytes] = []
+    lc.subscribe("PLANT_FAULT_CMD", lambda ch, data: got.append(data))
+    fake_t = iter([0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0])
+    res = ScenarioRunner(sc, lc, "r", clock=lambda: next(fake_t, 1.0)).run()
+    while lc.handle_timeout(0) > 0:
+        pass
+    F = lcmtypes.rig().plant_fault_t
+    msgs = [F.decode(d) for d in got]
+    assert res.completed and len(msgs) == 1
+    assert msgs[0].action == F.ACTION_INJECT
+    assert msgs[0].spec == "encoder_stuck,index=-1,start_s=0,duration_s=0.5"

@@ -41,6 +41,7 @@ CHANNELS = {
     "run_marker_t": "RUN_MARKER",
     "can_signals_t": "CAN.SPEED_FB",
     "bridge_stats_t": "BRIDGE_STATS",
+    "plant_fault_t": "PLANT_FAULT",
 }
 INT_BITS = {"int8_t": 8, "int16_t": 16, "int32_t": 32, "int64_t": 64}
 SPECIAL_DOUBLES = (0.0, -0.0, 5e-324, -1.7976931348623157e308, math.inf, -math.inf, math.nan)
