@@ -11,8 +11,8 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 import os
-import re
 import signal
 import sys
 import time
@@ -220,25 +220,25 @@ def cmd_log(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------- analyze / report / demo
 
-_KEY_RE = re.compile(r"(steel|sma)[_-]?(\d+)?", re.IGNORECASE)
-
 
 def _load_and_analyze(
-    path: str, config: str | None, temp_c: float | None, kind: str | None = None
+    path: str, config: str | None, temp_degc: float | None, kind: str | None = None
 ) -> tuple[Any, Any]:
-    from rig_host import analysis, logio, paper
+    """A run with its metadata: the command line's, else its sidecar's (runmeta), else what
+    the log itself carries (CSV `# key = value` lines, the RUN_START marker). Nothing is
+    guessed from the file name; a run with no configuration says so."""
+    from rig_host import analysis, logio, paper, runmeta
 
     data = logio.load_run(path)
+    side = runmeta.read(path)
+    if side is not None:
+        data.meta.update(side.analysis_meta())
     if config:
         data.meta["config"] = config
-    if temp_c is not None:
-        data.meta["temp_c"] = f"{temp_c:g}"
-    if "config" not in data.meta:  # from the file name: sma30.csv, steel_ramp.csv ...
-        m = _KEY_RE.search(Path(path).stem)
-        if m:
-            data.meta["config"] = m.group(1).lower()
-            if m.group(2):
-                data.meta.setdefault("temp_c", m.group(2))
+    if temp_degc is not None:
+        data.meta["temp_c"] = f"{temp_degc:g}"
+    if "config" not in data.meta:
+        print(f"rig: warning: {runmeta.missing_warning(path)}", file=sys.stderr)
     key = None
     if "config" in data.meta:
         temp = data.meta.get("temp_c")
@@ -268,7 +268,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
     results = []
     for i, path in enumerate(args.logs):
-        res, data = _load_and_analyze(path, args.config, args.temp_c, args.kind)
+        res, data = _load_and_analyze(path, args.config, args.temp_degc, args.kind)
         out = Path(args.out) if args.out else Path("out") / "analysis" / res.label
         if len(args.logs) > 1 and args.out:
             out = out / f"{i}_{res.label}"
@@ -281,14 +281,21 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     from rig_host import report
 
-    runs = [_load_and_analyze(p, args.config, args.temp_c) for p in args.runs]
+    runs = [_load_and_analyze(p, args.config, args.temp_degc, args.kind) for p in args.runs]
     out = Path(args.out)
     rep = report.write_comparison_report(runs, out)
     print(report.peak_table_text(rep["rows"]))
     for c in rep["checks"]:
-        print(f"[{c.status:4s}] {c.claim}: {c.detail}")
+        print(f"[{c.status:4s}] {c.claim} [{c.tolerance or '-'}]: {c.detail}")
     print(f"{rep['passed']} passed, {rep['failed']} failed; report: {rep['html']}")
     problems = _report_issues([r for r, _ in runs])
+    if args.strict and rep["passed"] + rep["failed"] == 0:
+        print(
+            "rig report: --strict: nothing was judged (no configuration known, or no run of "
+            "a kind the paper's values apply to); see --config, --temp-degc, --kind",
+            file=sys.stderr,
+        )
+        return 1
     if args.strict and rep["failed"]:
         return 1
     return EXIT_INPUT_PROBLEMS if problems else 0
@@ -304,12 +311,15 @@ def cmd_demo(args: argparse.Namespace) -> int:
     )
     print(report.peak_table_text(rep["rows"]))
     for c in rep["checks"]:
-        print(f"[{c.status:4s}] {c.claim}: {c.detail}")
+        print(f"[{c.status:4s}] {c.claim} [{c.tolerance or '-'}]: {c.detail}")
     print(
         f"demo finished in {time.monotonic() - t0:.1f} s: "
         f"{rep['passed']} passed, {rep['failed']} failed"
     )
     print(f"report: {Path(rep['html']).resolve()}")
+    if args.strict and rep["passed"] + rep["failed"] == 0:
+        print("rig demo: --strict: nothing was judged", file=sys.stderr)
+        return 1
     return 1 if args.strict and rep["failed"] else 0
 
 
@@ -391,6 +401,16 @@ def _print_issues(issues: list[str]) -> int:
 
 
 # ---------------------------------------------------------------- parser
+
+
+def _finite_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return v
 
 
 def _version() -> str:
@@ -542,12 +562,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     a.add_argument("logs", nargs="+", metavar="LOG", help="run.lcmlog, run folder or .csv")
     a.add_argument("--out", help="output folder (default out/analysis/<label>)")
-    a.add_argument("--config", help="steel or sma (else from the file's metadata or name)")
-    a.add_argument("--temp-c", type=float, help="SMA chamber temperature of the run [degC]")
+    a.add_argument(
+        "--config",
+        choices=("steel", "sma"),
+        help="spring configuration (default: the run's metadata, meta.json / X.csv.meta.json)",
+    )
+    a.add_argument(
+        "--temp-degc", type=_finite_float, help="SMA chamber temperature of the run [degC]"
+    )
     a.add_argument(
         "--kind",
         choices=("ramp", "sweep", "release", "constant"),
-        help="what the run is (default: from the speed profile)",
+        help="what the run is (default: its metadata, else from the speed profile)",
     )
     a.set_defaults(func=cmd_analyze)
 
@@ -559,8 +585,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rp.add_argument("runs", nargs="+", metavar="RUN", help="run.lcmlog, run folder or .csv")
     rp.add_argument("--out", default="out/report", help="output folder (default out/report)")
-    rp.add_argument("--config", help="configuration for all runs (else per file)")
-    rp.add_argument("--temp-c", type=float, help="SMA temperature for all runs [degC]")
+    rp.add_argument(
+        "--config",
+        choices=("steel", "sma"),
+        help="configuration for all runs (default: each run's metadata)",
+    )
+    rp.add_argument("--temp-degc", type=_finite_float, help="SMA temperature for all runs [degC]")
+    rp.add_argument(
+        "--kind",
+        choices=("ramp", "sweep", "release", "constant"),
+        help="what the runs are (default: each run's metadata, else its speed profile)",
+    )
     rp.add_argument("--strict", action="store_true", help="exit 1 when a check fails")
     rp.set_defaults(func=cmd_report)
 

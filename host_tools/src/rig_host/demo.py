@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
 
-from rig_host import analysis, logio, report
+from rig_host import analysis, logio, report, runmeta
 from rig_host.errors import RigError
 from rig_host.lcmtypes import repo_root
 
@@ -85,8 +85,9 @@ def _root() -> Path:
     return root
 
 
-def produce(run: DemoRun, template: str, out_base: Path, log: TextIO) -> Path:
-    """Run one template command; return the CSV or LCM log it produced."""
+def produce(run: DemoRun, template: str, out_base: Path, log: TextIO, source: str = "cmd") -> Path:
+    """Run one template command; return the CSV or LCM log it produced, with its sidecar
+    (runmeta) saying what the run is."""
     root = _root()
     scenario = root / "scenarios" / f"demo_ramp_{run.key}.toml"
     out_abs = out_base if out_base.is_absolute() else root / out_base
@@ -126,6 +127,19 @@ def produce(run: DemoRun, template: str, out_base: Path, log: TextIO) -> Path:
     log.write(f"demo: {run.key}: done in {time.monotonic() - t0:.1f} s\n")
     for cand in (Path(f"{out_base}.csv"), out_base / "run.lcmlog"):
         if cand.exists():
+            runmeta.write(
+                cand,
+                runmeta.RunMeta(
+                    config=run.config,
+                    temp_degc=run.temp_c,
+                    seed=1,
+                    scenario=str(scenario.relative_to(root)),
+                    kind="ramp",
+                    source=source,
+                    speed="prescribed" if source == "sim" else "controlled",
+                    command=shlex.split(cmd),
+                ),
+            )
             return cand
     raise RigError(
         f"demo: {run.key}: the command left neither {out_base}.csv nor {out_base}/run.lcmlog",
@@ -158,8 +172,11 @@ def run_demo(
             )
             if not template:
                 raise RigError("--source cmd needs --runner TEMPLATE")
-            path = produce(r, template, out / r.key, log)
+            path = produce(r, template, out / r.key, log, source)
         data = logio.load_run(path)
+        side = runmeta.read(path)
+        if side is not None:
+            data.meta.update(side.analysis_meta())
         data.meta.setdefault("config", r.config)
         data.meta.setdefault("temp_c", f"{r.temp_c:g}")
         res = analysis.analyze(data, label=r.key, kind="ramp")

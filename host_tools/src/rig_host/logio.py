@@ -500,4 +500,27 @@ def load_run(path: str | Path) -> RunData:
         p = cand
     if p.suffix.lower() == ".csv":
         return read_csv(p)
+    if _looks_like_can_log(p):
+        raise RigError(
+            f"{p} is a CAN log, not an LCM log or a CSV: `rig check-can {p}` checks its "
+            f"frames, `rig export {p} --to csv` (or mf4, mcap, parquet) decodes them; "
+            "`rig analyze` takes the run's run.lcmlog, its folder or a runner's CSV"
+        )
     return run_from_lcm(read_lcm_log(p))
+
+
+_CANDUMP_LINE = re.compile(rb"^\(\d+\.\d+\)\s+\S+\s+[0-9A-Fa-f]{3,8}#")
+
+
+def _looks_like_can_log(path: Path) -> bool:
+    """A candump log, or an .asc / .blf / .trc one (by its name or its first bytes)."""
+    try:
+        with path.open("rb") as f:
+            head = f.read(256)
+    except OSError:
+        return False
+    if head.startswith(_SYNC_BYTES):
+        return False
+    if path.suffix.lower() in (".asc", ".blf", ".trc") or head.startswith(b"LOGG"):
+        return True
+    return bool(_CANDUMP_LINE.match(head.lstrip()))

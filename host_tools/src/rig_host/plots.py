@@ -143,21 +143,56 @@ def chamber_figure(
     path: Path,
     band_degc: float = 0.3,
 ) -> Path:
-    fig, ax = plt.subplots(figsize=(10, 3.6), constrained_layout=True)
+    """Chamber air temperatures with their set-points (top), and the regulation error on an
+    axis around zero with the ±band drawn (bottom), so ±0.3 °C regulation can be seen."""
+    fig, (ax, ax_err) = plt.subplots(
+        2, 1, figsize=(10, 5.6), sharex=True, constrained_layout=True, height_ratios=(1, 1)
+    )
+    worst = band_degc
     for i, (name, (temp, sp)) in enumerate(temps.items()):
-        ax.plot(t, temp, color=f"C{i}", lw=1, label=f"chamber {name}")
-        ax.plot(t, sp, color=f"C{i}", lw=0.8, ls="--")
-        ax.fill_between(t, sp - band_degc, sp + band_degc, color=f"C{i}", alpha=0.1, lw=0)
-    ax.set_xlabel("time [s]")
+        c = f"C{i}"
+        active = sp > 0  # 0: no set-point yet
+        ax.plot(t, temp, color=c, lw=1, label=f"chamber {name.upper()} air")
+        ax.plot(
+            t,
+            np.where(active, sp, np.nan),
+            color=c,
+            lw=0.8,
+            ls="--",
+            label=f"set-point {name.upper()} (reference)",
+        )
+        err = np.where(active, temp - sp, np.nan)
+        ax_err.plot(t, err, color=c, lw=1, label=f"chamber {name.upper()} − set-point")
+        settled = np.abs(err[np.isfinite(err)])
+        if len(settled):
+            worst = max(worst, float(np.percentile(settled, 90)))
+    ax_err.axhspan(
+        -band_degc, band_degc, color="#2ca02c", alpha=0.15, lw=0, label=f"±{band_degc:g} °C band"
+    )
+    ax_err.axhline(0.0, color="k", lw=0.6)
+    lim = min(max(3 * band_degc, 1.3 * worst), 10 * band_degc)
+    ax_err.set_ylim(-lim, lim)
     ax.set_ylabel("air temperature [°C]")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    ax_err.set_ylabel("error [°C]")
+    ax_err.set_xlabel("time [s]")
+    for a in (ax, ax_err):
+        a.grid(True, alpha=0.3)
+        a.legend(fontsize=8, loc="best")
+    ax.set_title("Chamber regulation")
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
 
 
-def speed_figure(t: np.ndarray, speed: np.ndarray, ref: np.ndarray | None, path: Path) -> Path:
+def speed_figure(
+    t: np.ndarray,
+    speed: np.ndarray,
+    ref: np.ndarray | None,
+    path: Path,
+    prescribed: bool = False,
+) -> Path:
+    """Shaft speed; with the controller's reference and the tracking error when there is
+    one. An open-loop run's speed is the prescribed input, and is labelled so."""
     fig, axes = plt.subplots(
         2 if ref is not None else 1,
         1,
@@ -166,7 +201,8 @@ def speed_figure(t: np.ndarray, speed: np.ndarray, ref: np.ndarray | None, path:
         constrained_layout=True,
         squeeze=False,
     )
-    axes[0][0].plot(t, speed, lw=1, label="measured")
+    label = "prescribed speed (open loop: an input, not measured)" if prescribed else "measured"
+    axes[0][0].plot(t, speed, lw=1, label=label)
     if ref is not None:
         axes[0][0].plot(t, ref, lw=0.8, ls="--", label="reference")
         axes[1][0].plot(t, speed - ref, lw=0.8, color="C3")
@@ -175,6 +211,7 @@ def speed_figure(t: np.ndarray, speed: np.ndarray, ref: np.ndarray | None, path:
     axes[0][0].set_ylabel("speed [Hz]")
     axes[0][0].grid(True, alpha=0.3)
     axes[0][0].legend(fontsize=8)
+    axes[0][0].set_title("Shaft speed (prescribed)" if prescribed else "Shaft speed")
     axes[-1][0].set_xlabel("time [s]")
     fig.savefig(path, dpi=110)
     plt.close(fig)

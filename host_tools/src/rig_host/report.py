@@ -26,6 +26,15 @@ class Check:
     claim: str
     status: str  # "pass", "fail", "n/a"
     detail: str
+    tolerance: str = ""  # what the claim is judged with, shown beside it
+
+
+def table3_tolerance(key: str, mode: int) -> str:
+    """The tolerance a steady-state peak is judged with against Table 3."""
+    return (
+        f"±{100 * paper.amplitude_tolerance(key):.0f} % amplitude, "
+        f"±{paper.speed_tolerance_hz(mode):g} Hz"
+    )
 
 
 def run_key(res: RunAnalysis) -> str:
@@ -63,6 +72,7 @@ def peak_rows(runs: list[tuple[str, RunAnalysis]]) -> list[dict[str, Any]]:
                 "deviation_pct": None,
                 "delta_hz": None,
                 "status": "n/a",
+                "tolerance": "",
             }
             if m and r:
                 row["deviation_pct"] = round(100 * (m.amplitude_rad * DEG / r.amplitude_deg - 1), 1)
@@ -72,10 +82,14 @@ def peak_rows(runs: list[tuple[str, RunAnalysis]]) -> list[dict[str, Any]]:
                         row["delta_hz"]
                     ) <= paper.speed_tolerance_hz(mode)
                     row["status"] = "pass" if ok else "fail"
+                    row["tolerance"] = table3_tolerance(key, mode)
                 else:
                     row["status"] = "info"
+                    row["tolerance"] = "not judged: Table 3 is steady state"
             elif r and not m:
-                row["status"] = "fail" if res.kind in ("ramp", "sweep") else "n/a"
+                row["status"] = "fail" if res.kind == "sweep" else "n/a"
+                if res.kind == "sweep":
+                    row["tolerance"] = "peak expected"
             elif m and not r:
                 row["status"] = "info"
             rows.append(row)
@@ -113,7 +127,15 @@ def ramp_checks(runs: list[tuple[str, RunAnalysis]]) -> list[Check]:
                 parts.append(f"mode {mode}: {best} {b:.2f}° vs {o} {a:.2f}°")
                 if b >= a:
                     bad.append(f"mode {mode}: {best} {b:.2f}° ≥ {o} {a:.2f}°")
-        checks.append(Check(claim, "fail" if bad else "pass", "; ".join(bad or parts)))
+        checks.append(
+            Check(
+                claim,
+                "fail" if bad else "pass",
+                "; ".join(bad or parts),
+                f"{best} strictly lower than each other ramp-up, modes "
+                + "–".join(map(str, modes)),
+            )
+        )
     if "steel" in ramps and smas:
         # The claim is about the adaptive springs at their best temperature for each peak:
         # at a single temperature it cannot hold even in the paper's own steady state
@@ -140,7 +162,12 @@ def ramp_checks(runs: list[tuple[str, RunAnalysis]]) -> list[Check]:
                     f"(outside {100 * lo:.0f}–{100 * hi:.0f} %)"
                 )
         checks.append(
-            Check(paper.RAMP_CLAIMS[2], "fail" if bad else "pass", "; ".join(bad or parts))
+            Check(
+                paper.RAMP_CLAIMS[2],
+                "fail" if bad else "pass",
+                "; ".join(bad or parts),
+                f"{100 * lo:.0f}–{100 * hi:.0f} % below steel (the paper's “~50 %”)",
+            )
         )
     else:
         checks.append(Check(paper.RAMP_CLAIMS[2], "n/a", "needs steel and SMA ramp-ups"))
@@ -155,6 +182,7 @@ def ramp_checks(runs: list[tuple[str, RunAnalysis]]) -> list[Check]:
                 ("missing " + ", ".join(missing))
                 if missing
                 else ", ".join(f"{k}: 4 peaks" for k in smas),
+                "each of modes 1–4 found (α 1, 4; β 2, 3; within 1.5 Hz of its reference)",
             )
         )
     else:
@@ -204,7 +232,8 @@ def peak_table_html(rows: list[dict[str, Any]]) -> str:
     out = [
         '<table><tr><th class="l">config</th><th class="l">run</th><th>mode</th>'
         '<th class="l">signal</th><th>measured</th><th>at</th><th>paper (Table 3)</th>'
-        '<th>at</th><th>deviation</th><th>Δf</th><th class="l">status</th></tr>'
+        '<th>at</th><th>deviation</th><th>Δf</th><th class="l">judged with</th>'
+        '<th class="l">status</th></tr>'
     ]
     for r in rows:
         dev = "–" if r["deviation_pct"] is None else f"{r['deviation_pct']:+.0f} %"
@@ -220,6 +249,7 @@ def peak_table_html(rows: list[dict[str, Any]]) -> str:
             f'<td class="l">{r["signal"]}</td><td>{_fmt(r["measured_deg"], "°")}</td>'
             f"<td>{_fmt(r['measured_hz'], ' Hz')}</td><td>{paper_cell}</td>"
             f"<td>{_fmt(r['paper_hz'], ' Hz')}</td><td>{dev}</td><td>{dhz}</td>"
+            f'<td class="l">{html.escape(r.get("tolerance", ""))}</td>'
             f'<td class="l {_cls(r["status"])}">{r["status"]}</td></tr>'
         )
     out.append("</table>")
@@ -230,7 +260,7 @@ def peak_table_text(rows: list[dict[str, Any]]) -> str:
     """The peak table as plain text for the terminal."""
     head = (
         f"{'config':7s} {'mode':>4s} {'sig':5s} {'measured':>9s} {'at Hz':>6s} "
-        f"{'paper':>7s} {'at Hz':>6s} {'dev':>6s} status"
+        f"{'paper':>7s} {'at Hz':>6s} {'dev':>6s} {'status':6s} judged with"
     )
     lines = [head, "-" * len(head)]
     for r in rows:
@@ -241,7 +271,7 @@ def peak_table_text(rows: list[dict[str, Any]]) -> str:
         dev = "-" if r["deviation_pct"] is None else f"{r['deviation_pct']:+.0f}%"
         lines.append(
             f"{r['config']:7s} {r['mode']:4d} {r['signal']:5s} {meas:>9s} {at:>6s} "
-            f"{pp:>7s} {ph:>6s} {dev:>6s} {r['status']}"
+            f"{pp:>7s} {ph:>6s} {dev:>6s} {r['status']:6s} {r.get('tolerance', '')}"
         )
     return "\n".join(lines)
 
@@ -251,7 +281,11 @@ def _run_section(res: RunAnalysis, figs: list[Path]) -> str:
         f"<h2>{html.escape(res.label)} <small class='sub'>({res.kind}, "
         f"<code>{html.escape(res.source)}</code>)</small></h2>"
     ]
+    cfg = res.meta.get("config")
+    temp = res.meta.get("temp_c")
     cards = [
+        ("configuration", f"{cfg} {temp} °C" if cfg and temp else (cfg or "unknown")),
+        ("kind", res.kind),
         ("duration", f"{res.summary.get('duration_s', 0):.1f} s"),
         ("max speed", f"{res.summary.get('max_speed_hz', 0):.2f} Hz"),
     ]
@@ -337,6 +371,7 @@ def run_figures(res: RunAnalysis, run: RunData | None, out: Path, stem: str) -> 
                     run.columns["speed_hz"],
                     run.columns.get("speed_ref_hz"),
                     out / f"{stem}_speed.png",
+                    prescribed=res.meta.get("speed") == "prescribed",
                 )
             )
     return figs
@@ -402,6 +437,12 @@ def write_comparison_report(
         f'<div class="card">checks passed<b>{n_pass}</b></div>'
         f'<div class="card">checks failed<b>{n_fail}</b></div></div>'
     )
+    if n_pass + n_fail == 0:
+        body.append(
+            "<p class='issues'>Nothing was judged: no steady-state sweep with a Table 3 "
+            "configuration and no ramp-ups of the configurations the claims compare "
+            "(see each run's configuration and kind below).</p>"
+        )
     if ramps:
         fig = plots.envelope_figure(ramps, out / "envelopes.png")
         body.append("<h2>Envelopes (as the paper's Fig. 7)</h2>" + _img(fig))
@@ -418,9 +459,10 @@ def write_comparison_report(
         body.append(_img(plots.peak_bar_figure(rows, out / "peaks.png")))
     body.append(
         "<h2>The paper's ramp-up findings</h2><table><tr><th class='l'>claim</th>"
-        "<th class='l'>status</th><th class='l'>detail</th></tr>"
+        "<th class='l'>judged with</th><th class='l'>status</th><th class='l'>detail</th></tr>"
         + "".join(
-            f"<tr><td class='l'>{html.escape(c.claim)}</td><td class='l "
+            f"<tr><td class='l'>{html.escape(c.claim)}</td>"
+            f"<td class='l'>{html.escape(c.tolerance)}</td><td class='l "
             f"{_cls(c.status)}'>{c.status}</td><td class='l'>{html.escape(c.detail)}"
             "</td></tr>"
             for c in checks

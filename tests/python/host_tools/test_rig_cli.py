@@ -10,14 +10,25 @@ from pathlib import Path
 import lcm
 import numpy as np
 import pytest
-from rig_host import lcmtypes, paper, scenario
+from rig_host import lcmtypes, paper, runmeta, scenario
 from rig_host.cli import main
 from rig_host.logio import decode_channel, read_lcm_log, write_lcm_log
 from rig_host.runner import ScenarioRunner
 
 
-def ramp_csv(path: Path, modes: dict[str, list[tuple[float, float, float]]]) -> Path:
-    """Quasi-static ramp-up 0->20 Hz in 25 s with SDOF resonances per signal."""
+def with_meta(path: Path, config: str, temp_degc: float, **kw: str) -> Path:
+    """The run's sidecar, as the runner that made it writes it."""
+    runmeta.write(path, runmeta.RunMeta(config=config, temp_degc=temp_degc, **kw))
+    return path
+
+
+def ramp_csv(
+    path: Path,
+    modes: dict[str, list[tuple[float, float, float]]],
+    meta: tuple[str, float] | None = None,
+) -> Path:
+    """Quasi-static ramp-up 0->20 Hz in 25 s with SDOF resonances per signal (and its
+    sidecar when `meta` gives the configuration and temperature)."""
     t = np.arange(0, 25, 1e-3)
     f = 0.8 * t
     theta = 2 * math.pi * 0.4 * t**2
@@ -35,7 +46,7 @@ def ramp_csv(path: Path, modes: dict[str, list[tuple[float, float, float]]]) -> 
     with path.open("w") as fh:
         fh.write("t_s,speed_hz,alpha_rad,beta_rad,x_m,y_m\n")
         np.savetxt(fh, cols, delimiter=",", fmt="%.9g")
-    return path
+    return with_meta(path, *meta) if meta else path
 
 
 def test_analyze_csv_writes_json_png_html(tmp_path: Path, capsys):
@@ -45,6 +56,7 @@ def test_analyze_csv_writes_json_png_html(tmp_path: Path, capsys):
             "alpha": [(6.1, 0.03, 2e-3), (13.3, 0.02, 1e-3)],
             "beta": [(7.0, 0.03, 1e-3), (12.8, 0.02, 1e-3)],
         },
+        meta=("sma", 30.0),
     )
     out = tmp_path / "a"
     assert main(["analyze", str(csv), "--out", str(out)]) == 0
@@ -63,6 +75,7 @@ def test_report_table_passes_and_fails(tmp_path: Path, capsys):
             "alpha": [(6.1, 0.03, 1e-3), (13.3, 0.02, 0.5e-3)],
             "beta": [(7.0, 0.03, 0.5e-3), (12.8, 0.02, 2e-3)],
         },
+        meta=("sma", 30.0),
     )
     b = ramp_csv(
         tmp_path / "sma70.csv",
@@ -70,6 +83,7 @@ def test_report_table_passes_and_fails(tmp_path: Path, capsys):
             "alpha": [(7.1, 0.03, 2e-3), (13.4, 0.02, 0.3e-3)],
             "beta": [(8.1, 0.03, 1e-3), (12.9, 0.02, 1e-3)],
         },
+        meta=("sma", 70.0),
     )
     out = tmp_path / "r"
     rc = main(["report", str(a), str(b), "--out", str(out), "--strict"])
@@ -82,10 +96,12 @@ def test_report_table_passes_and_fails(tmp_path: Path, capsys):
     assert rc == 0 and "report:" in text
     # swap the temperatures: the same data now contradicts both findings
     (tmp_path / "x").mkdir()
-    a2 = tmp_path / "x" / "sma70.csv"
+    a2 = tmp_path / "x" / "run_a.csv"
     a2.write_bytes(a.read_bytes())
-    b2 = tmp_path / "x" / "sma30.csv"
+    with_meta(a2, "sma", 70.0)
+    b2 = tmp_path / "x" / "run_b.csv"
     b2.write_bytes(b.read_bytes())
+    with_meta(b2, "sma", 30.0)
     assert main(["report", str(a2), str(b2), "--out", str(out), "--strict"]) == 1
     rep = json.loads((out / "report.json").read_text())
     assert [c["status"] for c in rep["checks"]][:2] == ["fail", "fail"]
@@ -205,7 +221,7 @@ def sweep_table(path: Path, scale: float = 1.0) -> Path:
         fh.write("speed_hz,alpha_amp_deg,beta_amp_deg\n")
         for row in zip(speeds, curve((1, 4)), curve((2, 3)), strict=True):
             fh.write(",".join(f"{v:.6f}" for v in row) + "\n")
-    return path
+    return with_meta(path, "sma", 30.0, kind="sweep")
 
 
 def test_sweep_table_judged_against_table3(tmp_path: Path, capsys):
@@ -296,7 +312,8 @@ def test_rig_run_process_interrupted_by_sigint(tmp_path: Path):
         text=True,
     )
     log_path = tmp_path / "cc" / "run.lcmlog"
-    for _ in range(100):  # wait until the run has started writing
+    deadline = time.monotonic() + 60.0  # Python's start on a busy 2-core machine: seconds
+    while time.monotonic() < deadline:  # wait until the run has started writing
         if log_path.exists() and log_path.stat().st_size > 0:
             break
         time.sleep(0.05)
