@@ -7,7 +7,7 @@ Runs INSIDE the rig environment (scripts/hil/harness.py: vcan0 up, LCM multicast
   can     ``candump -l`` on the interface (16 MiB receive buffer, drop monitor) -> can.log
   lcm     ``build/hil_lcm_logger`` (deep queue, loss report; 16 MiB UDP buffer) -> run.lcmlog
   ctrl    ``build/rig_ctrl --can IFACE [--lockstep]``      (when built)         -> ctrl.log
-  bridge  ``rig bridge --can IFACE``                        (when installed)    -> bridge.log
+  bridge  ``rig bridge -i socketcan -c IFACE``              (when installed)    -> bridge.log
   plant   ``build/hil_plant --can IFACE ...``          (when built)        -> plant.log
 
 and stops bridge, controller, plant, then the loggers (SIGINT, then SIGKILL after a grace
@@ -202,7 +202,7 @@ class Rig:
             if not with_bridge:
                 self.missing.append("bridge `rig bridge` (host_tools)")
         if with_bridge:
-            argv = [str(rig_cli), "bridge", "--can", iface, "--lcm", lcm_url]
+            argv = [str(rig_cli), "bridge", "-i", "socketcan", "-c", iface, "--lcm-url", lcm_url]
             if bridge_max_rate_hz:
                 argv += ["--max-rate-hz", f"{bridge_max_rate_hz:g}"]
             self._add("bridge", argv)

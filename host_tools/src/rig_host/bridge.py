@@ -475,14 +475,3 @@ class Bridge:
             count_s,
             self.stats.unread_at_exit,
         )
-
-
-def open_bus(spec: str, **kwargs: Any) -> can.BusABC:
-    """`vcan0` / `can0` -> RigSocketcanBus (drop counting); `virtual:NAME` -> python-can's
-    virtual bus; `INTERFACE:CHANNEL` -> any other python-can interface."""
-    if ":" in spec:
-        iface, channel = spec.split(":", 1)
-        return can.Bus(interface=iface, channel=channel, **kwargs)
-    from rig_host.socketcan_adapter import RigSocketcanBus
-
-    return RigSocketcanBus(spec, **kwargs)

@@ -68,24 +68,24 @@ class _StopFlag:
 def cmd_bridge(args: argparse.Namespace) -> int:
     import can
 
-    from rig_host import protocol
-    from rig_host.bridge import Bridge, open_bus
+    from rig_host import canbus, protocol
+    from rig_host.bridge import Bridge
 
+    spec = canbus.bus_spec(args)
+    if spec is None:
+        raise RigError("rig bridge needs a bus: -c/--channel CHANNEL [-i INTERFACE]")
     db = protocol.load_dbc(args.dbc)
     if args.nice:
         os.nice(args.nice)  # a monitor: it must not take CPU from plant and controller
-    url = _lcm_url(args.lcm)
+    url = _lcm_url(args.lcm_url)
     lc = _lcm(url)
 
     filters = protocol.slow_frame_filters(db, args.max_rate_hz) if args.max_rate_hz else None
 
     def factory() -> can.BusABC:
-        return open_bus(args.can, can_filters=filters)
+        return canbus.open_bus(spec, can_filters=filters)
 
-    try:
-        bus = factory()
-    except (can.CanError, OSError, ValueError) as exc:
-        raise RigError(f"cannot open CAN {args.can!r}: {exc}", exit_code=3) from None
+    bus = factory()
     can_log = can.Logger(args.can_log) if args.can_log else None
     bridge = Bridge(bus, lc, db, bus_factory=factory, can_log=can_log, generic=args.generic)
     stop = _StopFlag(sigint=True)
@@ -96,7 +96,7 @@ def cmd_bridge(args: argparse.Namespace) -> int:
 
     rcvbuf = getattr(bus, "rcvbuf_bytes", None)
     print(
-        f"rig bridge: {args.can} <-> {url}" + (f" (rcvbuf {rcvbuf} B)" if rcvbuf else ""),
+        f"rig bridge: {spec} <-> {url}" + (f" (rcvbuf {rcvbuf} B)" if rcvbuf else ""),
         file=sys.stderr,
     )
     try:
@@ -135,9 +135,12 @@ def cmd_run(args: argparse.Namespace) -> int:
             logger = "none"
     else:
         out_dir = Path(args.out or "out") / run_id
-    url = _lcm_url(args.lcm)
+    from rig_host import canbus
+
+    url = _lcm_url(args.lcm_url)
     lc = _lcm(url)
-    rec = None if logger == "none" else Recorder(out_dir, url, lc, args.can, logger)
+    bus = canbus.bus_spec(args)
+    rec = None if logger == "none" else Recorder(out_dir, url, lc, bus, logger)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "scenario.toml").write_bytes(Path(args.scenario).read_bytes())
     if rec is None and session:
@@ -200,11 +203,13 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_log(args: argparse.Namespace) -> int:
+    from rig_host import canbus
     from rig_host.runner import Recorder, handle
 
-    url = _lcm_url(args.lcm)
+    url = _lcm_url(args.lcm_url)
     lc = _lcm(url)
-    rec = Recorder(Path(args.out), url, lc, args.can, args.logger)
+    bus = canbus.bus_spec(args)
+    rec = Recorder(Path(args.out), url, lc, bus, args.logger)
     stop = _StopFlag(sigint=True)
     deadline = time.monotonic() + args.duration if args.duration else None
     rec.start()
@@ -214,7 +219,7 @@ def cmd_log(args: argparse.Namespace) -> int:
     finally:
         stop.restore()
         rec.stop()
-    print(f"rig log: {rec.lcm_path}" + (f", {rec.can_path}" if args.can else ""), file=sys.stderr)
+    print(f"rig log: {rec.lcm_path}" + (f", {rec.can_path}" if bus else ""), file=sys.stderr)
     return 0
 
 
@@ -430,6 +435,8 @@ def _version() -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from rig_host import canbus
+
     p = argparse.ArgumentParser(
         prog="rig", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
@@ -449,14 +456,8 @@ def build_parser() -> argparse.ArgumentParser:
         "checked) and publish them on LCM; encode host commands from LCM "
         "HOST_CMD to CAN. Channels: lcm_types/README.md.",
     )
-    b.add_argument(
-        "--can",
-        required=True,
-        metavar="IFACE",
-        help="SocketCAN interface (vcan0), or INTERFACE:CHANNEL for another "
-        "python-can interface (virtual:test)",
-    )
-    b.add_argument("--lcm", metavar="URL", help=lcm_help)
+    canbus.add_bus_options(b)
+    b.add_argument("--lcm-url", metavar="URL", help=lcm_help)
     b.add_argument("--dbc", metavar="PATH", help="DBC file (default firmware/rig.dbc)")
     b.add_argument("--can-log", metavar="PATH", help="also log every frame (candump .log)")
     b.add_argument(
@@ -501,8 +502,8 @@ def build_parser() -> argparse.ArgumentParser:
         "Ctrl-C sends stop and closes the logs.",
     )
     r.add_argument("scenario", metavar="SCENARIO", help="scenario file (.toml)")
-    r.add_argument("--lcm", metavar="URL", help=lcm_help)
-    r.add_argument("--can", metavar="IFACE", help="also log this CAN bus to can.log")
+    r.add_argument("--lcm-url", metavar="URL", help=lcm_help)
+    canbus.add_bus_options(r, "CAN bus to log into can.log (python-can; none: no CAN log)")
     r.add_argument(
         "--out",
         help="output folder (default out/; inside a HIL rig session, "
@@ -538,11 +539,11 @@ def build_parser() -> argparse.ArgumentParser:
         "log",
         help="record LCM (and CAN) until stopped",
         description="Record every LCM channel to OUT/run.lcmlog and, with "
-        "--can, the bus to OUT/can.log (candump format), until Ctrl-C/SIGTERM.",
+        "a bus (-c CHANNEL), the bus to OUT/can.log (candump format), until Ctrl-C/SIGTERM.",
     )
     g.add_argument("--out", required=True, help="output folder")
-    g.add_argument("--lcm", metavar="URL", help=lcm_help)
-    g.add_argument("--can", metavar="IFACE", help="CAN interface to log")
+    g.add_argument("--lcm-url", metavar="URL", help=lcm_help)
+    canbus.add_bus_options(g, "CAN bus to log into can.log (python-can; none: no CAN log)")
     g.add_argument(
         "--logger",
         choices=("auto", "lcm-logger", "inproc"),

@@ -25,7 +25,7 @@ speed f [Hz] is the continuation parameter.  Stability: sign of det dR/dz (fold 
 see rig_host.continuation) plus the eigenvalues of the fundamental-harmonic Hill problem
 Mh z'' + Dh z' + J z = 0 (slowly modulated qc, qs), reported as `hill_max_real`.
 
-CLI:  python -m rig_host.harmonic_balance --config steel|sma --temp-c T --out DIR
+CLI:  python -m rig_host.harmonic_balance --config steel|sma --temp-degc T --out DIR
 writes DIR/hb_<config>_<T>C.json and .png.
 """
 
@@ -519,7 +519,7 @@ def main(argv: list[str] | None = None) -> int:
         "pseudo-arclength continuation in speed; writes JSON + PNG.",
     )
     ap.add_argument("--config", choices=("steel", "sma"), required=True)
-    ap.add_argument("--temp-c", type=float, default=25.0, help="air/spring/magnet temp [degC]")
+    ap.add_argument("--temp-degc", type=float, default=25.0, help="air/spring/magnet temp [degC]")
     ap.add_argument("--out", required=True, help="output directory")
     ap.add_argument("--f-start-hz", type=float, default=5.0)
     ap.add_argument("--f-end-hz", type=float, default=15.0)
@@ -535,8 +535,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-cubic", action="store_true", help="set kappa1 = kappa2 = 0")
     ap.add_argument("--no-hill", action="store_true", help="skip the Hill-exponent check")
     args = ap.parse_args(argv)
-    if not math.isfinite(args.temp_c) or not -20.0 <= args.temp_c <= 150.0:
-        ap.error(f"--temp-c {args.temp_c} is outside -20..150 degC")
+    if not math.isfinite(args.temp_degc) or not -20.0 <= args.temp_degc <= 150.0:
+        ap.error(f"--temp-degc {args.temp_degc} is outside -20..150 degC")
     if not 0.5 <= args.f_start_hz < args.f_end_hz <= 100.0:
         ap.error("need 0.5 <= --f-start-hz < --f-end-hz <= 100")
     params = RigParams()
@@ -550,17 +550,17 @@ def main(argv: list[str] | None = None) -> int:
                 if args.fallback_bands
                 else find_modulus_table(args.modulus_table, Path(args.out))
             )
-        model = RotorHB(params, args.config, args.temp_c, modulus)
+        model = RotorHB(params, args.config, args.temp_degc, modulus)
         result = solve_response(model, args.f_start_hz, args.f_end_hz, hill=not args.no_hill)
     except (ModulusTableError, HBError, ContinuationError) as exc:
         print(f"harmonic_balance: error: {exc}", file=sys.stderr)
         return 2
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    stem = f"hb_{args.config}_{args.temp_c:g}C" + ("_nocubic" if args.no_cubic else "")
+    stem = f"hb_{args.config}_{args.temp_degc:g}C" + ("_nocubic" if args.no_cubic else "")
     doc = result_to_json(result)
     (out / f"{stem}.json").write_text(json.dumps(doc, indent=1))
-    title = f"HB {args.config} {args.temp_c:g} degC ({doc['modulus_source']})"
+    title = f"HB {args.config} {args.temp_degc:g} degC ({doc['modulus_source']})"
     plot_result(result, out / f"{stem}.png", title)
     pk = doc["peaks"]
     print(

@@ -25,6 +25,7 @@ import can
 import lcm
 
 from rig_host import lcmtypes
+from rig_host.canbus import BusSpec
 from rig_host.errors import RigError
 from rig_host.scenario import Command, Scenario
 
@@ -54,7 +55,12 @@ class Recorder:
     """The run's LCM log (and optionally its CAN log) for as long as it is open."""
 
     def __init__(
-        self, out_dir: Path, lcm_url: str, lc: Any, can_spec: str | None = None, mode: str = "auto"
+        self,
+        out_dir: Path,
+        lcm_url: str,
+        lc: Any,
+        can_spec: BusSpec | None = None,
+        mode: str = "auto",
     ) -> None:
         self.out_dir = out_dir
         self.lcm_path = out_dir / "run.lcmlog"
@@ -86,7 +92,7 @@ class Recorder:
             self._sub = self.lc.subscribe(".*", self._on_lcm)
             self._sub.set_queue_capacity(LCM_QUEUE_CAPACITY)
         if self.can_spec:
-            from rig_host.bridge import open_bus
+            from rig_host.canbus import open_bus
 
             self._bus = open_bus(self.can_spec)
             self._writer = can.Logger(str(self.can_path))

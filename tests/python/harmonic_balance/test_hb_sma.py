@@ -139,7 +139,7 @@ def test_first_modes_stiffen_with_spring_temperature():
 
 def test_cli_writes_json_and_png(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
-    rc = hb.main(["--config", "sma", "--temp-c", "50", "--fallback-bands", "--out", "o"])
+    rc = hb.main(["--config", "sma", "--temp-degc", "50", "--fallback-bands", "--out", "o"])
     assert rc == 0
     doc = json.loads((tmp_path / "o" / "hb_sma_50C.json").read_text())
     assert (tmp_path / "o" / "hb_sma_50C.png").stat().st_size > 10_000
@@ -149,7 +149,7 @@ def test_cli_writes_json_and_png(tmp_path, monkeypatch, capsys):
     assert doc["branch"]["f_hz"][-1] == pytest.approx(15.0)
     # An SMA run without any table (and without the plant's tool) says what to do.
     monkeypatch.setattr(hb, "MODULUS_TOOL", "no/such/tool")
-    assert hb.main(["--config", "sma", "--temp-c", "50", "--out", "o"]) == 2
+    assert hb.main(["--config", "sma", "--temp-degc", "50", "--out", "o"]) == 2
     assert "no SMA complex-modulus table" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         hb.main(["--config", "brass", "--out", "o"])
@@ -163,7 +163,9 @@ PAPER_TABLE3_SMA_50 = {"mode1": (0.70, 6.6), "mode2": (0.39, 7.5), "mode3": (0.7
 @pytest.mark.skipif(not PLANT_TOOL.is_file(), reason=f"{hb.MODULUS_TOOL} not built")
 def test_cli_with_the_plant_sma_law_lands_near_table_3(tmp_path):
     """HB with the modulus the plant's tool measures on its own SMA law, at 50 degC."""
-    assert hb.main(["--config", "sma", "--temp-c", "50", "--out", str(tmp_path), "--no-hill"]) == 0
+    assert (
+        hb.main(["--config", "sma", "--temp-degc", "50", "--out", str(tmp_path), "--no-hill"]) == 0
+    )
     doc = json.loads((tmp_path / "hb_sma_50C.json").read_text())
     assert doc["modulus_source"] == str(tmp_path / "sma_modulus.csv")
     assert doc["modulus_branch_points_outside_table"] == 0

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from rig_host import lcmtypes, paper, runmeta, scenario
 from rig_host.cli import main
+from rig_host.errors import RigError
 from rig_host.logio import decode_channel, read_lcm_log, write_lcm_log
 from rig_host.runner import ScenarioRunner
 
@@ -112,7 +113,7 @@ def test_missing_file_and_bad_scenario_exit_2(tmp_path: Path, capsys):
     assert "no such file" in capsys.readouterr().err
     bad = tmp_path / "bad.toml"
     bad.write_text('[[step]]\nkind = "ramp"\nto_hz = 99\nrate_hz_s = 1\n')
-    assert main(["run", str(bad), "--lcm", "memq://"]) == 2
+    assert main(["run", str(bad), "--lcm-url", "memq://"]) == 2
     err = capsys.readouterr().err
     assert "bad.toml:3: step 1, field 'to_hz'" in err
 
@@ -149,7 +150,7 @@ def test_run_on_memq_logs_commands_and_markers(tmp_path: Path, capsys):
         '[[step]]\nkind = "ramp"\nto_hz = 1\nrate_hz_s = 5\n'
         '[[step]]\nkind = "stop"\nduration_s = 0.1\n'
     )
-    rc = main(["run", str(sc_path), "--lcm", "memq://", "--out", str(tmp_path), "--name", "r1"])
+    rc = main(["run", str(sc_path), "--lcm-url", "memq://", "--out", str(tmp_path), "--name", "r1"])
     assert rc == 0
     log = read_lcm_log(tmp_path / "r1" / "run.lcmlog")
     assert not log.issues
@@ -245,9 +246,11 @@ def test_bridge_command_runs_and_reports_counters(capsys):
         main(
             [
                 "bridge",
-                "--can",
-                "virtual:rig-cli-test",
-                "--lcm",
+                "-i",
+                "virtual",
+                "-c",
+                "rig-cli-test",
+                "--lcm-url",
                 "memq://",
                 "--duration",
                 "0.2",
@@ -266,9 +269,11 @@ def test_bridge_bad_dbc_and_bad_interface(tmp_path: Path, capsys):
         main(
             [
                 "bridge",
-                "--can",
-                "virtual:x",
-                "--lcm",
+                "-i",
+                "virtual",
+                "-c",
+                "x",
+                "--lcm-url",
                 "memq://",
                 "--dbc",
                 str(tmp_path / "none.dbc"),
@@ -279,11 +284,46 @@ def test_bridge_bad_dbc_and_bad_interface(tmp_path: Path, capsys):
     assert "none.dbc: no such DBC file" in capsys.readouterr().err
     bad = tmp_path / "bad.dbc"
     bad.write_text("BO_ this is not a dbc\n")
-    assert main(["bridge", "--can", "virtual:x", "--lcm", "memq://", "--dbc", str(bad)]) == 2
+    bridge = ["bridge", "-i", "virtual", "-c", "x", "--lcm-url", "memq://"]
+    assert main([*bridge, "--dbc", str(bad)]) == 2
     assert "cannot parse DBC" in capsys.readouterr().err
-    # no such python-can interface type: a clear message, not a traceback
-    assert main(["bridge", "--can", "nosuchbus:0", "--lcm", "memq://"]) == 3
-    assert "cannot open CAN 'nosuchbus:0'" in capsys.readouterr().err
+    # an adapter whose driver is missing: one line naming it and what to do, no traceback
+    assert main(["bridge", "-i", "pcan", "-c", "PCAN_USBBUS1", "--lcm-url", "memq://"]) == 3
+    err = capsys.readouterr().err
+    assert "cannot open CAN bus pcan:PCAN_USBBUS1" in err and "driver" in err
+    assert "Traceback" not in err
+    # python-can's own check of the interface name, with its list of choices
+    with pytest.raises(SystemExit) as exc:
+        main(["bridge", "-i", "nosuchbus", "-c", "0", "--lcm-url", "memq://"])
+    assert exc.value.code == 2 and "socketcan" in capsys.readouterr().err
+    # no bus given at all
+    assert main(["bridge", "--lcm-url", "memq://", "--duration", "0.1"]) == 2
+    assert "-c/--channel" in capsys.readouterr().err
+
+
+def test_socketcan_failures_carry_the_interface_hints(capsys):
+    import socket
+
+    from rig_host import canbus
+
+    try:
+        s = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
+    except OSError:
+        kernel_has_can = False
+    else:
+        s.close()
+        kernel_has_can = True
+    channel = "rigtest9"  # no such interface on any machine
+    with pytest.raises(RigError) as exc:
+        canbus.open_bus(canbus.BusSpec("socketcan", channel))
+    msg = str(exc.value)
+    assert f"cannot open CAN bus socketcan:{channel}" in msg
+    if kernel_has_can:
+        assert "ip link add dev rigtest9 type vcan" in msg
+    else:
+        assert "no SocketCAN (AF_CAN)" in msg and "-i virtual -c NAME" in msg
+    assert main(["bridge", "-i", "socketcan", "-c", channel, "--lcm-url", "memq://"]) == 3
+    assert "cannot open CAN bus socketcan:rigtest9" in capsys.readouterr().err
 
 
 def test_rig_run_process_interrupted_by_sigint(tmp_path: Path):
@@ -301,7 +341,7 @@ def test_rig_run_process_interrupted_by_sigint(tmp_path: Path):
             "rig_host.cli",
             "run",
             str(sc_path),
-            "--lcm",
+            "--lcm-url",
             "memq://",
             "--out",
             str(tmp_path),
@@ -341,7 +381,7 @@ def test_run_inside_a_hil_session_leaves_logging_to_it(tmp_path: Path, monkeypat
     sc_path.write_text(
         '[[step]]\nkind = "clear_faults"\n[[step]]\nkind = "dwell"\nduration_s = 0.05\n'
     )
-    assert main(["run", str(sc_path), "--lcm", "memq://", "--can", "virtual:s"]) == 0
+    assert main(["run", str(sc_path), "--lcm-url", "memq://", "-i", "virtual", "-c", "s"]) == 0
     assert (session / "can.log").read_text() == "(candump's)\n"  # not overwritten
     assert not (session / "run.lcmlog").exists()  # the session's lcm-logger writes it
     assert json.loads((session / "run.json").read_text())["completed"] is True
