@@ -3,6 +3,7 @@
 #
 #   $(B)/gen/firmware/rigcan.{c,h}   cantools generate_c_source output (never committed)
 #   $(B)/gen/firmware/rig_enums.h    the DBC's value tables as C enums and fault-bit masks
+#   $(B)/gen/firmware/rig_bounds.h   every signal's [min, max] (+ resolution, clamp, decode)
 #   $(B)/gen/python/rig_dbc_enums.py the same as Python enums (rig_host.dbc_enums loads it);
 #                                    both by rig_host.dbcgen, which also fails the build when
 #                                    a signal's value names or an LCM constant disagree with
@@ -21,6 +22,7 @@ FW_GEN      := $(B)/gen/firmware
 FW_GEN_C    := $(FW_GEN)/rigcan.c
 FW_GEN_H    := $(FW_GEN)/rigcan.h
 FW_GEN_ENUMS := $(FW_GEN)/rig_enums.h
+FW_GEN_BOUNDS := $(FW_GEN)/rig_bounds.h
 FW_GEN_PY   := $(B)/gen/python/rig_dbc_enums.py
 FW_DBCGEN   := host_tools/src/rig_host/dbcgen.py
 FW_WARN     := -Wconversion -Wdouble-promotion -Wshadow -Wpedantic
@@ -32,13 +34,13 @@ FW_CANTOOLS_ARGS := generate_c_source --database-name rigcan --use-float --use-r
 # One cantools run writes the codec, one dbcgen run the enumerations (grouped target, so
 # whatever waits for rigcan.h also finds rig_enums.h); float_only.py then makes the codec's
 # encode helper float -> uint32 (no software double or 64-bit conversion on the targets).
-$(FW_GEN_C) $(FW_GEN_H) $(FW_GEN_ENUMS) $(FW_GEN_PY) &: $(FW_DBC) $(FW_DBCGEN) \
+$(FW_GEN_C) $(FW_GEN_H) $(FW_GEN_ENUMS) $(FW_GEN_BOUNDS) $(FW_GEN_PY) &: $(FW_DBC) $(FW_DBCGEN) \
     firmware/codegen/float_only.py $(wildcard lcm_types/*.lcm) | $(BOOTSTRAP_STAMP)
 	@mkdir -p $(FW_GEN)
 	$(CANTOOLS) $(FW_CANTOOLS_ARGS) -o $(FW_GEN) $(FW_DBC) >/dev/null
 	$(PYTHON) firmware/codegen/float_only.py $(FW_GEN_C)
-	.venv/bin/python -m rig_host.dbcgen $(FW_DBC) --c $(FW_GEN_ENUMS) --py $(FW_GEN_PY) \
-	    --lcm $(wildcard lcm_types/*.lcm)
+	.venv/bin/python -m rig_host.dbcgen $(FW_DBC) --c $(FW_GEN_ENUMS) \
+	    --bounds-c $(FW_GEN_BOUNDS) --py $(FW_GEN_PY) --lcm $(wildcard lcm_types/*.lcm)
 
 $(B)/firmware/%.o: EXTRA_CFLAGS += $(FW_WARN)
 $(B)/firmware/%.o: INCLUDES += $(FW_INCLUDES)

@@ -3,6 +3,7 @@
 #include <stddef.h>
 
 #include "ctrl_util.h"
+#include "rig_bounds.h" /* the DBC's signal ranges (generated) */
 
 #define TWO_PI 6.28318531f
 
@@ -26,8 +27,8 @@ void ctrl_calib_default(ctrl_calib_t *cal)
                 .fast_tau_s = 1.0f,
                 .fast_headroom_up = 0.8f,
                 .fast_headroom_dn = 1.0f,
-                .tref_min_degc = 20.0f,
-                .tref_max_degc = 85.0f,
+                .tref_min_degc = RIG_HOST_SETPOINT_TREF_A_MIN,
+                .tref_max_degc = RIG_HOST_SETPOINT_TREF_A_MAX,
                 .tc_min_degc = -20.0f,
                 .tc_max_degc = 150.0f,
                 .tc_frozen_s = 5.0f,
@@ -35,7 +36,7 @@ void ctrl_calib_default(ctrl_calib_t *cal)
             },
         .speed_kp_V_Hz = 1.5f,
         .speed_ki_V_Hz_s = 6.0f,
-        .v_max_V = 24.0f,
+        .v_max_V = RIG_CTRL_MOTOR_MOTOR_VOLTAGE_MAX, /* the drive's full scale */
         .motor_R_ohm = 2.0f,
         .motor_kt_N_m_A = 0.045f,
         .motor_ke_V_s_rad = 0.045f,
@@ -43,8 +44,8 @@ void ctrl_calib_default(ctrl_calib_t *cal)
         .motor_b_N_m_s = 2e-5f,
         .motor_Tc_N_m = 3e-3f,
         .motor_w0_rad_s = 0.5f,
-        .max_target_hz = 24.0f,
-        .max_ramp_hz_s = 10.0f,
+        .max_target_hz = RIG_HOST_CMD_TARGET_SPEED_MAX,
+        .max_ramp_hz_s = RIG_HOST_CMD_RAMP_RATE_MAX,
         .stop_rate_hz_s = 2.0f,
         .stopped_hz = 0.3f,
         .overspeed_hz = 25.0f,
@@ -55,8 +56,14 @@ void ctrl_calib_default(ctrl_calib_t *cal)
         .boot_min_s = 0.1f,
         .nonfinite_limit = 20u,
         .fault_mask = CTRL_F_ALL,
-        .sched_speed_max_hz = 50.0f,
+        .sched_speed_max_hz = RIG_HOST_SCHED_ENTRY_SPEED_HZ_MAX,
         .sched_hyst_hz = 0.05f, /* ~5x the estimator's noise; below the planner's 0.08 Hz step */
+        .host_timeout_us = 300000u,       /* 3 heartbeats of 100 ms */
+        .host_lost_stop_rate_hz_s = 5.0f, /* 24 Hz to rest in 4.8 s, 1/12 of the drive's best */
+        /* the DBC's bus budget of the host frames: HOST_CMD, HOST_SETPOINT, HOST_SCHED_COMMIT
+         * 10 Hz each, HOST_SCHED_ENTRY 50 Hz (firmware/README.md, bus-load budget) */
+        .host_cmd_rate_hz = 80.0f,
+        .host_cmd_burst = 40.0f, /* a whole 2 x 16-entry schedule transfer + slack */
     };
 }
 
@@ -91,11 +98,16 @@ int ctrl_calib_check(const ctrl_calib_t *c)
         pos(c->motor_kt_N_m_A) && ctrl_finite(c->motor_ke_V_s_rad) &&
         ctrl_finite(c->motor_J_kg_m2) && ctrl_finite(c->motor_b_N_m_s) &&
         ctrl_finite(c->motor_Tc_N_m) && pos(c->motor_w0_rad_s) && pos(c->max_target_hz) &&
-        c->max_target_hz < c->overspeed_hz && pos(c->max_ramp_hz_s) && pos(c->stop_rate_hz_s) &&
+        c->max_target_hz < c->overspeed_hz && c->max_target_hz <= RIG_HOST_CMD_TARGET_SPEED_MAX &&
+        pos(c->max_ramp_hz_s) && c->max_ramp_hz_s <= RIG_HOST_CMD_RAMP_RATE_MAX &&
+        c->v_max_V <= RIG_CTRL_MOTOR_MOTOR_VOLTAGE_MAX && pos(c->stop_rate_hz_s) &&
         pos(c->stopped_hz) && pos(c->overtemp_degc) && pos(c->vib_limit_rad) &&
         pos(c->can_err_limit) && ctrl_finite(c->can_err_leak_1_s) && c->can_err_leak_1_s >= 0.0f &&
         ctrl_finite(c->boot_min_s) && c->boot_min_s >= 0.0f && c->nonfinite_limit > 0u &&
-        chamber_cfg_check_fast(h) == 0 && tsched_cfg_check(&sc) == 0;
+        c->host_timeout_us >= 2000u && c->host_timeout_us < 0x80000000u &&
+        pos(c->host_lost_stop_rate_hz_s) && pos(c->host_cmd_rate_hz) && c->host_cmd_burst >= 1.0f &&
+        ctrl_finite(c->host_cmd_burst) && chamber_cfg_check_fast(h) == 0 &&
+        tsched_cfg_check(&sc) == 0;
     return ok ? 0 : -1;
 }
 
@@ -148,16 +160,23 @@ static uint8_t take_command(ctrl_t *c, const ctrl_inputs_t *in)
         ctrl_inc(&c->cmd_rejected);
         return CTRL_REQ_NONE;
     }
+    if ((r == CTRL_REQ_RUN || r == CTRL_REQ_SET_SPEED) && in->host_lost) {
+        ctrl_inc(&c->cmd_rejected); /* no start without a live host */
+        return CTRL_REQ_NONE;
+    }
     if (r == CTRL_REQ_RUN || r == CTRL_REQ_SET_SPEED) {
+        /* The limits are compared at the frame's resolution: a value within half a step of
+         * a limit is the limit (a host that sends the limit itself is never refused). */
         const float t = in->cmd_target_hz;
         const float a = in->cmd_ramp_hz_s;
-        if (!ctrl_finite(t) || t < 0.0f || t > c->cal.max_target_hz || !ctrl_finite(a) ||
-            a <= 0.0f || a > c->cal.max_ramp_hz_s) {
+        const float t_max = c->cal.max_target_hz + 0.5f * RIG_HOST_CMD_TARGET_SPEED_RES;
+        const float a_max = c->cal.max_ramp_hz_s + 0.5f * RIG_HOST_CMD_RAMP_RATE_RES;
+        if (!ctrl_finite(t) || t < 0.0f || t > t_max || !ctrl_finite(a) || a <= 0.0f || a > a_max) {
             ctrl_inc(&c->cmd_rejected);
             return CTRL_REQ_NONE;
         }
-        c->target_hz = t;
-        c->ramp_hz_s = a;
+        c->target_hz = ctrl_clampf(t, 0.0f, c->cal.max_target_hz);
+        c->ramp_hz_s = ctrl_clampf(a, 0.0f, c->cal.max_ramp_hz_s);
     }
     return r;
 }
@@ -252,6 +271,15 @@ static uint32_t fault_causes(ctrl_t *c, const ctrl_inputs_t *in, float dt_s)
     uint32_t f = 0u;
     if (in->estop) {
         f |= CTRL_F_ESTOP;
+    }
+    /* The host matters while the rotor is driven, and until its loss is cleared. */
+    const uint8_t st = c->sup.state;
+    if (in->host_lost && (st == CTRL_STATE_RUN || st == CTRL_STATE_HOLD || st == CTRL_STATE_STOP ||
+                          (c->sup.faults & CTRL_F_HOST_LOST) != 0u)) {
+        f |= CTRL_F_HOST_LOST;
+    }
+    if (in->cmd_rate_high) {
+        f |= CTRL_F_CMD_RATE;
     }
     if (c->sup.state != CTRL_STATE_BOOT) {
         if (!in->plant_alive) {
@@ -370,7 +398,8 @@ void ctrl_step(ctrl_t *c, const ctrl_inputs_t *in, float dt_s, ctrl_outputs_t *o
         }
         c->ramp.hold = st == CTRL_STATE_HOLD;
         if (st == CTRL_STATE_STOP) {
-            (void)ramp_set(&c->ramp, 0.0f, k->stop_rate_hz_s);
+            const bool lost = (c->sup.faults & CTRL_F_RAMP_STOP) != 0u;
+            (void)ramp_set(&c->ramp, 0.0f, lost ? k->host_lost_stop_rate_hz_s : k->stop_rate_hz_s);
         } else {
             (void)ramp_set(&c->ramp, c->target_hz, c->ramp_hz_s);
         }

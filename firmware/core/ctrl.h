@@ -9,7 +9,8 @@
  *   1. speed estimator (speed_est.h) from the 32-bit encoder count
  *   2. vibration monitor (vibmon.h) from the probes
  *   3. host commands and set-points (validated: non-finite or out-of-range values are refused
- *      and counted in cmd_rejected)
+ *      and counted in cmd_rejected; RUN and SET_SPEED also while the host is lost, so the
+ *      rotor never starts without a host heartbeat)
  *   3b. set-point schedule (tsched.h): while it is on, the set-points of the following
  *      chambers are the table's entry for the estimated speed; a host set-point frame
  *      (sp_new) turns it off first
@@ -77,6 +78,10 @@ typedef struct {
     uint32_t fault_mask;      /**< [-] causes that force FAULT (others are warnings) */
     float sched_speed_max_hz; /**< [Hz] highest schedule entry speed accepted */
     float sched_hyst_hz;      /**< [Hz] schedule: step down only this far below a break */
+    uint32_t host_timeout_us; /**< [us] no HOST_HEARTBEAT for this long: the host is lost */
+    float host_lost_stop_rate_hz_s; /**< [Hz/s] deceleration of the ramp to stop on HOST_LOST */
+    float host_cmd_rate_hz;         /**< [1/s] host command frames allowed per second, sustained */
+    float host_cmd_burst;           /**< [frames] host command frames allowed at once */
 } ctrl_calib_t;
 
 /** What the board collected since the last step. *_new flags mark fresh samples. */
@@ -100,6 +105,8 @@ typedef struct {
     bool bus_off;       /**< CAN controller reports bus-off */
 
     bool estop;          /**< e-stop asserted (level) */
+    bool host_lost;      /**< no fresh host heartbeat (never received, or timed out) */
+    bool cmd_rate_high;  /**< host command frames beyond the allowed rate were refused */
     bool cmd_new;        /**< a host command arrived */
     uint8_t cmd_request; /**< CTRL_REQ_* */
     float cmd_target_hz; /**< [Hz] for RUN / SET_SPEED */

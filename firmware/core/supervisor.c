@@ -33,6 +33,7 @@ static void latch(supervisor_t *s, uint32_t causes, uint32_t mask)
 
 uint8_t supervisor_step(supervisor_t *s, const supervisor_in_t *in, uint32_t fault_mask)
 {
+    fault_mask |= CTRL_F_ESTOP; /* no mask disables the e-stop */
     /* CLEAR is evaluated against the causes present now, before they latch again. */
     if (in->request == CTRL_REQ_CLEAR_FAULTS) {
         if ((in->causes & fault_mask) != 0u) {
@@ -47,7 +48,13 @@ uint8_t supervisor_step(supervisor_t *s, const supervisor_in_t *in, uint32_t fau
     }
     latch(s, in->causes, fault_mask);
     if (s->faults != 0u) {
-        go(s, CTRL_STATE_FAULT);
+        const uint8_t st = s->state;
+        const bool driven = st == CTRL_STATE_RUN || st == CTRL_STATE_HOLD || st == CTRL_STATE_STOP;
+        if ((s->faults & ~CTRL_F_RAMP_STOP) == 0u && driven && !in->stopped) {
+            go(s, CTRL_STATE_STOP); /* controlled ramp to stop, FAULT once at rest */
+        } else {
+            go(s, CTRL_STATE_FAULT);
+        }
         if (in->request != CTRL_REQ_NONE && in->request != CTRL_REQ_CLEAR_FAULTS &&
             in->request != CTRL_REQ_SET_SPEED) {
             ctrl_inc(&s->req_ignored);

@@ -8,10 +8,12 @@
  *   any state --fault--> FAULT --CLEAR (all causes gone)--> IDLE
  *
  * Faults: every step the caller passes the fault causes present now (CTRL_F_* bits). Causes
- * inside fault_mask latch into `faults` (sticky) and force FAULT in the same step; causes
+ * inside fault_mask latch into `faults` (sticky) and force FAULT in the same step (the
+ * CTRL_F_RAMP_STOP causes alone: STOP first while the shaft turns, then FAULT); causes
  * outside the mask latch into `warnings` (sticky, no state change). Only a CLEAR request
  * resets them, and in FAULT only when no masked cause is present any more (otherwise the
- * request is refused and `clear_refused` grows). All counters only grow.
+ * request is refused and `clear_refused` grows). All counters only grow. CTRL_F_ESTOP is
+ * always inside the mask: no fault_mask turns the e-stop into a warning.
  * Requests that make no sense in the current state are ignored and counted.
  */
 #ifndef SUPERVISOR_H
@@ -24,6 +26,10 @@
  * bits (CTRL_F_BIT_<NAME> bit numbers, CTRL_F_<NAME> masks, CTRL_F_ALL) are generated from the
  * DBC's value tables CTRL_STATE, CTRL_REQ and CTRL_F_BIT (firmware/rig.dbc, rig_host.dbcgen). */
 #include "rig_enums.h"
+
+/** Causes whose reaction is a controlled ramp to stop (not a free-wheel): latched in RUN, HOLD
+ * or STOP they take the supervisor to STOP, and to FAULT once the shaft is at rest. */
+#define CTRL_F_RAMP_STOP CTRL_F_HOST_LOST
 
 /** Width of the fault word (CTRL_STATUS.Faults). */
 #define CTRL_F_WORD_BITS 32u

@@ -10,8 +10,14 @@ enum {
     RX_SETPOINT,
     RX_SCHED_ENTRY,
     RX_SCHED_COMMIT,
+    RX_HEARTBEAT,
     RX_N
 };
+_Static_assert(RX_N == RIG_NODE_N_RX, "receive table size");
+
+/* The host's event channels: strict counter rule, resynchronised by a new host session. */
+static const uint8_t host_channels[] = {RX_ESTOP, RX_CMD, RX_SETPOINT, RX_SCHED_ENTRY,
+                                        RX_SCHED_COMMIT};
 
 const rig_e2e_rx_spec_t rig_node_rx_spec[RX_N] = {
     [RX_ENC] = {RIG_ID_PLANT_ENC_PROBE, RIG_NODE_SENSOR_TMO_US},
@@ -23,6 +29,7 @@ const rig_e2e_rx_spec_t rig_node_rx_spec[RX_N] = {
     [RX_SETPOINT] = {RIG_ID_HOST_SETPOINT, 0u},
     [RX_SCHED_ENTRY] = {RIG_ID_HOST_SCHED_ENTRY, 0u},
     [RX_SCHED_COMMIT] = {RIG_ID_HOST_SCHED_COMMIT, 0u},
+    [RX_HEARTBEAT] = {RIG_ID_HOST_HEARTBEAT, 0u}, /* the node times it: host clock */
 };
 const size_t rig_node_rx_spec_len = RX_N;
 
@@ -44,6 +51,10 @@ int rig_node_init(rig_node_t *n, const ctrl_calib_t *cal, const rig_node_io_t *i
     if (rig_e2e_rx_init(&n->rx, n->spec, RX_N) != 0) {
         rc = -1;
     }
+    for (size_t i = 0; i < sizeof host_channels; ++i) {
+        rig_e2e_rx_set_strict(&n->rx, host_channels[i]);
+    }
+    n->cmd_tokens = n->ctrl.cal.host_cmd_burst;
     if (io == NULL || io->tx == NULL) {
         return -1;
     }
@@ -58,11 +69,65 @@ static int decode_failed(rig_node_t *n)
     return RIG_NODE_ERR_DECODE;
 }
 
+/* A frame that must win whatever the counters hold: STOP or an asserted e-stop. Decoded
+ * before the E2E check, which rig_e2e_rx_accept_any still applies (ID, DLC, CRC). */
+static bool is_stop_frame(uint32_t can_id, const uint8_t *data, size_t dlc)
+{
+    if (data == NULL || dlc != RIG_E2E_DLC) {
+        return false;
+    }
+    if (can_id == RIG_ID_HOST_CMD) {
+        rig_host_cmd_t m;
+        return rig_unpack_host_cmd(data, &m) == 0 && m.request == CTRL_REQ_STOP;
+    }
+    if (can_id == RIG_ID_HOST_ESTOP) {
+        rig_estop_t m;
+        return rig_unpack_estop(data, &m) == 0 && m.estop;
+    }
+    return false;
+}
+
+/* The host's time: the board's host clock if it set one, else the node's clock. */
+static uint32_t host_time(const rig_node_t *n, uint32_t now_us)
+{
+    return n->host_clock_set ? n->host_now_us : now_us;
+}
+
+/* Token bucket of the non-stop host frames: true when this frame may pass. */
+static bool rate_ok(rig_node_t *n, uint32_t now_us)
+{
+    const ctrl_calib_t *k = &n->ctrl.cal;
+    const uint32_t dt_us = now_us - n->cmd_tokens_us;
+    n->cmd_tokens_us = now_us;
+    /* beyond 1 s the bucket is full anyway (and the float product stays exact enough) */
+    const float dt_s = dt_us >= 1000000u ? 1.0f : (float)dt_us * 1.0e-6f;
+    n->cmd_tokens += k->host_cmd_rate_hz * dt_s;
+    if (n->cmd_tokens > k->host_cmd_burst) {
+        n->cmd_tokens = k->host_cmd_burst;
+    }
+    if (n->cmd_tokens < 1.0f) {
+        inc(&n->cmd_rate_dropped);
+        n->in.cmd_rate_high = true;
+        return false;
+    }
+    n->cmd_tokens -= 1.0f;
+    return true;
+}
+
 int rig_node_rx(rig_node_t *n, uint32_t can_id, const uint8_t *data, size_t dlc, uint32_t now_us)
 {
-    const int ch = rig_e2e_rx_accept(&n->rx, can_id, data, dlc, now_us);
+    const bool stop = is_stop_frame(can_id, data, dlc);
+    const int ch = stop ? rig_e2e_rx_accept_any(&n->rx, can_id, data, dlc, now_us)
+                        : rig_e2e_rx_accept(&n->rx, can_id, data, dlc, now_us);
     if (ch < 0) {
         return ch;
+    }
+    if (!stop && ch != RX_HEARTBEAT && ch != RX_ESTOP) {
+        for (size_t i = 0; i < sizeof host_channels; ++i) {
+            if (host_channels[i] == ch && !rate_ok(n, now_us)) {
+                return RIG_NODE_ERR_RATE;
+            }
+        }
     }
     ctrl_inputs_t *in = &n->in;
     switch (ch) {
@@ -141,6 +206,12 @@ int rig_node_rx(rig_node_t *n, uint32_t can_id, const uint8_t *data, size_t dlc,
         if (rig_unpack_host_cmd(data, &m) != 0) {
             return decode_failed(n);
         }
+        if (m.request == CTRL_REQ_STOP) {
+            n->stop_pending = true; /* before anything queued, which it supersedes */
+            n->cmd_superseded += n->cmdq_len;
+            n->cmdq_len = 0u;
+            return 0;
+        }
         if (n->cmdq_len >= RIG_NODE_CMD_QUEUE) {
             inc(&n->cmd_dropped);
             return 0;
@@ -176,6 +247,22 @@ int rig_node_rx(rig_node_t *n, uint32_t can_id, const uint8_t *data, size_t dlc,
             return decode_failed(n);
         }
         (void)ctrl_sched_op(&n->ctrl, m.op, m.table, m.count, m.checksum, m.follow_a, m.follow_b);
+        return 0;
+    }
+    case RX_HEARTBEAT: {
+        rig_host_heartbeat_t m;
+        if (rig_unpack_host_heartbeat(data, &m) != 0) {
+            return decode_failed(n);
+        }
+        n->hb_have = true;
+        n->hb_last_us = host_time(n, now_us);
+        if (m.session != n->host_session) { /* the host (re)started: take its counters */
+            for (size_t i = 0; i < sizeof host_channels; ++i) {
+                rig_e2e_rx_resync(&n->rx, host_channels[i]);
+            }
+            n->host_session = m.session;
+            inc(&n->session_changes);
+        }
         return 0;
     }
     default:
@@ -269,7 +356,7 @@ static void send_telemetry(rig_node_t *n, uint32_t s)
         const rig_telem_rxerr_t m = {.dlc = rig_e2e_sat8(k->wrong_dlc),
                                      .crc = rig_e2e_sat8(k->bad_crc),
                                      .repeat = rig_e2e_sat8(k->repeated),
-                                     .skip = rig_e2e_sat8(k->skipped),
+                                     .skip = rig_e2e_sat8(k->skipped + k->out_of_seq),
                                      .unknown = rig_e2e_sat8(k->unknown_id),
                                      .stale = rig_e2e_sat8(k->stale)};
         rig_pack_telem_rxerr(&m, &n->alive[RIG_NODE_TX_RXERR], buf);
@@ -291,7 +378,20 @@ void rig_node_step(rig_node_t *n, uint32_t now_us, float dt_s)
         n->estop_active = false;
     }
     in->estop = n->estop_active;
-    if (n->cmdq_len > 0u) {
+    const bool lost = !n->hb_have || (uint32_t)(host_time(n, now_us) - n->hb_last_us) >
+                                         n->ctrl.cal.host_timeout_us;
+    if (lost && n->hb_have) { /* timed out: the next heartbeat is taken on any counter */
+        n->hb_have = false;
+        rig_e2e_rx_resync(&n->rx, RX_HEARTBEAT);
+    }
+    in->host_lost = lost;
+    if (n->stop_pending) {
+        in->cmd_new = true;
+        in->cmd_request = CTRL_REQ_STOP;
+        in->cmd_target_hz = 0.0f;
+        in->cmd_ramp_hz_s = 0.0f;
+        n->stop_pending = false;
+    } else if (n->cmdq_len > 0u) {
         in->cmd_new = true;
         in->cmd_request = n->cmdq[0].request;
         in->cmd_target_hz = n->cmdq[0].target_speed_hz;
@@ -309,6 +409,7 @@ void rig_node_step(rig_node_t *n, uint32_t now_us, float dt_s)
     in->tc_new = false;
     in->cmd_new = false;
     in->sp_new = false;
+    in->cmd_rate_high = false;
 
     const uint32_t s = n->lockstep ? n->tick_phase : n->sched_phase;
     send_actuators(n, s % 10u == 0u, &n->out);
@@ -350,6 +451,12 @@ int rig_node_set_timeouts(rig_node_t *n, uint32_t sensor_us, uint32_t thermo_us,
         n->spec[RX_STATUS].timeout_us = hb_us;
     }
     return 0;
+}
+
+void rig_node_set_host_clock(rig_node_t *n, uint32_t now_us)
+{
+    n->host_clock_set = true;
+    n->host_now_us = now_us;
 }
 
 void rig_node_set_bus_off(rig_node_t *n, bool bus_off)

@@ -19,6 +19,23 @@
  * applied per step, overflow counted); HOST_SETPOINT keeps the newest. HOST_ESTOP with EStop=1
  * asserts the e-stop for RIG_NODE_ESTOP_HOLD_US after the last such frame.
  *
+ * Host command path (firmware/README.md, "Host command path"):
+ *   - stop and e-stop win: a HOST_CMD with Request STOP and a HOST_ESTOP with EStop=1 are
+ *     accepted on any alive counter (rig_e2e_rx_accept_any), never rate-limited and never
+ *     queued: a STOP is applied at the next step and drops the commands queued before it
+ *     (counted in cmd_superseded);
+ *   - the other host frames (HOST_CMD, HOST_SETPOINT, HOST_SCHED_*, HOST_ESTOP with EStop=0)
+ *     follow the strict counter rule (a jump is refused: no replayed older frame is taken)
+ *     and never go stale; a HOST_HEARTBEAT with a Session not seen before resynchronises them
+ *     (the host restarted: its next frame on each channel is accepted with any counter);
+ *   - rate limit: the non-stop host frames draw on a token bucket of cal.host_cmd_burst
+ *     frames refilled at cal.host_cmd_rate_hz; a frame beyond it is refused
+ *     (RIG_NODE_ERR_RATE, counted in cmd_rate_dropped) and raises CTRL_F_CMD_RATE in the
+ *     next step;
+ *   - host heartbeat: no HOST_HEARTBEAT for cal.host_timeout_us (on the host clock: the
+ *     board's wall clock given with rig_node_set_host_clock, else now_us) -> ctrl input
+ *     host_lost; the next heartbeat is then taken on any counter.
+ *
  * HOST_SCHED_ENTRY / HOST_SCHED_COMMIT go straight to the core's schedule (ctrl_sched_entry,
  * ctrl_sched_op); one that fails to decode is counted there too (ctrl_sched_bad_frame).
  *
@@ -43,6 +60,8 @@
 
 #define RIG_NODE_TICK          1       /**< rig_node_rx: this frame closed a plant tick */
 #define RIG_NODE_ERR_DECODE    (-30)   /**< rig_node_rx: passed E2E but out of DBC range */
+#define RIG_NODE_ERR_RATE      (-31)   /**< rig_node_rx: host frame beyond the rate limit */
+#define RIG_NODE_N_RX          10u     /**< receive channels (rig_node_rx_spec_len) */
 #define RIG_NODE_CMD_QUEUE     4u      /**< host commands buffered between steps */
 #define RIG_NODE_ESTOP_HOLD_US 300000u /**< [us] e-stop stays asserted after the last frame */
 #define RIG_NODE_SENSOR_TMO_US 5000u   /**< [us] PLANT_ENC_PROBE / PLANT_ACCEL timeout */
@@ -72,9 +91,9 @@ enum {
 
 typedef struct {
     ctrl_t ctrl;
-    ctrl_inputs_t in;          /**< inputs collected since the last step */
-    ctrl_outputs_t out;        /**< outputs of the last step */
-    rig_e2e_rx_spec_t spec[9]; /**< this node's receive table (rig_node_rx_spec + timeouts) */
+    ctrl_inputs_t in;                      /**< inputs collected since the last step */
+    ctrl_outputs_t out;                    /**< outputs of the last step */
+    rig_e2e_rx_spec_t spec[RIG_NODE_N_RX]; /**< receive table (rig_node_rx_spec + timeouts) */
     rig_e2e_rx_t rx;
     rig_node_io_t io;
     bool lockstep;
@@ -96,11 +115,22 @@ typedef struct {
     uint32_t overruns;        /**< board timing, set by rig_node_set_timing */
     uint32_t jitter_max_us;
     uint32_t rxq_drops;
-    uint32_t decode_errors; /**< frames out of DBC range (grows) */
-    uint32_t cmd_dropped;   /**< host commands lost to a full queue (grows) */
-    uint32_t tick_mismatch; /**< accel frame of another tick at the closing frame (grows) */
-    uint32_t tx_fail;       /**< transmit hook errors (grows) */
-    uint32_t tx_frames;     /**< frames handed to the hook (grows) */
+    uint32_t decode_errors;    /**< frames out of DBC range (grows) */
+    uint32_t cmd_dropped;      /**< host commands lost to a full queue (grows) */
+    uint32_t tick_mismatch;    /**< accel frame of another tick at the closing frame (grows) */
+    uint32_t tx_fail;          /**< transmit hook errors (grows) */
+    uint32_t tx_frames;        /**< frames handed to the hook (grows) */
+    bool stop_pending;         /**< a STOP arrived: applied at the next step, before the queue */
+    uint32_t cmd_superseded;   /**< queued commands dropped by a later STOP (grows) */
+    uint32_t host_session;     /**< [-] Session of the last HOST_HEARTBEAT (0: none yet) */
+    uint32_t session_changes;  /**< new host sessions seen (grows) */
+    float cmd_tokens;          /**< [frames] rate-limit bucket level */
+    uint32_t cmd_tokens_us;    /**< [us] time of the last refill */
+    uint32_t cmd_rate_dropped; /**< host frames refused by the rate limit (grows) */
+    bool hb_have;              /**< a heartbeat arrived within the host timeout */
+    uint32_t hb_last_us;       /**< [us] host time of the last heartbeat */
+    bool host_clock_set;       /**< the board gives the host's time (rig_node_set_host_clock) */
+    uint32_t host_now_us;      /**< [us] the board's host clock, last value given */
 } rig_node_t;
 
 /** The node's default receive table (ID, timeout), for board kernel filters and tests. */
@@ -128,6 +158,11 @@ void rig_node_set_timing(rig_node_t *n, uint32_t overruns, uint32_t jitter_max_u
 /** A board's hard-wired e-stop input is asserted at now_us: the same as a HOST_ESTOP frame
  * with EStop=1 (held RIG_NODE_ESTOP_HOLD_US after the last call). */
 void rig_node_estop_input(rig_node_t *n, uint32_t now_us);
+
+/** The board's wall clock [us] for timing the host heartbeat: a lockstep board runs the node
+ * on plant time, which can run faster or slower than the host's. Call before rig_node_rx /
+ * rig_node_step; until the first call the node times the host on now_us. */
+void rig_node_set_host_clock(rig_node_t *n, uint32_t now_us);
 
 /** Bus-off reported by the CAN driver (raises CTRL_F_CAN_ERRORS while set). */
 void rig_node_set_bus_off(rig_node_t *n, bool bus_off);

@@ -84,7 +84,15 @@ int rig_e2e_rx_init(rig_e2e_rx_t *rx, const rig_e2e_rx_spec_t *spec, size_t n)
         rx->chan[i] = (rig_e2e_rx_chan_t){.stale = true};
     }
     rx->cnt = (rig_e2e_counters_t){0};
+    rx->strict = 0u;
     return 0;
+}
+
+void rig_e2e_rx_set_strict(rig_e2e_rx_t *rx, size_t idx)
+{
+    if (rx != NULL && idx < rx->n) {
+        rx->strict |= UINT32_C(1) << idx;
+    }
 }
 
 int rig_e2e_rx_find(const rig_e2e_rx_t *rx, uint32_t can_id)
@@ -97,8 +105,8 @@ int rig_e2e_rx_find(const rig_e2e_rx_t *rx, uint32_t can_id)
     return -1;
 }
 
-int rig_e2e_rx_accept(rig_e2e_rx_t *rx, uint32_t can_id, const uint8_t *data, size_t dlc,
-                      uint32_t now_us)
+/* ID, DLC and CRC: the channel index, or a negative code (counted). */
+static int check_frame(rig_e2e_rx_t *rx, uint32_t can_id, const uint8_t *data, size_t dlc)
 {
     if (rx == NULL || (data == NULL && dlc > 0u)) {
         return RIG_E2E_ERR_ARG;
@@ -116,6 +124,28 @@ int rig_e2e_rx_accept(rig_e2e_rx_t *rx, uint32_t can_id, const uint8_t *data, si
         inc_sat(&rx->cnt.bad_crc, 1u);
         return RIG_E2E_ERR_CRC;
     }
+    return idx;
+}
+
+static int take(rig_e2e_rx_t *rx, int idx, uint8_t alive, uint32_t now_us)
+{
+    rig_e2e_rx_chan_t *ch = &rx->chan[idx];
+    ch->last_alive = alive;
+    ch->last_rx_us = now_us;
+    ch->synced = true;
+    ch->stale = false;
+    inc_sat(&ch->accepted, 1u);
+    inc_sat(&rx->cnt.accepted, 1u);
+    return idx;
+}
+
+int rig_e2e_rx_accept(rig_e2e_rx_t *rx, uint32_t can_id, const uint8_t *data, size_t dlc,
+                      uint32_t now_us)
+{
+    const int idx = check_frame(rx, can_id, data, dlc);
+    if (idx < 0) {
+        return idx;
+    }
     rig_e2e_rx_chan_t *ch = &rx->chan[idx];
     const uint8_t alive = rig_e2e_alive(data);
     if (ch->synced) {
@@ -124,18 +154,34 @@ int rig_e2e_rx_accept(rig_e2e_rx_t *rx, uint32_t can_id, const uint8_t *data, si
             inc_sat(&rx->cnt.repeated, 1u);
             return RIG_E2E_ERR_REPEAT;
         }
+        if (delta > 1u && (rx->strict & (UINT32_C(1) << (unsigned)idx)) != 0u) {
+            inc_sat(&rx->cnt.out_of_seq, 1u);
+            ch->last_alive = alive; /* the next frame in sequence is accepted again */
+            return RIG_E2E_ERR_SEQ;
+        }
         if (delta > 1u) {
             inc_sat(&rx->cnt.skipped, 1u);
             inc_sat(&rx->cnt.lost, (uint32_t)delta - 1u);
         }
     }
-    ch->last_alive = alive;
-    ch->last_rx_us = now_us;
-    ch->synced = true;
-    ch->stale = false;
-    inc_sat(&ch->accepted, 1u);
-    inc_sat(&rx->cnt.accepted, 1u);
-    return idx;
+    return take(rx, idx, alive, now_us);
+}
+
+int rig_e2e_rx_accept_any(rig_e2e_rx_t *rx, uint32_t can_id, const uint8_t *data, size_t dlc,
+                          uint32_t now_us)
+{
+    const int idx = check_frame(rx, can_id, data, dlc);
+    if (idx < 0) {
+        return idx;
+    }
+    return take(rx, idx, rig_e2e_alive(data), now_us);
+}
+
+void rig_e2e_rx_resync(rig_e2e_rx_t *rx, size_t idx)
+{
+    if (rx != NULL && idx < rx->n) {
+        rx->chan[idx].synced = false;
+    }
 }
 
 size_t rig_e2e_rx_poll(rig_e2e_rx_t *rx, uint32_t now_us)
@@ -174,6 +220,7 @@ uint32_t rig_e2e_error_total(const rig_e2e_counters_t *c)
     inc_sat(&t, c->repeated);
     inc_sat(&t, c->skipped);
     inc_sat(&t, c->unknown_id);
+    inc_sat(&t, c->out_of_seq);
     inc_sat(&t, c->stale);
     return t;
 }

@@ -14,11 +14,21 @@
  *   - CRC mismatch                           -> rejected, counted bad_crc
  *   - counter equal to the last accepted one -> rejected, counted repeated
  *   - counter advanced by 2..15              -> ACCEPTED, counted skipped (+ lost += delta - 1)
+ *     on a channel with the default rule (the cyclic frames: a lost sample is replaced by
+ *     the next); REJECTED on a strict channel (rig_e2e_rx_set_strict; the host's event
+ *     frames, where an older frame replayed would be an old command), counted out_of_seq,
+ *     and the counter is taken over, so after a real loss the next frame in sequence is
+ *     accepted again
  *   - counter advanced by 1                  -> accepted
- *   - first frame on a channel, or first frame after the channel went stale: accepted with any
- *     counter (resynchronisation, not counted as skipped).
+ *   - first frame on a channel, or first frame after the channel went stale or was
+ *     resynchronised (rig_e2e_rx_resync): accepted with any counter (not counted as skipped).
+ *     A channel with timeout 0 never goes stale, so only rig_e2e_rx_resync (the host's new
+ *     session) resynchronises it.
  *   - a channel with no accepted frame for longer than its timeout is stale; each fresh->stale
  *     transition is counted once (rig_e2e_rx_poll).
+ * rig_e2e_rx_accept_any applies the ID, DLC and CRC rules only (any counter accepted, the
+ * channel synchronised to it): for the frames that must win whatever the counters hold, a
+ * stop and an e-stop.
  * All counters are uint32_t that only grow (they saturate at UINT32_MAX); only
  * rig_e2e_rx_clear_counters() resets them.
  *
@@ -48,6 +58,7 @@ extern "C" {
 #define RIG_E2E_ERR_CRC     (-3) /**< CRC-8 mismatch */
 #define RIG_E2E_ERR_REPEAT  (-4) /**< alive counter repeated (duplicate or frozen sender) */
 #define RIG_E2E_ERR_ARG     (-5) /**< NULL pointer or bad table (programming error) */
+#define RIG_E2E_ERR_SEQ     (-6) /**< counter jumped on a strict channel */
 
 /** CRC-8 SAE J1850 (poly 0x1D, init 0xFF, xorout 0xFF) of len bytes. */
 uint8_t rig_e2e_crc8(const uint8_t *data, size_t len);
@@ -92,6 +103,7 @@ typedef struct {
     uint32_t skipped;    /**< accepted frames whose counter skipped one or more values */
     uint32_t lost;       /**< sum of skipped counter values (estimated lost frames) */
     uint32_t unknown_id; /**< frames with an ID outside the table */
+    uint32_t out_of_seq; /**< frames refused for a counter jump on a strict channel */
     uint32_t stale;      /**< fresh -> stale transitions over all channels */
 } rig_e2e_counters_t;
 
@@ -101,6 +113,7 @@ typedef struct {
     size_t n;
     rig_e2e_rx_chan_t chan[RIG_E2E_MAX_RX];
     rig_e2e_counters_t cnt;
+    uint32_t strict; /**< bit i set: channel i follows the strict counter rule */
 } rig_e2e_rx_t;
 
 /**
@@ -114,10 +127,23 @@ int rig_e2e_rx_init(rig_e2e_rx_t *rx, const rig_e2e_rx_spec_t *spec, size_t n);
  * @retval >=0 accepted: the index of its channel in the table
  * @retval RIG_E2E_ERR_DLC / _UNKNOWN / _CRC / _REPEAT rejected (and counted)
  * @retval RIG_E2E_ERR_ARG NULL pointer (not counted)
- * A rejected frame never changes the channel's freshness or alive state.
+ * A rejected frame never changes the channel's freshness, nor its alive state except on a
+ * strict channel's counter jump (RIG_E2E_ERR_SEQ: the counter is taken over).
  */
 int rig_e2e_rx_accept(rig_e2e_rx_t *rx, uint32_t can_id, const uint8_t *data, size_t dlc,
                       uint32_t now_us);
+
+/** rig_e2e_rx_accept without the counter rules: any alive counter is accepted (and taken
+ * over). Same return values except RIG_E2E_ERR_REPEAT / _SEQ, which it never returns. */
+int rig_e2e_rx_accept_any(rig_e2e_rx_t *rx, uint32_t can_id, const uint8_t *data, size_t dlc,
+                          uint32_t now_us);
+
+/** Give channel idx the strict counter rule (a jump is refused). Call after rig_e2e_rx_init. */
+void rig_e2e_rx_set_strict(rig_e2e_rx_t *rx, size_t idx);
+
+/** Resynchronise channel idx: its next frame is accepted with any counter (e.g. the sender
+ * restarted). Freshness is kept. */
+void rig_e2e_rx_resync(rig_e2e_rx_t *rx, size_t idx);
 
 /** Mark channels stale whose timeout passed at now_us; counts each new stale once. Call once
  * per control step. @return number of channels that are stale now (incl. never received). */
@@ -132,8 +158,8 @@ int rig_e2e_rx_find(const rig_e2e_rx_t *rx, uint32_t can_id);
 /** Zero the counters (explicit clear only); channel states are kept. */
 void rig_e2e_rx_clear_counters(rig_e2e_rx_t *rx);
 
-/** Total of all error counters (wrong_dlc + bad_crc + repeated + skipped + unknown_id + stale),
- * saturating. */
+/** Total of all error counters (wrong_dlc + bad_crc + repeated + skipped + unknown_id +
+ * out_of_seq + stale), saturating. */
 uint32_t rig_e2e_error_total(const rig_e2e_counters_t *cnt);
 
 /** Saturate a 32-bit counter to 8 bits for the CAN status frames. */

@@ -3,11 +3,13 @@
 
 #include <math.h>
 
+#include "rig_bounds.h"
 #include "rigcan.h"
 
 _Static_assert(RIG_ID_HOST_ESTOP == RIGCAN_HOST_ESTOP_FRAME_ID, "DBC ID");
 _Static_assert(RIG_ID_CTRL_STATUS == RIGCAN_CTRL_STATUS_FRAME_ID, "DBC ID");
 _Static_assert(RIG_ID_PLANT_STATUS == RIGCAN_PLANT_STATUS_FRAME_ID, "DBC ID");
+_Static_assert(RIG_ID_HOST_HEARTBEAT == RIGCAN_HOST_HEARTBEAT_FRAME_ID, "DBC ID");
 _Static_assert(RIG_ID_CTRL_MOTOR == RIGCAN_CTRL_MOTOR_FRAME_ID, "DBC ID");
 _Static_assert(RIG_ID_CTRL_HEATER == RIGCAN_CTRL_HEATER_FRAME_ID, "DBC ID");
 _Static_assert(RIG_ID_PLANT_ENC_PROBE == RIGCAN_PLANT_ENC_PROBE_FRAME_ID, "DBC ID");
@@ -32,18 +34,10 @@ static uint8_t clamp_u8(uint8_t v, uint8_t lo, uint8_t hi)
 #define DEG_PER_RAD 57.29577951f
 #define M_PER_UM    1.0e-6f
 
-/* Clamp to [lo, hi]; a non-finite value (NaN, Inf) becomes 0 first. */
-static float clampf(float v, float lo, float hi)
-{
-    if (!isfinite(v)) {
-        v = 0.0f;
-    }
-    return v < lo ? lo : (v > hi ? hi : v);
-}
-
-#define ENC(msg, sig, v, lo, hi) rigcan_##msg##_##sig##_encode(clampf((v), (lo), (hi)))
-#define DEC(msg, sig, raw)       rigcan_##msg##_##sig##_decode(raw)
-#define INRANGE(msg, sig, raw)   rigcan_##msg##_##sig##_is_in_range(raw)
+/* Bounds, clamping and the exact decoder come from the DBC (rig_bounds.h). */
+#define ENC(msg, sig, v)       rigcan_##msg##_##sig##_encode(rig_##msg##_##sig##_clamp(v))
+#define DEC(msg, sig, raw)     rig_##msg##_##sig##_decode(raw)
+#define INRANGE(msg, sig, raw) rigcan_##msg##_##sig##_is_in_range(raw)
 #define FINISH(msg, id)                                                                            \
     do {                                                                                           \
         (void)rigcan_##msg##_pack(out, &s, 8u);                                                    \
@@ -66,6 +60,23 @@ int rig_unpack_estop(const uint8_t in[8], rig_estop_t *m)
 {
     START_UNPACK(host_estop);
     m->estop = s.e_stop != 0u;
+    return 0;
+}
+
+void rig_pack_host_heartbeat(const rig_host_heartbeat_t *m, uint8_t *alive, uint8_t out[8])
+{
+    struct rigcan_host_heartbeat_t s = {0};
+    s.session = m->session;
+    FINISH(host_heartbeat, RIG_ID_HOST_HEARTBEAT);
+}
+
+int rig_unpack_host_heartbeat(const uint8_t in[8], rig_host_heartbeat_t *m)
+{
+    START_UNPACK(host_heartbeat);
+    if (!INRANGE(host_heartbeat, session, s.session)) {
+        return RIG_PROTO_ERR_RANGE;
+    }
+    m->session = s.session;
     return 0;
 }
 
@@ -119,7 +130,7 @@ void rig_pack_motor(const rig_motor_t *m, uint8_t *alive, uint8_t out[8])
     struct rigcan_ctrl_motor_t s = {0};
     s.drive_enable = m->drive_enable ? 1u : 0u;
     s.tick = m->tick;
-    s.motor_voltage = ENC(ctrl_motor, motor_voltage, m->motor_voltage_V, -24.0f, 24.0f);
+    s.motor_voltage = ENC(ctrl_motor, motor_voltage, m->motor_voltage_V);
     FINISH(ctrl_motor, RIG_ID_CTRL_MOTOR);
 }
 
@@ -139,8 +150,8 @@ void rig_pack_heater(const rig_heater_t *m, uint8_t *alive, uint8_t out[8])
 {
     struct rigcan_ctrl_heater_t s = {0};
     s.tick = m->tick;
-    s.duty_a = ENC(ctrl_heater, duty_a, 100.0f * m->duty_a, 0.0f, 100.0f);
-    s.duty_b = ENC(ctrl_heater, duty_b, 100.0f * m->duty_b, 0.0f, 100.0f);
+    s.duty_a = ENC(ctrl_heater, duty_a, 100.0f * m->duty_a);
+    s.duty_b = ENC(ctrl_heater, duty_b, 100.0f * m->duty_b);
     FINISH(ctrl_heater, RIG_ID_CTRL_HEATER);
 }
 
@@ -151,8 +162,8 @@ int rig_unpack_heater(const uint8_t in[8], rig_heater_t *m)
         return RIG_PROTO_ERR_RANGE;
     }
     m->tick = s.tick;
-    m->duty_a = 0.01f * DEC(ctrl_heater, duty_a, s.duty_a);
-    m->duty_b = 0.01f * DEC(ctrl_heater, duty_b, s.duty_b);
+    m->duty_a = DEC(ctrl_heater, duty_a, s.duty_a) / 100.0f;
+    m->duty_b = DEC(ctrl_heater, duty_b, s.duty_b) / 100.0f;
     return 0;
 }
 
@@ -161,8 +172,8 @@ void rig_pack_enc_probe(const rig_enc_probe_t *m, uint8_t *alive, uint8_t out[8]
     struct rigcan_plant_enc_probe_t s = {0};
     s.encoder_count = (uint16_t)(m->encoder_low & RIG_ENC_WIRE_MASK);
     s.tick = m->tick;
-    s.probe_x = ENC(plant_enc_probe, probe_x, m->probe_x_m / M_PER_UM, -1024.0f, 1023.5f);
-    s.probe_y = ENC(plant_enc_probe, probe_y, m->probe_y_m / M_PER_UM, -1024.0f, 1023.5f);
+    s.probe_x = ENC(plant_enc_probe, probe_x, m->probe_x_m / M_PER_UM);
+    s.probe_y = ENC(plant_enc_probe, probe_y, m->probe_y_m / M_PER_UM);
     FINISH(plant_enc_probe, RIG_ID_PLANT_ENC_PROBE);
 }
 
@@ -180,8 +191,8 @@ void rig_pack_accel(const rig_accel_t *m, uint8_t *alive, uint8_t out[8])
 {
     struct rigcan_plant_accel_t s = {0};
     s.tick = m->tick;
-    s.accel_x = ENC(plant_accel, accel_x, m->accel_x_m_s2, -524.288f, 524.284f);
-    s.accel_y = ENC(plant_accel, accel_y, m->accel_y_m_s2, -524.288f, 524.284f);
+    s.accel_x = ENC(plant_accel, accel_x, m->accel_x_m_s2);
+    s.accel_y = ENC(plant_accel, accel_y, m->accel_y_m_s2);
     FINISH(plant_accel, RIG_ID_PLANT_ACCEL);
 }
 
@@ -200,8 +211,8 @@ void rig_pack_thermo(const rig_thermo_t *m, uint8_t *alive, uint8_t out[8])
     s.tc_fault_a = m->tc_fault_a ? 1u : 0u;
     s.tc_fault_b = m->tc_fault_b ? 1u : 0u;
     s.tick = m->tick;
-    s.temp_a = ENC(plant_thermo, temp_a, m->temp_a_degc, -100.0f, 555.35f);
-    s.temp_b = ENC(plant_thermo, temp_b, m->temp_b_degc, -100.0f, 555.35f);
+    s.temp_a = ENC(plant_thermo, temp_a, m->temp_a_degc);
+    s.temp_b = ENC(plant_thermo, temp_b, m->temp_b_degc);
     FINISH(plant_thermo, RIG_ID_PLANT_THERMO);
 }
 
@@ -220,8 +231,8 @@ void rig_pack_host_cmd(const rig_host_cmd_t *m, uint8_t *alive, uint8_t out[8])
 {
     struct rigcan_host_cmd_t s = {0};
     s.request = (uint8_t)(m->request & 0x0Fu);
-    s.target_speed = ENC(host_cmd, target_speed, m->target_speed_hz, 0.0f, 25.0f);
-    s.ramp_rate = ENC(host_cmd, ramp_rate, m->ramp_rate_hz_s, 0.0f, 10.0f);
+    s.target_speed = ENC(host_cmd, target_speed, m->target_speed_hz);
+    s.ramp_rate = ENC(host_cmd, ramp_rate, m->ramp_rate_hz_s);
     FINISH(host_cmd, RIG_ID_HOST_CMD);
 }
 
@@ -244,8 +255,8 @@ void rig_pack_setpoint(const rig_setpoint_t *m, uint8_t *alive, uint8_t out[8])
     struct rigcan_host_setpoint_t s = {0};
     s.enable_a = m->enable_a ? 1u : 0u;
     s.enable_b = m->enable_b ? 1u : 0u;
-    s.tref_a = ENC(host_setpoint, tref_a, m->tref_a_degc, 20.0f, 85.0f);
-    s.tref_b = ENC(host_setpoint, tref_b, m->tref_b_degc, 20.0f, 85.0f);
+    s.tref_a = ENC(host_setpoint, tref_a, m->tref_a_degc);
+    s.tref_b = ENC(host_setpoint, tref_b, m->tref_b_degc);
     FINISH(host_setpoint, RIG_ID_HOST_SETPOINT);
 }
 
@@ -267,9 +278,9 @@ void rig_pack_sched_entry(const rig_sched_entry_t *m, uint8_t *alive, uint8_t ou
     struct rigcan_host_sched_entry_t s = {0};
     s.table = (uint8_t)(m->table & 0x01u);
     s.index = (uint8_t)(m->index & 0x0Fu);
-    s.count = clamp_u8(m->count, 1u, 16u);
-    s.speed_hz = ENC(host_sched_entry, speed_hz, m->speed_hz, 0.0f, 50.0f);
-    s.setpoint_degc = ENC(host_sched_entry, setpoint_degc, m->setpoint_degc, 20.0f, 100.0f);
+    s.count = clamp_u8(m->count, RIG_HOST_SCHED_ENTRY_COUNT_MIN, RIG_HOST_SCHED_ENTRY_COUNT_MAX);
+    s.speed_hz = ENC(host_sched_entry, speed_hz, m->speed_hz);
+    s.setpoint_degc = ENC(host_sched_entry, setpoint_degc, m->setpoint_degc);
     FINISH(host_sched_entry, RIG_ID_HOST_SCHED_ENTRY);
 }
 
@@ -296,7 +307,7 @@ void rig_pack_sched_commit(const rig_sched_commit_t *m, uint8_t *alive, uint8_t 
     s.table = (uint8_t)(m->table & 0x01u);
     s.follow_a = m->follow_a ? 1u : 0u;
     s.follow_b = m->follow_b ? 1u : 0u;
-    s.count = clamp_u8(m->count, 0u, 16u);
+    s.count = clamp_u8(m->count, RIG_HOST_SCHED_COMMIT_COUNT_MIN, RIG_HOST_SCHED_COMMIT_COUNT_MAX);
     s.checksum = m->checksum;
     FINISH(host_sched_commit, RIG_ID_HOST_SCHED_COMMIT);
 }
@@ -330,7 +341,7 @@ void rig_pack_telem_sched(const rig_telem_sched_t *m, uint8_t *alive, uint8_t ou
     s.index = (uint8_t)(m->index & 0x0Fu);
     s.reject_count = m->reject_count;
     s.entry_errors = m->entry_errors;
-    s.setpoint = ENC(ctrl_telem_sched, setpoint, m->setpoint_degc, 0.0f, 655.35f);
+    s.setpoint = ENC(ctrl_telem_sched, setpoint, m->setpoint_degc);
     FINISH(ctrl_telem_sched, RIG_ID_CTRL_TELEM_SCHED);
 }
 
@@ -356,9 +367,9 @@ void rig_pack_telem_speed(const rig_telem_speed_t *m, uint8_t *alive, uint8_t ou
 {
     struct rigcan_ctrl_telem_speed_t s = {0};
     s.state = (uint8_t)(m->state & 0x0Fu);
-    s.speed_est = ENC(ctrl_telem_speed, speed_est, m->speed_est_hz, -32.768f, 32.767f);
-    s.speed_ref = ENC(ctrl_telem_speed, speed_ref, m->speed_ref_hz, -32.768f, 32.767f);
-    s.motor_voltage = ENC(ctrl_telem_speed, motor_voltage, m->motor_voltage_V, -24.0f, 24.0f);
+    s.speed_est = ENC(ctrl_telem_speed, speed_est, m->speed_est_hz);
+    s.speed_ref = ENC(ctrl_telem_speed, speed_ref, m->speed_ref_hz);
+    s.motor_voltage = ENC(ctrl_telem_speed, motor_voltage, m->motor_voltage_V);
     FINISH(ctrl_telem_speed, RIG_ID_CTRL_TELEM_SPEED);
 }
 
@@ -378,10 +389,10 @@ int rig_unpack_telem_speed(const uint8_t in[8], rig_telem_speed_t *m)
 void rig_pack_telem_chamber(const rig_telem_chamber_t *m, uint8_t *alive, uint8_t out[8])
 {
     struct rigcan_ctrl_telem_chamber_t s = {0};
-    s.tref_a = ENC(ctrl_telem_chamber, tref_a, m->tref_a_degc, 0.0f, 163.83f);
-    s.tref_b = ENC(ctrl_telem_chamber, tref_b, m->tref_b_degc, 0.0f, 163.83f);
-    s.duty_a = ENC(ctrl_telem_chamber, duty_a, 100.0f * m->duty_a, 0.0f, 100.0f);
-    s.duty_b = ENC(ctrl_telem_chamber, duty_b, 100.0f * m->duty_b, 0.0f, 100.0f);
+    s.tref_a = ENC(ctrl_telem_chamber, tref_a, m->tref_a_degc);
+    s.tref_b = ENC(ctrl_telem_chamber, tref_b, m->tref_b_degc);
+    s.duty_a = ENC(ctrl_telem_chamber, duty_a, 100.0f * m->duty_a);
+    s.duty_b = ENC(ctrl_telem_chamber, duty_b, 100.0f * m->duty_b);
     FINISH(ctrl_telem_chamber, RIG_ID_CTRL_TELEM_CHAMBER);
 }
 
@@ -394,16 +405,16 @@ int rig_unpack_telem_chamber(const uint8_t in[8], rig_telem_chamber_t *m)
     }
     m->tref_a_degc = DEC(ctrl_telem_chamber, tref_a, s.tref_a);
     m->tref_b_degc = DEC(ctrl_telem_chamber, tref_b, s.tref_b);
-    m->duty_a = 0.01f * DEC(ctrl_telem_chamber, duty_a, s.duty_a);
-    m->duty_b = 0.01f * DEC(ctrl_telem_chamber, duty_b, s.duty_b);
+    m->duty_a = DEC(ctrl_telem_chamber, duty_a, s.duty_a) / 100.0f;
+    m->duty_b = DEC(ctrl_telem_chamber, duty_b, s.duty_b) / 100.0f;
     return 0;
 }
 
 void rig_pack_telem_vib(const rig_telem_vib_t *m, uint8_t *alive, uint8_t out[8])
 {
     struct rigcan_ctrl_telem_vib_t s = {0};
-    s.amp_alpha = ENC(ctrl_telem_vib, amp_alpha, DEG_PER_RAD * m->amp_alpha_rad, 0.0f, 6.5535f);
-    s.amp_beta = ENC(ctrl_telem_vib, amp_beta, DEG_PER_RAD * m->amp_beta_rad, 0.0f, 6.5535f);
+    s.amp_alpha = ENC(ctrl_telem_vib, amp_alpha, DEG_PER_RAD * m->amp_alpha_rad);
+    s.amp_beta = ENC(ctrl_telem_vib, amp_beta, DEG_PER_RAD * m->amp_beta_rad);
     s.rev_count = m->revs;
     FINISH(ctrl_telem_vib, RIG_ID_CTRL_TELEM_VIB);
 }

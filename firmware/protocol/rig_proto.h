@@ -5,7 +5,11 @@
  *         value to its DBC range first (a non-finite value becomes 0 before clamping, so a
  *         NaN motor voltage goes out as 0 V), then applies E2E protection (rig_e2e_protect)
  *         with the caller's per-ID alive counter. Infallible.
- * unpack: decodes 8 bytes that rig_e2e_rx_accept already validated. Returns 0, or
+ *         The ranges are the DBC's (rig_bounds.h, generated: RIG_<MSG>_<SIG>_MIN/_MAX).
+ * unpack: decodes 8 bytes that rig_e2e_rx_accept already validated, with the exact decoder
+ *         of rig_bounds.h (raw / (1/scale)): a raw value becomes the float nearest its decimal
+ *         value, so full scale decodes to exactly the DBC bound (raw 24000 -> 24.0f V, where
+ *         raw * 0.001f would give 24.0000019 and fail a receiver's |V| <= 24). Returns 0, or
  *         RIG_PROTO_ERR_RANGE when a raw value lies outside its DBC range (the struct is then
  *         left unchanged; count it as a bad frame), or RIG_PROTO_ERR_ARG on a NULL pointer.
  *
@@ -32,6 +36,7 @@ extern "C" {
 #define RIG_ID_HOST_ESTOP         0x010u
 #define RIG_ID_CTRL_STATUS        0x020u
 #define RIG_ID_PLANT_STATUS       0x030u
+#define RIG_ID_HOST_HEARTBEAT     0x040u
 #define RIG_ID_CTRL_MOTOR         0x100u
 #define RIG_ID_CTRL_HEATER        0x108u
 #define RIG_ID_PLANT_ENC_PROBE    0x110u
@@ -55,6 +60,10 @@ extern "C" {
 typedef struct {
     bool estop; /**< [-] 1 = emergency stop requested */
 } rig_estop_t;
+
+typedef struct {
+    uint32_t session; /**< [-] nonzero, drawn by the host at its start */
+} rig_host_heartbeat_t;
 
 typedef struct {
     uint8_t state;     /**< [-] supervisor state, CTRL_STATE_* (0..5) */
@@ -106,7 +115,7 @@ typedef struct {
 
 typedef struct {
     uint8_t request;       /**< [-] CTRL_REQ_* */
-    float target_speed_hz; /**< [Hz] 0..25 */
+    float target_speed_hz; /**< [Hz] 0..RIG_HOST_CMD_TARGET_SPEED_MAX */
     float ramp_rate_hz_s;  /**< [Hz/s] 0..10 */
 } rig_host_cmd_t;
 
@@ -183,6 +192,7 @@ typedef struct {
 } rig_telem_rxerr_t;
 
 void rig_pack_estop(const rig_estop_t *m, uint8_t *alive, uint8_t out[8]);
+void rig_pack_host_heartbeat(const rig_host_heartbeat_t *m, uint8_t *alive, uint8_t out[8]);
 void rig_pack_ctrl_status(const rig_ctrl_status_t *m, uint8_t *alive, uint8_t out[8]);
 void rig_pack_plant_status(const rig_plant_status_t *m, uint8_t *alive, uint8_t out[8]);
 void rig_pack_motor(const rig_motor_t *m, uint8_t *alive, uint8_t out[8]);
@@ -202,6 +212,7 @@ void rig_pack_telem_timing(const rig_telem_timing_t *m, uint8_t *alive, uint8_t 
 void rig_pack_telem_rxerr(const rig_telem_rxerr_t *m, uint8_t *alive, uint8_t out[8]);
 
 int rig_unpack_estop(const uint8_t in[8], rig_estop_t *m);
+int rig_unpack_host_heartbeat(const uint8_t in[8], rig_host_heartbeat_t *m);
 int rig_unpack_ctrl_status(const uint8_t in[8], rig_ctrl_status_t *m);
 int rig_unpack_plant_status(const uint8_t in[8], rig_plant_status_t *m);
 int rig_unpack_motor(const uint8_t in[8], rig_motor_t *m);

@@ -17,6 +17,7 @@
 #include "cli_args.h"
 #include "hil_plant/plant.h"
 #include "hil_plant/plant_csv.h"
+#include "rig_bounds.h"
 #include "rig_node.h"
 #include "sched_csv.h"
 
@@ -62,9 +63,11 @@ static const char USAGE[] =
     "  --steady-schedule CSV    the steady table from a CSV (steady_schedule.csv)\n"
     "events (times T in s, 0..--duration-s, applied before the step at that time; repeatable,\n"
     "any order, at most 64; values in the DBC ranges of HOST_CMD / HOST_SETPOINT)\n"
-    "  --at T:run:F:R           RUN to F Hz (0..25) at R Hz/s (0.001..10)\n"
+    "  --at T:run:F:R           RUN to F Hz (0..24) at R Hz/s (0.001..10)\n"
     "  --at T:speed:F:R         new target, same ranges\n"
     "  --at T:hold  --at T:stop  --at T:clear  --at T:estop (pressed for 0.1 s)\n"
+    "  --at T:host-silent  --at T:host-back   the simulated host stops / resumes its\n"
+    "                           HOST_HEARTBEAT (10 Hz from t = 1 ms on, Session = seed + 1)\n"
     "  --at T:chambers:TA:TB    both chamber loops on at TA, TB degC (20..85)\n"
     "  --at T:chambers-off      both chamber loops off\n"
     "  --at T:ambient:TAMB      plant ambient temperature steps to TAMB degC (-20..60)\n"
@@ -103,7 +106,9 @@ typedef enum {
     EV_AMBIENT,
     EV_SCHED_ON,
     EV_SCHED_OFF,
-    EV_SCHED_CLEAR
+    EV_SCHED_CLEAR,
+    EV_HOST_SILENT,
+    EV_HOST_BACK
 } ev_kind_t;
 
 typedef struct {
@@ -147,17 +152,18 @@ static int bad(const char *what, const char *v)
 
 /* Argument ranges (closed; --help lists them). Host-command values are the DBC's ranges of
  * HOST_CMD / HOST_SETPOINT (firmware/rig.dbc). */
-#define TEMP_MIN_DEGC     -20.0   /* [degC] initial temperature */
-#define TEMP_MAX_DEGC     120.0   /* [degC] */
-#define AMBIENT_MIN_DEGC  -20.0   /* [degC] ambient event */
-#define AMBIENT_MAX_DEGC  60.0    /* [degC] */
-#define DRIFT_MAX_K       20.0    /* [K] |ambient drift amplitude| */
-#define DURATION_MAX_S    86400.0 /* [s] simulated time */
-#define CMD_SPEED_MAX_HZ  25.0    /* [Hz] HOST_CMD.TargetSpeed */
-#define CMD_RAMP_MIN_HZ_S 0.001   /* [Hz/s] HOST_CMD.RampRate resolution (0 is refused) */
-#define CMD_RAMP_MAX_HZ_S 10.0    /* [Hz/s] HOST_CMD.RampRate */
-#define CMD_TREF_MIN_DEGC 20.0    /* [degC] HOST_SETPOINT.TrefA/B */
-#define CMD_TREF_MAX_DEGC 85.0    /* [degC] */
+#define TEMP_MIN_DEGC    -20.0   /* [degC] initial temperature */
+#define TEMP_MAX_DEGC    120.0   /* [degC] */
+#define AMBIENT_MIN_DEGC -20.0   /* [degC] ambient event */
+#define AMBIENT_MAX_DEGC 60.0    /* [degC] */
+#define DRIFT_MAX_K      20.0    /* [K] |ambient drift amplitude| */
+#define DURATION_MAX_S   86400.0 /* [s] simulated time */
+/* The host-command ranges are the DBC's (rig_bounds.h, generated). */
+#define CMD_SPEED_MAX_HZ  ((double)RIG_HOST_CMD_TARGET_SPEED_MAX) /* [Hz] */
+#define CMD_RAMP_MIN_HZ_S ((double)RIG_HOST_CMD_RAMP_RATE_RES)    /* [Hz/s] (0 is refused) */
+#define CMD_RAMP_MAX_HZ_S ((double)RIG_HOST_CMD_RAMP_RATE_MAX)    /* [Hz/s] */
+#define CMD_TREF_MIN_DEGC ((double)RIG_HOST_SETPOINT_TREF_A_MIN)  /* [degC] */
+#define CMD_TREF_MAX_DEGC ((double)RIG_HOST_SETPOINT_TREF_A_MAX)  /* [degC] */
 
 /* Parse "T:kind[:a[:b]]"; the time is checked against --duration-s after all options. */
 static int parse_event(const char *s, event_t *e)
@@ -183,7 +189,9 @@ static int parse_event(const char *s, event_t *e)
                  {"ambient", EV_AMBIENT, 1, AMBIENT},
                  {"schedule-on", EV_SCHED_ON, 0, NULL},
                  {"schedule-off", EV_SCHED_OFF, 0, NULL},
-                 {"schedule-clear", EV_SCHED_CLEAR, 0, NULL}};
+                 {"schedule-clear", EV_SCHED_CLEAR, 0, NULL},
+                 {"host-silent", EV_HOST_SILENT, 0, NULL},
+                 {"host-back", EV_HOST_BACK, 0, NULL}};
     char buf[128];
     if (strlen(s) >= sizeof buf) {
         return bad("--at: too long", s);
@@ -562,9 +570,23 @@ static void row(FILE *f, const plant_truth_t *t, const plant_sensors_t *y, const
 /* ---- host frames from the scenario events ---- */
 
 typedef struct {
-    uint8_t alive_estop, alive_cmd, alive_sp, alive_se, alive_sc;
+    uint8_t alive_estop, alive_cmd, alive_sp, alive_se, alive_sc, alive_hb;
     long estop_until;
+    bool silent;      /**< heartbeat stopped (--at T:host-silent) */
+    uint32_t session; /**< [-] HOST_HEARTBEAT.Session */
 } host_t;
+
+/* The simulated host's heartbeat: every 100 ms from tick 1 on, unless silent. */
+static void host_heartbeat(rig_node_t *n, host_t *h, long k)
+{
+    if (h->silent || k % 100 != 1) {
+        return;
+    }
+    uint8_t buf[8];
+    const rig_host_heartbeat_t hb = {.session = h->session};
+    rig_pack_host_heartbeat(&hb, &h->alive_hb, buf);
+    (void)rig_node_rx(n, RIG_ID_HOST_HEARTBEAT, buf, 8, (uint32_t)k * 1000u);
+}
 
 static void sched_op(rig_node_t *n, host_t *h, uint8_t op, uint8_t table, uint8_t count,
                      uint16_t csum, uint32_t now)
@@ -699,6 +721,12 @@ static void apply_event(const event_t *e, rig_node_t *n, host_t *h, plant_t *pl,
     case EV_SCHED_CLEAR:
         sched_op(n, h, TSCHED_OP_CLEAR, 0, 0, 0, now);
         break;
+    case EV_HOST_SILENT:
+        h->silent = true;
+        break;
+    case EV_HOST_BACK:
+        h->silent = false;
+        break;
     }
 }
 
@@ -831,7 +859,8 @@ int main(int argc, char **argv)
     }
     header(f);
 
-    host_t host = {.estop_until = -1};
+    /* Session: nonzero (the DBC's range), from the seed so runs repeat bit for bit */
+    host_t host = {.estop_until = -1, .session = (uint32_t)(a.seed % 0xFFFFFFFFu) + 1u};
     uint8_t al_enc = 0, al_acc = 0, al_th = 0, al_st = 0;
     bool contact_10ms = false;
     const long n_ticks = lround(a.duration_s * 1000.0);
@@ -878,6 +907,10 @@ int main(int argc, char **argv)
         rig_pack_accel(&ac, &al_acc, buf);
         plant_frame(&node, &pl, &bf, RIG_ID_PLANT_ACCEL, buf, now);
 
+        /* the simulated host lives on the simulation's clock, not on the plant's tick
+         * (which a bus fault may freeze) */
+        rig_node_set_host_clock(&node, (uint32_t)k * 1000u);
+        host_heartbeat(&node, &host, k);
         script_step(&script, &node, &host, k);
         for (int i = 0; i < a.n_ev; ++i) {
             if (a.ev[i].tick == k) {

@@ -4,6 +4,8 @@
 #include <math.h>
 #include <string.h>
 
+#include "rig_bounds.h" /* the DBC's ranges and exact decoders (generated) */
+#include "rig_enums.h"
 #include "rigcan.h"
 
 /* Receive table: order gives the channel index returned by rig_e2e_rx_accept. */
@@ -81,7 +83,7 @@ static int on_motor(hil_node_t *node, const uint8_t *data, uint32_t now_us)
         node->cnt.rej_range++;
         return HIL_NODE_REJ_RANGE;
     }
-    double volts = (double)rigcan_ctrl_motor_motor_voltage_decode(m.motor_voltage);
+    double volts = (double)rig_ctrl_motor_motor_voltage_decode(m.motor_voltage);
     if (!isfinite(volts) || fabs(volts) > HIL_NODE_V_MAX_V || m.drive_enable > 1u) {
         node->cnt.rej_range++;
         return HIL_NODE_REJ_RANGE;
@@ -107,9 +109,10 @@ static int on_heater(hil_node_t *node, const uint8_t *data)
         node->cnt.rej_range++;
         return HIL_NODE_REJ_RANGE;
     }
-    double a = (double)rigcan_ctrl_heater_duty_a_decode(h.duty_a);
-    double b = (double)rigcan_ctrl_heater_duty_b_decode(h.duty_b);
-    if (!(a >= 0.0 && a <= 100.0 && b >= 0.0 && b <= 100.0)) {
+    double a = (double)rig_ctrl_heater_duty_a_decode(h.duty_a);
+    double b = (double)rig_ctrl_heater_duty_b_decode(h.duty_b);
+    const double lo = (double)RIG_CTRL_HEATER_DUTY_A_MIN, hi = (double)RIG_CTRL_HEATER_DUTY_A_MAX;
+    if (!(a >= lo && a <= hi && b >= lo && b <= hi)) {
         node->cnt.rej_range++;
         return HIL_NODE_REJ_RANGE;
     }
@@ -127,7 +130,7 @@ static int on_heater(hil_node_t *node, const uint8_t *data)
 static int on_status(hil_node_t *node, const uint8_t *data)
 {
     struct rigcan_ctrl_status_t s;
-    if (rigcan_ctrl_status_unpack(&s, data, 8u) != 0 || s.state > 5u) {
+    if (rigcan_ctrl_status_unpack(&s, data, 8u) != 0 || s.state >= RIG_N_CTRL_STATE) {
         node->cnt.rej_range++;
         return HIL_NODE_REJ_RANGE;
     }
@@ -245,8 +248,10 @@ size_t hil_node_tx_frames(hil_node_t *node, const plant_sensors_t *y, bool conta
         t.tick = tick;
         t.tc_fault_a = isfinite(y->tc_a_degc) ? 0u : 1u;
         t.tc_fault_b = isfinite(y->tc_b_degc) ? 0u : 1u;
-        double ta = clampd(y->tc_a_degc, -100.0, 555.35);
-        double tb = clampd(y->tc_b_degc, -100.0, 555.35);
+        double ta = clampd(y->tc_a_degc, (double)RIG_PLANT_THERMO_TEMP_A_MIN,
+                           (double)RIG_PLANT_THERMO_TEMP_A_MAX);
+        double tb = clampd(y->tc_b_degc, (double)RIG_PLANT_THERMO_TEMP_B_MIN,
+                           (double)RIG_PLANT_THERMO_TEMP_B_MAX);
         t.temp_a = rigcan_plant_thermo_temp_a_encode((float)ta);
         t.temp_b = rigcan_plant_thermo_temp_b_encode((float)tb);
         out[n].can_id = RIGCAN_PLANT_THERMO_FRAME_ID;
@@ -273,10 +278,12 @@ size_t hil_node_tx_frames(hil_node_t *node, const plant_sensors_t *y, bool conta
         struct rigcan_plant_accel_t a;
         memset(&a, 0, sizeof a);
         a.tick = tick;
-        a.accel_x =
-            rigcan_plant_accel_accel_x_encode((float)clampd(y->accel_x_m_s2, -524.288, 524.284));
-        a.accel_y =
-            rigcan_plant_accel_accel_y_encode((float)clampd(y->accel_y_m_s2, -524.288, 524.284));
+        a.accel_x = rigcan_plant_accel_accel_x_encode(
+            (float)clampd(y->accel_x_m_s2, (double)RIG_PLANT_ACCEL_ACCEL_X_MIN,
+                          (double)RIG_PLANT_ACCEL_ACCEL_X_MAX));
+        a.accel_y = rigcan_plant_accel_accel_y_encode(
+            (float)clampd(y->accel_y_m_s2, (double)RIG_PLANT_ACCEL_ACCEL_Y_MIN,
+                          (double)RIG_PLANT_ACCEL_ACCEL_Y_MAX));
         out[n].can_id = RIGCAN_PLANT_ACCEL_FRAME_ID;
         (void)rigcan_plant_accel_pack(out[n].data, &a, 8u);
         protect(node, &out[n], TX_ACCEL);
@@ -288,9 +295,11 @@ size_t hil_node_tx_frames(hil_node_t *node, const plant_sensors_t *y, bool conta
         e.tick = tick;
         e.encoder_count = (uint16_t)(y->encoder_count & 0x0FFFu);
         e.probe_x = rigcan_plant_enc_probe_probe_x_encode(
-            (float)clampd(y->probe_x_m * 1e6, -1024.0, 1023.5));
+            (float)clampd(y->probe_x_m * 1e6, (double)RIG_PLANT_ENC_PROBE_PROBE_X_MIN,
+                          (double)RIG_PLANT_ENC_PROBE_PROBE_X_MAX));
         e.probe_y = rigcan_plant_enc_probe_probe_y_encode(
-            (float)clampd(y->probe_y_m * 1e6, -1024.0, 1023.5));
+            (float)clampd(y->probe_y_m * 1e6, (double)RIG_PLANT_ENC_PROBE_PROBE_Y_MIN,
+                          (double)RIG_PLANT_ENC_PROBE_PROBE_Y_MAX));
         out[n].can_id = RIGCAN_PLANT_ENC_PROBE_FRAME_ID;
         (void)rigcan_plant_enc_probe_pack(out[n].data, &e, 8u);
         protect(node, &out[n], TX_ENC);

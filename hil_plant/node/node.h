@@ -43,13 +43,14 @@
 #include <stdint.h>
 
 #include "hil_plant/plant.h"
+#include "rig_bounds.h" /* RIG_CTRL_MOTOR_MOTOR_VOLTAGE_MAX: the DBC range, generated */
 #include "rig_e2e.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
 
-#define HIL_NODE_V_MAX_V         24.0    /* [V] largest accepted |motor voltage| (DBC range) */
+#define HIL_NODE_V_MAX_V         ((double)RIG_CTRL_MOTOR_MOTOR_VOLTAGE_MAX) /* [V] |V| accepted */
 #define HIL_NODE_MAX_TX_FRAMES   4       /* most frames the node sends in one tick */
 #define HIL_NODE_REALTIME_AGE    200     /* [ticks] oldest command accepted in real time */
 #define HIL_NODE_MOTOR_STALE_us  100000u /* [us] E2E resync timeout of CTRL_MOTOR */

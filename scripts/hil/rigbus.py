@@ -22,11 +22,9 @@ from cantools.database.can import Database
 ROOT = Path(__file__).resolve().parent.parent.parent
 DBC = ROOT / "firmware" / "rig.dbc"
 
-STATES = {0: "BOOT", 1: "IDLE", 2: "RUN", 3: "HOLD", 4: "STOP", 5: "FAULT"}
-REQUESTS = {"NONE": 0, "RUN": 1, "HOLD": 2, "STOP": 3, "CLEAR_FAULTS": 4, "SET_SPEED": 5}
 PLANT_IDS = {0x030, 0x110, 0x111, 0x118}
 CTRL_IDS = {0x020, 0x100, 0x108, 0x300, 0x301, 0x302, 0x303, 0x304}
-HOST_IDS = {0x010, 0x200, 0x201}
+HOST_IDS = {0x010, 0x040, 0x200, 0x201}
 
 
 def _crc_table() -> list[int]:
@@ -63,6 +61,17 @@ def database() -> Database:
     db = cantools.database.load_file(str(DBC))
     assert isinstance(db, Database)
     return db
+
+
+def _value_table(name: str) -> dict[int, str]:
+    spec = database().dbc
+    assert spec is not None
+    return {int(v): str(k) for v, k in spec.value_tables[name].items()}
+
+
+# The DBC's value tables (the build's rig_enums.h comes from the same ones).
+STATES = _value_table("CTRL_STATE")
+REQUESTS = {name: value for value, name in _value_table("CTRL_REQ").items()}
 
 
 class Encoder:

@@ -13,7 +13,8 @@ Runs INSIDE the rig environment (scripts/hil/harness.py: vcan0 up, LCM multicast
 and stops bridge, controller, plant, then the loggers (SIGINT, then SIGKILL after a grace
 time). Every file of the run is in its out folder; ``rig.json`` records the command lines,
 what was missing and exit codes.
-:class:`Host` is the third node of the tests: it sends HOST_CMD / HOST_SETPOINT / HOST_ESTOP
+:class:`Host` is the third node of the tests: it sends HOST_HEARTBEAT (10 Hz, from a thread,
+until ``close()`` or ``silence()``) and HOST_CMD / HOST_SETPOINT / HOST_ESTOP
 frames with the E2E protection of firmware/rig.dbc.
 
 As a program (what ``scripts/hil/run --rig`` calls): start the rig, run the scenario
@@ -26,11 +27,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import secrets
 import shlex
 import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -418,8 +421,39 @@ class Host:
         self._tick_hi = 0
         self._tick_last = -1
         self.last_sent: dict[int, bytes] = {}
+        # The controller takes no RUN from a host it does not hear, and ramps the rotor to a
+        # stop when the heartbeat stops (HOST_LOST). One session per Host: a new Host is a
+        # restarted host for the controller.
+        self.session = 1 + secrets.randbelow(2**32 - 1)
+        self._hb_id, hb = self.enc.encode("HOST_HEARTBEAT", Session=self.session)
+        self._hb = bytearray(hb)
+        self._hb_alive = 0
+        self._hb_stop = threading.Event()
+        self._beat()  # the first one before any command
+        self._hb_thread = threading.Thread(target=self._heartbeat, daemon=True)
+        self._hb_thread.start()
+
+    def _beat(self) -> None:
+        # encoded once (cantools is slow in the guest): only the counter and the CRC change
+        self._hb[1] = (self._hb[1] & 0xF0) | self._hb_alive
+        self._hb[0] = rigbus.frame_crc(self._hb_id, self._hb)
+        self._hb_alive = (self._hb_alive + 1) & 0x0F
+        self.bus.send(self._hb_id, bytes(self._hb))
+
+    def _heartbeat(self) -> None:
+        while not self._hb_stop.wait(0.1):
+            try:
+                self._beat()
+            except OSError:  # the bus went away (close): nothing left to keep alive
+                return
+
+    def silence(self) -> None:
+        """Stop the heartbeat (a host that died): the controller reports HOST_LOST."""
+        self._hb_stop.set()
+        self._hb_thread.join(timeout=1.0)
 
     def close(self) -> None:
+        self.silence()
         self.bus.close()
         self.rx.close()
 

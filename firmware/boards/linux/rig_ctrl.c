@@ -37,6 +37,8 @@ static const char USAGE[] =
     "  --rcvbuf BYTES       socket receive buffer to ask for (default 16777216)\n"
     "  --sensor-timeout-ms T  stale timeout of the 1 kHz sensor frames (default 5); the\n"
     "                       thermocouple and heartbeat timeouts scale with it (x10, x20)\n"
+    "  --host-timeout-ms T  no HOST_HEARTBEAT for T ms (wall time): the host is lost\n"
+    "                       (default 300; 20..10000)\n"
     "  --no-rt              do not try SCHED_FIFO / mlockall\n"
     "  --rt-prio N          SCHED_FIFO priority (default 80)\n"
     "  --baseline-s S       first measure the bare 1 kHz timer loop for S s (reference for\n"
@@ -67,6 +69,7 @@ typedef struct {
     double baseline_s;
     double status_s;
     double sensor_timeout_ms;
+    double host_timeout_ms;
 } args_t;
 
 typedef struct {
@@ -121,9 +124,9 @@ static int parse_args(int argc, char **argv, args_t *a)
             a->rt = false;
             continue;
         }
-        static const char *const with_value[] = {"--can",      "--duration-s",       "--fault-mask",
-                                                 "--rcvbuf",   "--rt-prio",          "--baseline-s",
-                                                 "--status-s", "--sensor-timeout-ms"};
+        static const char *const with_value[] = {
+            "--can",        "--duration-s", "--fault-mask",        "--rcvbuf",         "--rt-prio",
+            "--baseline-s", "--status-s",   "--sensor-timeout-ms", "--host-timeout-ms"};
         bool known = false;
         for (size_t j = 0; j < sizeof with_value / sizeof with_value[0]; ++j) {
             known = known || strcmp(o, with_value[j]) == 0;
@@ -170,6 +173,11 @@ static int parse_args(int argc, char **argv, args_t *a)
                 return bad_arg("--sensor-timeout-ms needs 2..10000", v);
             }
             a->sensor_timeout_ms = d;
+        } else if (strcmp(o, "--host-timeout-ms") == 0) {
+            if (!parse_num(v, &d) || d < 20.0 || d > 10000.0) {
+                return bad_arg("--host-timeout-ms needs 20..10000", v);
+            }
+            a->host_timeout_ms = d;
         } else if (strcmp(o, "--status-s") == 0) {
             if (!parse_num(v, &d) || d < 0.0) {
                 return bad_arg("--status-s needs a number >= 0", v);
@@ -283,6 +291,9 @@ static void drain(board_t *b, uint32_t *now_us, bool lockstep, uint64_t *steps)
             rig_node_set_bus_off(&b->node, b->bus_off);
             continue;
         }
+        if (lockstep) { /* plant time drives the node; the host runs on the wall clock */
+            rig_node_set_host_clock(&b->node, (uint32_t)(now_ns() / 1000));
+        }
         const int r = rig_node_rx(&b->node, f.id, f.data, f.dlc, *now_us);
         if (r == RIG_NODE_TICK && lockstep) {
             const int64_t t0 = now_ns();
@@ -359,6 +370,7 @@ int main(int argc, char **argv)
     static const can_linux_filter_t filters[] = {
         {RIG_ID_HOST_ESTOP, 0x7FFu},
         {RIG_ID_PLANT_STATUS, 0x7FFu},
+        {RIG_ID_HOST_HEARTBEAT, 0x7FFu},
         {0x110u, 0x7F0u}, /* PLANT_ENC_PROBE, PLANT_ACCEL, PLANT_THERMO (+ unknowns 0x11x) */
         {0x200u, 0x7F0u}, /* HOST_CMD, _SETPOINT, _SCHED_ENTRY/COMMIT (+ unknowns 0x20x) */
     };
@@ -374,6 +386,9 @@ int main(int argc, char **argv)
     ctrl_calib_t cal;
     ctrl_calib_default(&cal);
     cal.fault_mask = (uint32_t)a.fault_mask;
+    if (a.host_timeout_ms > 0.0) {
+        cal.host_timeout_us = (uint32_t)(a.host_timeout_ms * 1000.0);
+    }
     const rig_node_io_t io = {.tx = tx_hook, .user = &b};
     if (rig_node_init(&b.node, &cal, &io, a.lockstep) != 0) {
         fprintf(stderr, "rig_ctrl: controller init failed\n");
@@ -415,6 +430,7 @@ int main(int argc, char **argv)
                 last_frame = t;
             } else if (t - last_frame >= 1000000000LL) {
                 now_us += 1000000u; /* plant silent for 1 s: let the stale checks fire */
+                rig_node_set_host_clock(&b.node, (uint32_t)(t / 1000));
                 rig_node_step(&b.node, now_us, 0.001f);
                 last_frame = t;
             }

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import logging
 import math
+import secrets
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, fields
@@ -27,17 +28,24 @@ import can
 from cantools.database.can import Database
 
 from rig_host import lcmtypes, protocol
+from rig_host.dbc_enums import bound
 
 log = logging.getLogger("rig.bridge")
 
 PROBE_HEIGHT_M = 0.03  # probes measure 0.03 m above the pivot (firmware DBC ProbeX/ProbeY)
 ENCODER_WRAP = 4096  # the frame carries the low 12 bits of the count
+_TARGET = bound("HOST_CMD", "TargetSpeed")  # the ranges the firmware checks (firmware/rig.dbc)
+_RAMP = bound("HOST_CMD", "RampRate")
+_TREF = bound("HOST_SETPOINT", "TrefA")
 LCM_QUEUE_CAPACITY = 100_000
 MAX_FRAMES_PER_STEP = 200
 # At a stop request: handle the frames still queued for up to this long, then count the
 # rest for up to DRAIN_COUNT_S (within the 10 s a rig session waits before SIGKILL).
 DRAIN_AT_EXIT_S = 5.0
 DRAIN_COUNT_S = 2.0
+# HOST_HEARTBEAT period (the DBC's cycle time): the controller takes the host as lost after
+# its host timeout (300 ms by default, 3 heartbeats) and ramps the rotor to a stop.
+HEARTBEAT_PERIOD_S = 0.1
 
 
 @dataclass
@@ -69,6 +77,8 @@ class Bridge:
 
     `bus_factory` reopens the bus after an error (None: keep using the same object).
     `clock` returns the host time [s] used for utime_us (injected for tests).
+    `session`: the HOST_HEARTBEAT Session (default: drawn at random, nonzero), so the
+    controller knows a restarted bridge and resynchronises its host channels.
     """
 
     def __init__(
@@ -82,6 +92,7 @@ class Bridge:
         stale_s: float = 0.1,
         can_log: can.Listener | None = None,
         generic: bool = True,
+        session: int | None = None,
     ) -> None:
         self.bus = bus
         self.lc = lc
@@ -99,6 +110,10 @@ class Bridge:
         self._restart_at = 0.0
         self._backoff_s = 0.05
         self._t0 = clock()
+        self.session = session if session is not None else 1 + secrets.randbelow(2**32 - 1)
+        if not 1 <= self.session < 2**32:
+            raise ValueError(f"session {self.session} outside 1..2^32-1")
+        self._next_heartbeat = 0.0
         self._enc_low: int | None = None
         self._enc_full = 0
         self._target_speed_hz = 0.0
@@ -276,9 +291,10 @@ class Bridge:
         H = self.rig.host_command_t
         c = cmd.command
         if c in (H.CMD_RUN, H.CMD_SET_SPEED):
-            if not (0.0 <= cmd.target_speed_hz <= 25.0 and 0.0 <= cmd.ramp_rate_hz_s <= 10.0):
+            if not (_TARGET.contains(cmd.target_speed_hz) and _RAMP.contains(cmd.ramp_rate_hz_s)):
                 raise ValueError(
-                    f"speed {cmd.target_speed_hz} Hz / ramp {cmd.ramp_rate_hz_s} Hz/s out of range"
+                    f"speed {cmd.target_speed_hz} Hz / ramp {cmd.ramp_rate_hz_s} Hz/s outside "
+                    f"{_TARGET.text()} / {_RAMP.text()}"
                 )
             return [
                 (
@@ -294,8 +310,8 @@ class Bridge:
             return [("HOST_CMD", {"Request": c})]
         if c == H.CMD_SETPOINT:
             for sp in (cmd.chamber_a_setpoint_degc, cmd.chamber_b_setpoint_degc):
-                if not 20.0 <= sp <= 85.0:
-                    raise ValueError(f"chamber set-point {sp} degC outside 20..85")
+                if not _TREF.contains(sp):
+                    raise ValueError(f"chamber set-point {sp} degC outside {_TREF.text()}")
             return [
                 (
                     "HOST_SETPOINT",
@@ -323,34 +339,44 @@ class Bridge:
             self._target_speed_hz = cmd.target_speed_hz
         elif cmd.command in (H.CMD_STOP, H.CMD_ESTOP):
             self._target_speed_hz = 0.0
+        self._heartbeat_due()  # the controller takes no RUN from a host it has not heard
         ok = True
         for name, sigs in frames:
-            spec = self.db.get_message_by_name(name)
-            alive = self._tx_alive.get(spec.frame_id, 0)
-            try:
-                can_id, data = protocol.encode(self.db, name, sigs, alive)
-            except Exception as exc:  # cantools range errors
-                self.stats.command_errors += 1
-                log.warning("cannot encode %s: %s", name, exc)
-                ok = False
-                continue
-            frame = can.Message(
-                arbitration_id=can_id, data=data, is_extended_id=False, timestamp=self.clock()
-            )
-            try:
-                self.bus.send(frame, timeout=0.1)
-            except can.CanError as exc:
-                self.stats.bus_errors += 1
-                self.stats.command_errors += 1
-                log.warning("send %s failed: %s", name, exc)
-                self._schedule_restart()
-                ok = False
-                continue
-            self._tx_alive[spec.frame_id] = (alive + 1) % 16
-            self.stats.can_tx_frames += 1
-            if self.can_log is not None:
-                self.can_log.on_message_received(frame)
+            ok = self._send_frame(name, sigs) and ok
         return ok
+
+    def _heartbeat_due(self) -> None:
+        now = time.monotonic()
+        if now >= self._next_heartbeat:
+            self._next_heartbeat = now + HEARTBEAT_PERIOD_S
+            self._send_frame("HOST_HEARTBEAT", {"Session": self.session})
+
+    def _send_frame(self, name: str, sigs: dict[str, float]) -> bool:
+        """Encode, E2E-protect and send one frame; False (counted) if that failed."""
+        spec = self.db.get_message_by_name(name)
+        alive = self._tx_alive.get(spec.frame_id, 0)
+        try:
+            can_id, data = protocol.encode(self.db, name, sigs, alive)
+        except Exception as exc:  # cantools range errors
+            self.stats.command_errors += 1
+            log.warning("cannot encode %s: %s", name, exc)
+            return False
+        frame = can.Message(
+            arbitration_id=can_id, data=data, is_extended_id=False, timestamp=self.clock()
+        )
+        try:
+            self.bus.send(frame, timeout=0.1)
+        except can.CanError as exc:
+            self.stats.bus_errors += 1
+            self.stats.command_errors += 1
+            log.warning("send %s failed: %s", name, exc)
+            self._schedule_restart()
+            return False
+        self._tx_alive[spec.frame_id] = (alive + 1) % 16
+        self.stats.can_tx_frames += 1
+        if self.can_log is not None:
+            self.can_log.on_message_received(frame)
+        return True
 
     # ---------------------------------------------------------------- loop
 
@@ -394,6 +420,8 @@ class Bridge:
         """
         self._handle_lcm()
         self._maybe_restart()
+        if self._restart_at == 0.0:
+            self._heartbeat_due()
         n = 0
         if self._restart_at == 0.0:
             wait: float = timeout_s

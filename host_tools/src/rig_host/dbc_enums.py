@@ -1,4 +1,4 @@
-"""The protocol's enumerations as Python enums, generated from the DBC's value tables.
+"""The protocol's enumerations (Python enums) and signal ranges, generated from the DBC.
 
 `make` writes them (rig_host.dbcgen) to build/gen/python/rig_dbc_enums.py, next to the
 generated LCM package; when this module finds that file missing or older than
@@ -12,6 +12,7 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import sys
+from dataclasses import dataclass
 from enum import IntEnum, IntFlag
 from pathlib import Path
 from types import ModuleType
@@ -74,3 +75,33 @@ def fault_names(bits: int) -> list[str]:
     appears as ``"BIT<n>"``)."""
     named = {int(f): str(f.name) for f in CtrlFBit}
     return [named.get(1 << n, f"BIT{n}") for n in range(32) if bits >> n & 1]
+
+
+@dataclass(frozen=True)
+class Bound:
+    """A signal's physical range [minimum, maximum] and resolution, from the DBC."""
+
+    message: str
+    signal: str
+    minimum: float
+    maximum: float
+    resolution: float
+    unit: str
+
+    def contains(self, value: float) -> bool:
+        """`value` lies in the range (NaN never does). Exactly the range: a sender checks
+        what it will put on the wire before the codec rounds it."""
+        return self.minimum <= value <= self.maximum
+
+    def text(self) -> str:
+        unit = f" {self.unit}" if self.unit else ""
+        return f"{self.minimum:g}..{self.maximum:g}{unit}"
+
+
+def bound(message: str, signal: str) -> Bound:
+    """The DBC range of `message`.`signal`; KeyError names the signal if there is none."""
+    try:
+        lo, hi, res, unit = _mod.BOUNDS[(message, signal)]
+    except KeyError:
+        raise KeyError(f"{message}.{signal}: no such DBC signal") from None
+    return Bound(message, signal, float(lo), float(hi), float(res), str(unit))

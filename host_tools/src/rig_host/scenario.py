@@ -48,12 +48,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from rig_host.dbc_enums import bound
 from rig_host.errors import RigError
 from rig_host.lcmtypes import repo_root
 
-SPEED_MAX_HZ = 25.0
-RAMP_MAX_HZ_S = 10.0
-SETPOINT_RANGE_DEGC = (20.0, 85.0)
+# The frames' ranges (firmware/rig.dbc), the same the firmware checks: a target above the
+# highest the controller accepts is refused here, not silently by the controller.
+SPEED_MAX_HZ = bound("HOST_CMD", "TargetSpeed").maximum
+RAMP_MAX_HZ_S = bound("HOST_CMD", "RampRate").maximum
+SETPOINT_RANGE_DEGC = (
+    bound("HOST_SETPOINT", "TrefA").minimum,
+    bound("HOST_SETPOINT", "TrefA").maximum,
+)
 SWEEP_RATE_HZ_S = 1.0  # speed change between sweep steps [Hz/s]
 
 

@@ -48,6 +48,14 @@ int main(void)
             }
             break;
         }
+        case RIG_ID_HOST_HEARTBEAT: {
+            rig_host_heartbeat_t m;
+            if ((rc = rig_unpack_host_heartbeat(in, &m)) == 0) {
+                rig_pack_host_heartbeat(&m, &alive, out);
+                snprintf(vals, sizeof vals, "Session=%lu", (unsigned long)m.session);
+            }
+            break;
+        }
         case RIG_ID_CTRL_STATUS: {
             rig_ctrl_status_t m;
             if ((rc = rig_unpack_ctrl_status(in, &m)) == 0) {

@@ -456,7 +456,12 @@ static void test_can_variant(void)
     TEST_ASSERT_EQUAL_INT64(300, hw.kicks);
     uint8_t b[8];
     TEST_ASSERT_EQUAL_INT64(1, sent(RIG_ID_CTRL_MOTOR, b)); /* every tick */
-    /* the host's RUN over CAN, among the plant's frames of the next period */
+    /* the host's heartbeat and RUN over CAN, among the plant's frames of the next period (no
+     * RUN is taken from a host the controller does not hear) */
+    uint8_t al_hb = 0u;
+    const rig_host_heartbeat_t hb = {.session = 0xD5u};
+    rig_pack_host_heartbeat(&hb, &al_hb, b);
+    put_rx(RIG_ID_HOST_HEARTBEAT, b);
     const rig_host_cmd_t cmd = {
         .request = CTRL_REQ_RUN, .target_speed_hz = 2.0f, .ramp_rate_hz_s = 2.0f};
     rig_pack_host_cmd(&cmd, &al_cmd, b);

@@ -7,75 +7,7 @@
 
 #include "unity.h"
 
-#include "rig_node.h"
-
-#define MAX_TX 64
-
-typedef struct {
-    uint32_t id[MAX_TX];
-    uint8_t data[MAX_TX][8];
-    int n;
-    int fail; /* make the hook fail */
-} txlog_t;
-
-static int tx_hook(void *user, uint32_t id, const uint8_t *data, uint8_t dlc)
-{
-    txlog_t *t = user;
-    if (t->fail || dlc != 8u) {
-        return -1;
-    }
-    if (t->n < MAX_TX) {
-        t->id[t->n] = id;
-        memcpy(t->data[t->n], data, 8);
-        ++t->n;
-    }
-    return 0;
-}
-
-typedef struct {
-    rig_node_t node;
-    txlog_t tx;
-    uint8_t al_enc, al_acc, al_th, al_st, al_cmd, al_es, al_se, al_sc;
-    uint16_t tick;
-} fix_t;
-
-/* the plant's frames of one tick, then (lockstep) the step they trigger */
-static void plant_tick(fix_t *f)
-{
-    uint8_t b[8];
-    const uint32_t now = (uint32_t)f->tick * 1000u;
-    if (f->tick % 10 == 0) {
-        const rig_thermo_t th = {.tick = f->tick,
-                                 .temp_a_degc = 25.0f + 0.01f * (float)(f->tick % 20 / 10),
-                                 .temp_b_degc = 25.0f + 0.01f * (float)(f->tick % 20 / 10)};
-        rig_pack_thermo(&th, &f->al_th, b);
-        TEST_ASSERT_EQUAL_INT64(0, rig_node_rx(&f->node, RIG_ID_PLANT_THERMO, b, 8, now));
-    }
-    if (f->tick % 10 == 5) {
-        const rig_plant_status_t st = {.tick = f->tick};
-        rig_pack_plant_status(&st, &f->al_st, b);
-        TEST_ASSERT_EQUAL_INT64(0, rig_node_rx(&f->node, RIG_ID_PLANT_STATUS, b, 8, now));
-    }
-    const rig_accel_t ac = {.tick = f->tick};
-    rig_pack_accel(&ac, &f->al_acc, b);
-    TEST_ASSERT_EQUAL_INT64(0, rig_node_rx(&f->node, RIG_ID_PLANT_ACCEL, b, 8, now));
-    const rig_enc_probe_t ep = {.encoder_low = (uint16_t)(f->tick * 7u & 0xFFFu), .tick = f->tick};
-    rig_pack_enc_probe(&ep, &f->al_enc, b);
-    TEST_ASSERT_EQUAL_INT64(RIG_NODE_TICK,
-                            rig_node_rx(&f->node, RIG_ID_PLANT_ENC_PROBE, b, 8, now));
-    f->tx.n = 0;
-    rig_node_step(&f->node, rig_node_tick_time_us(&f->node), 0.001f);
-    ++f->tick;
-}
-
-static void fix_init(fix_t *f, bool lockstep)
-{
-    memset(f, 0, sizeof *f);
-    const rig_node_io_t io = {.tx = tx_hook, .user = &f->tx};
-    TEST_ASSERT_EQUAL_INT64(-1,
-                            rig_node_init(&f->node, NULL, &io, lockstep)); /* NULL cal: defaults */
-    f->tick = 65000u; /* the tick wraps during the tests */
-}
+#include "node_fixture.h"
 
 static void test_lockstep_boot_and_tick_echo(void)
 {
@@ -226,9 +158,10 @@ static void test_estop_hold_and_command_queue(void)
         plant_tick(&f);
     }
     uint8_t b[8];
-    /* 5 commands before one step: 4 queued, 1 dropped, applied one per step */
+    /* 5 commands before one step: 4 queued, 1 dropped, applied one per step (a STOP would
+     * not queue: test_fw_cmdpath.c) */
     const uint8_t reqs[5] = {CTRL_REQ_SET_SPEED, CTRL_REQ_RUN, CTRL_REQ_HOLD, CTRL_REQ_RUN,
-                             CTRL_REQ_STOP};
+                             CTRL_REQ_SET_SPEED};
     for (int i = 0; i < 5; ++i) {
         const rig_host_cmd_t c = {
             .request = reqs[i], .target_speed_hz = 3.0f, .ramp_rate_hz_s = 1.0f};

@@ -126,6 +126,20 @@ static void test_e2e_rejections_are_counted(void)
     TEST_ASSERT_EQUAL_INT64(5, g_node.cnt.rx_frames);
 }
 
+static void test_full_scale_voltage_is_accepted(void)
+{
+    /* the speed loop clamps at exactly 24 V: raw 24000 must decode to 24 V, not above it */
+    setup_node(HIL_NODE_LOCKSTEP, 3);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_OK, send_motor(0, 24.0, 1, 1));
+    plant_actuators_t u;
+    hil_node_end_tick(&g_node, 2, &u);
+    TEST_ASSERT_TRUE(u.motor_voltage_V == 24.0);
+    TEST_ASSERT_EQUAL_INT64(HIL_NODE_OK, send_motor(1, -24.0, 1, 3));
+    hil_node_end_tick(&g_node, 4, &u);
+    TEST_ASSERT_TRUE(u.motor_voltage_V == -24.0);
+    TEST_ASSERT_EQUAL_INT64(0, g_node.cnt.rej_range);
+}
+
 static void test_out_of_range_values_rejected_and_command_held(void)
 {
     setup_node(HIL_NODE_LOCKSTEP, 3);
@@ -394,6 +408,7 @@ int main(void)
     RUN_TEST(test_lockstep_accepts_command_for_current_tick);
     RUN_TEST(test_drive_disable_means_zero_volts);
     RUN_TEST(test_e2e_rejections_are_counted);
+    RUN_TEST(test_full_scale_voltage_is_accepted);
     RUN_TEST(test_out_of_range_values_rejected_and_command_held);
     RUN_TEST(test_lockstep_past_and_future_ticks_rejected);
     RUN_TEST(test_tick_wraps_at_16_bits);

@@ -38,6 +38,7 @@ def test_frame_set_complete(db: cantools.database.can.Database) -> None:
     names = {m.name for m in db.messages}
     for required in (
         "HOST_ESTOP",
+        "HOST_HEARTBEAT",
         "CTRL_STATUS",
         "PLANT_STATUS",
         "CTRL_MOTOR",
@@ -61,6 +62,9 @@ def test_frame_set_complete(db: cantools.database.can.Database) -> None:
     # e-stop and heartbeats win arbitration against everything else
     top = sorted(db.messages, key=lambda m: m.frame_id)[:3]
     assert {m.name for m in top} == {"HOST_ESTOP", "CTRL_STATUS", "PLANT_STATUS"}
+    # the host heartbeat next, ahead of the 1 kHz frames
+    assert sorted(db.messages, key=lambda m: m.frame_id)[3].name == "HOST_HEARTBEAT"
+    assert by_name["HOST_HEARTBEAT"].cycle_time == 100
     assert by_name["PLANT_ENC_PROBE"].cycle_time == 1
     assert by_name["PLANT_ACCEL"].cycle_time == 1
     assert by_name["CTRL_MOTOR"].cycle_time == 1

@@ -123,6 +123,8 @@ def main() -> int:
     n_ticks = 700
     enc = 0
     for tick in range(n_ticks):
+        if tick % 10 == 0:  # the host's heartbeat (10 Hz or faster): RUN needs a live host
+            s.send("HOST_HEARTBEAT", Session=0x5EE5)
         if tick == 250:
             s.send("HOST_CMD", Request=1, TargetSpeed=2.0, RampRate=1.0)
         if tick == 400:

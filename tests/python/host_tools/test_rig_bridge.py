@@ -94,6 +94,9 @@ def test_frames_become_lcm_messages_and_counts_match_can_log(rig_bus, tmp_path: 
     lcm_counts: dict[str, int] = {}
     for _, ch, _ in events:
         lcm_counts[ch] = lcm_counts.get(ch, 0) + 1
+    # the bridge's own frames (its 10 Hz HOST_HEARTBEAT) are on the bus, not bridged back
+    heartbeats = can_counts.pop(db.get_message_by_name("HOST_HEARTBEAT").frame_id, 0)
+    assert heartbeats >= 1
     for msg in db.messages:
         assert lcm_counts.get(f"CAN.{msg.name}", 0) == can_counts.get(msg.frame_id, 0), msg.name
     assert sum(can_counts.values()) == 300 * 3 + 30 * 2
@@ -156,7 +159,7 @@ def test_host_commands_become_protected_frames(rig_bus):
     db = protocol.load_dbc()
     node_bus = rig_bus()
     lc = lcm.LCM("memq://")
-    bridge = Bridge(rig_bus(), lc, db)
+    bridge = Bridge(rig_bus(), lc, db, session=0xC0FFEE)
     H = lcmtypes.rig().host_command_t
     for seq, (code, extra) in enumerate(
         [
@@ -185,6 +188,12 @@ def test_host_commands_become_protected_frames(rig_bus):
     frames = []
     while (m := node_bus.recv(timeout=0.01)) is not None:
         frames.append(m)
+    # the heartbeat (with the bridge's session) goes out before the first command
+    hb_id = db.get_message_by_name("HOST_HEARTBEAT").frame_id
+    assert frames[0].arbitration_id == hb_id
+    beats = [m for m in frames if m.arbitration_id == hb_id]
+    assert all(db.decode_message(hb_id, bytes(m.data))["Session"] == 0xC0FFEE for m in beats)
+    frames = [m for m in frames if m.arbitration_id != hb_id]
     names = [db.get_message_by_frame_id(m.arbitration_id).name for m in frames]
     assert names == ["HOST_CMD", "HOST_SETPOINT", "HOST_CMD", "HOST_ESTOP"]
     for m in frames:
@@ -197,7 +206,7 @@ def test_host_commands_become_protected_frames(rig_bus):
     assert (sp["TrefA"], sp["TrefB"], sp["EnableA"]) == (30.0, 70.0, 1)
     assert bridge.stats.command_errors == 1  # the 99 degC set-point
     assert bridge.stats.lcm_queue_overflows == 2
-    assert bridge.stats.can_tx_frames == 4
+    assert bridge.stats.can_tx_frames == 4 + len(beats)
 
 
 class FlakyBus(can.BusABC):
@@ -279,6 +288,11 @@ def test_backlog_of_frames_does_not_delay_commands(rig_bus):
     handled = bridge.step(timeout_s=0.0)
     assert handled == 200  # one bounded batch...
     sent = node_bus.recv(timeout=0.1)  # ...but the command went out first
+    assert (
+        sent is not None
+        and sent.arbitration_id == db.get_message_by_name("HOST_HEARTBEAT").frame_id
+    )
+    sent = node_bus.recv(timeout=0.1)  # (after the bridge's first heartbeat)
     assert sent is not None and sent.arbitration_id == db.get_message_by_name("HOST_CMD").frame_id
     drain(bridge)
     assert bridge.stats.can_rx_frames == 1000

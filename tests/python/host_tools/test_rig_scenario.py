@@ -63,7 +63,11 @@ directions = ["up", "down"]
     [
         (
             '[[step]]\nkind = "ramp"\nto_hz = 30.0\nrate_hz_s = 1\n',
-            r"s.toml:3: step 1, field 'to_hz': 30.0 outside 0..25",
+            r"s.toml:3: step 1, field 'to_hz': 30.0 outside 0..24",
+        ),
+        (  # the controller's highest target is the DBC's: 24.5 Hz would be refused there
+            '[[step]]\nkind = "ramp"\nto_hz = 24.5\nrate_hz_s = 1\n',
+            r"s.toml:3: step 1, field 'to_hz': 24.5 outside 0..24",
         ),
         (
             '[[step]]\nkind = "dwell"\nduration_s = 1\n\n[[step]]\nkind = "ramp"\nto_hz = 5\n',
