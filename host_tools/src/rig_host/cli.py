@@ -269,10 +269,10 @@ def _report_issues(results: list[Any]) -> int:
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
-    from rig_host import report
+    from rig_host import progress, report
 
     results = []
-    for i, path in enumerate(args.logs):
+    for i, path in progress.each(enumerate(args.logs), len(args.logs), "rig analyze"):
         res, data = _load_and_analyze(path, args.config, args.temp_degc, args.kind)
         out = Path(args.out) if args.out else Path("out") / "analysis" / res.label
         if len(args.logs) > 1 and args.out:
@@ -284,9 +284,12 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from rig_host import report
+    from rig_host import progress, report
 
-    runs = [_load_and_analyze(p, args.config, args.temp_degc, args.kind) for p in args.runs]
+    runs = [
+        _load_and_analyze(p, args.config, args.temp_degc, args.kind)
+        for p in progress.each(args.runs, len(args.runs), "rig report")
+    ]
     out = Path(args.out)
     rep = report.write_comparison_report(runs, out)
     print(report.peak_table_text(rep["rows"]))

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
 
-from rig_host import analysis, logio, report, runmeta
+from rig_host import analysis, logio, progress, report, runmeta
 from rig_host.errors import RigError
 from rig_host.lcmtypes import repo_root
 
@@ -156,7 +156,7 @@ def run_demo(
 ) -> dict[str, object]:
     out.mkdir(parents=True, exist_ok=True)
     results: list[tuple[analysis.RunAnalysis, logio.RunData | None]] = []
-    for r in DEMO_RUNS:
+    for r in progress.each(DEMO_RUNS, len(DEMO_RUNS), f"rig demo ({source})"):
         if source == "csv":
             if csv_dir is None:
                 raise RigError("--source csv needs --csv-dir")

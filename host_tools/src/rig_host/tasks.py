@@ -27,7 +27,6 @@ import argparse
 import logging
 import os
 import subprocess
-import sys
 import tempfile
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -35,6 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
+from rig_host import progress
 from rig_host.errors import RigError
 
 DEFAULT_WORKERS = 2  # the development machine has two cores
@@ -117,13 +117,15 @@ def _substitute(arg: str, paths: dict[str, Path]) -> str:
 
 
 class Progress:
-    """'LABEL: 12/40 tasks, 8.1 s, about 19 s left' lines on a stream, rate-limited."""
+    """'LABEL: 12/40 tasks, 8.1 s, about 19 s left' lines on `stream`, rate-limited; without
+    a stream, a progress bar on stderr that is quiet when stderr is not a terminal."""
 
     def __init__(self, label: str, total: int, stream: TextIO | None = None) -> None:
         self.label = label
         self.total = total
         self.done = 0
-        self.stream = stream if stream is not None else sys.stderr
+        self.stream = stream
+        self._bar = None if stream is not None else progress.bar(total, label, "task")
         self.t0 = time.perf_counter()
         self._last = -1e9
 
@@ -144,6 +146,11 @@ class Progress:
 
     def step(self) -> None:
         self.done += 1
+        if self._bar is not None:
+            self._bar.update(1)
+            if self.done == self.total:
+                self._bar.close()
+            return
         now = time.perf_counter()
         if self.done == self.total or now - self._last >= PROGRESS_INTERVAL_S:
             self._last = now
