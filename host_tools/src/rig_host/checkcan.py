@@ -6,11 +6,12 @@ frames never advance an ID's counter or its cycle, as in the receivers.
 
 Cycle times come from the DBC (`GenMsgCycleTime`). They are judged on one of two clocks:
 
-- ``plant``: the plant's own tick (1 kHz, the Tick of the PLANT_ENC_PROBE frame that closes
-  each tick, unwrapped from 16 bits). Every frame is stamped with the tick closed last
-  before it in the log. A lockstep run in a slow VM takes ~10 ms of wall time per 1 ms tick,
-  yet on this clock every frame is exactly on time; a restart of the plant (its tick jumps
-  back) starts a new epoch. Frames before the first or after the last closing frame cannot
+- ``plant``: the plant's own tick (1 kHz, the Tick of the PLANT_ENC_PROBE frame that
+  closes each tick, unwrapped from 16 bits), for the frames of the nodes that step with it
+  (its sender and receivers: plant and controller; the host's stay on the log clock).
+  Every frame is stamped with the tick closed last before it in the log. A lockstep run
+  in a slow VM takes ~10 ms of wall time per 1 ms tick, yet on this clock every frame is
+  exactly on time; a restart of the plant (its tick jumps back) starts a new epoch. Frames before the first or after the last closing frame cannot
   be judged on it and are counted as such.
 - ``log``: the log's receive time stamps (a real-time run on a real bus).
 
@@ -78,7 +79,8 @@ class IdStats:
     cycle_ms: float | None
     frames: int = 0
     counts: dict[str, int] = field(default_factory=dict)
-    gaps_ms: list[float] = field(default_factory=list)
+    gaps_ms: list[float] = field(default_factory=list)  # [ms], or [ticks] on the plant clock
+    clock: str = "log"  # the clock its cycle is judged on
 
     def add(self, finding: str, n: int = 1) -> None:
         self.counts[finding] = self.counts.get(finding, 0) + n
@@ -132,6 +134,7 @@ class Report:
                     "name": s.name,
                     "frames": s.frames,
                     "cycle_ms": s.cycle_ms,
+                    "clock": s.clock,
                     "gap_median_ms": float(np.median(s.gaps_ms)) if s.gaps_ms else None,
                     "gap_min_ms": float(min(s.gaps_ms)) if s.gaps_ms else None,
                     "gap_max_ms": float(max(s.gaps_ms)) if s.gaps_ms else None,
@@ -314,21 +317,30 @@ def check(
         plant_ids = {m.frame_id for m in db.messages if set(m.senders) & set(closing.senders)}
         _stamp_plant_ticks(accepted, closing, plant_ids, report)
 
-    # 3. cycle times of the accepted frames
+    # 3. cycle times of the accepted frames; on the plant clock only for the nodes that step
+    # with it (the closing frame's sender and receivers: plant and controller), the others
+    # (the host) send on their own wall clock
+    stepping: set[int] = set()
+    if use_plant:
+        assert closing is not None
+        nodes = set(closing.senders) | set(closing.receivers)
+        stepping = {m.frame_id for m in db.messages if set(m.senders) & nodes}
     last: dict[int, Frame] = {}
     for f in accepted:
         st = per_id[f.can_id]
         if st.cycle_ms is None:
             continue
-        if use_plant and f.tick is None:
+        on_plant = use_plant and f.can_id in stepping
+        st.clock = "plant" if on_plant else "log"
+        if on_plant and f.tick is None:
             report.not_on_clock += 1
             last.pop(f.can_id, None)
             continue
         prev = last.get(f.can_id)
         last[f.can_id] = f
-        if prev is None or (use_plant and prev.epoch != f.epoch):
+        if prev is None or (on_plant and prev.epoch != f.epoch):
             continue
-        if use_plant:
+        if on_plant:
             assert f.tick is not None and prev.tick is not None
             gap = float(f.tick - prev.tick)
             tol = _tick_tol(st.cycle_ms, cycle_tol)
@@ -337,7 +349,7 @@ def check(
             tol = st.cycle_ms * cycle_tol
         st.gaps_ms.append(gap)
         cyc = st.cycle_ms
-        unit = "ticks" if use_plant else "ms"
+        unit = "ticks" if on_plant else "ms"
         if gap < cyc - tol:
             f.findings.append(BURST)
             f.notes.append(f"{gap:g} {unit} after the previous, cycle {cyc:g} ms")
@@ -453,16 +465,16 @@ def frame_table(report: Report, dbc_names: dict[int, str], every: bool = False) 
 
 def id_table(report: Report) -> str:
     cols = [k for k in FINDINGS if k != BUS_LOAD]
-    head = f"{'ID':5s} {'name':18s} {'frames':>7s} {'cycle':>6s} {'median':>7s} " + " ".join(
-        f"{k:>10s}" for k in cols
+    head = (
+        f"{'ID':5s} {'name':18s} {'frames':>7s} {'cycle':>6s} {'median':>7s} {'clock':5s} "
+        + " ".join(f"{k:>10s}" for k in cols)
     )
-    unit = "ticks" if report.clock == "plant" else "ms"
-    rows = [f"cycle and gaps in {unit} ({report.clock} clock)", head]
+    rows = ["cycle [ms] and median gap: [ticks] on the plant clock, [ms] on the log clock", head]
     for i, s in sorted(report.per_id.items()):
         med = f"{np.median(s.gaps_ms):7.2f}" if s.gaps_ms else f"{'-':>7s}"
         cyc = f"{s.cycle_ms:6g}" if s.cycle_ms else f"{'event':>6s}"
         rows.append(
-            f"0x{i:03X} {s.name:18s} {s.frames:7d} {cyc} {med} "
+            f"0x{i:03X} {s.name:18s} {s.frames:7d} {cyc} {med} {s.clock:5s} "
             + " ".join(f"{s.counts.get(k, 0):10d}" for k in cols)
         )
     return "\n".join(rows)

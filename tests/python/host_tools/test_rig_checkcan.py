@@ -23,6 +23,7 @@ class Traffic:
         self.alive: dict[str, int] = {}
         self.frames: list[tuple[float, int, bytes]] = []
         self.t0 = 1_700_000_000.0
+        self.next_heartbeat_s: float | None = None
 
     def send(self, tick: int, name: str, sub_s: float, **signals: float) -> int:
         a = self.alive.get(name, 0)
@@ -49,6 +50,11 @@ class Traffic:
             self.send(n, "CTRL_TELEM_SPEED", 5e-3, State=2)
         if n % 100 == 3:
             self.send(n, "CTRL_STATUS", 6e-3, State=2, Uptime=n // 1000)
+        if self.next_heartbeat_s is None:
+            self.next_heartbeat_s = self.tick_s * n
+        if self.tick_s * n >= self.next_heartbeat_s - 1e-9:  # the host: 10 Hz of wall time
+            self.next_heartbeat_s += 0.1
+            self.send(n, "HOST_HEARTBEAT", 7e-3, Session=1234)
 
     def write(self, path: Path) -> Path:
         with can.Logger(str(path)) as log:
@@ -83,6 +89,9 @@ def test_a_clean_run_has_no_finding_on_the_plant_clock_and_crosses_the_tick_wrap
     assert findings(rep) == [] and rep.ok
     assert rep.per_id[0x110].gaps_ms and set(rep.per_id[0x110].gaps_ms) == {1.0}
     assert rep.not_on_clock == 0 and rep.plant_restarts == 0
+    # the host's heartbeat runs on wall time: judged on the log clock, 10 ticks apart here
+    assert rep.per_id[0x040].clock == "log" and rep.per_id[0x040].frames == 120
+    assert rep.per_id[0x110].clock == "plant"
     # on the log clock the same run is 10x too slow: every cyclic frame is late or missing
     slow = checkcan.check(tmp_path / "can.log", clock="log")
     assert slow.totals()[checkcan.MISSING] > 1000
