@@ -11,8 +11,9 @@ Cycle times come from the DBC (`GenMsgCycleTime`). They are judged on one of two
   (its sender and receivers: plant and controller; the host's stay on the log clock).
   Every frame is stamped with the tick closed last before it in the log. A lockstep run
   in a slow VM takes ~10 ms of wall time per 1 ms tick, yet on this clock every frame is
-  exactly on time; a restart of the plant (its tick jumps back) starts a new epoch. Frames before the first or after the last closing frame cannot
-  be judged on it and are counted as such.
+  exactly on time; a restart of the plant (its tick jumps back) starts a new epoch.
+  Frames before the first or after the last closing frame cannot be judged on it and are
+  counted as such.
 - ``log``: the log's receive time stamps (a real-time run on a real bus).
 
 `auto` takes the plant clock when the log carries the closing frame. A gap g between two
