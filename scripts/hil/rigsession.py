@@ -587,11 +587,31 @@ def main() -> int:
         rc = proc.wait()
     finally:
         rig.stop()
+        write_run_meta(out, args, command)
     bad = rig.failed_nodes()
     for what in bad:
         print(f"rig: node failed: {what}", file=sys.stderr)
     print(f"rig: CAN log {rig.can_log}, LCM log {rig.lcm_log}", file=sys.stderr)
     return rc if rc != 0 else (3 if bad else 0)
+
+
+def write_run_meta(out: Path, args: argparse.Namespace, command: list[str]) -> None:
+    """The run folder's sidecar (rig_host.runmeta): what `rig analyze` / `rig report` read."""
+    from rig_host import runmeta
+
+    runmeta.write(
+        out,
+        runmeta.RunMeta(
+            config=args.config if args.config in runmeta.CONFIGS else None,
+            temp_degc=args.temp_degc,
+            seed=args.seed,
+            scenario=args.scenario,
+            source="hil",
+            speed="controlled",
+            mode=args.mode,
+            command=command,
+        ),
+    )
 
 
 if __name__ == "__main__":
