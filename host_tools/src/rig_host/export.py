@@ -251,13 +251,7 @@ def _lcm_series(path: Path, t0_us: int, issues: list[str]) -> list[Series]:
     info = lcm_type_info()
     per_channel: dict[str, list[tuple[int, Any]]] = {}
     unknown: dict[str, int] = {}
-    lcmtypes.by_fingerprint()  # missing or stale generated types: an error, not corrupt events
-    for ev in log.events:
-        try:
-            msg = lcmtypes.decode_any(ev.data)
-        except Exception as exc:  # corrupt body: the generated decoders raise several kinds
-            log.issues.append(f"{path}: event #{ev.eventnum} on {ev.channel}: corrupt ({exc})")
-            continue
+    for ev, msg in logio.decoded_events(log):
         if msg is None:
             unknown[ev.channel] = unknown.get(ev.channel, 0) + 1
             continue

@@ -16,7 +16,7 @@ import json
 import math
 import re
 import struct
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -152,6 +152,22 @@ class Table:
             ) from None
 
 
+def decoded_events(log: LcmLog, channel: str | None = None) -> Iterator[tuple[RawEvent, Any]]:
+    """(event, message) of every event (on `channel`), the message None where the type is
+    not one of ours; corrupt bodies go to log.issues with their event number and are left
+    out. Missing or stale generated types are an error (RigError), not corrupt events."""
+    lcmtypes.by_fingerprint()
+    for ev in log.events:
+        if channel is not None and ev.channel != channel:
+            continue
+        try:
+            msg = lcmtypes.decode_any(ev.data)
+        except Exception as exc:  # corrupt body: the generated decoders raise several kinds
+            log.issues.append(f"{log.path}: event #{ev.eventnum} on {ev.channel}: corrupt ({exc})")
+            continue
+        yield ev, msg
+
+
 def decode_channel(log: LcmLog, channel: str) -> tuple[Table, list[Any]]:
     """Decode every event on `channel`; returns the numeric table and the message objects.
 
@@ -159,15 +175,7 @@ def decode_channel(log: LcmLog, channel: str) -> tuple[Table, list[Any]]:
     """
     msgs: list[Any] = []
     receipt: list[int] = []
-    lcmtypes.by_fingerprint()  # missing or stale generated types: an error, not corrupt events
-    for ev in log.events:
-        if ev.channel != channel:
-            continue
-        try:
-            msg = lcmtypes.decode_any(ev.data)
-        except Exception as exc:  # corrupt body: the generated decoders raise several kinds
-            log.issues.append(f"{log.path}: event #{ev.eventnum} on {channel}: corrupt ({exc})")
-            continue
+    for ev, msg in decoded_events(log, channel):
         if msg is None:
             log.issues.append(
                 f"{log.path}: event #{ev.eventnum} on {channel}: unknown LCM type "
