@@ -81,8 +81,8 @@ def _hint(spec: BusSpec, exc: BaseException) -> str:
     if spec.interface == "socketcan":
         if code == errno.EAFNOSUPPORT:
             return (
-                "this kernel has no SocketCAN (AF_CAN): run inside the rig VM (`rig hil` / "
-                "scripts/hil/run), or use another python-can interface (-i virtual -c NAME; "
+                "this kernel has no SocketCAN (AF_CAN): run inside the rig VM "
+                "(scripts/hil/run), or use another python-can interface (-i virtual -c NAME; "
                 "-i pcan -c PCAN_USBBUS1 -b 1000000; -i kvaser -c 0 -b 1000000)"
             )
         if code in (errno.ENODEV, errno.ENXIO):
