@@ -12,7 +12,6 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import sys
-from dataclasses import dataclass
 from enum import IntEnum, IntFlag
 from pathlib import Path
 from types import ModuleType
@@ -77,31 +76,13 @@ def fault_names(bits: int) -> list[str]:
     return [named.get(1 << n, f"BIT{n}") for n in range(32) if bits >> n & 1]
 
 
-@dataclass(frozen=True)
-class Bound:
-    """A signal's physical range [minimum, maximum] and resolution, from the DBC."""
-
-    message: str
-    signal: str
-    minimum: float
-    maximum: float
-    resolution: float
-    unit: str
-
-    def contains(self, value: float) -> bool:
-        """`value` lies in the range (NaN never does). Exactly the range: a sender checks
-        what it will put on the wire before the codec rounds it."""
-        return self.minimum <= value <= self.maximum
-
-    def text(self) -> str:
-        unit = f" {self.unit}" if self.unit else ""
-        return f"{self.minimum:g}..{self.maximum:g}{unit}"
+Bound = dbcgen.Bound
 
 
 def bound(message: str, signal: str) -> Bound:
     """The DBC range of `message`.`signal`; KeyError names the signal if there is none."""
     try:
-        lo, hi, res, unit = _mod.BOUNDS[(message, signal)]
+        fields = _mod.BOUNDS[(message, signal)]
     except KeyError:
         raise KeyError(f"{message}.{signal}: no such DBC signal") from None
-    return Bound(message, signal, float(lo), float(hi), float(res), str(unit))
+    return Bound(message, signal, *fields)

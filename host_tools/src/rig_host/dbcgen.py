@@ -23,7 +23,7 @@ Signal bounds: every signal except the E2E fields (Crc, AliveCounter) gives, wit
   1/scale instead of multiplying by the float scale, so a raw value decodes to the float
   nearest its decimal value: full scale (raw 24000 at 0.001 V) decodes to exactly 24.0f,
   never above ``_MAX`` (the cantools decoder gives 24.0000019);
-- Python: ``BOUNDS[(message, signal)] = (minimum, maximum, resolution, unit)``.
+- Python: ``BOUNDS[(message, signal)]`` = the fields of `Bound` after the two names.
 A scaled signal must have 1/scale and offset/scale integer and its range on the raw grid.
 
 Checks that fail the build (exit 1, one line per problem on stderr):
@@ -156,15 +156,26 @@ E2E_SIGNALS = ("Crc", "AliveCounter")
 
 @dataclass(frozen=True)
 class Bound:
+    """A signal's physical range [minimum, maximum], its codec and unit, from the DBC."""
+
     message: str
     signal: str
     minimum: float
     maximum: float
-    scale: float
+    scale: float  # the resolution
     offset: float
     unit: str
     signed: bool
     raw_type: str  # C type of the raw value in the cantools struct
+
+    def contains(self, value: float) -> bool:
+        """`value` lies in the range (NaN never does). Exactly the range: a sender checks
+        what it will put on the wire before the codec rounds it."""
+        return self.minimum <= value <= self.maximum
+
+    def text(self) -> str:
+        unit = f" {self.unit}" if self.unit else ""
+        return f"{self.minimum:g}..{self.maximum:g}{unit}"
 
     @property
     def scaled(self) -> bool:
@@ -246,15 +257,21 @@ def _c_int(x: float, signed: bool) -> str:
     return f"{v}" if signed else f"{v}u"
 
 
-def render_bounds_c(bnds: list[Bound], source: str) -> str:
+def _c_preamble(source: str, guard: str, includes: tuple[str, ...] = ()) -> list[str]:
     lines = [
         f"/* Generated from {source} by rig_host.dbcgen: do not edit. */",
-        "#ifndef RIG_BOUNDS_H",
-        "#define RIG_BOUNDS_H",
+        f"#ifndef {guard}",
+        f"#define {guard}",
         "",
-        "#include <math.h>",
-        "#include <stdint.h>",
-        "",
+    ]
+    if includes:
+        lines += [f"#include <{h}>" for h in includes] + [""]
+    return lines
+
+
+def render_bounds_c(bnds: list[Bound], source: str) -> str:
+    lines = [
+        *_c_preamble(source, "RIG_BOUNDS_H", ("math.h", "stdint.h")),
         "/** Non-finite -> 0, then into [lo, hi]. */",
         "static inline float rig_bound_clampf(float v, float lo, float hi)",
         "{",
@@ -293,12 +310,7 @@ def render_bounds_c(bnds: list[Bound], source: str) -> str:
 
 
 def render_c(tabs: list[Table], source: str) -> str:
-    lines = [
-        f"/* Generated from {source} by rig_host.dbcgen: do not edit. */",
-        "#ifndef RIG_ENUMS_H",
-        "#define RIG_ENUMS_H",
-        "",
-    ]
+    lines = _c_preamble(source, "RIG_ENUMS_H")
     for t in tabs:
         lines.append(f"/* DBC value table {t.name} */")
         lines.append("enum {")
@@ -335,10 +347,14 @@ def render_py(tabs: list[Table], bnds: list[Bound], source: str) -> str:
     lines += ["", "TABLES = {"]
     lines += [f'    "{t.name}": {t.camel},' for t in tabs]
     lines.append("}")
-    lines += ["", "# (message, signal) -> (minimum, maximum, resolution, unit)", "BOUNDS = {"]
+    lines += [
+        "",
+        "# (message, signal) -> (minimum, maximum, scale, offset, unit, signed, C raw type)",
+        "BOUNDS = {",
+    ]
     lines += [
         f'    ("{b.message}", "{b.signal}"): ({b.minimum!r}, {b.maximum!r}, {b.scale!r}, '
-        f'"{b.unit}"),'
+        f'{b.offset!r}, "{b.unit}", {b.signed!r}, "{b.raw_type}"),'
         for b in bnds
     ]
     lines.append("}")

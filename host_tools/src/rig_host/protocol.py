@@ -15,9 +15,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-import cantools
 from cantools.database.can import Database
 
+from rig_host import dbcgen
 from rig_host.errors import RigError
 from rig_host.lcmtypes import package_data, repo_root
 
@@ -109,12 +109,9 @@ def load_dbc(path: str | Path | None = None) -> Database:
     if not p.exists():
         raise RigError(f"{p}: no such DBC file")
     try:
-        db = cantools.database.load_file(str(p))
-    except Exception as exc:  # cantools raises several parser error types
-        raise RigError(f"{p}: cannot parse DBC: {exc}") from None
-    if not isinstance(db, Database):
-        raise RigError(f"{p}: not a CAN database")
-    return db
+        return dbcgen.load(p)
+    except dbcgen.GenError as exc:
+        raise RigError(str(exc)) from None
 
 
 def encode(db: Database, name: str, signals: dict[str, float], alive: int) -> tuple[int, bytes]:
