@@ -33,6 +33,7 @@ from pathlib import Path
 import campaign_report
 from campaign_runs import CampaignError, Run, RunResult, Tools, execute
 from figures import FIGURES, Context, Profile, Section, Setup, all_statuses
+from rig_host import progress
 from rig_host.tasks import Engine, EngineOptions, TaskError, add_engine_arguments
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -125,7 +126,8 @@ def main(argv: list[str] | None = None) -> int:
         if hil_cmd:
             results.update(execute(hil_cmd, tools, run_dir, engine))
         ctx = Context(results, fig_dir, profile, hb_dir, sched_dir, sil_has_schedule, args.hil)
-        sections: list[Section] = [s for f in figures for s in f.analyse(ctx)]
+        judged = progress.each(figures, len(figures), "paper: figures", "figure")
+        sections: list[Section] = [s for f in judged for s in f.analyse(ctx)]
     except (CampaignError, TaskError) as exc:
         print(f"paper: error: {exc}", file=sys.stderr)
         return 3
