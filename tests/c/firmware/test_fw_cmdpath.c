@@ -332,7 +332,7 @@ static void test_host_lost_ramps_to_a_stop_then_faults(void)
     }
     /* detected one step after the timeout, in a controlled ramp at the calibrated rate */
     TEST_ASSERT_EQUAL_INT64(k->host_timeout_us / 1000u + 1u, detect_ms);
-    printf("host lost: detected %lld ms after the last heartbeat\n", (long long)detect_ms);
+    printf("host lost: detected %d ms after the last heartbeat\n", (int)detect_ms);
     TEST_ASSERT_EQUAL_INT64(CTRL_STATE_STOP, state(&f));
     TEST_ASSERT_TRUE(f.node.out.drive_enable);
     const float ref0 = f.node.ctrl.ramp.out;
