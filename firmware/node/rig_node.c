@@ -356,7 +356,9 @@ static void send_telemetry(rig_node_t *n, uint32_t s)
         const rig_telem_rxerr_t m = {.dlc = rig_e2e_sat8(k->wrong_dlc),
                                      .crc = rig_e2e_sat8(k->bad_crc),
                                      .repeat = rig_e2e_sat8(k->repeated),
-                                     .skip = rig_e2e_sat8(k->skipped + k->out_of_seq),
+                                     .skip = rig_e2e_sat8(k->skipped > UINT32_MAX - k->out_of_seq
+                                                              ? UINT32_MAX
+                                                              : k->skipped + k->out_of_seq),
                                      .unknown = rig_e2e_sat8(k->unknown_id),
                                      .stale = rig_e2e_sat8(k->stale)};
         rig_pack_telem_rxerr(&m, &n->alive[RIG_NODE_TX_RXERR], buf);
