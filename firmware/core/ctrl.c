@@ -64,7 +64,64 @@ void ctrl_calib_default(ctrl_calib_t *cal)
          * 10 Hz each, HOST_SCHED_ENTRY 50 Hz (firmware/README.md, bus-load budget) */
         .host_cmd_rate_hz = 80.0f,
         .host_cmd_burst = 40.0f, /* a whole 2 x 16-entry schedule transfer + slack */
+        /* motor and heater protection: why each value, firmware/README.md "Protection" */
+        .motor_L_H = 1.0e-3f,
+        .emf_tau_s = 0.005f,
+        .speed_plaus_hz = 0.5f,
+        .speed_plaus_s = 0.005f,
+        .following_hz = 1.0f,
+        .following_s = 0.02f,
+        .overspeed_emf_hz = 24.6f,
+        .overcurrent_A = 2.7f,
+        .overcurrent_s = 0.01f,
+        .current_limit_A = 2.5f,
+        .i2t_rated_A = 1.5f,
+        .i2t_tau_s = 10.0f,
+        .heater_delay_s = 0.3f,
+        .heater_tc_lag_s = 0.4f,
+        .heater_corr_1_s = 5.0f,
+        .heater_fail_K = 0.5f,
+        .heater_stuck_K = 0.25f,
+        .chamber_xcheck_K = 2.0f,
+        .heater_hold_s = 0.02f,
+        .heater_settle_s = 2.0f,
+        .overrun_limit = 10.0f,
+        .overrun_leak_1_s = 10.0f,
     };
+}
+
+motor_guard_cfg_t ctrl_motor_guard_cfg(const ctrl_calib_t *k)
+{
+    return (motor_guard_cfg_t){.R_ohm = k->motor_R_ohm,
+                               .L_H = k->motor_L_H,
+                               .ke_V_s_rad = k->motor_ke_V_s_rad,
+                               .emf_tau_s = k->emf_tau_s,
+                               .plaus_hz = k->speed_plaus_hz,
+                               .plaus_s = k->speed_plaus_s,
+                               .follow_hz = k->following_hz,
+                               .follow_s = k->following_s,
+                               .overspeed_emf_hz = k->overspeed_emf_hz,
+                               .overcurrent_A = k->overcurrent_A,
+                               .overcurrent_s = k->overcurrent_s,
+                               .ilimit_A = k->current_limit_A,
+                               .i2t_rated_A = k->i2t_rated_A,
+                               .i2t_tau_s = k->i2t_tau_s};
+}
+
+heater_guard_cfg_t ctrl_heater_guard_cfg(const ctrl_calib_t *k)
+{
+    return (heater_guard_cfg_t){.model_C_J_K = k->chamber.model_C_J_K,
+                                .model_G_W_K = k->chamber.model_G_W_K,
+                                .heater_max_W = k->chamber.heater_max_W,
+                                .ambient_degc = k->chamber.ambient_degc,
+                                .delay_s = k->heater_delay_s,
+                                .tc_lag_s = k->heater_tc_lag_s,
+                                .corr_1_s = k->heater_corr_1_s,
+                                .fail_K = k->heater_fail_K,
+                                .stuck_K = k->heater_stuck_K,
+                                .xcheck_K = k->chamber_xcheck_K,
+                                .hold_s = k->heater_hold_s,
+                                .settle_s = k->heater_settle_s};
 }
 
 static bool pos(float v)
@@ -108,7 +165,12 @@ int ctrl_calib_check(const ctrl_calib_t *c)
         pos(c->host_lost_stop_rate_hz_s) && pos(c->host_cmd_rate_hz) && c->host_cmd_burst >= 1.0f &&
         ctrl_finite(c->host_cmd_burst) && chamber_cfg_check_fast(h) == 0 &&
         tsched_cfg_check(&sc) == 0;
-    return ok ? 0 : -1;
+    const motor_guard_cfg_t mg = ctrl_motor_guard_cfg(c);
+    const heater_guard_cfg_t hg = ctrl_heater_guard_cfg(c);
+    const bool ok_guard = motor_guard_cfg_check(&mg) == 0 && heater_guard_cfg_check(&hg) == 0 &&
+                          c->max_target_hz < c->overspeed_emf_hz && pos(c->overrun_limit) &&
+                          ctrl_finite(c->overrun_leak_1_s) && c->overrun_leak_1_s >= 0.0f;
+    return ok && ok_guard ? 0 : -1;
 }
 
 int ctrl_init(ctrl_t *c, const ctrl_calib_t *cal)
@@ -125,6 +187,8 @@ int ctrl_init(ctrl_t *c, const ctrl_calib_t *cal)
     speed_est_reset(&c->est);
     vibmon_init(&c->vib);
     tsched_init(&c->sched);
+    motor_guard_init(&c->mguard);
+    heater_guard_init(&c->hguard);
     for (int i = 0; i < CTRL_N_CHAMBERS; ++i) {
         chamber_init(&c->ch[i]);
     }
@@ -265,10 +329,25 @@ static float motor_ff(const ctrl_calib_t *k, float ref_hz, float acc_hz_s)
     return k->motor_ke_V_s_rad * w + k->motor_R_ohm / k->motor_kt_N_m_A * torque;
 }
 
+/* motor_guard / heater_guard cause bits -> fault bits */
+static uint32_t guard_faults(uint32_t m, uint32_t h)
+{
+    static const uint32_t MG[5] = {CTRL_F_FOLLOWING, CTRL_F_SPEED_PLAUS, CTRL_F_OVERSPEED_EMF,
+                                   CTRL_F_OVERCURRENT, CTRL_F_I2T};
+    static const uint32_t HG[5] = {CTRL_F_HEATER_A, CTRL_F_HEATER_B, CTRL_F_HEATER_STUCK_A,
+                                   CTRL_F_HEATER_STUCK_B, CTRL_F_CHAMBER_XCHECK};
+    uint32_t f = 0u;
+    for (unsigned i = 0; i < 5u; ++i) {
+        f |= (m & (1u << i)) ? MG[i] : 0u;
+        f |= (h & (1u << i)) ? HG[i] : 0u;
+    }
+    return f;
+}
+
 static uint32_t fault_causes(ctrl_t *c, const ctrl_inputs_t *in, float dt_s)
 {
     const ctrl_calib_t *k = &c->cal;
-    uint32_t f = 0u;
+    uint32_t f = guard_faults(c->mguard.causes, c->hguard.causes);
     if (in->estop) {
         f |= CTRL_F_ESTOP;
     }
@@ -322,6 +401,14 @@ static uint32_t fault_causes(ctrl_t *c, const ctrl_inputs_t *in, float dt_s)
     if (c->probe_bad_run >= k->nonfinite_limit) {
         f |= CTRL_F_INPUT_INVALID;
     }
+    /* board timing: leaky bucket over the growth of the monotonic missed-period count */
+    const uint32_t o = in->overruns - c->last_overruns;
+    c->last_overruns = in->overruns;
+    c->overrun_bucket += (float)o - k->overrun_leak_1_s * dt_s;
+    c->overrun_bucket = ctrl_clampf(c->overrun_bucket, 0.0f, 2.0f * k->overrun_limit);
+    if (c->overrun_bucket >= k->overrun_limit) {
+        f |= CTRL_F_OVERRUN;
+    }
     return f;
 }
 
@@ -350,6 +437,16 @@ void ctrl_step(ctrl_t *c, const ctrl_inputs_t *in, float dt_s, ctrl_outputs_t *o
                       c->vib_dt_s);
         c->vib_dt_s = 0.0f;
     }
+    /* 2b: motor guard, on the period the last output drove */
+    const motor_guard_cfg_t mgc = ctrl_motor_guard_cfg(k);
+    const motor_guard_in_t mgi = {.current_A = in->motor_current_A,
+                                  .current_new = in->current_new,
+                                  .v_prev_V = c->out.motor_voltage_V,
+                                  .drive_prev = c->out.drive_enable,
+                                  .speed_hz = c->speed_hz,
+                                  .ref_hz = c->ramp.out,
+                                  .limited = c->speed_pi.saturated};
+    (void)motor_guard_step(&c->mguard, &mgc, &mgi, dt_s);
 
     /* 3: commands */
     uint8_t req = take_command(c, in);
@@ -363,6 +460,16 @@ void ctrl_step(ctrl_t *c, const ctrl_inputs_t *in, float dt_s, ctrl_outputs_t *o
      * below overrides the duty in this same step) */
     c->tc_dt_s += dt_s;
     if (in->tc_new) {
+        /* 4a: heater guard, on the power applied since the last sample */
+        const heater_guard_cfg_t hgc = ctrl_heater_guard_cfg(k);
+        heater_guard_in_t hgi;
+        for (int i = 0; i < CTRL_N_CHAMBERS; ++i) {
+            hgi.meas_degc[i] = in->tc_degc[i];
+            hgi.valid[i] = c->ch[i].have_meas && !c->ch[i].tc_fault && !in->tc_flag[i];
+            hgi.power_W[i] =
+                c->out.heater_enable[i] ? c->out.heater_duty[i] * k->chamber.heater_max_W : 0.0f;
+        }
+        (void)heater_guard_step(&c->hguard, &hgc, &hgi, c->tc_dt_s);
         const uint8_t st = c->sup.state;
         const bool heat = st == CTRL_STATE_IDLE || st == CTRL_STATE_RUN || st == CTRL_STATE_HOLD;
         for (int i = 0; i < CTRL_N_CHAMBERS; ++i) {
@@ -405,10 +512,13 @@ void ctrl_step(ctrl_t *c, const ctrl_inputs_t *in, float dt_s, ctrl_outputs_t *o
         }
         (void)ramp_step(&c->ramp, dt_s);
         const float ff = motor_ff(k, c->ramp.out, c->ramp.acc);
+        /* the firmware current limit: a voltage window around the back-EMF estimate */
+        float v_lo, v_hi;
+        motor_guard_v_window(&c->mguard, &mgc, c->speed_hz, &v_lo, &v_hi);
         const pi_cfg_t pc = {.kp = k->speed_kp_V_Hz,
                              .ki = k->speed_ki_V_Hz_s,
-                             .out_min = -k->v_max_V,
-                             .out_max = k->v_max_V};
+                             .out_min = ctrl_clampf(v_lo, -k->v_max_V, k->v_max_V),
+                             .out_max = ctrl_clampf(v_hi, -k->v_max_V, k->v_max_V)};
         const float v = pi_update(&c->speed_pi, &pc, c->ramp.out - c->speed_hz, ff, dt_s);
         if (ctrl_finite(v)) {
             c->out.motor_voltage_V = v;
@@ -427,6 +537,10 @@ void ctrl_step(ctrl_t *c, const ctrl_inputs_t *in, float dt_s, ctrl_outputs_t *o
     if (st == CTRL_STATE_FAULT || st == CTRL_STATE_BOOT || st == CTRL_STATE_STOP) {
         c->out.heater_duty[0] = 0.0f;
         c->out.heater_duty[1] = 0.0f;
+    }
+    const bool heat_state = st == CTRL_STATE_IDLE || st == CTRL_STATE_RUN || st == CTRL_STATE_HOLD;
+    for (int i = 0; i < CTRL_N_CHAMBERS; ++i) {
+        c->out.heater_enable[i] = heat_state && c->ch[i].enabled;
     }
     *out = c->out;
 }

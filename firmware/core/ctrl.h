@@ -8,17 +8,23 @@
  * blocks, includes no OS header and uses float32 only. Per step, in order:
  *   1. speed estimator (speed_est.h) from the 32-bit encoder count
  *   2. vibration monitor (vibmon.h) from the probes
+ *   2b. motor guard (motor_guard.h) on the current sample and the last output: back-EMF
+ *      speed, SPEED_PLAUS, FOLLOWING, OVERSPEED_EMF, OVERCURRENT, I2T
  *   3. host commands and set-points (validated: non-finite or out-of-range values are refused
  *      and counted in cmd_rejected; RUN and SET_SPEED also while the host is lost, so the
  *      rotor never starts without a host heartbeat)
  *   3b. set-point schedule (tsched.h): while it is on, the set-points of the following
  *      chambers are the table's entry for the estimated speed; a host set-point frame
  *      (sp_new) turns it off first
- *   4. chamber loops A and B (chamber.h) on each new thermocouple sample
- *   5. fault causes -> supervisor (supervisor.h) -> state
+ *   4. heater guard (heater_guard.h) on the power applied since the last thermocouple
+ *      sample (HEATER_x, HEATER_STUCK_x, CHAMBER_XCHECK), then chamber loops A and B
+ *      (chamber.h) on each new thermocouple sample
+ *   5. fault causes (with the board's missed periods: OVERRUN) -> supervisor (supervisor.h)
+ *      -> state
  *   6. outputs for that state: in BOOT, IDLE and FAULT the motor voltage is 0 and the drive
- *      is disabled; heaters work in IDLE, RUN and HOLD only. Entering FAULT zeroes every
- *      output in the same step.
+ *      is disabled; the speed PI is clamped to the current-limit window of the motor guard;
+ *      heaters work in IDLE, RUN and HOLD only, their power enables likewise and only for an
+ *      enabled chamber. Entering FAULT zeroes every output in the same step.
  * NaN/Inf: a non-finite dt_s rejects the whole step (outputs held, `bad_dt` grows); non-finite
  * sensor values are rejected by the module that gets them (last output held, counted) and
  * after `nonfinite_limit` consecutive bad samples raise CTRL_F_INPUT_INVALID.
@@ -39,6 +45,8 @@
 #include <stdint.h>
 
 #include "chamber.h"
+#include "heater_guard.h"
+#include "motor_guard.h"
 #include "pi.h"
 #include "ramp.h"
 #include "speed_est.h"
@@ -82,6 +90,31 @@ typedef struct {
     float host_lost_stop_rate_hz_s; /**< [Hz/s] deceleration of the ramp to stop on HOST_LOST */
     float host_cmd_rate_hz;         /**< [1/s] host command frames allowed per second, sustained */
     float host_cmd_burst;           /**< [frames] host command frames allowed at once */
+    /* motor protection (motor_guard.h; the motor model above is the guard's too) */
+    float motor_L_H;        /**< [H] armature inductance (back-EMF estimate) */
+    float emf_tau_s;        /**< [s] low-pass of the back-EMF speed */
+    float speed_plaus_hz;   /**< [Hz] back-EMF vs encoder speed limit -> SPEED_PLAUS */
+    float speed_plaus_s;    /**< [s] time beyond it before SPEED_PLAUS */
+    float following_hz;     /**< [Hz] reference vs encoder speed limit at the voltage limit */
+    float following_s;      /**< [s] time beyond it before FOLLOWING */
+    float overspeed_emf_hz; /**< [Hz] back-EMF over-speed trip -> OVERSPEED_EMF */
+    float overcurrent_A;    /**< [A] |current| trip -> OVERCURRENT */
+    float overcurrent_s;    /**< [s] time above it before OVERCURRENT */
+    float current_limit_A;  /**< [A] firmware current limit (voltage window of the PI) */
+    float i2t_rated_A;      /**< [A] continuous current rating -> I2T */
+    float i2t_tau_s;        /**< [s] winding thermal time constant of the I2T model */
+    /* heater protection (heater_guard.h; chamber model C, G, P_max, ambient from .chamber) */
+    float heater_delay_s;   /**< [s] heater -> air transport delay of the guard's model */
+    float heater_tc_lag_s;  /**< [s] thermocouple lag of the guard's model */
+    float heater_corr_1_s;  /**< [1/s] correction gain of the judged model */
+    float heater_fail_K;    /**< [K] model above measurement -> HEATER_A/B */
+    float heater_stuck_K;   /**< [K] measurement above model -> HEATER_STUCK_A/B */
+    float chamber_xcheck_K; /**< [K] open-loop residual A - B -> CHAMBER_XCHECK */
+    float heater_hold_s;    /**< [s] time beyond a heater limit before the cause */
+    float heater_settle_s;  /**< [s] heater guard not judged after its model (re)starts */
+    /* board timing */
+    float overrun_limit;    /**< [periods] leaky-bucket level of missed periods -> OVERRUN */
+    float overrun_leak_1_s; /**< [periods/s] leak rate of that bucket */
 } ctrl_calib_t;
 
 /** What the board collected since the last step. *_new flags mark fresh samples. */
@@ -97,6 +130,9 @@ typedef struct {
     bool tc_flag[CTRL_N_CHAMBERS];  /**< plant reports thermocouple fault */
     bool tc_new;                    /**< a thermocouple sample arrived */
     bool plant_contact;             /**< plant reports rotor-bearing contact */
+    float motor_current_A;          /**< [A] measured armature current */
+    bool current_new;               /**< a current sample arrived */
+    uint32_t overruns; /**< [periods] control periods the board missed so far (monotonic) */
 
     bool sensors_fresh; /**< 1 kHz sensor frames within their timeout */
     bool thermo_fresh;  /**< thermocouple frames within their timeout */
@@ -117,9 +153,11 @@ typedef struct {
 } ctrl_inputs_t;
 
 typedef struct {
-    float motor_voltage_V;              /**< [V] */
-    bool drive_enable;                  /**< bridge on */
-    float heater_duty[CTRL_N_CHAMBERS]; /**< [-] 0..1 */
+    float motor_voltage_V;               /**< [V] */
+    bool drive_enable;                   /**< bridge on */
+    float heater_duty[CTRL_N_CHAMBERS];  /**< [-] 0..1 */
+    bool heater_enable[CTRL_N_CHAMBERS]; /**< heater supply on (off in FAULT, BOOT, STOP and
+                                              for a disabled chamber: cuts a welded heater) */
 } ctrl_outputs_t;
 
 typedef struct {
@@ -131,6 +169,8 @@ typedef struct {
     tsched_t sched;
     ramp_t ramp;
     pi_t speed_pi;
+    motor_guard_t mguard;
+    heater_guard_t hguard;
     ctrl_outputs_t out;
     uint32_t causes;  /**< fault causes present in the last step */
     float speed_hz;   /**< [Hz] estimated speed */
@@ -139,6 +179,8 @@ typedef struct {
     float motor_ff_V; /**< [V] feed-forward part of the last motor voltage */
     float can_bucket; /**< [errors] CAN error leaky bucket */
     uint32_t last_rx_errors;
+    float overrun_bucket; /**< [periods] missed-period leaky bucket */
+    uint32_t last_overruns;
     float tc_dt_s;          /**< [s] time since the last thermocouple sample */
     float vib_dt_s;         /**< [s] time since the last probe sample */
     float boot_s;           /**< [s] time in BOOT with inputs ready */
@@ -178,6 +220,10 @@ void ctrl_sched_bad_frame(ctrl_t *c);
 
 /** The schedule's configuration derived from the calibration. */
 tsched_cfg_t ctrl_sched_cfg(const ctrl_calib_t *cal);
+
+/** The motor and heater guards' configurations derived from the calibration. */
+motor_guard_cfg_t ctrl_motor_guard_cfg(const ctrl_calib_t *cal);
+heater_guard_cfg_t ctrl_heater_guard_cfg(const ctrl_calib_t *cal);
 
 /** Milliseconds since init (wraps after 49 days). */
 uint32_t ctrl_uptime_ms(const ctrl_t *c);

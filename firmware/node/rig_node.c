@@ -153,7 +153,7 @@ int rig_node_rx(rig_node_t *n, uint32_t can_id, const uint8_t *data, size_t dlc,
         }
         n->tick = m.tick;
         n->tick_have = true;
-        if (n->accel_tick != m.tick) {
+        if ((n->accel_tick & 0xFFu) != (m.tick & 0xFFu)) { /* the accel frame has 8 bits */
             inc(&n->tick_mismatch);
         }
         return RIG_NODE_TICK;
@@ -166,6 +166,8 @@ int rig_node_rx(rig_node_t *n, uint32_t can_id, const uint8_t *data, size_t dlc,
         in->accel_x_m_s2 = m.accel_x_m_s2;
         in->accel_y_m_s2 = m.accel_y_m_s2;
         in->accel_new = true;
+        in->motor_current_A = m.motor_current_A;
+        in->current_new = true;
         n->accel_tick = m.tick;
         return 0;
     }
@@ -282,8 +284,11 @@ static void send_actuators(rig_node_t *n, bool heater, const ctrl_outputs_t *o)
 {
     uint8_t buf[8];
     if (heater) {
-        const rig_heater_t h = {
-            .tick = n->tick, .duty_a = o->heater_duty[0], .duty_b = o->heater_duty[1]};
+        const rig_heater_t h = {.tick = n->tick,
+                                .duty_a = o->heater_duty[0],
+                                .duty_b = o->heater_duty[1],
+                                .power_enable_a = o->heater_enable[0],
+                                .power_enable_b = o->heater_enable[1]};
         rig_pack_heater(&h, &n->alive[RIG_NODE_TX_HEATER], buf);
         send(n, RIG_ID_CTRL_HEATER, buf);
     }
@@ -380,6 +385,7 @@ void rig_node_step(rig_node_t *n, uint32_t now_us, float dt_s)
         n->estop_active = false;
     }
     in->estop = n->estop_active;
+    in->overruns = n->overruns;
     const bool lost = !n->hb_have || (uint32_t)(host_time(n, now_us) - n->hb_last_us) >
                                          n->ctrl.cal.host_timeout_us;
     if (lost && n->hb_have) { /* timed out: the next heartbeat is taken on any counter */
@@ -408,6 +414,7 @@ void rig_node_step(rig_node_t *n, uint32_t now_us, float dt_s)
 
     in->enc_new = false;
     in->accel_new = false;
+    in->current_new = false;
     in->tc_new = false;
     in->cmd_new = false;
     in->sp_new = false;

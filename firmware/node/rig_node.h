@@ -106,7 +106,7 @@ typedef struct {
     uint16_t tick;       /**< [ms] last closing plant tick */
     uint32_t tick_ext;   /**< [ms] extended plant tick */
     uint8_t tick_phase;  /**< extended plant tick mod 100 (lockstep transmit schedule) */
-    uint16_t accel_tick; /**< [ms] tick of the last accel frame */
+    uint16_t accel_tick; /**< [ms] tick of the last accel frame (its wire has the low 8 bits) */
     bool estop_active;
     uint32_t estop_last_us;
     uint32_t sched;           /**< steps done */

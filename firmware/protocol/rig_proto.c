@@ -150,6 +150,8 @@ void rig_pack_heater(const rig_heater_t *m, uint8_t *alive, uint8_t out[8])
 {
     struct rigcan_ctrl_heater_t s = {0};
     s.tick = m->tick;
+    s.power_enable_a = m->power_enable_a ? 1u : 0u;
+    s.power_enable_b = m->power_enable_b ? 1u : 0u;
     s.duty_a = ENC(ctrl_heater, duty_a, 100.0f * m->duty_a);
     s.duty_b = ENC(ctrl_heater, duty_b, 100.0f * m->duty_b);
     FINISH(ctrl_heater, RIG_ID_CTRL_HEATER);
@@ -162,6 +164,8 @@ int rig_unpack_heater(const uint8_t in[8], rig_heater_t *m)
         return RIG_PROTO_ERR_RANGE;
     }
     m->tick = s.tick;
+    m->power_enable_a = s.power_enable_a != 0u;
+    m->power_enable_b = s.power_enable_b != 0u;
     m->duty_a = DEC(ctrl_heater, duty_a, s.duty_a) / 100.0f;
     m->duty_b = DEC(ctrl_heater, duty_b, s.duty_b) / 100.0f;
     return 0;
@@ -190,9 +194,10 @@ int rig_unpack_enc_probe(const uint8_t in[8], rig_enc_probe_t *m)
 void rig_pack_accel(const rig_accel_t *m, uint8_t *alive, uint8_t out[8])
 {
     struct rigcan_plant_accel_t s = {0};
-    s.tick = m->tick;
+    s.tick = (uint8_t)(m->tick & 0xFFu); /* the wire keeps the low 8 bits */
     s.accel_x = ENC(plant_accel, accel_x, m->accel_x_m_s2);
     s.accel_y = ENC(plant_accel, accel_y, m->accel_y_m_s2);
+    s.motor_current = ENC(plant_accel, motor_current, m->motor_current_A);
     FINISH(plant_accel, RIG_ID_PLANT_ACCEL);
 }
 
@@ -202,6 +207,7 @@ int rig_unpack_accel(const uint8_t in[8], rig_accel_t *m)
     m->tick = s.tick;
     m->accel_x_m_s2 = DEC(plant_accel, accel_x, s.accel_x);
     m->accel_y_m_s2 = DEC(plant_accel, accel_y, s.accel_y);
+    m->motor_current_A = DEC(plant_accel, motor_current, s.motor_current);
     return 0;
 }
 

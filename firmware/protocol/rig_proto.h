@@ -87,9 +87,11 @@ typedef struct {
 } rig_motor_t;
 
 typedef struct {
-    uint16_t tick; /**< [ms] tick answered */
-    float duty_a;  /**< [-] 0..1 */
-    float duty_b;  /**< [-] 0..1 */
+    uint16_t tick;       /**< [ms] tick answered */
+    float duty_a;        /**< [-] 0..1 */
+    float duty_b;        /**< [-] 0..1 */
+    bool power_enable_a; /**< [-] heater A supply on (false cuts it whatever the duty) */
+    bool power_enable_b; /**< [-] heater B supply on */
 } rig_heater_t;
 
 typedef struct {
@@ -100,9 +102,10 @@ typedef struct {
 } rig_enc_probe_t;
 
 typedef struct {
-    uint16_t tick;      /**< [ms] */
-    float accel_x_m_s2; /**< [m/s^2] +/-524.288, 0.004 steps */
-    float accel_y_m_s2; /**< [m/s^2] */
+    uint16_t tick;         /**< [ms] plant tick; the wire carries its low 8 bits */
+    float accel_x_m_s2;    /**< [m/s^2] -512..511.98, 1/64 steps */
+    float accel_y_m_s2;    /**< [m/s^2] */
+    float motor_current_A; /**< [A] -4.096..4.094, 2 mA steps */
 } rig_accel_t;
 
 typedef struct {

@@ -82,12 +82,10 @@ static const char USAGE_OUTPUT[] =
     "                           schedule tables committed/rejected/entry errors\n"
     "  --help\n"
     "\n"
-    "Extra CSV columns: state, faults, warnings, speed_est_hz, speed_ref_hz, speed_target_hz,\n"
-    "motor_voltage_V, motor_ff_V, duty_a, duty_b, tset_a_degc, tset_b_degc, tref_a_degc,\n"
-    "tref_b_degc, tc_a_degc, tc_b_degc, vib_alpha_amp_rad, vib_beta_amp_rad, ambient_degc,\n"
-    "rx_errors, plant_rx_errors, sched_on, sched_table (0 ramp, 1 steady), sched_index,\n"
-    "sched_setpoint_degc, sched_rejected (status bit), sched_reject_count,\n"
-    "sched_entry_errors, sched_committed.\n"
+    "Extra CSV columns (each named in firmware/README.md): the controller's state, faults,\n"
+    "warnings, speeds, voltages, duties, set-points and references, thermocouples,\n"
+    "vibration, rx errors, schedule status, and its guards' current, back-EMF speed, I2T\n"
+    "state, heater residuals and heater-power enables.\n"
     "Exit status (README.md): 0 ok, 2 bad arguments or input file, 3 simulation error or a\n"
     "write that failed.\n";
 
@@ -477,6 +475,7 @@ typedef struct {
     rig_e2e_rx_t rx; /* the plant side's receiver */
     plant_actuators_t act;
     bool drive_enable;
+    bool heater_power[2]; /* PowerEnableA/B of the last CTRL_HEATER (plant_set_heater_power) */
     long motor_frames;
     long tick_errors;
     uint16_t expect_tick;
@@ -515,6 +514,8 @@ static int bus_tx(void *user, uint32_t id, const uint8_t *data, uint8_t dlc)
         }
         b->act.heater_duty_a = (double)h.duty_a;
         b->act.heater_duty_b = (double)h.duty_b;
+        b->heater_power[0] = h.power_enable_a;
+        b->heater_power[1] = h.power_enable_b;
     }
     return 0;
 }
@@ -541,7 +542,9 @@ static void header(FILE *f)
                "motor_voltage_V,motor_ff_V,duty_a,duty_b,tset_a_degc,tset_b_degc,tref_a_degc,"
                "tref_b_degc,tc_a_degc,tc_b_degc,vib_alpha_amp_rad,vib_beta_amp_rad,ambient_degc,"
                "rx_errors,plant_rx_errors,sched_on,sched_table,sched_index,sched_setpoint_degc,"
-               "sched_rejected,sched_reject_count,sched_entry_errors,sched_committed\n");
+               "sched_rejected,sched_reject_count,sched_entry_errors,sched_committed,"
+               "motor_current_A,emf_speed_hz,i2t_A2,heater_resid_a_K,heater_resid_b_K,"
+               "chamber_xcheck_K,heater_enable_a,heater_enable_b\n");
 }
 
 static void row(FILE *f, const plant_truth_t *t, const plant_sensors_t *y, const rig_node_t *n,
@@ -561,10 +564,16 @@ static void row(FILE *f, const plant_truth_t *t, const plant_sensors_t *y, const
             t->ambient_degc, (unsigned long)n->in.rx_errors,
             (unsigned long)rig_e2e_error_total(&b->rx.cnt));
     const tsched_t *s = &c->sched;
-    fprintf(f, ",%d,%u,%u,%.2f,%d,%lu,%lu,%lu\n", s->on ? 1 : 0, (unsigned)s->active,
+    fprintf(f, ",%d,%u,%u,%.2f,%d,%lu,%lu,%lu", s->on ? 1 : 0, (unsigned)s->active,
             (unsigned)s->index, (double)s->setpoint_degc, s->rejected_flag ? 1 : 0,
             (unsigned long)s->rejected, (unsigned long)s->entry_errors,
             (unsigned long)s->committed);
+    const motor_guard_t *m = &c->mguard;
+    const heater_guard_t *h = &c->hguard;
+    fprintf(f, ",%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d,%d\n", y->motor_current_A, (double)m->emf_hz,
+            (double)m->i2t_A2, (double)h->ch[0].resid_K, (double)h->ch[1].resid_K,
+            (double)(h->ch[0].resid0_K - h->ch[1].resid0_K), n->out.heater_enable[0] ? 1 : 0,
+            n->out.heater_enable[1] ? 1 : 0);
 }
 
 /* ---- host frames from the scenario events ---- */
@@ -871,6 +880,8 @@ int main(int argc, char **argv)
             amb = amb0 + a.drift_amp * sin(2.0 * PLANT_PI * (double)k * 1e-3 / a.drift_period);
             plant_set_ambient(&pl, amb);
         }
+        plant_set_heater_power(&pl, PLANT_CHAMBER_A, bus.heater_power[0]);
+        plant_set_heater_power(&pl, PLANT_CHAMBER_B, bus.heater_power[1]);
         if (plant_step_1ms(&pl, &bus.act, &y) != PLANT_OK) {
             fprintf(stderr, "rig_sil: simulation error at t = %.3f s: %s\n", (double)k * 1e-3,
                     plant_last_error(&pl));
@@ -903,7 +914,8 @@ int main(int argc, char **argv)
         }
         const rig_accel_t ac = {.tick = tick,
                                 .accel_x_m_s2 = (float)y.accel_x_m_s2,
-                                .accel_y_m_s2 = (float)y.accel_y_m_s2};
+                                .accel_y_m_s2 = (float)y.accel_y_m_s2,
+                                .motor_current_A = (float)y.motor_current_A};
         rig_pack_accel(&ac, &al_acc, buf);
         plant_frame(&node, &pl, &bf, RIG_ID_PLANT_ACCEL, buf, now);
 

@@ -531,6 +531,8 @@ static int advance(run_t *r)
 {
     poll_lcm(r);
     (void)hil_node_end_tick(&r->node, now_us32(), &r->u);
+    plant_set_heater_power(&g_plant, PLANT_CHAMBER_A, r->node.heater_power[0]);
+    plant_set_heater_power(&g_plant, PLANT_CHAMBER_B, r->node.heater_power[1]);
     report_lost_change(r);
     int rc = plant_step_1ms(&g_plant, &r->u, &r->y);
     if (rc != 0) {

@@ -122,6 +122,8 @@ static int on_heater(hil_node_t *node, const uint8_t *data)
     }
     node->cmd.heater_duty_a = a / 100.0;
     node->cmd.heater_duty_b = b / 100.0;
+    node->heater_power[0] = h.power_enable_a != 0u; /* power only when enabled */
+    node->heater_power[1] = h.power_enable_b != 0u;
     node->last_heater_tick = h.tick;
     node->cnt.accepted_heater++;
     return HIL_NODE_OK;
@@ -208,6 +210,8 @@ bool hil_node_end_tick(hil_node_t *node, uint32_t now_us, plant_actuators_t *u)
         node->cmd.motor_voltage_V = 0.0;
         node->cmd.heater_duty_a = 0.0;
         node->cmd.heater_duty_b = 0.0;
+        node->heater_power[0] = false;
+        node->heater_power[1] = false;
         node->drive_enable = false;
         if (node->lost) {
             node->cnt.safe_ticks++;
@@ -277,13 +281,16 @@ size_t hil_node_tx_frames(hil_node_t *node, const plant_sensors_t *y, bool conta
     if (n < cap) {
         struct rigcan_plant_accel_t a;
         memset(&a, 0, sizeof a);
-        a.tick = tick;
+        a.tick = (uint8_t)(tick & 0xFFu); /* low 8 bits: matched with PLANT_ENC_PROBE's tick */
         a.accel_x = rigcan_plant_accel_accel_x_encode(
             (float)clampd(y->accel_x_m_s2, (double)RIG_PLANT_ACCEL_ACCEL_X_MIN,
                           (double)RIG_PLANT_ACCEL_ACCEL_X_MAX));
         a.accel_y = rigcan_plant_accel_accel_y_encode(
             (float)clampd(y->accel_y_m_s2, (double)RIG_PLANT_ACCEL_ACCEL_Y_MIN,
                           (double)RIG_PLANT_ACCEL_ACCEL_Y_MAX));
+        a.motor_current = rigcan_plant_accel_motor_current_encode(
+            (float)clampd(y->motor_current_A, (double)RIG_PLANT_ACCEL_MOTOR_CURRENT_MIN,
+                          (double)RIG_PLANT_ACCEL_MOTOR_CURRENT_MAX));
         out[n].can_id = RIGCAN_PLANT_ACCEL_FRAME_ID;
         (void)rigcan_plant_accel_pack(out[n].data, &a, 8u);
         protect(node, &out[n], TX_ACCEL);

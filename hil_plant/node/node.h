@@ -109,6 +109,8 @@ typedef struct {
     uint32_t tick;             /* current tick n (sensor frames of n sent, command awaited) */
     plant_actuators_t cmd;     /* last accepted command (voltage already 0 if drive disabled) */
     bool drive_enable;         /* DriveEnable of the last accepted CTRL_MOTOR */
+    bool heater_power[2];      /* PowerEnableA/B of the last accepted CTRL_HEATER (false before
+                                * the first and in the safe state): plant_set_heater_power */
     bool motor_this_tick;      /* an acceptable CTRL_MOTOR arrived for this tick */
     bool heard_controller;     /* a CTRL_MOTOR was ever accepted */
     bool lost;                 /* controller declared lost: safe state applied */

@@ -373,11 +373,6 @@ int plant_fault_inject(plant_t *pl, const plant_fault_t *f, char *err, size_t er
             "", "");
         return PLANT_EINVAL;
     }
-    if (f->kind == PLANT_FAULT_CURRENT_STUCK || f->kind == PLANT_FAULT_CURRENT_OFFSET) {
-        say(err, err_size, "%s: the plant has no motor-current sensor yet%s",
-            plant_fault_kind_name(f->kind), "");
-        return PLANT_EINVAL;
-    }
     for (int s = 0; s < PLANT_MAX_FAULTS; s++) {
         plant_fault_slot_t *sl = &pl->fault[s];
         if (sl->used) {
@@ -505,6 +500,9 @@ static void capture_hold(plant_t *pl, plant_fault_slot_t *sl)
     case PLANT_FAULT_TC_STUCK:
         sl->hold[0] = y->tc_a_degc;
         sl->hold[1] = y->tc_b_degc;
+        break;
+    case PLANT_FAULT_CURRENT_STUCK:
+        sl->hold[0] = y->motor_current_A;
         break;
     case PLANT_FAULT_TC_DETACHED:
         sl->lag_degc = pl->x[PLANT_X_TC + sl->f.index];
@@ -736,6 +734,12 @@ void plant_fault_sensors(plant_t *pl, plant_sensors_t *y, int64_t true_count, co
             }
             case PLANT_FAULT_TC_OPEN:
                 *tc[f->index] = NAN;
+                break;
+            case PLANT_FAULT_CURRENT_STUCK:
+                y->motor_current_A = sl->hold[0];
+                break;
+            case PLANT_FAULT_CURRENT_OFFSET:
+                y->motor_current_A += f->value;
                 break;
             default:
                 break;

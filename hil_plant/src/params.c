@@ -115,6 +115,7 @@ static const param_desc_t PARAMS[] = {
     P(probe_noise_m, "m", "probe white noise sigma"),
     P(accel_range_m_s2, "m/s^2", "accelerometer range, +/-"),
     P(accel_noise_m_s2, "m/s^2", "accelerometer white noise sigma"),
+    P(current_noise_A, "A", "motor current sense white noise sigma"),
     P(contact_clearance_m, "m", "radial clearance at both bearings"),
     P(contact_k_N_m, "N/m", "penalty stiffness"),
     P(contact_c_N_s_m, "N s/m", "penalty damping (only while penetrating)"),
@@ -290,6 +291,7 @@ static void set_common(plant_params_t *p)
     p->probe_noise_m = 0.2e-6;
     p->accel_range_m_s2 = 50.0 * 9.81;
     p->accel_noise_m_s2 = 0.01;
+    p->current_noise_A = 0.005;
     /* contact [assumption] */
     p->contact_clearance_m = 6.5e-3;
     p->contact_k_N_m = 2e6;
@@ -555,6 +557,7 @@ static const char *const NONNEG[] = {
     "tc_noise_degc",
     "probe_noise_m",
     "accel_noise_m_s2",
+    "current_noise_A",
     "contact_k_N_m",
     "contact_c_N_s_m",
     "contact_mu",

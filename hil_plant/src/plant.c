@@ -764,6 +764,7 @@ void plant_init(plant_t *pl, const plant_params_t *p, double initial_temp_degc, 
     pl->heater_line_len = (int)lround(p->heater_delay_s * 1000.0);
     plant_rng_seed(pl->rng, seed);
     plant_fault_init(pl, seed);
+    plant_rng_seed(pl->rng_current, seed ^ 0x6d6f746f725f6941ull); /* "motor_iA" */
     pl->initialised = true;
 
     /* truth of the initial state */
@@ -879,9 +880,11 @@ int plant_step_1ms(plant_t *pl, const plant_actuators_t *u, plant_sensors_t *y)
     plant_fault_begin_period(pl, (int64_t)(pl->steps / (uint64_t)pl->substeps));
     /* heater transport delay (1 ms resolution) */
     for (int c = 0; c < PLANT_N_CHAMBERS; c++) {
-        /* a failed-open heater gives nothing, a welded one full power (fault.h) */
+        /* a failed-open heater gives nothing, a welded one full power (fault.h); the power
+         * enable is the heater's supply and cuts both: power already on its way to the air
+         * (the transport delay) still arrives */
         const double d = pl->fx.heater[c] < 0 ? duty[c] : (double)pl->fx.heater[c];
-        const double P = d * p->heater_max_W;
+        const double P = pl->heater_cut[c] ? 0.0 : d * p->heater_max_W;
         if (pl->heater_line_len == 0) {
             pl->heater_now_W[c] = P;
         } else {
@@ -951,6 +954,9 @@ int plant_step_1ms(plant_t *pl, const plant_actuators_t *u, plant_sensors_t *y)
     for (int i = 0; i < 6; i++) {
         nz[i] = plant_rng_gauss(pl->rng, &pl->gauss_have, &pl->gauss_next);
     }
+    /* the current sense: its own stream, drawn every sample too */
+    const double nz_i =
+        plant_rng_gauss(pl->rng_current, &pl->gauss_current_have, &pl->gauss_current_next);
     if (y != NULL) {
         const plant_truth_t *t = &pl->truth;
         memset(y, 0, sizeof(*y));
@@ -971,6 +977,7 @@ int plant_step_1ms(plant_t *pl, const plant_actuators_t *u, plant_sensors_t *y)
         y->tc_a_degc = res * round((pl->x[PLANT_X_TC] + p->tc_noise_degc * nz[4]) / res);
         y->tc_b_degc = res * round((pl->x[PLANT_X_TC + 1] + p->tc_noise_degc * nz[5]) / res);
         y->contact = pl->contact_in_period;
+        y->motor_current_A = pl->truth.motor_current_A + p->current_noise_A * nz_i;
         plant_fault_sensors(pl, y, true_count, nz); /* sets encoder_count from true_count */
     }
     return PLANT_OK;
@@ -1015,6 +1022,13 @@ void plant_release_speed(plant_t *pl)
     pl->speed_prescribed = false;
     pl->omega_dot_cmd_rad_s2 = 0.0;
     refresh_truth(pl);
+}
+
+void plant_set_heater_power(plant_t *pl, int chamber, bool on)
+{
+    if (chamber >= 0 && chamber < PLANT_N_CHAMBERS) {
+        pl->heater_cut[chamber] = !on;
+    }
 }
 
 void plant_prescribe_air(plant_t *pl, int chamber, double temp_degc)

@@ -74,7 +74,12 @@ class ScriptedController:
 
     def heater(self, tick: int, duty_a_pct: float, duty_b_pct: float) -> None:
         can_id, data = self.enc.encode(
-            "CTRL_HEATER", Tick=tick & 0xFFFF, DutyA=duty_a_pct, DutyB=duty_b_pct
+            "CTRL_HEATER",
+            Tick=tick & 0xFFFF,
+            DutyA=duty_a_pct,
+            DutyB=duty_b_pct,
+            PowerEnableA=1,  # the plant node powers a heater only when enabled
+            PowerEnableB=1,
         )
         self.bus.send(can_id, data)
 

@@ -54,7 +54,7 @@ def test_bridge_counts_match_the_can_log_on_vcan(run_dir: Path) -> None:
         for tick in range(TICKS):
             enc = (tick * 70) % 4096
             send("PLANT_ENC_PROBE", EncoderCount=enc, Tick=tick, ProbeX=30.0, ProbeY=-12.5)
-            send("PLANT_ACCEL", Tick=tick, AccelX=0.5, AccelY=-0.25)
+            send("PLANT_ACCEL", Tick=tick & 0xFF, AccelX=0.5, AccelY=-0.25)
             send("CTRL_MOTOR", DriveEnable=1, Tick=tick, MotorVoltage=2.5)
             if tick % 10 == 0:
                 send("PLANT_THERMO", Tick=tick, TempA=30.0, TempB=70.5)

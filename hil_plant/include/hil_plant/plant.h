@@ -181,6 +181,7 @@ typedef struct {
     double probe_noise_m;      /* probe white noise sigma [m] */
     double accel_range_m_s2;   /* accelerometer range, +/- [m/s^2] */
     double accel_noise_m_s2;   /* accelerometer white noise sigma [m/s^2] */
+    double current_noise_A;    /* motor current sense white noise sigma [A] */
 
     /* -- rotor-bearing contact (penalty) [A] -- */
     double contact_clearance_m; /* radial clearance at both bearings [m] */
@@ -247,6 +248,7 @@ typedef struct {
     double accel_y_m_s2;    /* upper housing acceleration y, noisy, clipped [m/s^2] */
     double tc_a_degc;       /* chamber A air thermocouple, lagged, noisy, quantised [degC] */
     double tc_b_degc;       /* chamber B air thermocouple [degC] */
+    double motor_current_A; /* armature current sense, noisy (own noise stream) [A] */
     bool probe_saturated;   /* a probe reading hit its range this sample */
     bool accel_saturated;   /* an accelerometer reading hit its range this sample */
     bool contact;           /* rotor touched a bearing during this 1 ms period */
@@ -365,6 +367,7 @@ typedef struct {
     int heater_line_len;                                            /* delay in 1 ms samples */
     int heater_line_pos;                                            /* ring position */
     double heater_now_W[PLANT_N_CHAMBERS]; /* delayed power held during the period [W] */
+    bool heater_cut[PLANT_N_CHAMBERS];     /* heater supply off (plant_set_heater_power) */
     double motor_v_cmd_V;                  /* held voltage command [V] */
     double C[4][4];                        /* damping matrix (25 degC magnets) */
     double Minv[4];                        /* inverse of diag(M) */
@@ -382,6 +385,10 @@ typedef struct {
     uint64_t rng[4];                                /* xoshiro256** state */
     bool gauss_have;                                /* Box-Muller spare available */
     double gauss_next;                              /* Box-Muller spare */
+    uint64_t rng_current[4]; /* current-sense noise, a stream of its own (the six draws per
+                              * sample of the other sensors keep their sequence) */
+    bool gauss_current_have;
+    double gauss_current_next;
     bool contact_in_period;
     double contact_max_in_period_N;
     uint64_t contact_steps;     /* sub-steps in contact since init */
@@ -447,6 +454,11 @@ void plant_prescribe_air(plant_t *pl, int chamber, double temp_degc);
 
 /* Ambient temperature for the chamber losses from now on (drift scenarios) [degC]. */
 void plant_set_ambient(plant_t *pl, double temp_degc);
+
+/* Heater supply of chamber `chamber` (the controller's heater-power enable output, CTRL_HEATER
+ * PowerEnableA/B): false cuts that heater's power whatever its duty (power already in the
+ * transport delay still arrives); held until changed; true after plant_init. */
+void plant_set_heater_power(plant_t *pl, int chamber, bool on);
 
 /* Overwrite the mechanical state (release tests): q = {alpha, beta, x, y}, qd their rates.
  * Either pointer may be NULL (leaves that part). */

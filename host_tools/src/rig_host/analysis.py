@@ -476,6 +476,32 @@ def chamber_regulation(
 
 
 @dataclass
+class FaultEvent:
+    """The controller's sticky fault word changed (CTRL_STATUS.Faults)."""
+
+    t_s: float
+    bits: int
+    names: list[str]  # the DBC names of the bits set now (value table CTRL_F_BIT)
+    new: list[str]  # the names that were not set before
+
+
+def fault_events(t: np.ndarray, faults: np.ndarray) -> list[FaultEvent]:
+    """Every change of the fault word, with the faults named from the DBC."""
+    from rig_host.dbc_enums import fault_names
+
+    out: list[FaultEvent] = []
+    prev = 0
+    f = np.nan_to_num(np.asarray(faults, dtype=float), nan=0.0).astype(np.int64)
+    for i in np.flatnonzero(np.diff(f, prepend=0) != 0):
+        bits = int(f[i]) & 0xFFFFFFFF
+        out.append(
+            FaultEvent(float(t[i]), bits, fault_names(bits), fault_names(bits & ~prev & 0xFFFFFFFF))
+        )
+        prev = bits
+    return out
+
+
+@dataclass
 class Tracking:
     rms_err_hz: float
     max_abs_err_hz: float
@@ -519,6 +545,7 @@ class RunAnalysis:
     harmonics: dict[str, list[HarmonicPoint]] = field(default_factory=dict)
     chambers: dict[str, list[RegulationStep]] = field(default_factory=dict)
     tracking: Tracking | None = None
+    faults: list[FaultEvent] = field(default_factory=list)
     summary: dict[str, float] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
@@ -540,6 +567,7 @@ class RunAnalysis:
             "harmonics": {k: [asdict(p) for p in v] for k, v in self.harmonics.items()},
             "chambers": {k: [asdict(s) for s in v] for k, v in self.chambers.items()},
             "tracking": asdict(self.tracking) if self.tracking else None,
+            "faults": [asdict(e) for e in self.faults],
             "envelopes": {
                 k: {
                     "t_s": arr(e.t_s),
@@ -641,6 +669,8 @@ def analyze(
             res.chambers[ch] = chamber_regulation(t, run.columns[tc], run.columns[spc], band_degc)
     if "speed_ref_hz" in run.columns and "speed_hz" in run.columns:
         res.tracking = speed_tracking(t, speed, run.columns["speed_ref_hz"])
+    if "ctrl_faults" in run.columns:
+        res.faults = fault_events(t, run.columns["ctrl_faults"])
     for sig, e in res.envelopes.items():
         if len(e.amplitude):
             res.summary[f"{sig}_max_amplitude_rad"] = float(np.max(e.amplitude))

@@ -115,6 +115,7 @@ class Bridge:
             raise ValueError(f"session {self.session} outside 1..2^32-1")
         self._next_heartbeat = 0.0
         self._enc_low: int | None = None
+        self._last_tick: int | None = None  # 16-bit tick of the last frame that carries one
         self._enc_full = 0
         self._target_speed_hz = 0.0
         self._sensors = self.rig.sensor_data_t()
@@ -181,7 +182,17 @@ class Bridge:
         if name in ("PLANT_ENC_PROBE", "PLANT_ACCEL", "PLANT_THERMO"):
             s = self._sensors
             s.utime_us = utime
-            s.tick = int(v["Tick"])
+            if name == "PLANT_ACCEL":
+                # its frame carries the low 8 bits: extended from the last full tick
+                low = int(v["Tick"])
+                if self._last_tick is None:
+                    s.tick = low
+                else:
+                    d = (low - self._last_tick) % 256
+                    s.tick = (self._last_tick + (d - 256 if d >= 128 else d)) % 65536
+            else:
+                s.tick = int(v["Tick"])
+                self._last_tick = s.tick
             if name == "PLANT_ENC_PROBE":
                 low = int(v["EncoderCount"])
                 if self._enc_low is None:
@@ -197,6 +208,7 @@ class Bridge:
             elif name == "PLANT_ACCEL":
                 s.accel_x_m_s2 = float(v["AccelX"])
                 s.accel_y_m_s2 = float(v["AccelY"])
+                s.motor_current_A = float(v["MotorCurrent"])
                 s.updated = r.sensor_data_t.UPDATED_ACCEL
             else:
                 s.tc_a_degc = float(v["TempA"])
@@ -215,6 +227,8 @@ class Bridge:
             else:
                 a.heater_duty_a = float(v["DutyA"]) / 100.0
                 a.heater_duty_b = float(v["DutyB"]) / 100.0
+                a.heater_power_a = bool(v["PowerEnableA"])
+                a.heater_power_b = bool(v["PowerEnableB"])
                 a.updated = r.actuator_cmd_t.UPDATED_HEATERS
             return "ACTUATORS", a
         if name == "CTRL_STATUS":

@@ -254,6 +254,9 @@ ALIASES: dict[str, tuple[str, ...]] = {
     "speed_ref_hz": ("speed_ref_hz", "ctrl_speed_ref_hz", "speed_cmd_hz", "speed_setpoint_hz"),
     "speed_est_hz": ("speed_est_hz", "ctrl_speed_est_hz"),
     "contact": ("contact", "contact_flag"),
+    # the controller's sticky fault word and state (rig_sil's CSV; CTRL_STATUS in a log)
+    "ctrl_faults": ("ctrl_faults", "faults"),
+    "ctrl_state": ("ctrl_state", "state"),
 }
 
 
@@ -447,6 +450,12 @@ def run_from_lcm(log: LcmLog) -> RunData:
                 ("speed_est_hz", "speed_est_hz"),
             ):
                 cols[dst] = _zoh(tt, tel.get(src), cols["t_s"])
+    if chans.get("CTRL_STATUS"):
+        st, _ = decode_channel(log, "CTRL_STATUS")
+        if len(st):
+            ts = t_of(st.get("utime_us"))
+            cols["ctrl_faults"] = _zoh(ts, st.get("fault_bits"), cols["t_s"])
+            cols["ctrl_state"] = _zoh(ts, st.get("state"), cols["t_s"])
     markers: list[Marker] = []
     meta: dict[str, str] = {}
     if chans.get("RUN_MARKER"):

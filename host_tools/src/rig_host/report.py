@@ -330,6 +330,18 @@ def _run_section(res: RunAnalysis, figs: list[Path]) -> str:
                 f"{'yes' if s.stays_in_band else 'no'}</td></tr>"
             )
         parts.append("</table>")
+    if res.faults:
+        parts.append(
+            "<p><b>Controller faults</b> (CTRL_STATUS, sticky until cleared)</p>"
+            "<table><tr><th>at</th><th>new</th><th>fault word</th></tr>"
+            + "".join(
+                f"<tr><td>{e.t_s:.3f} s</td><td class='{'fail' if e.new else ''}'>"
+                f"{html.escape(', '.join(e.new) or '(cleared)')}</td>"
+                f"<td>0x{e.bits:08x} {html.escape(' '.join(e.names))}</td></tr>"
+                for e in res.faults[:50]
+            )
+            + "</table>"
+        )
     if res.tracking:
         tr = res.tracking
         parts.append(

@@ -88,8 +88,10 @@ int main(void)
             rig_heater_t m;
             if ((rc = rig_unpack_heater(in, &m)) == 0) {
                 rig_pack_heater(&m, &alive, out);
-                snprintf(vals, sizeof vals, "Tick=%u DutyA=%.9g DutyB=%.9g", m.tick,
-                         100.0 * (double)m.duty_a, 100.0 * (double)m.duty_b);
+                snprintf(vals, sizeof vals,
+                         "Tick=%u DutyA=%.9g DutyB=%.9g PowerEnableA=%d PowerEnableB=%d", m.tick,
+                         100.0 * (double)m.duty_a, 100.0 * (double)m.duty_b,
+                         m.power_enable_a ? 1 : 0, m.power_enable_b ? 1 : 0);
             }
             break;
         }
@@ -107,8 +109,9 @@ int main(void)
             rig_accel_t m;
             if ((rc = rig_unpack_accel(in, &m)) == 0) {
                 rig_pack_accel(&m, &alive, out);
-                snprintf(vals, sizeof vals, "Tick=%u AccelX=%.9g AccelY=%.9g", m.tick,
-                         (double)m.accel_x_m_s2, (double)m.accel_y_m_s2);
+                snprintf(vals, sizeof vals, "Tick=%u AccelX=%.9g AccelY=%.9g MotorCurrent=%.9g",
+                         m.tick, (double)m.accel_x_m_s2, (double)m.accel_y_m_s2,
+                         (double)m.motor_current_A);
             }
             break;
         }

@@ -75,7 +75,14 @@ static void plant_tick(fix_t *f)
         rig_pack_plant_status(&st, &f->al_st, b);
         TEST_ASSERT_EQUAL_INT64(0, rig_node_rx(&f->node, RIG_ID_PLANT_STATUS, b, 8, now));
     }
-    const rig_accel_t ac = {.tick = f->tick};
+    /* the armature current a sound motor draws at this speed for the last output, so the
+     * motor guard's back-EMF speed agrees with the encoder: i = (V - ke w) / R */
+    const float w_rad_s = 6.28318531f * 0.5f * (float)f->enc_step; /* 2000 counts/rev */
+    const float v_V = n->out.drive_enable ? n->out.motor_voltage_V : 0.0f;
+    const float i_A = n->out.drive_enable
+                          ? (v_V - n->ctrl.cal.motor_ke_V_s_rad * w_rad_s) / n->ctrl.cal.motor_R_ohm
+                          : 0.0f;
+    const rig_accel_t ac = {.tick = f->tick, .motor_current_A = i_A};
     rig_pack_accel(&ac, &f->al_acc, b);
     TEST_ASSERT_EQUAL_INT64(0, rig_node_rx(&f->node, RIG_ID_PLANT_ACCEL, b, 8, now));
     f->enc += f->enc_step;

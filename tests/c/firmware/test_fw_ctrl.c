@@ -16,6 +16,7 @@ typedef struct {
     ctrl_outputs_t out;
     double pos;    /* [counts] simulated shaft */
     double hz;     /* [Hz] simulated shaft speed */
+    bool hz_fixed; /* hz set by the test; otherwise the shaft follows the speed reference */
     float tc[2];   /* [degC] thermocouple base value; rig_step adds 0.01 degC flicker */
     bool tc_still; /* no flicker (frozen sensor) */
     int k;
@@ -23,6 +24,9 @@ typedef struct {
 
 static void rig_step(rig_t *r)
 {
+    if (!r->hz_fixed) {
+        r->hz = (double)r->c.ramp.out;
+    }
     r->pos += r->hz * 2000.0 * 1e-3;
     r->in.encoder_count = (uint32_t)(int64_t)floor(r->pos);
     r->in.enc_new = true;
@@ -49,6 +53,9 @@ static void rig_init(rig_t *r)
     TEST_ASSERT_EQUAL_INT64(-1, ctrl_init(&r->c, NULL)); /* NULL: defaults, reported */
     ctrl_calib_t cal;
     ctrl_calib_default(&cal);
+    /* no chamber physics here: the thermocouples do not answer the heaters, which the heater
+     * guard rightly calls failed heaters (it is tested in test_fw_heater_guard.c) */
+    cal.heater_fail_K = cal.heater_stuck_K = cal.chamber_xcheck_K = 1.0e6f;
     TEST_ASSERT_EQUAL_INT64(0, ctrl_init(&r->c, &cal));
     r->in.sensors_fresh = r->in.thermo_fresh = r->in.plant_alive = true;
     r->tc[0] = r->tc[1] = 25.0f;
@@ -161,6 +168,7 @@ static void test_each_fault_cause(void)
 
     to_idle(&r);
     r.hz = 26.0; /* shaft driven above 25 Hz */
+    r.hz_fixed = true;
     expect_fault(&r, CTRL_F_OVERSPEED, 500);
 
     to_idle(&r);
@@ -212,6 +220,7 @@ static void test_vibration_limit(void)
     rig_t r;
     to_idle(&r);
     r.hz = 10.0;
+    r.hz_fixed = true;
     /* 2 deg tilt amplitude once per revolution: probe 0.03 m * 0.0349 rad */
     for (int i = 0; i < 1000 && r.c.sup.state != CTRL_STATE_FAULT; ++i) {
         /* a triangle wave once per revolution (no libm trig: glibc's static cos() hits an

@@ -18,9 +18,13 @@ static union {
 } mem;
 static uint32_t *const state = mem.w;
 
-/* the rig around the controller: a first-order motor (24 V -> 12 Hz, 0.2 s) and chambers at
- * 25 degC that flicker by 0.01 degC */
+/* the rig around the controller: a first-order motor (24 V -> 12 Hz, 0.2 s) and chambers as
+ * the plant's (C 40 J/K, G 5 W/K to 25 degC, 450 W through a 0.3 s delay, 0.4 s thermocouple
+ * lag: what the heater guard expects of a sound chamber) whose readings flicker by 0.01 degC */
+#define HEAT_DELAY 300 /* [ms] */
 typedef struct {
+    float air[2], tc[2];
+    float line[2][HEAT_DELAY];
     float motor_hz;
     float pos;
     uint32_t k;
@@ -57,8 +61,19 @@ static void rig_inputs(void)
     r.flags[RIG_FLAT_FLAG_ENC_NEW] = 1u;
     r.flags[RIG_FLAT_FLAG_TC_NEW] = r.k % 10u == 0u;
     const float flicker = (r.k / 10u) % 2u ? 0.01f : 0.0f;
-    r.sensors[RIG_FLAT_SENSOR_TC_A_DEGC] = 25.0f + flicker;
-    r.sensors[RIG_FLAT_SENSOR_TC_B_DEGC] = 25.0f + flicker;
+    const float duty[2] = {r.out[RIG_FLAT_OUT_HEATER_A], r.out[RIG_FLAT_OUT_HEATER_B]};
+    for (int i = 0; i < 2; ++i) {
+        if (r.k == 0u) {
+            r.air[i] = r.tc[i] = 25.0f;
+        }
+        float *slot = &r.line[i][r.k % HEAT_DELAY];
+        const float p = *slot;
+        *slot = 450.0f * duty[i];
+        r.air[i] += 0.001f * (p - 5.0f * (r.air[i] - 25.0f)) / 40.0f;
+        r.tc[i] += 0.001f * (r.air[i] - r.tc[i]) / 0.4f;
+    }
+    r.sensors[RIG_FLAT_SENSOR_TC_A_DEGC] = r.tc[0] + flicker;
+    r.sensors[RIG_FLAT_SENSOR_TC_B_DEGC] = r.tc[1] + flicker;
     ++r.k;
 }
 

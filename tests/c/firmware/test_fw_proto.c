@@ -75,13 +75,22 @@ static void test_accel_thermo_heater_round_trip(void)
 {
     uint8_t alive = 0u;
     uint8_t buf[8];
-    const rig_accel_t a = {.tick = 7, .accel_x_m_s2 = -490.5f, .accel_y_m_s2 = 0.0123f};
+    const rig_accel_t a = {.tick = 263, /* the wire keeps the low 8 bits: 7 */
+                           .accel_x_m_s2 = -490.5f,
+                           .accel_y_m_s2 = 0.0123f,
+                           .motor_current_A = -2.9991f};
     rig_pack_accel(&a, &alive, buf);
     rig_accel_t ad;
     TEST_ASSERT_EQUAL_INT64(0, rig_unpack_accel(buf, &ad));
     TEST_ASSERT_EQUAL_INT64(7, ad.tick);
-    TEST_ASSERT_FLOAT_WITHIN(0.002f, -490.5f, ad.accel_x_m_s2);
-    TEST_ASSERT_FLOAT_WITHIN(0.0021f, 0.012f, ad.accel_y_m_s2);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, -490.5f, ad.accel_x_m_s2);        /* a 1/64 step */
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.015625f, ad.accel_y_m_s2);      /* nearest 1/64 */
+    TEST_ASSERT_FLOAT_WITHIN(0.0011f, -2.9991f, ad.motor_current_A); /* 2 mA steps */
+    const rig_accel_t big = {.accel_x_m_s2 = 600.0f, .motor_current_A = -9.0f};
+    rig_pack_accel(&big, &alive, buf); /* clamped to the DBC ranges */
+    TEST_ASSERT_EQUAL_INT64(0, rig_unpack_accel(buf, &ad));
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 511.984375f, ad.accel_x_m_s2);
+    TEST_ASSERT_FLOAT_WITHIN(1e-6f, -4.096f, ad.motor_current_A);
 
     const rig_thermo_t t = {
         .tc_fault_b = true, .tick = 10, .temp_a_degc = 69.99f, .temp_b_degc = -5.0f};
@@ -93,10 +102,12 @@ static void test_accel_thermo_heater_round_trip(void)
     TEST_ASSERT_FLOAT_WITHIN(0.0051f, 69.99f, td.temp_a_degc);
     TEST_ASSERT_FLOAT_WITHIN(0.0051f, -5.0f, td.temp_b_degc);
 
-    const rig_heater_t h = {.tick = 20, .duty_a = 0.5f, .duty_b = 1.7f};
+    const rig_heater_t h = {.tick = 20, .duty_a = 0.5f, .duty_b = 1.7f, .power_enable_b = true};
     rig_pack_heater(&h, &alive, buf);
     rig_heater_t hd;
     TEST_ASSERT_EQUAL_INT64(0, rig_unpack_heater(buf, &hd));
+    TEST_ASSERT_FALSE(hd.power_enable_a);
+    TEST_ASSERT_TRUE(hd.power_enable_b);
     TEST_ASSERT_FLOAT_WITHIN(1e-4f, 0.5f, hd.duty_a);
     TEST_ASSERT_FLOAT_WITHIN(1e-6f, 1.0f, hd.duty_b);
 }

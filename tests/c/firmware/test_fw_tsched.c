@@ -423,6 +423,12 @@ static void test_ctrl_follows_schedule(void)
     static rig_t r;
     memset(&r, 0, sizeof r);
     TEST_ASSERT_EQUAL_INT64(-1, ctrl_init(&r.c, NULL));
+    /* no chamber physics here: the thermocouples do not answer the heaters, which the heater
+     * guard rightly calls failed heaters (it is tested in test_fw_heater_guard.c) */
+    ctrl_calib_t cal;
+    ctrl_calib_default(&cal);
+    cal.heater_fail_K = cal.heater_stuck_K = cal.chamber_xcheck_K = 1.0e6f;
+    TEST_ASSERT_EQUAL_INT64(0, ctrl_init(&r.c, &cal));
     r.in.sensors_fresh = r.in.thermo_fresh = r.in.plant_alive = true;
     r.pos = 1.0e6;
     rig_run(&r, 150);

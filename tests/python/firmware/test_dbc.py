@@ -71,8 +71,15 @@ def test_frame_set_complete(db: cantools.database.can.Database) -> None:
     assert by_name["PLANT_THERMO"].cycle_time == 10
     assert by_name["CTRL_HEATER"].cycle_time == 10
     assert by_name["CTRL_STATUS"].cycle_time == 100
-    for name in ("PLANT_ENC_PROBE", "PLANT_ACCEL", "PLANT_THERMO", "PLANT_STATUS"):
+    for name in ("PLANT_ENC_PROBE", "PLANT_THERMO", "PLANT_STATUS"):
         assert by_name[name].get_signal_by_name("Tick").length == 16
+    # PLANT_ACCEL gave 8 tick bits to the motor current (matched with its closing frame)
+    accel = by_name["PLANT_ACCEL"]
+    assert accel.get_signal_by_name("Tick").length == 8
+    current = accel.get_signal_by_name("MotorCurrent")
+    assert current.scale == 0.002 and current.minimum <= -3.0 and current.maximum >= 3.0
+    heater = by_name["CTRL_HEATER"]
+    assert {"PowerEnableA", "PowerEnableB"} <= {s.name for s in heater.signals}
     # schedule transfer: sporadic host frames, entries paced at >= 20 ms
     assert by_name["HOST_SCHED_ENTRY"].cycle_time is None
     assert by_name["HOST_SCHED_COMMIT"].cycle_time is None

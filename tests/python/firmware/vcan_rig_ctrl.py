@@ -13,6 +13,7 @@ Exit status 0 when every check holds; each failed check prints one line.
 
 from __future__ import annotations
 
+import math
 import signal
 import subprocess
 import sys
@@ -64,14 +65,30 @@ class Sender:
         self.bus.send(can.Message(arbitration_id=fid, data=data, is_extended_id=False))
 
 
-def plant_tick(s: Sender, tick: int, enc: int) -> None:
+class Motor:
+    """The plant's DC motor, reduced: current settled each 1 ms (L/R = 0.5 ms), so the
+    controller's back-EMF plausibility sees a sound drive."""
+
+    def __init__(self) -> None:
+        self.w_rad_s = 0.0
+        self.i_a = 0.0
+        self.theta_counts = 0.0
+
+    def step(self, volts: float) -> None:
+        self.i_a = (volts - 0.045 * self.w_rad_s) / 2.0
+        friction = 3e-3 * self.w_rad_s / (abs(self.w_rad_s) + 1.0) + 2e-5 * self.w_rad_s
+        self.w_rad_s += 1e-3 * (0.045 * self.i_a - friction) / 366e-6
+        self.theta_counts += 1e-3 * self.w_rad_s / (2 * math.pi) * 2000.0
+
+
+def plant_tick(s: Sender, tick: int, motor: Motor) -> None:
     t16 = tick & 0xFFFF
     if t16 % 10 == 0:
         s.send("PLANT_THERMO", Tick=t16, TempA=25.0 + 0.01 * (tick // 10 % 2), TempB=25.0)
     if t16 % 10 == 5:
         s.send("PLANT_STATUS", Tick=t16)
-    s.send("PLANT_ACCEL", Tick=t16)
-    s.send("PLANT_ENC_PROBE", Tick=t16, EncoderCount=enc & 0xFFF)
+    s.send("PLANT_ACCEL", Tick=t16 & 0xFF, MotorCurrent=round(motor.i_a, 3))
+    s.send("PLANT_ENC_PROBE", Tick=t16, EncoderCount=math.floor(motor.theta_counts) & 0xFFF)
 
 
 def wait_motor(bus: can.BusABC, tick: int, seen: dict[str, dict], timeout: float = 2.0) -> bool:
@@ -121,7 +138,7 @@ def main() -> int:
     seen: dict[str, dict] = {}
     answered = 0
     n_ticks = 700
-    enc = 0
+    motor = Motor()
     for tick in range(n_ticks):
         if tick % 10 == 0:  # the host's heartbeat (10 Hz or faster): RUN needs a live host
             s.send("HOST_HEARTBEAT", Session=0x5EE5)
@@ -131,14 +148,17 @@ def main() -> int:
             s.raw(0x111, b"\x00\x01\x02")  # wrong DLC
             s.raw(0x111, bytes(8))  # bad CRC
             s.raw(0x115, bytes(8))  # unknown ID inside the filtered range
-        plant_tick(s, tick, enc)
+        plant_tick(s, tick, motor)
         if wait_motor(bus, tick, seen):
             answered += 1
+        m = seen.get("CTRL_MOTOR", {})
+        motor.step(float(m.get("MotorVoltage", 0.0)) if m.get("DriveEnable") else 0.0)
         if tick == 240:
             check(seen.get("CTRL_STATUS", {}).get("State") == 1, "BOOT -> IDLE")
     check(answered == n_ticks, f"lockstep: {answered}/{n_ticks} ticks answered with their Tick")
     check(seen.get("CTRL_TELEM_SPEED", {}).get("State") == 2, "RUN after the host command")
     check(seen.get("CTRL_MOTOR", {}).get("DriveEnable") == 1, "drive enabled in RUN")
+    check(seen.get("CTRL_STATUS", {}).get("Faults") == 0, f"no fault {seen.get('CTRL_STATUS')}")
     rx = seen.get("CTRL_TELEM_RXERR", {})
     check(
         rx.get("RxErrDlc") == 1 and rx.get("RxErrCrc") == 1 and rx.get("RxErrUnknown") == 1,

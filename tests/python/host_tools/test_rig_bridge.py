@@ -69,7 +69,7 @@ def test_frames_become_lcm_messages_and_counts_match_can_log(rig_bus, tmp_path: 
         node.send(
             "PLANT_ENC_PROBE", EncoderCount=(tick * 70) % 4096, Tick=tick, ProbeX=30.0, ProbeY=-12.5
         )
-        node.send("PLANT_ACCEL", Tick=tick, AccelX=0.5, AccelY=-0.25)
+        node.send("PLANT_ACCEL", Tick=tick & 0xFF, AccelX=0.5, AccelY=-0.25)
         if tick % 10 == 0:
             node.send("PLANT_THERMO", Tick=tick, TempA=30.0, TempB=70.5)
             node.send(
@@ -280,7 +280,7 @@ def test_backlog_of_frames_does_not_delay_commands(rig_bus):
     lc = lcm.LCM("memq://")
     bridge = Bridge(rig_bus(), lc, db)
     for tick in range(1000):
-        node.send("PLANT_ACCEL", Tick=tick, AccelX=0.0, AccelY=0.0)
+        node.send("PLANT_ACCEL", Tick=tick & 0xFF, AccelX=0.0, AccelY=0.0)
     H = lcmtypes.rig().host_command_t
     cmd = H()
     cmd.command = H.CMD_STOP
@@ -301,7 +301,7 @@ def test_backlog_of_frames_does_not_delay_commands(rig_bus):
 def test_stop_drains_the_backlog_and_counts_what_it_could_not_handle(rig_bus):
     _, node, lc, published, bridge = node_and_bridge(rig_bus, "CAN.PLANT_ACCEL")
     for tick in range(700):  # queued when the stop request comes: more than one step takes
-        node.send("PLANT_ACCEL", Tick=tick, AccelX=0.0, AccelY=0.0)
+        node.send("PLANT_ACCEL", Tick=tick & 0xFF, AccelX=0.0, AccelY=0.0)
     stats = bridge.run(lambda: True, drain_s=5.0)
     assert (stats.can_rx_frames, stats.drained_at_exit, stats.unread_at_exit) == (700, 700, 0)
     while lc.handle_timeout(0) > 0:
@@ -310,7 +310,7 @@ def test_stop_drains_the_backlog_and_counts_what_it_could_not_handle(rig_bus):
 
     # No time to handle them: each queued frame is still accounted for, as unread.
     for tick in range(300):
-        node.send("PLANT_ACCEL", Tick=tick, AccelX=0.0, AccelY=0.0)
+        node.send("PLANT_ACCEL", Tick=tick & 0xFF, AccelX=0.0, AccelY=0.0)
     bridge.stats = type(bridge.stats)()
     stats = bridge.run(lambda: True, drain_s=0.0)
     assert (stats.can_rx_frames, stats.drained_at_exit, stats.unread_at_exit) == (0, 0, 300)
