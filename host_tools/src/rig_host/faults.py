@@ -142,7 +142,9 @@ MOTOR_DET = ("FOLLOWING", "SPEED_PLAUS", "OVERSPEED_EMF")
 # detections of issue 11 part 2 not in the firmware yet
 MOTOR_GUARD_OPEN = "no following-error / motor-model plausibility check in the firmware yet"
 HEATER_GUARD_OPEN = "no heater-effectiveness / stuck-heater check in the firmware yet"
-HOST_HB_OPEN = "no host heartbeat in the firmware and rig_sil yet"
+# [ms] host lost: the heartbeat timeout (ctrl_calib host_timeout_us, 300 ms) after the last
+# heartbeat, which came at most one heartbeat period (100 ms) before the silence
+HOST_LOST_BOUND_MS = 400.0
 MOTOR_BOUND_MS = 100.0  # [ms] the motor faults' detection bound (issue 11)
 # [ms] vibration: the per-revolution monitor closes a window every revolution, so a vibration
 # fault at 13 Hz is seen within two revolutions (the one it starts in and the next)
@@ -410,11 +412,10 @@ ROWS: tuple[Row, ...] = (
         "",
         "steady",
         ("HOST_LOST",),
-        500.0,
+        HOST_LOST_BOUND_MS,
         reaction="STOP",
         events=("5:host-silent",),
         note="host heartbeat stops at 5 s; reaction: controlled ramp to stop",
-        open=HOST_HB_OPEN,
     ),
 )
 
@@ -533,18 +534,15 @@ def judge(
     inj = np.flatnonzero(d["fault_active_bits"] != 0)
     if res.kind == "normal":
         i0 = 0
-    elif res.fault:
+    elif res.event_s is not None:  # host fault: the injection is the row's event
+        res.injected_s = res.event_s
+        i0 = int(np.searchsorted(t, res.event_s - 1e-9))
+    else:
         if inj.size == 0:
             res.failures.append("the fault never became active")
             return
         i0 = int(inj[0])
         res.injected_s = float(t[i0])
-    else:  # host fault: the injection time is the row's event
-        if res.event_s is None:
-            res.failures.append("a host fault row needs an event")
-            return
-        res.injected_s = res.event_s
-        i0 = int(np.searchsorted(t, res.injected_s))
     after = slice(i0, None)
     # consequences (ground truth)
     res.peak_speed_hz = float(np.max(np.abs(d["speed_hz"][after])))
