@@ -5,7 +5,8 @@ tests/python/firmware/test_rig_ctrl_vcan.py.
 
 Plays the plant with python-can + cantools (CRC-8 and alive counters per firmware/README.md)
 in lockstep against build/rig_ctrl --lockstep and checks: every tick answered with the
-matching CTRL_MOTOR Tick; BOOT -> IDLE -> RUN on a host command; bad frames (DLC, CRC,
+matching CTRL_MOTOR Tick; BOOT -> IDLE -> RUN on a host command (the host's HOST_HEARTBEAT
+every 50 ms of wall time from a thread, as the controller times it); bad frames (DLC, CRC,
 unknown ID) counted in CTRL_TELEM_RXERR; SIGTERM sends zero actuator commands before exit;
 a missing interface and a bare real-time run give clear messages / a timing report.
 Exit status 0 when every check holds; each failed check prints one line.
@@ -17,6 +18,7 @@ import math
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -81,6 +83,13 @@ class Motor:
         self.theta_counts += 1e-3 * self.w_rad_s / (2 * math.pi) * 2000.0
 
 
+def heartbeat(s: Sender, stop: threading.Event) -> None:
+    """The host's heartbeat on the wall clock (the plant's ticks may crawl in the guest)."""
+    while not stop.is_set():
+        s.send("HOST_HEARTBEAT", Session=0x5EE5)
+        stop.wait(0.05)
+
+
 def plant_tick(s: Sender, tick: int, motor: Motor) -> None:
     t16 = tick & 0xFFFF
     if t16 % 10 == 0:
@@ -135,13 +144,14 @@ def main() -> int:
     )
     time.sleep(0.5)
     s = Sender(bus)
+    hb_stop = threading.Event()
+    hb = threading.Thread(target=heartbeat, args=(s, hb_stop), daemon=True)
+    hb.start()
     seen: dict[str, dict] = {}
     answered = 0
     n_ticks = 700
     motor = Motor()
     for tick in range(n_ticks):
-        if tick % 10 == 0:  # the host's heartbeat (10 Hz or faster): RUN needs a live host
-            s.send("HOST_HEARTBEAT", Session=0x5EE5)
         if tick == 250:
             s.send("HOST_CMD", Request=1, TargetSpeed=2.0, RampRate=1.0)
         if tick == 400:
@@ -165,6 +175,8 @@ def main() -> int:
         f"bad frames counted {rx}",
     )
 
+    hb_stop.set()
+    hb.join(timeout=1.0)
     ctrl.send_signal(signal.SIGTERM)
     last: dict[str, dict] = {}
     end = time.monotonic() + 3.0
