@@ -139,9 +139,6 @@ class Row:
 
 
 MOTOR_DET = ("FOLLOWING", "SPEED_PLAUS", "OVERSPEED_EMF")
-# detections of issue 11 part 2 not in the firmware yet
-MOTOR_GUARD_OPEN = "no following-error / motor-model plausibility check in the firmware yet"
-HEATER_GUARD_OPEN = "no heater-effectiveness / stuck-heater check in the firmware yet"
 # [ms] host lost: the heartbeat timeout (ctrl_calib host_timeout_us, 300 ms) after the last
 # heartbeat, which came at most one heartbeat period (100 ms) before the silence
 HOST_LOST_BOUND_MS = 400.0
@@ -161,7 +158,6 @@ ROWS: tuple[Row, ...] = (
         "ramp",
         MOTOR_DET,
         MOTOR_BOUND_MS,
-        open=MOTOR_GUARD_OPEN,
     ),
     Row(
         "encoder_stuck_13hz",
@@ -169,7 +165,6 @@ ROWS: tuple[Row, ...] = (
         "ramp",
         MOTOR_DET,
         MOTOR_BOUND_MS,
-        open=MOTOR_GUARD_OPEN,
     ),
     Row(
         "encoder_stuck_intermittent",
@@ -177,7 +172,6 @@ ROWS: tuple[Row, ...] = (
         "steady",
         MOTOR_DET,
         MOTOR_BOUND_MS,
-        open=MOTOR_GUARD_OPEN,
     ),
     Row(
         "encoder_lost_half",
@@ -185,7 +179,6 @@ ROWS: tuple[Row, ...] = (
         "steady",
         MOTOR_DET,
         MOTOR_BOUND_MS,
-        open=MOTOR_GUARD_OPEN,
     ),
     Row(
         "encoder_sign",
@@ -193,7 +186,6 @@ ROWS: tuple[Row, ...] = (
         "steady",
         MOTOR_DET,
         MOTOR_BOUND_MS,
-        open=MOTOR_GUARD_OPEN,
     ),
     Row(
         "encoder_jump",
@@ -201,7 +193,6 @@ ROWS: tuple[Row, ...] = (
         "steady",
         ("OVERSPEED", *MOTOR_DET),
         MOTOR_BOUND_MS,
-        open=MOTOR_GUARD_OPEN,
     ),
     Row(
         "probe_stuck",
@@ -256,7 +247,6 @@ ROWS: tuple[Row, ...] = (
         "chamber",
         ("HEATER_A", "CHAMBER_XCHECK", "TC_A"),
         10000.0,
-        open=HEATER_GUARD_OPEN,
     ),
     Row(
         "tc_stuck_a",
@@ -272,7 +262,6 @@ ROWS: tuple[Row, ...] = (
         "chamber",
         ("HEATER_A", "CHAMBER_XCHECK", "TC_A"),
         10000.0,
-        open=HEATER_GUARD_OPEN,
     ),
     Row(
         "tc_drift_a",
@@ -280,7 +269,6 @@ ROWS: tuple[Row, ...] = (
         "chamber",
         ("HEATER_A", "CHAMBER_XCHECK", "TC_A"),
         10000.0,
-        open=HEATER_GUARD_OPEN,
     ),
     Row("tc_open_a", "tc_open,chamber=a,start_s=10", "chamber", ("TC_A",), 30.0),
     Row("tc_open_b", "tc_open,chamber=b,start_s=10", "chamber", ("TC_B",), 30.0),
@@ -290,7 +278,6 @@ ROWS: tuple[Row, ...] = (
         "chamber_step",
         ("HEATER_A", "CHAMBER_XCHECK"),
         10000.0,
-        open=HEATER_GUARD_OPEN,
     ),
     Row(
         "heater_welded_a",
@@ -298,7 +285,6 @@ ROWS: tuple[Row, ...] = (
         "chamber",
         ("HEATER_STUCK_A", "CHAMBER_XCHECK", "OVERTEMP_A"),
         WELDED_BOUND_MS,
-        open=HEATER_GUARD_OPEN,
     ),
     Row(
         "heater_welded_b",
@@ -306,7 +292,6 @@ ROWS: tuple[Row, ...] = (
         "chamber",
         ("HEATER_STUCK_B", "CHAMBER_XCHECK", "OVERTEMP_B"),
         WELDED_BOUND_MS,
-        open=HEATER_GUARD_OPEN,
     ),
     Row(
         "motor_open",
@@ -314,7 +299,6 @@ ROWS: tuple[Row, ...] = (
         "steady",
         ("FOLLOWING", "SPEED_PLAUS", "OVERCURRENT"),
         MOTOR_BOUND_MS,
-        open=MOTOR_GUARD_OPEN,
     ),
     Row(
         "motor_short",
@@ -322,7 +306,6 @@ ROWS: tuple[Row, ...] = (
         "steady",
         ("SPEED_PLAUS", "OVERCURRENT", "I2T", "FOLLOWING"),
         MOTOR_BOUND_MS,
-        open=MOTOR_GUARD_OPEN,
     ),
     Row(
         "motor_jam",
@@ -330,7 +313,6 @@ ROWS: tuple[Row, ...] = (
         "steady",
         ("FOLLOWING", "OVERCURRENT", "I2T", "SPEED_PLAUS"),
         MOTOR_BOUND_MS,
-        open=MOTOR_GUARD_OPEN,
     ),
     Row(
         "motor_extra_load",
@@ -338,7 +320,8 @@ ROWS: tuple[Row, ...] = (
         "steady",
         ("FOLLOWING", "OVERCURRENT", "I2T", "SPEED_PLAUS"),
         MOTOR_BOUND_MS,
-        open=MOTOR_GUARD_OPEN,
+        open="an extra load the drive carries (0.05 of its 0.135 N m) is not detected: the "
+        "speed follows and the current stays below the I2T rating within the run",
     ),
     Row(
         "coupling_slip",
@@ -346,7 +329,25 @@ ROWS: tuple[Row, ...] = (
         "steady",
         ("FOLLOWING", "SPEED_PLAUS"),
         MOTOR_BOUND_MS,
-        open=MOTOR_GUARD_OPEN,
+        open="seen only by the following error once the speed has fallen (1.6 s): the "
+        "plant's slip model has no motor-side speed, so the back-EMF check sees no slip "
+        "(hil_plant/README.md)",
+    ),
+    Row(
+        "current_stuck",
+        "current_stuck,start_s=3.15",
+        "steady",
+        ("SPEED_PLAUS", "OVERCURRENT", "I2T"),
+        MOTOR_BOUND_MS,
+        note="stuck at the acceleration current 50 ms before the ramp ends (3.2 s), when the "
+        "true current drops",
+    ),
+    Row(
+        "current_offset",
+        "current_offset,offset_A=1,start_s=5",
+        "steady",
+        ("SPEED_PLAUS", "OVERCURRENT", "I2T"),
+        MOTOR_BOUND_MS,
     ),
     Row(
         "mass_loss",
