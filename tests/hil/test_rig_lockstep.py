@@ -20,9 +20,17 @@ import numpy as np
 import pytest
 import rigbus
 from hil_drivers import out_dir_for
+from rig_host import checkcan
 from rigsession import Host, Rig
 
 RAMP_HZ_S = 0.8  # 0 -> 20 Hz in 25 s
+# what `rig check-can` calls each kind of bad traffic the third node injects
+CHECK_CAN_KIND = {
+    "wrong_dlc": checkcan.DLC,
+    "bad_crc": checkcan.CRC,
+    "unknown_id": checkcan.UNKNOWN_ID,
+    "repeated": checkcan.REPEAT,
+}
 
 
 def start_running(host: Host, tref_degc: float, target_hz: float, ramp_hz_s: float) -> None:
@@ -206,6 +214,11 @@ def test_bad_traffic_from_a_third_node_is_rejected_and_counted(
     assert summary["warnings"] & (1 << 10), "the flood must raise the CAN_ERRORS warning"
     assert state_after == 2, f"controller left RUN: {state_after}"
     assert abs(float(speed.min()) - 10.0) < 0.1 and abs(float(speed.max()) - 10.0) < 0.1
+    # the offline bus check (rig check-can) finds every injected frame in the CAN log, by kind
+    found = checkcan.check(rig.can_log).totals()
+    (run_dir / "check_can.json").write_text(json.dumps(found, indent=1))
+    for key, kind in CHECK_CAN_KIND.items():
+        assert found[kind] == injected[key], (kind, found, injected)
 
 
 CHAMBER_TEST = "test_chamber_step_30_to_70_enters_and_holds_the_band"
