@@ -1,6 +1,8 @@
 """Identification proven on logs of the real pipeline: known parameters are perturbed, the
 closed-loop SIL runner (firmware + plant, frames as on CAN: build/rig_sil) runs a stepped
-sweep with them, and `rig identify --logs` recovers them from that log alone.
+sweep with them, and `rig identify --logs` recovers them from that log alone; the same
+run written as the bus's candump log (PLANT_ENC_PROBE frames packed with the DBC, CRC and
+alive counter) gives the same peaks.
 
 Tolerances: imbalance 3 %, steel pre-tension 5 % (the log's peaks are read at 0.04 Hz
 steps with a parabola; the harmonic balance the fit uses and the time-domain log agree to
@@ -65,3 +67,37 @@ def test_rig_identify_recovers_perturbed_parameters_from_a_rig_sil_log(tmp_path:
     for name, value in TRUE.items():
         print(f"{name}: true {value:.5g}, identified {got[name]:.5g}")
         assert got[name] == pytest.approx(value, rel=TOL[name]), name
+    # the same run as the candump log of the bus (PLANT_ENC_PROBE frames, DBC-encoded with
+    # CRC and alive counter): the same peaks come out of it
+    _write_candump(tmp_path / "sweep.csv", tmp_path / "can.log")
+    manifest.write_text(manifest.read_text().replace('"sweep.csv"', '"can.log"'))
+    from rig_host.identify.logs import targets_from_manifest
+    from rig_host.identify.targets import read_peaks
+
+    from_csv = read_peaks(out / "from_logs" / "peaks.csv")
+    from_can = targets_from_manifest(manifest)
+    assert [t.mode for t in from_can] == [t.mode for t in from_csv] == [1, 2]
+    for a, b in zip(from_can, from_csv, strict=True):
+        assert a.amp_deg == pytest.approx(b.amp_deg, rel=0.01)
+        assert a.f_hz == pytest.approx(b.f_hz, abs=0.02)
+
+
+def _write_candump(csv_path: Path, log: Path) -> None:
+    """PLANT_ENC_PROBE frames as the plant node sends them (encoder 12 bits, probes [um]),
+    one per CSV row, in candump -l format."""
+    from rig_host import protocol
+
+    db = protocol.load_dbc()
+    header = csv_path.read_text().split("\n", 1)[0].split(",")
+    cols = [header.index(c) for c in ("t_s", "speed_hz", "probe_x_m", "probe_y_m")]
+    d = np.loadtxt(csv_path, delimiter=",", skiprows=1, usecols=cols)
+    t, f = d[:, 0], d[:, 1]
+    turns = np.concatenate(([0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(t))))
+    lines = []
+    for k, (tk, rev, px, py) in enumerate(zip(t, turns, d[:, 2], d[:, 3], strict=True)):
+        sig = {"EncoderCount": round(rev * 2000) % 4096, "Tick": k % 65536,
+               "ProbeX": float(np.clip(px * 1e6, -1024, 1023.5)),
+               "ProbeY": float(np.clip(py * 1e6, -1024, 1023.5))}  # fmt: skip
+        can_id, data = protocol.encode(db, "PLANT_ENC_PROBE", sig, k % 16)
+        lines.append(f"({1000.0 + tk:.6f}) vcan0 {can_id:03X}#{data.hex().upper()}")
+    log.write_text("\n".join(lines) + "\n")
