@@ -20,7 +20,7 @@ GROUPS = {
     ],
     "sma": [f"sma_{law}_{node}_{u}" for law, u in
             (("F0", "N"), ("kb", "N_m"), ("kh", "N_m"), ("zs", "N"), ("zs2", "N"))
-            for node in ("lo", "hi")] + ["mag_remanence_coef_1_K"],
+            for node in ("lo", "hi")] + ["sma_uy2_m", "sma_bw2_n", "mag_remanence_coef_1_K"],
 }  # fmt: skip
 GROUPS["all"] = GROUPS["steel"] + GROUPS["sma"]
 

@@ -36,7 +36,6 @@ alpha/beta = probe / probe height (0.03 m), the shaft angle from the 12-bit enco
 from __future__ import annotations
 
 import math
-import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -51,7 +50,6 @@ from rig_host.identify.targets import AMP_TOL_PCT, F_TOL_HZ, PeakTarget, Release
 PROBE_HEIGHT_M = 0.03  # probes above the pivot (hil_plant/README.md, sensors) [m]
 ENCODER_COUNTS_REV = 2000  # quadrature counts per revolution [-]
 ENCODER_WIRE_COUNTS = 4096  # the frame's 12-bit counter wraps here [-]
-_CANDUMP = re.compile(r"^\((\d+\.\d+)\)\s+(\S+)\s+([0-9A-Fa-f]+)#([0-9A-Fa-f]*)\s*$")
 
 
 @dataclass(frozen=True)
@@ -77,28 +75,27 @@ class RampTarget:
 
 
 def read_candump_run(path: Path, dbc: Path | None) -> Any:
-    """RunData (t_s, theta_rad, speed_hz, alpha_rad, beta_rad) from a candump log."""
+    """RunData (t_s, theta_rad, speed_hz, alpha_rad, beta_rad) from a CAN log (candump,
+    .asc, .blf, .trc: python-can's readers, rig_host.export)."""
     from rig_host import protocol
+    from rig_host.export import read_can_frames
     from rig_host.logio import RunData
 
     db = protocol.load_dbc(dbc)
     msg = db.get_message_by_name("PLANT_ENC_PROBE")
+
     t, enc, px, py = [], [], [], []
     bad = 0
-    try:
-        lines = path.read_text().splitlines()
-    except OSError as exc:
-        raise IdentifyError(f"{path}: cannot read ({exc.strerror})") from None
-    for line in lines:
-        m = _CANDUMP.match(line)
-        if not m or int(m.group(3), 16) != msg.frame_id:
+    issues: list[str] = []
+    for frame in read_can_frames(path, issues):
+        if frame.arbitration_id != msg.frame_id:
             continue
-        data = bytes.fromhex(m.group(4))
+        data = bytes(frame.data)
         if len(data) != 8 or not protocol.crc_ok(msg.frame_id, data):
             bad += 1
             continue
         sig = msg.decode(data, decode_choices=False)
-        t.append(float(m.group(1)))
+        t.append(float(frame.timestamp))
         enc.append(int(sig["EncoderCount"]))
         px.append(float(sig["ProbeX"]))
         py.append(float(sig["ProbeY"]))
@@ -116,7 +113,8 @@ def read_candump_run(path: Path, dbc: Path | None) -> Any:
         "alpha_rad": np.array(px) * 1e-6 / PROBE_HEIGHT_M,
         "beta_rad": np.array(py) * 1e-6 / PROBE_HEIGHT_M,
     }
-    issues = [f"{path}: {bad} PLANT_ENC_PROBE frames with a bad CRC or DLC skipped"] if bad else []
+    if bad:
+        issues.append(f"{path}: {bad} PLANT_ENC_PROBE frames with a bad CRC or DLC skipped")
     return RunData(path, cols, issues=issues)
 
 

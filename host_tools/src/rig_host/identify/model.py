@@ -111,6 +111,11 @@ PARAMETERS: dict[str, Parameter] = {
         _sma("zs", "hi", 0.0, 3.0, "narrow element's saturation force, 70 degC"),
         _sma("zs2", "lo", 0.0, 3.0, "wide element's strength (loss at large amplitude)"),
         _sma("zs2", "hi", 0.0, 3.0, "wide element's strength, 70 degC"),
+        Parameter("sma_uy2_m", 0.5e-3, 6e-3, "m",
+                  "wide element's yield deflection (one for all temperatures): where the "
+                  "springs soften and their loss grows", ("sma",)),
+        Parameter("sma_bw2_n", 1.0, 6.0, "-",
+                  "wide element's Bouc-Wen exponent: how sharply it yields", ("sma",)),
     )
 }  # fmt: skip
 
