@@ -9,8 +9,9 @@ from pathlib import Path
 
 import numpy as np
 from campaign_runs import CampaignError, Run, load, window
-from figures.common import DEG, Check, Context, Figure, Profile, Section, hb_amplitude, status
 from rig_host import analysis
+
+from figures.common import DEG, Check, Context, Figure, Profile, Section, hb_amplitude, status
 
 # ---------------------------------------------------------------- Fig. 12 -----
 

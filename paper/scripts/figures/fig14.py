@@ -8,6 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from campaign_runs import Run
+from rig_host import plots
+
 from figures.common import (
     Check,
     Context,
@@ -20,7 +22,6 @@ from figures.common import (
     mode_amp_deg,
     status,
 )
-from rig_host import plots
 
 # ---------------------------------------------------------------- Fig. 14 -----
 

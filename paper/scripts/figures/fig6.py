@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 from campaign_runs import Run, load
+from rig_host import analysis, plots
+
 from figures.common import (
     DEG,
     Check,
@@ -20,7 +22,6 @@ from figures.common import (
     lowpass_zero_phase,
     status,
 )
-from rig_host import analysis, plots
 
 
 class Fig6Release(Figure):

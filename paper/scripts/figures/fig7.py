@@ -7,6 +7,9 @@ from pathlib import Path
 
 import numpy as np
 from campaign_runs import Run, load
+from rig_host import analysis, paper, plots, report
+from rig_host.rig_params import RigParams
+
 from figures.common import (
     RUN_KEYS,
     Check,
@@ -18,8 +21,6 @@ from figures.common import (
     fmt_pct,
     status,
 )
-from rig_host import analysis, paper, plots, report
-from rig_host.rig_params import RigParams
 
 # ---------------------------------------------------------------- Figs. 7-8 -----
 

@@ -6,6 +6,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from campaign_runs import Run
+from rig_host import analysis, demo, logio, plots
+
 from figures.common import (
     Check,
     Context,
@@ -18,7 +20,6 @@ from figures.common import (
     reference_hz,
     status,
 )
-from rig_host import analysis, demo, logio, plots
 
 # ---------------------------------------------------------------- HIL -----
 

@@ -11,6 +11,8 @@ from typing import Any
 
 import numpy as np
 from campaign_runs import Run, load
+from rig_host import plots
+
 from figures.common import (
     SMA_TEMPS,
     Check,
@@ -25,7 +27,6 @@ from figures.common import (
     status,
 )
 from figures.fig12 import steady_amp
-from rig_host import plots
 
 # ---------------------------------------------------------------- speed schedule -----
 

@@ -9,6 +9,8 @@ from typing import Any
 
 import numpy as np
 from campaign_runs import CampaignError, Run
+from rig_host import analysis, logio, paper, plots, report
+
 from figures.common import (
     RUN_KEYS,
     Check,
@@ -20,7 +22,6 @@ from figures.common import (
     reference_hz,
     status,
 )
-from rig_host import analysis, logio, paper, plots, report
 
 # ---------------------------------------------------------------- Table 3, Figs. 9-10 -----
 
