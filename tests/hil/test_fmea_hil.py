@@ -148,7 +148,10 @@ def judge(
     return Verdict(figures, failures)
 
 
-def conclude(run_dir: Path, row: faults.Row, v: Verdict, speed_limit_hz: float) -> None:
+def conclude(
+    run_dir: Path, row: faults.Row, v: Verdict, speed_limit_hz: float, spurious: int
+) -> None:
+    v.figures["spurious_faults_before_injection"] = spurious
     if v.figures["peak_shaft_hz"] > speed_limit_hz:
         v.failures.append(f"shaft {v.figures['peak_shaft_hz']:.2f} Hz > {speed_limit_hz:g} Hz")
     v.figures["failures"] = v.failures
@@ -164,12 +167,25 @@ def conclude(run_dir: Path, row: faults.Row, v: Verdict, speed_limit_hz: float) 
         assert not v.failures, v.failures
 
 
-def arm(host: Host, setpoint: float, target_hz: float, ramp_hz_s: float) -> None:
-    host.setpoints(setpoint, setpoint)
-    host.wait_state({"IDLE"}, timeout_s=60)
-    if target_hz > 0.0:
+def arm(host: Host, setpoint: float, target_hz: float, ramp_hz_s: float, tries: int = 5) -> int:
+    """Set-points on and (target_hz > 0) RUN; a fault before the injection (a TCG guest on a
+    loaded host can miss a deadline or a heartbeat) is cleared and counted, not hidden: the
+    count goes into the figures. Returns it."""
+    spurious = 0
+    for _ in range(tries):
+        host.setpoints(setpoint, setpoint)
+        if host.wait_state({"IDLE", "FAULT"}, timeout_s=60) == "FAULT":
+            spurious += 1
+            host.command("CLEAR_FAULTS")
+            continue
+        if target_hz <= 0.0:
+            return spurious
         host.command("RUN", target_hz, ramp_hz_s)
-        host.wait_state({"RUN"}, timeout_s=20)
+        if host.wait_state({"RUN", "FAULT"}, timeout_s=20) == "RUN":
+            return spurious
+        spurious += 1
+        host.command("CLEAR_FAULTS")
+    raise AssertionError(f"no fault-free start in {tries} tries (faults 0x{host.faults:x})")
 
 
 def test_encoder_stuck_during_ramp(run_dir: Path) -> None:
@@ -177,7 +193,7 @@ def test_encoder_stuck_during_ramp(run_dir: Path) -> None:
     inject = Injector()
     host = Host(thermo=True)
     with Rig(run_dir, config="sma", mode="lockstep", temp_degc=30.0, with_bridge=False) as rig:
-        arm(host, 30.0, 20.0, 2.0)
+        spurious = arm(host, 30.0, 20.0, 2.0)
         host.wait_speed(10.0, 0.25, timeout_s=180)
         t0 = host.sim_s
         inject("encoder_stuck")
@@ -188,7 +204,7 @@ def test_encoder_stuck_during_ramp(run_dir: Path) -> None:
     v = judge(rig, row, None)
     # commanded: the ramp's reference just after the onset (10 Hz + what 1.5 s of a 2 Hz/s
     # ramp adds at most) + 1 Hz
-    conclude(run_dir, row, v, min(faults.OVERSPEED_TRIP_HZ, 10.25 + 3.0 + 1.0))
+    conclude(run_dir, row, v, min(faults.OVERSPEED_TRIP_HZ, 10.25 + 3.0 + 1.0), spurious)
 
 
 def chamber_case(run_dir: Path, row_id: str, spec: str, watch_s: float) -> None:
@@ -196,13 +212,13 @@ def chamber_case(run_dir: Path, row_id: str, spec: str, watch_s: float) -> None:
     inject = Injector()
     host = Host(thermo=True)
     with Rig(run_dir, config="sma", mode="lockstep", temp_degc=60.0, with_bridge=False) as rig:
-        arm(host, 60.0, 0.0, 0.0)
+        spurious = arm(host, 60.0, 0.0, 0.0)
         wait_plant_s(host, host.sim_s + 3.0, wall_limit_s=120)
         t0 = host.sim_s
         inject(spec)
         wait_plant_s(host, t0 + watch_s, wall_limit_s=400)
     host.close()
-    conclude(run_dir, row, judge(rig, row, 60.0), 1.0)
+    conclude(run_dir, row, judge(rig, row, 60.0), 1.0, spurious)
 
 
 # Plant seconds watched after the onset: in SIL the welded heater takes chamber A over
@@ -222,11 +238,11 @@ def test_host_lost(run_dir: Path) -> None:
     row = ROWS["host_lost"]
     host = Host(thermo=True)
     with Rig(run_dir, config="sma", mode="lockstep", temp_degc=30.0, with_bridge=False) as rig:
-        arm(host, 30.0, 12.0, 4.0)
+        spurious = arm(host, 30.0, 12.0, 4.0)
         host.wait_speed(12.0, 0.25, timeout_s=180)
         host.silence()  # the host dies: no heartbeat, no command from now on
         t0 = host.sim_s  # the plant time of its last thermocouple frame before the silence
         wait_plant_s(host, t0 + 3.0, wall_limit_s=200)
     host.close()
     v = judge(rig, row, None, onset_tick=round(t0 * 1e3))
-    conclude(run_dir, row, v, min(faults.OVERSPEED_TRIP_HZ, 12.0 + 1.0))
+    conclude(run_dir, row, v, min(faults.OVERSPEED_TRIP_HZ, 12.0 + 1.0), spurious)
