@@ -24,12 +24,14 @@ from pathlib import Path
 
 import hil_analysis as ha
 import numpy as np
+from rig_host.dbc_enums import CtrlFBit
 from rigsession import Host, Rig
 
 REACTION_LIMIT_S = 0.050
 TELEM_PERIOD_S = 0.020  # CTRL_TELEM_SPEED cycle (firmware/rig.dbc)
 LOST_ARGS = ("--lockstep-timeout-ms", "5", "--lost-after", "1000", "--lost-after-ms", "25")
 FAULT = 5
+ALL_BUT_OVERRUN = sum(int(f) for f in CtrlFBit) & ~int(CtrlFBit.OVERRUN)
 
 
 def arm(host: Host, target_hz: float, tries: int = 10, hold_s: float = 0.5) -> int:
@@ -86,7 +88,9 @@ def test_kill_plant_faults_controller_with_zero_commands_within_50ms(run_dir: Pa
         # A real-time loop in a TCG guest misses the default 5 ms sensor deadline often
         # (CI: 10 spurious SENSOR_STALE faults in 10 tries at host load 1.4; with 10 ms the
         # controller faulted again right after the clear). 20 ms: zero commands after 23 ms.
-        ctrl_args=("--sensor-timeout-ms", "20"),
+        # Likewise it misses whole periods (docs/HIL.md: 0.8-4.7 k per minute), which the
+        # firmware's OVERRUN fault exists to catch on a real board: here it stays a warning.
+        ctrl_args=("--sensor-timeout-ms", "20", "--fault-mask", f"{ALL_BUT_OVERRUN:x}"),
     ) as rig:
         spurious = arm(host, 5.0)
         t_kill = rig.kill("plant", signal.SIGKILL)
