@@ -12,3 +12,6 @@ $(B)/libcli_args.a: $(B)/cli/cli_args.o
 	$(archive)
 
 LIBS += $(B)/libcli_args.a
+
+# sources for the format and lint checks
+C_SOURCE_DIRS += cli

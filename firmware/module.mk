@@ -13,9 +13,8 @@
 #   $(B)/libfirmware_core.a          controller core (needs libfirmware_protocol.a)
 #
 # For other components: INCLUDES += $(FW_PROTOCOL_INCLUDES) and make objects that include
-# rigcan.h depend (order-only) on $(B)/gen/firmware/rigcan.h. Linux programs that talk
-# SocketCAN link $(FW_CAN_LINUX_OBJ) (the board's adapter, built with the firmware's flags)
-# and add $(FW_CAN_LINUX_INCLUDES) for can_linux.h.
+# rigcan.h depend (order-only) on $(B)/gen/firmware/rigcan.h. The Linux board links the
+# POSIX real-time kit (posix_rt/: SocketCAN adapter, stop signal, histogram, SCHED_FIFO).
 
 FW_DBC      := firmware/rig.dbc
 FW_GEN      := $(B)/gen/firmware
@@ -114,12 +113,10 @@ $(B)/rig_sil: $(B)/firmware/sil/rig_sil.o $(B)/firmware/sil/sched_csv.o $(B)/lib
 BINS += $(B)/rig_sil
 
 # ---- rig_ctrl: the Linux/SocketCAN board ----
-FW_CAN_LINUX_INCLUDES = -Ifirmware/boards/linux
-FW_CAN_LINUX_OBJ := $(B)/firmware/boards/linux/can_linux.o
-$(B)/firmware/boards/linux/%.o: INCLUDES += $(FW_CAN_LINUX_INCLUDES)
+$(B)/firmware/boards/linux/%.o: INCLUDES += $(POSIX_RT_INCLUDES)
 $(B)/firmware/boards/linux/rig_ctrl.o: | $(FW_GEN_H)
-$(B)/rig_ctrl: $(B)/firmware/boards/linux/rig_ctrl.o $(FW_CAN_LINUX_OBJ) \
-    $(B)/libfirmware_core.a $(B)/libfirmware_protocol.a
+$(B)/rig_ctrl: $(B)/firmware/boards/linux/rig_ctrl.o $(B)/libfirmware_core.a \
+    $(B)/libfirmware_protocol.a $(B)/libposix_rt.a
 	$(link_c)
 BINS += $(B)/rig_ctrl
 firmware: $(B)/rig_ctrl $(B)/rig_sil
@@ -286,7 +283,7 @@ bench-firmware: $(B)/firmware/bench/bench_fw $(M4_DIR)/bench/bench_fw.elf \
 $(B)/tests/c/firmware/fw_vectors.o: | $(FW_GEN_H)
 $(B)/tests/firmware/fw_vectors: $(B)/tests/c/firmware/fw_vectors.o $(B)/libfirmware_protocol.a
 	$(link_c)
-TEST_EXTRA_TARGETS += build/tests/firmware/fw_vectors build/rig_sil
+TEST_EXTRA_TARGETS += $(B)/tests/firmware/fw_vectors $(B)/rig_sil
 firmware: $(B)/tests/firmware/fw_vectors
 
 .PHONY: faults
@@ -294,3 +291,6 @@ firmware: $(B)/tests/firmware/fw_vectors
 ## 20 normal runs -> out/faults/report.html, out/faults/faults.json, SAFETY.md's measured table
 faults: $(B)/rig_sil | $(BOOTSTRAP_STAMP)
 	@$(PYTHON) -m rig_host.cli faults --build $(B) --out out/faults --doc firmware/SAFETY.md
+
+# sources for the format and lint checks
+C_SOURCE_DIRS += firmware

@@ -67,3 +67,7 @@ $(B)/hil_plant_bench: $(HIL_PLANT_OBJ_DIR)/bench/bench_plant.o $(B)/libhil_plant
 	$(link_c)
 
 include hil_plant/node/module.mk
+
+# sources for the format and lint checks
+C_SOURCE_DIRS += hil_plant
+PY_SOURCE_DIRS += hil_plant

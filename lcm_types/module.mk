@@ -83,7 +83,7 @@ $(B)/tests/lcm_types/lcm_vectors: $(B)/tests/c/lcm_types/lcm_vectors.o $(B)/libl
 	@mkdir -p $(@D)
 	$(CC) $(BASE_LDFLAGS) -o $@ $(filter %.o %.a,$^) -L$(LCM_PREFIX)/lib \
 	    -Wl,-rpath,$(LCM_PREFIX)/lib -llcm $(LDLIBS)
-TEST_EXTRA_TARGETS += build/tests/lcm_types/lcm_vectors
+TEST_EXTRA_TARGETS += $(B)/tests/lcm_types/lcm_vectors
 
 # Java: the same lcm-gen, compiled against the wheel's lcm.jar into one jar. lcm-spy and
 # lcm-logplayer-gui find message classes by fingerprint over the jars on their CLASSPATH
@@ -125,4 +125,4 @@ lcm-types-java: $(LCM_TYPES_JAR) $(LCM_JAVA_CHECK)
 ifeq ($(SAN),0)
 all: $(LCM_TYPES_JAR) $(LCM_JAVA_CHECK) $(LCM_PY_STAMP)
 endif
-TEST_EXTRA_TARGETS += build/lcm_types/rig_lcm_types.jar build/lcm_types/check/LogDecodeCheck.class
+TEST_EXTRA_TARGETS += $(B)/lcm_types/rig_lcm_types.jar $(B)/lcm_types/check/LogDecodeCheck.class

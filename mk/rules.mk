@@ -18,9 +18,6 @@ endif
 BASE_CFLAGS  = $(CSTD) $(WARN_FLAGS) $(OPT_FLAGS) $(SAN_FLAGS) -D_POSIX_C_SOURCE=200809L
 BASE_LDFLAGS = $(SAN_FLAGS)
 
-# C sources that `make format` and the format check cover.
-C_FORMAT_FILES = $(shell find cli firmware hil_plant tests -name '*.[ch]' 2>/dev/null)
-
 # compile_c: the one C compile rule (source may be in the tree or generated under $(B)).
 define compile_c
 	@mkdir -p $(@D)
@@ -60,9 +57,13 @@ VARIANT_DIRS := $(B)/asan $(B)/ppc $(B)/cortex-m4f
 find_own = find $(B) \( $(foreach d,$(VARIANT_DIRS),-path $(d) -o) -false \) -prune -o -name '$(1)' -print
 # The compile_commands.json rule is in the top Makefile, after the modules have filled
 # BINS/LIBS/C_TESTS (here they are still empty: the database was never remade).
+# Entries whose source is gone (a file moved; its old object is still in the build folder)
+# are left out.
 define write_compile_db
 	@mkdir -p $(@D)
-	@(echo '['; cat $$($(call find_own,*.o.ccj) | sort) | sed '$$ s/,$$//'; echo ']') > $@
+	@(echo '['; for f in $$($(call find_own,*.o.ccj) | sort); do \
+	    src=$$(sed -n 's/^{"directory": "[^"]*", "file": "\([^"]*\)".*/\1/p' $$f); \
+	    [ -e "$$src" ] && cat $$f; done | sed '$$ s/,$$//'; echo ']') > $@
 endef
 
 -include $(shell find $(B) -name '*.d' 2>/dev/null)

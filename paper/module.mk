@@ -98,3 +98,6 @@ paper: paper-hb paper-schedule $(B)/hil_plant_sim $(B)/rig_sil $(PAPER_HIL_BINS)
 paper-quick: $(B)/hil_plant_sim $(B)/rig_sil | $(BOOTSTRAP_STAMP)
 	@$(PYTHON) paper/scripts/campaign.py --sim $(B)/hil_plant_sim --sil $(B)/rig_sil \
 	    --out $(PAPER_OUT)-quick --quick $(PAPER_ENGINE)
+
+# sources for the format and lint checks
+PY_SOURCE_DIRS += paper

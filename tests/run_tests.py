@@ -1,6 +1,13 @@
 #!/usr/bin/env python3
 """Run every test suite of the project and print one summary line.
 
+Tiers (--tier; `make test-unit`, `make test-sil`, `make test-hil`; `make test` runs all):
+  unit     c, c-asan, format, ruff and the Python unit tests (under a minute)
+  sil      c-ppc, c-m4f, fuzz and the pytest tests marked `sil` (closed-loop SIL and plant
+           runs, the paper pipeline)
+  hil      the pytest tests marked `hil` (real SocketCAN: tests/hil in one VM boot, the rig
+           environment's own tests); markers are given by path in tests/conftest.py
+
 Suites, in order:
   c        Unity executables of the normal build (one result per Unity test case)
   c-asan   the same executables built with ASan+UBSan
@@ -134,23 +141,52 @@ def run_pytest(args: list[str], junit: Path, suite: SuiteResult) -> None:
         suite.fail(f"pytest exit status {proc.returncode}")
 
 
-def c_sources() -> list[str]:
+def make_variable(name: str) -> str:
+    """A list the build declares (C_TESTS, C_SOURCE_DIRS, ...): `make print-NAME`."""
+    proc = subprocess.run(
+        ["make", "-s", "--no-print-directory", f"print-{name}"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    if proc.returncode != 0:
+        raise SystemExit(f"run_tests: make print-{name} failed: {proc.stderr.strip()}")
+    return proc.stdout.strip()
+
+
+def c_sources(dirs: list[str]) -> list[str]:
     files: list[str] = []
-    for top in ("cli", "firmware", "hil_plant", "tests"):
+    for top in dirs:
         for path in sorted((ROOT / top).rglob("*.[ch]")):
             files.append(str(path.relative_to(ROOT)))
     return files
 
 
-def python_sources() -> list[str]:
-    return [d for d in ("host_tools", "tests", "scripts", "paper") if (ROOT / d).exists()]
+TIER_SUITES = {
+    "unit": ("c", "c-asan", "format", "ruff", "pytest"),
+    "sil": ("c-ppc", "c-m4f", "fuzz", "pytest"),
+    "hil": ("pytest",),
+    "all": ("c", "c-asan", "c-ppc", "c-m4f", "fuzz", "format", "ruff", "pytest"),
+}
+TIER_MARKERS = {"unit": "not sil and not hil", "sil": "sil", "hil": "hil", "all": ""}
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--build", default="build", help="normal build folder")
     parser.add_argument("--asan-build", default="build/asan", help="sanitizer build folder")
-    parser.add_argument("--c-tests", default="", help="space-separated Unity executables")
+    parser.add_argument(
+        "--c-tests", default=None, help="space-separated Unity executables (default: make's)"
+    )
+    parser.add_argument(
+        "--c-dirs", default=None, help="C source folders to format-check (default: make's)"
+    )
+    parser.add_argument(
+        "--py-dirs", default=None, help="Python source folders for ruff (default: make's)"
+    )
+    parser.add_argument(
+        "--tier", default="all", choices=sorted(TIER_SUITES), help="which tests (default all)"
+    )
     parser.add_argument(
         "--ppc-tests",
         action="append",
@@ -175,10 +211,12 @@ def main() -> int:
     only = set(filter(None, args.only.split(",")))
 
     def wanted(name: str) -> bool:
-        return not only or name in only
+        return name in TIER_SUITES[args.tier] and (not only or name in only)
 
     build = Path(args.build)
-    c_tests = [Path(t) for t in args.c_tests.split()]
+    c_tests = [Path(t) for t in (args.c_tests or make_variable("C_TESTS")).split()]
+    c_dirs = (args.c_dirs or make_variable("C_SOURCE_DIRS")).split()
+    py_dirs = (args.py_dirs or make_variable("PY_SOURCE_DIRS")).split()
     results: list[SuiteResult] = []
 
     def suite(name: str) -> SuiteResult:
@@ -233,17 +271,19 @@ def main() -> int:
     if wanted("format"):
         s = suite("format")
         t0 = time.monotonic()
-        run_check("clang-format", ["clang-format", "--dry-run", "-Werror", *c_sources()], s)
+        run_check("clang-format", ["clang-format", "--dry-run", "-Werror", *c_sources(c_dirs)], s)
         s.seconds = time.monotonic() - t0
     if wanted("ruff"):
         s = suite("ruff")
         t0 = time.monotonic()
-        run_check("ruff check", [sys.executable, "-m", "ruff", "check", *python_sources()], s)
+        run_check("ruff check", [sys.executable, "-m", "ruff", "check", *py_dirs], s)
         s.seconds = time.monotonic() - t0
     if wanted("pytest"):
         s = suite("pytest")
         t0 = time.monotonic()
-        run_pytest(args.pytest_args or ["tests"], build / "pytest-junit.xml", s)
+        marker = TIER_MARKERS[args.tier]
+        selection = ["-m", marker] if marker else []
+        run_pytest([*selection, *(args.pytest_args or ["tests"])], build / "pytest-junit.xml", s)
         s.seconds = time.monotonic() - t0
 
     print()

@@ -10,7 +10,10 @@
  * socket (and, for information, of the other sockets bound to the LCM port) from
  * /proc/net/udp, so a loss anywhere on the path is visible.
  *
- *   hil_lcm_logger [--lcm URL] [--channel REGEX] [--stats FILE] LOGFILE
+ *   hil_lcm_logger [--lcm-url URL] [--channel REGEX] [--stats FILE] LOGFILE
+ *
+ * (--channel is an LCM channel regular expression, as lcm-logger's; the rig's CAN programs
+ * use -c/--channel for the SocketCAN interface.)
  *
  * Stops on SIGINT/SIGTERM after writing what is queued. Exit status 0, 1 on a write error or
  * lost messages, 2 on bad arguments or setup.
@@ -18,6 +21,7 @@
 #define _GNU_SOURCE
 #include <dirent.h>
 #include <errno.h>
+#include <getopt.h>
 #include <lcm/lcm.h>
 #include <stdbool.h>
 #include <stdio.h>
@@ -149,29 +153,41 @@ int main(int argc, char **argv)
     const char *url = getenv("LCM_DEFAULT_URL");
     const char *regex = ".*";
     const char *stats_path = NULL;
-    const char *path = NULL;
-    for (int i = 1; i < argc; i++) {
-        if (strcmp(argv[i], "--help") == 0 || strcmp(argv[i], "-h") == 0) {
-            printf("usage: hil_lcm_logger [--lcm URL] [--channel REGEX] [--stats FILE] LOGFILE\n");
+    static const struct option long_options[] = {
+        {"lcm-url", required_argument, NULL, 'u'},
+        {"channel", required_argument, NULL, 'r'},
+        {"stats", required_argument, NULL, 's'},
+        {"help", no_argument, NULL, 'h'},
+        {NULL, 0, NULL, 0},
+    };
+    opterr = 0; /* our own one-line messages */
+    int opt;
+    while ((opt = getopt_long(argc, argv, ":h", long_options, NULL)) != -1) {
+        switch (opt) {
+        case 'h':
+            printf("usage: hil_lcm_logger [--lcm-url URL] [--channel REGEX] [--stats FILE] "
+                   "LOGFILE\n");
             return 0;
-        }
-        if (i + 1 < argc && strcmp(argv[i], "--lcm") == 0) {
-            url = argv[++i];
-        } else if (i + 1 < argc && strcmp(argv[i], "--channel") == 0) {
-            regex = argv[++i];
-        } else if (i + 1 < argc && strcmp(argv[i], "--stats") == 0) {
-            stats_path = argv[++i];
-        } else if (argv[i][0] != '-' && path == NULL) {
-            path = argv[i];
-        } else {
-            fprintf(stderr, "hil_lcm_logger: bad argument '%s' (--help)\n", argv[i]);
+        case 'u':
+            url = optarg;
+            break;
+        case 'r':
+            regex = optarg;
+            break;
+        case 's':
+            stats_path = optarg;
+            break;
+        default:
+            fprintf(stderr, "hil_lcm_logger: %s: %s (--help)\n", argv[optind - 1],
+                    opt == ':' ? "needs a value" : "unknown option");
             return 2;
         }
     }
-    if (path == NULL) {
-        fprintf(stderr, "hil_lcm_logger: no LOGFILE given (--help)\n");
+    if (optind != argc - 1) {
+        fprintf(stderr, "hil_lcm_logger: give exactly one LOGFILE (--help)\n");
         return 2;
     }
+    const char *path = argv[optind];
     static logger_t lg;
     lg.log = lcm_eventlog_create(path, "w");
     if (lg.log == NULL) {

@@ -27,13 +27,12 @@
  */
 #define _GNU_SOURCE
 #include <errno.h>
+#include <getopt.h>
 #include <lcm/lcm.h>
 #include <math.h>
-#include <sched.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/mman.h>
 #include <time.h>
 
 #include "can_linux.h"
@@ -43,15 +42,16 @@
 #include "lcm_types/rig_plant_truth_t.h"
 #include "node.h"
 #include "rigcan.h"
+#include "rt_hist.h"
+#include "rt_setup.h"
 #include "stop_signal.h"
 
-#define PERIOD_NS   1000000LL
-#define HIST_MAX_US 20000 /* latency histogram: 1 us bins up to 20 ms, then one overflow bin */
-#define RCVBUF      (4 * 1024 * 1024)
-#define TX_TRIES    10 /* sends of one frame on a full tx queue, 1 ms wait for room each */
+#define PERIOD_NS RT_PERIOD_1KHZ_NS
+#define RCVBUF    (4 * 1024 * 1024)
+#define TX_TRIES  10 /* sends of one frame on a full tx queue, 1 ms wait for room each */
 
 typedef struct {
-    const char *iface;
+    const char *channel;
     const char *config;
     hil_node_mode_t mode;
     double duration_s;
@@ -68,69 +68,19 @@ typedef struct {
     double wait_controller_s;
 } options_t;
 
-typedef struct {
-    uint32_t bins[HIST_MAX_US + 1];
-    uint64_t n;
-    int64_t max_us;
-    double sum_us;
-} hist_t;
-
-static hist_t g_lat; /* real time: wake-up lateness; lockstep: sensor -> command round trip */
+static rt_hist_t g_lat; /* [us] real time: wake-up lateness; lockstep: sensor -> command */
 static plant_t g_plant;
-
-static int64_t mono_ns(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
-}
-
-static int64_t wall_us(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_REALTIME, &ts);
-    return (int64_t)ts.tv_sec * 1000000LL + ts.tv_nsec / 1000;
-}
 
 static uint32_t now_us32(void)
 {
-    return (uint32_t)((uint64_t)(mono_ns() / 1000) & 0xFFFFFFFFu);
-}
-
-static void hist_add(hist_t *h, int64_t us)
-{
-    if (us < 0) {
-        us = 0;
-    }
-    h->bins[us > HIST_MAX_US ? HIST_MAX_US : us]++;
-    h->n++;
-    h->sum_us += (double)us;
-    if (us > h->max_us) {
-        h->max_us = us;
-    }
-}
-
-static int64_t hist_pct(const hist_t *h, double p)
-{
-    if (h->n == 0) {
-        return 0;
-    }
-    uint64_t want = (uint64_t)ceil(p * (double)h->n);
-    uint64_t acc = 0;
-    for (int i = 0; i <= HIST_MAX_US; i++) {
-        acc += h->bins[i];
-        if (acc >= want && want > 0) {
-            return i == HIST_MAX_US ? h->max_us : i;
-        }
-    }
-    return h->max_us;
+    return (uint32_t)((uint64_t)(rt_mono_ns() / 1000) & 0xFFFFFFFFu);
 }
 
 static void usage(FILE *f)
 {
-    fprintf(f, "usage: hil_plant --can IFACE --config steel|sma|FILE --mode realtime|lockstep\n"
+    fprintf(f, "usage: hil_plant -c IFACE --config steel|sma|FILE --mode realtime|lockstep\n"
                "         [--duration-s S] [--seed N] [--temp-degc T] [--lockstep-timeout-ms MS]\n"
-               "         [--lost-after N] [--lost-after-ms MS] [--lcm URL | --no-lcm]\n"
+               "         [--lost-after N] [--lost-after-ms MS] [--lcm-url URL | --no-lcm]\n"
                "         [--truth-every N]\n"
                "         [--stats FILE] [--no-rt] [--wait-controller-s S]\n"
                "  --duration-s S          simulated seconds to run, 0 = until SIGINT/SIGTERM (0)\n"
@@ -157,6 +107,96 @@ static int parse_double(const char *s, double *out)
     return 0;
 }
 
+enum {
+    OPT_CONFIG = 256,
+    OPT_MODE,
+    OPT_DURATION_S,
+    OPT_SEED,
+    OPT_TEMP_DEGC,
+    OPT_LOCKSTEP_TIMEOUT_MS,
+    OPT_LOST_AFTER,
+    OPT_LOST_AFTER_MS,
+    OPT_LCM_URL,
+    OPT_NO_LCM,
+    OPT_TRUTH_EVERY,
+    OPT_STATS,
+    OPT_NO_RT,
+    OPT_WAIT_CONTROLLER_S,
+};
+
+static const struct option LONG_OPTIONS[] = {
+    {"channel", required_argument, NULL, 'c'},
+    {"config", required_argument, NULL, OPT_CONFIG},
+    {"mode", required_argument, NULL, OPT_MODE},
+    {"duration-s", required_argument, NULL, OPT_DURATION_S},
+    {"seed", required_argument, NULL, OPT_SEED},
+    {"temp-degc", required_argument, NULL, OPT_TEMP_DEGC},
+    {"lockstep-timeout-ms", required_argument, NULL, OPT_LOCKSTEP_TIMEOUT_MS},
+    {"lost-after", required_argument, NULL, OPT_LOST_AFTER},
+    {"lost-after-ms", required_argument, NULL, OPT_LOST_AFTER_MS},
+    {"lcm-url", required_argument, NULL, OPT_LCM_URL},
+    {"no-lcm", no_argument, NULL, OPT_NO_LCM},
+    {"truth-every", required_argument, NULL, OPT_TRUTH_EVERY},
+    {"stats", required_argument, NULL, OPT_STATS},
+    {"no-rt", no_argument, NULL, OPT_NO_RT},
+    {"wait-controller-s", required_argument, NULL, OPT_WAIT_CONTROLLER_S},
+    {"help", no_argument, NULL, 'h'},
+    {NULL, 0, NULL, 0},
+};
+
+/* One number option in its range; 0 or -1 after a message. */
+static int parse_number_option(int opt, const char *name, const char *v, options_t *o)
+{
+    double d = 0.0;
+    if (parse_double(v, &d) != 0) {
+        fprintf(stderr, "hil_plant: --%s: '%s' is not a number\n", name, v);
+        return -1;
+    }
+    bool ok = true;
+    switch (opt) {
+    case OPT_DURATION_S:
+        ok = d >= 0.0;
+        o->duration_s = d;
+        break;
+    case OPT_SEED:
+        ok = d >= 0.0;
+        o->seed = (uint64_t)d;
+        break;
+    case OPT_TEMP_DEGC:
+        ok = d > -50.0 && d < 200.0;
+        o->temp_degc = d;
+        break;
+    case OPT_LOCKSTEP_TIMEOUT_MS:
+        ok = d > 0.0 && d <= 60000.0;
+        o->lockstep_timeout_ms = d;
+        break;
+    case OPT_LOST_AFTER:
+        ok = d >= 1.0 && d <= 1e6;
+        o->lost_after = (long)d;
+        break;
+    case OPT_LOST_AFTER_MS:
+        ok = d >= 0.0 && d <= 1e6;
+        o->lost_after_ms = d;
+        break;
+    case OPT_TRUTH_EVERY:
+        ok = d >= 1.0 && d <= 1e6;
+        o->truth_every = (long)d;
+        break;
+    case OPT_WAIT_CONTROLLER_S:
+        ok = d >= 0.0;
+        o->wait_controller_s = d;
+        break;
+    default:
+        ok = false;
+        break;
+    }
+    if (!ok) {
+        fprintf(stderr, "hil_plant: value out of range: --%s %s\n", name, v);
+        return -1;
+    }
+    return 0;
+}
+
 static int parse_args(int argc, char **argv, options_t *o)
 {
     memset(o, 0, sizeof *o);
@@ -169,30 +209,27 @@ static int parse_args(int argc, char **argv, options_t *o)
     o->rt = true;
     o->wait_controller_s = 30.0;
     bool have_mode = false;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        const char *v = i + 1 < argc ? argv[i + 1] : NULL;
-        double d = 0.0;
-        if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
+    opterr = 0; /* our own one-line messages */
+    int opt;
+    int index = -1;
+    while ((opt = getopt_long(argc, argv, ":c:h", LONG_OPTIONS, &index)) != -1) {
+        const char *v = optarg;
+        switch (opt) {
+        case 'h':
             usage(stdout);
             exit(0);
-        } else if (strcmp(a, "--no-lcm") == 0) {
-            o->no_lcm = true;
-            continue;
-        } else if (strcmp(a, "--no-rt") == 0) {
-            o->rt = false;
-            continue;
-        }
-        if (v == NULL) {
-            fprintf(stderr, "hil_plant: %s needs a value (or is unknown)\n", a);
+        case '?':
+        case ':':
+            fprintf(stderr, "hil_plant: %s: %s\n", argv[optind - 1],
+                    opt == ':' ? "needs a value" : "unknown option");
             return -1;
-        }
-        i++;
-        if (strcmp(a, "--can") == 0) {
-            o->iface = v;
-        } else if (strcmp(a, "--config") == 0) {
+        case 'c':
+            o->channel = v;
+            break;
+        case OPT_CONFIG:
             o->config = v;
-        } else if (strcmp(a, "--mode") == 0) {
+            break;
+        case OPT_MODE:
             have_mode = true;
             if (strcmp(v, "realtime") == 0) {
                 o->mode = HIL_NODE_REALTIME;
@@ -202,36 +239,33 @@ static int parse_args(int argc, char **argv, options_t *o)
                 fprintf(stderr, "hil_plant: --mode must be realtime or lockstep, not '%s'\n", v);
                 return -1;
             }
-        } else if (strcmp(a, "--lcm") == 0) {
+            break;
+        case OPT_LCM_URL:
             o->lcm_url = v;
-        } else if (strcmp(a, "--stats") == 0) {
+            break;
+        case OPT_NO_LCM:
+            o->no_lcm = true;
+            break;
+        case OPT_STATS:
             o->stats_path = v;
-        } else if (parse_double(v, &d) != 0) {
-            fprintf(stderr, "hil_plant: %s: '%s' is not a number\n", a, v);
-            return -1;
-        } else if (strcmp(a, "--duration-s") == 0 && d >= 0.0) {
-            o->duration_s = d;
-        } else if (strcmp(a, "--seed") == 0 && d >= 0.0) {
-            o->seed = (uint64_t)d;
-        } else if (strcmp(a, "--temp-degc") == 0 && d > -50.0 && d < 200.0) {
-            o->temp_degc = d;
-        } else if (strcmp(a, "--lockstep-timeout-ms") == 0 && d > 0.0 && d <= 60000.0) {
-            o->lockstep_timeout_ms = d;
-        } else if (strcmp(a, "--lost-after") == 0 && d >= 1.0 && d <= 1e6) {
-            o->lost_after = (long)d;
-        } else if (strcmp(a, "--lost-after-ms") == 0 && d >= 0.0 && d <= 1e6) {
-            o->lost_after_ms = d;
-        } else if (strcmp(a, "--truth-every") == 0 && d >= 1.0 && d <= 1e6) {
-            o->truth_every = (long)d;
-        } else if (strcmp(a, "--wait-controller-s") == 0 && d >= 0.0) {
-            o->wait_controller_s = d;
-        } else {
-            fprintf(stderr, "hil_plant: unknown option or value out of range: %s %s\n", a, v);
-            return -1;
+            break;
+        case OPT_NO_RT:
+            o->rt = false;
+            break;
+        default:
+            if (parse_number_option(opt, LONG_OPTIONS[index].name, v, o) != 0) {
+                return -1;
+            }
+            break;
         }
+        index = -1;
     }
-    if (o->iface == NULL || o->config == NULL || !have_mode) {
-        fprintf(stderr, "hil_plant: --can, --config and --mode are required\n");
+    if (optind < argc) {
+        fprintf(stderr, "hil_plant: unexpected argument '%s'\n", argv[optind]);
+        return -1;
+    }
+    if (o->channel == NULL || o->config == NULL || !have_mode) {
+        fprintf(stderr, "hil_plant: -c/--channel, --config and --mode are required\n");
         return -1;
     }
     if (o->lost_after < 0) {
@@ -272,7 +306,7 @@ static void publish_truth(lcm_t *lcm, const hil_node_t *node, const plant_actuat
     const plant_truth_t *t = plant_truth(&g_plant);
     rig_plant_truth_t m;
     memset(&m, 0, sizeof m);
-    m.utime_us = wall_us();
+    m.utime_us = rt_wall_us();
     m.tick = (int64_t)node->tick;
     m.t_s = t->t_s;
     m.theta_rad = t->theta_rad;
@@ -361,7 +395,7 @@ static void publish_fault(run_t *r, int8_t action, const char *spec, int slot, c
     }
     rig_plant_fault_t m;
     memset(&m, 0, sizeof m);
-    m.utime_us = wall_us();
+    m.utime_us = rt_wall_us();
     m.seq = r->fault_seq++;
     m.action = action;
     m.spec = (char *)spec;
@@ -506,7 +540,7 @@ static int send_tick(run_t *r)
             r->tx_errors++;
         }
         if (rc == -ENETDOWN || rc == -ENXIO || rc == -ENODEV) {
-            fprintf(stderr, "hil_plant: CAN interface %s went away: %s\n", r->opt.iface,
+            fprintf(stderr, "hil_plant: CAN interface %s went away: %s\n", r->opt.channel,
                     strerror(-rc));
             return rc;
         }
@@ -517,7 +551,7 @@ static int send_tick(run_t *r)
 static void report_lost_change(run_t *r)
 {
     if (r->node.lost != r->was_lost) {
-        int64_t w = wall_us();
+        int64_t w = rt_wall_us();
         fprintf(stderr, "hil_plant: %s at tick %u (wall %lld.%06lld)%s\n",
                 r->node.lost ? "controller lost" : "controller back", r->node.tick,
                 (long long)(w / 1000000), (long long)(w % 1000000),
@@ -561,7 +595,7 @@ static bool done(const run_t *r)
 
 static int loop_realtime(run_t *r)
 {
-    int64_t next = mono_ns() + PERIOD_NS;
+    int64_t next = rt_mono_ns() + PERIOD_NS;
     while (!done(r)) {
         struct timespec ts = {.tv_sec = (time_t)(next / 1000000000LL),
                               .tv_nsec = (long)(next % 1000000000LL)};
@@ -570,8 +604,8 @@ static int loop_realtime(run_t *r)
                 return 0;
             }
         }
-        int64_t wake = mono_ns();
-        hist_add(&g_lat, (wake - next) / 1000);
+        int64_t wake = rt_mono_ns();
+        rt_hist_add(&g_lat, (wake - next) / 1000);
         int rc = drain_rx(r);
         if (rc < 0) {
             fprintf(stderr, "hil_plant: CAN receive failed: %s\n", strerror(-rc));
@@ -582,7 +616,7 @@ static int loop_realtime(run_t *r)
             return rc;
         }
         next += PERIOD_NS;
-        int64_t now = mono_ns();
+        int64_t now = rt_mono_ns();
         if (now > next) {
             /* Overrun: this period's work ended after the next deadline. Skip the missed
              * deadlines instead of bursting to catch up; simulated time then lags. */
@@ -599,7 +633,7 @@ static int loop_lockstep(run_t *r)
 {
     const int64_t timeout_ns = (int64_t)(r->opt.lockstep_timeout_ms * 1e6);
     while (!done(r)) {
-        int64_t sent = mono_ns();
+        int64_t sent = rt_mono_ns();
         int64_t deadline = sent + timeout_ns;
         for (;;) {
             int rc = drain_rx(r);
@@ -610,7 +644,7 @@ static int loop_lockstep(run_t *r)
             if (r->node.motor_this_tick || stop_signal_requested()) {
                 break;
             }
-            int64_t now = mono_ns();
+            int64_t now = rt_mono_ns();
             if (now >= deadline) {
                 break;
             }
@@ -625,10 +659,10 @@ static int loop_lockstep(run_t *r)
         }
         if (!r->node.heard_controller) {
             /* The controller has not answered yet: send this tick again, count nothing. */
-            double waited_s = (double)(mono_ns() - r->t_start_ns) * 1e-9;
+            double waited_s = (double)(rt_mono_ns() - r->t_start_ns) * 1e-9;
             if (r->opt.wait_controller_s > 0.0 && waited_s > r->opt.wait_controller_s) {
                 fprintf(stderr, "hil_plant: no controller answered on %s within %.0f s\n",
-                        r->opt.iface, r->opt.wait_controller_s);
+                        r->opt.channel, r->opt.wait_controller_s);
                 return -ETIMEDOUT;
             }
             int rc = send_tick(r);
@@ -639,9 +673,9 @@ static int loop_lockstep(run_t *r)
         }
         if (r->node.motor_this_tick) {
             if (r->first_answer_ns == 0) {
-                r->first_answer_ns = mono_ns();
+                r->first_answer_ns = rt_mono_ns();
             }
-            hist_add(&g_lat, (mono_ns() - sent) / 1000);
+            rt_hist_add(&g_lat, (rt_mono_ns() - sent) / 1000);
         }
         int rc = advance(r);
         if (rc != 0) {
@@ -685,39 +719,24 @@ static void write_stats(const run_t *r, double wall_s)
                 r->opt.mode == HIL_NODE_REALTIME ? "realtime" : "lockstep", r->node.tick, sim_s,
                 wall_s, wall_s > 0.0 ? sim_s / wall_s : 0.0,
                 r->opt.mode == HIL_NODE_REALTIME ? "wakeup_lateness" : "sensor_to_command",
-                (unsigned long long)g_lat.n, (long long)hist_pct(&g_lat, 0.5),
-                (long long)hist_pct(&g_lat, 0.99), (long long)g_lat.max_us,
-                g_lat.n ? g_lat.sum_us / (double)g_lat.n : 0.0, (unsigned long long)r->overruns,
-                (unsigned long long)r->skipped_periods, (unsigned long long)c->misses,
-                (unsigned long long)c->lost_events, (unsigned long long)c->safe_ticks,
-                (unsigned long long)c->rx_frames, (unsigned long long)c->accepted_motor,
-                (unsigned long long)c->accepted_heater, (unsigned long long)c->accepted_status,
-                (unsigned long long)c->rej_dlc, (unsigned long long)c->rej_crc,
-                (unsigned long long)c->rej_repeat, (unsigned long long)c->rej_unknown,
-                (unsigned long long)c->rej_range, (unsigned long long)c->rej_past,
-                (unsigned long long)c->rej_future, (unsigned long long)c->seq_skipped,
-                r->can.rxq_drops, r->can.rcvbuf_bytes, (unsigned long long)r->tx_errors,
-                (unsigned long long)r->releases, (unsigned long long)r->release_rejected,
-                (unsigned long long)r->faults_injected, (unsigned long long)r->faults_rejected,
-                (unsigned long long)r->frames_fault_lost, (unsigned long long)r->frames_babbled,
-                r->exit_code);
+                (unsigned long long)g_lat.n, (long long)rt_hist_pct(&g_lat, 0.5),
+                (long long)rt_hist_pct(&g_lat, 0.99), (long long)g_lat.max_us, rt_hist_mean(&g_lat),
+                (unsigned long long)r->overruns, (unsigned long long)r->skipped_periods,
+                (unsigned long long)c->misses, (unsigned long long)c->lost_events,
+                (unsigned long long)c->safe_ticks, (unsigned long long)c->rx_frames,
+                (unsigned long long)c->accepted_motor, (unsigned long long)c->accepted_heater,
+                (unsigned long long)c->accepted_status, (unsigned long long)c->rej_dlc,
+                (unsigned long long)c->rej_crc, (unsigned long long)c->rej_repeat,
+                (unsigned long long)c->rej_unknown, (unsigned long long)c->rej_range,
+                (unsigned long long)c->rej_past, (unsigned long long)c->rej_future,
+                (unsigned long long)c->seq_skipped, r->can.rxq_drops, r->can.rcvbuf_bytes,
+                (unsigned long long)r->tx_errors, (unsigned long long)r->releases,
+                (unsigned long long)r->release_rejected, (unsigned long long)r->faults_injected,
+                (unsigned long long)r->faults_rejected, (unsigned long long)r->frames_fault_lost,
+                (unsigned long long)r->frames_babbled, r->exit_code);
     }
     if (f != NULL) {
         fclose(f);
-    }
-}
-
-static void try_realtime(bool want)
-{
-    if (!want) {
-        return;
-    }
-    struct sched_param sp = {.sched_priority = 50};
-    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
-        fprintf(stderr, "hil_plant: warning: SCHED_FIFO not permitted (%s)\n", strerror(errno));
-    }
-    if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
-        fprintf(stderr, "hil_plant: warning: mlockall failed (%s)\n", strerror(errno));
     }
 }
 
@@ -748,10 +767,10 @@ int main(int argc, char **argv)
     static const can_linux_filter_t filters[] = {{RIGCAN_CTRL_MOTOR_FRAME_ID, 0x7FFu},
                                                  {RIGCAN_CTRL_HEATER_FRAME_ID, 0x7FFu},
                                                  {RIGCAN_CTRL_STATUS_FRAME_ID, 0x7FFu}};
-    int rc = can_linux_open(&r.can, r.opt.iface, filters, sizeof filters / sizeof filters[0],
+    int rc = can_linux_open(&r.can, r.opt.channel, filters, sizeof filters / sizeof filters[0],
                             RCVBUF, 0u);
     if (rc != 0) {
-        fprintf(stderr, "hil_plant: cannot open CAN interface '%s': %s\n", r.opt.iface,
+        fprintf(stderr, "hil_plant: cannot open CAN interface '%s': %s\n", r.opt.channel,
                 strerror(-rc));
         return 2;
     }
@@ -787,7 +806,9 @@ int main(int argc, char **argv)
         }
     }
     stop_signal_install();
-    try_realtime(r.opt.rt);
+    if (r.opt.rt) {
+        (void)rt_setup_realtime("hil_plant", 50);
+    }
 
     /* Tick 0: sample the initial state with zero actuators and send it. */
     memset(&r.u, 0, sizeof r.u);
@@ -798,13 +819,13 @@ int main(int argc, char **argv)
     if (rc == 0 && r.lcm != NULL) {
         publish_truth(r.lcm, &r.node, &r.u);
     }
-    r.t_start_ns = mono_ns();
+    r.t_start_ns = rt_mono_ns();
     if (rc == 0) {
         rc = r.opt.mode == HIL_NODE_REALTIME ? loop_realtime(&r) : loop_lockstep(&r);
     }
     int64_t t_from = r.opt.mode == HIL_NODE_LOCKSTEP && r.first_answer_ns != 0 ? r.first_answer_ns
                                                                                : r.t_start_ns;
-    double wall_s = (double)(mono_ns() - t_from) * 1e-9;
+    double wall_s = (double)(rt_mono_ns() - t_from) * 1e-9;
     r.exit_code = rc == 0 ? 0 : 1;
     write_stats(&r, wall_s);
     if (r.lcm != NULL) {

@@ -11,16 +11,16 @@
 # HIL pytest tests live in tests/hil/ (run by `make test` through tests/run_tests.py).
 # hil_plant/module.mk includes this file.
 
-# SocketCAN goes through the firmware's Linux adapter (firmware/boards/linux/can_linux.c, one
-# adapter for rig_ctrl and the plant node; it compiles with the firmware's flags).
+# SocketCAN, the stop signal, the lateness histogram and SCHED_FIFO come from the POSIX
+# real-time kit (posix_rt/, shared with rig_ctrl).
 HIL_NODE_WARN := -Wconversion -Wdouble-promotion -Wshadow
 HIL_NODE_OBJ_DIR := $(HIL_PLANT_OBJ_DIR)/node
 HIL_NODE_LIB_OBJ := $(HIL_NODE_OBJ_DIR)/node.o
-HIL_NODE_BIN_OBJ := $(HIL_NODE_OBJ_DIR)/main.o $(HIL_NODE_OBJ_DIR)/stop_signal.o
+HIL_NODE_BIN_OBJ := $(HIL_NODE_OBJ_DIR)/main.o
 
 $(HIL_NODE_OBJ_DIR)/%.o: EXTRA_CFLAGS += $(HIL_NODE_WARN)
 $(HIL_NODE_OBJ_DIR)/%.o: INCLUDES += $(FW_PROTOCOL_INCLUDES)
-$(HIL_NODE_OBJ_DIR)/main.o: INCLUDES += $(FW_CAN_LINUX_INCLUDES)
+$(HIL_NODE_OBJ_DIR)/main.o $(HIL_NODE_OBJ_DIR)/lcm_logger.o: INCLUDES += $(POSIX_RT_INCLUDES)
 $(HIL_NODE_OBJ_DIR)/main.o $(HIL_NODE_OBJ_DIR)/lcm_logger.o: INCLUDES += $(LCM_CFLAGS)
 $(HIL_NODE_LIB_OBJ) $(HIL_NODE_OBJ_DIR)/main.o: | $(B)/gen/firmware/rigcan.h
 $(HIL_NODE_OBJ_DIR)/main.o $(HIL_NODE_OBJ_DIR)/lcm_logger.o: | $(B)/gen/lcm/.stamp
@@ -28,15 +28,15 @@ $(HIL_NODE_OBJ_DIR)/main.o $(HIL_NODE_OBJ_DIR)/lcm_logger.o: | $(B)/gen/lcm/.sta
 $(B)/libhil_node.a: $(HIL_NODE_LIB_OBJ)
 	$(archive)
 
-$(B)/hil_plant: $(HIL_NODE_BIN_OBJ) $(FW_CAN_LINUX_OBJ) $(B)/libhil_node.a \
-    $(B)/libhil_plant.a $(B)/libfirmware_protocol.a $(B)/liblcm_types.a
+$(B)/hil_plant: $(HIL_NODE_BIN_OBJ) $(B)/libhil_node.a $(B)/libhil_plant.a \
+    $(B)/libfirmware_protocol.a $(B)/liblcm_types.a $(B)/libposix_rt.a
 	@# a build made before the node moved to hil_plant/node/ has folders here and in hil_node/
 	@if [ -d $@ ]; then rm -rf $@ $(B)/hil_node $(B)/tests/hil_node $(B)/tests/c/hil_node; fi
 	$(link_c)
 $(B)/hil_plant: EXTRA_LDFLAGS += $(LCM_LDFLAGS)
 LDLIBS_hil_plant := -llcm
 
-$(B)/hil_lcm_logger: $(HIL_NODE_OBJ_DIR)/lcm_logger.o $(HIL_NODE_OBJ_DIR)/stop_signal.o
+$(B)/hil_lcm_logger: $(HIL_NODE_OBJ_DIR)/lcm_logger.o $(B)/libposix_rt.a
 	$(link_c)
 $(B)/hil_lcm_logger: EXTRA_LDFLAGS += $(LCM_LDFLAGS)
 LDLIBS_hil_lcm_logger := -llcm
@@ -68,4 +68,4 @@ hil-node: $(B)/hil_plant $(B)/hil_lcm_logger $(B)/tests/plant_node/test_plant_no
 ## bench-hil: real-time loop latency and lockstep throughput of the HIL rig
 bench-hil: $(BOOTSTRAP_STAMP)
 	@$(MAKE) --no-print-directory $(HIL_PROGRAMS)
-	@$(PYTHON) scripts/hil/bench.py
+	@.venv/bin/rig hil bench

@@ -4,7 +4,7 @@
  * This module turns the plant's sensors into the DBC frames of firmware/rig.dbc and the
  * controller's frames into held actuator commands. It includes no OS header and reads no
  * clock: the caller passes now_us (a free-running microsecond clock) and owns all state.
- * The Linux socket code is the firmware's adapter (firmware/boards/linux/can_linux.c), the
+ * The Linux socket code is the POSIX real-time kit's adapter (posix_rt/can_linux.c), the
  * loops in main.c.
  *
  * Frames the node accepts (everything else is kept out by the kernel filter):

@@ -25,7 +25,23 @@ note() {
     echo "hil-vm: $*" >/dev/console
 }
 
-mount -t tmpfs -o mode=1777 tmpfs /tmp
+# The guest's own /tmp. A project checked out under /tmp would be hidden by it: carry the
+# project's mount (with the venv's bind mount below it) over to the new /tmp.
+case "$root/" in
+/tmp/*)
+    mkdir -p /run/hil-project &&
+        mount --move "$root" /run/hil-project &&
+        mount -t tmpfs -o mode=1777 tmpfs /tmp &&
+        mkdir -p "$root" &&
+        mount --move /run/hil-project "$root" || {
+        note "cannot keep the project $root visible under the guest's /tmp"
+        bye
+    }
+    ;;
+*)
+    mount -t tmpfs -o mode=1777 tmpfs /tmp
+    ;;
+esac
 mkdir -p /dev/shm /dev/pts
 mount -t tmpfs -o mode=1777 tmpfs /dev/shm
 mount -t devpts devpts /dev/pts

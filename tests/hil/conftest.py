@@ -1,4 +1,4 @@
-"""HIL tests: real SocketCAN, run in the rig environment of scripts/hil/harness.py.
+"""HIL tests: real SocketCAN, run in the rig environment of rig_host.hil.environment.
 
 Outside the rig (``HIL_INSIDE`` unset: the host pytest of ``make test``), every collected
 test under tests/hil is replaced by a proxy. The first proxy to run starts ONE rig session
@@ -17,20 +17,17 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import hil_drivers
 import pytest
+from rig_host.hil import environment as harness
 
 ROOT = Path(__file__).resolve().parent.parent.parent
 HIL_DIR = Path(__file__).resolve().parent
-sys.path.insert(0, str(ROOT / "scripts" / "hil"))
-
-import harness  # noqa: E402
-import hil_drivers  # noqa: E402
 
 INSIDE = harness.inside_rig()
 SESSION_TIMEOUT_S = float(os.environ.get("HIL_SESSION_TIMEOUT_S", "3600"))
@@ -170,6 +167,7 @@ def pytest_collection_modifyitems(session: pytest.Session, config: Any, items: l
     proxies = {}
     for item in hil:
         proxy = RemoteHilItem.from_parent(item.parent, name=item.name)
+        proxy.own_markers.extend(item.iter_markers())  # the tier (tests/conftest.py) and more
         proxy.session_runner = runner
         proxies[id(item)] = proxy
     items[:] = [proxies.get(id(i), i) for i in items]

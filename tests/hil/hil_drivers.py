@@ -13,8 +13,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import canraw
-import rigbus
+import can
+import protocol_check
+from rig_host import protocol
+from rig_host.socketcan_adapter import RigSocketcanBus
 
 ROOT = Path(__file__).resolve().parent.parent.parent
 # Without a session folder (pytest run by hand in the rig): one fresh folder per pytest
@@ -47,7 +49,7 @@ def enc_probe_tick(data: bytes) -> int:
 def reprotect(can_id: int, data: bytes) -> bytes:
     """Recompute the CRC after patching a payload (so only the patched field is wrong)."""
     raw = bytearray(data)
-    raw[0] = rigbus.frame_crc(can_id, raw)
+    raw[0] = protocol_check.frame_crc(can_id, raw)
     return bytes(raw)
 
 
@@ -55,25 +57,32 @@ def reprotect(can_id: int, data: bytes) -> bytes:
 class ScriptedController:
     """Answers each PLANT_ENC_PROBE (tick n) by calling ``answer(n, self)``."""
 
-    iface: str = "vcan0"
-    enc: rigbus.Encoder = field(default_factory=rigbus.Encoder)
+    channel: str = "vcan0"
+    alive: dict[int, int] = field(default_factory=dict)
     last_motor: tuple[int, bytes] | None = None
 
     def __post_init__(self) -> None:
-        self.bus = canraw.RawCan(self.iface, rcvbuf=canraw.BIG_BUFFER, loopback=False)
+        self.db = protocol.load_dbc()
+        self.bus = RigSocketcanBus(self.channel)
 
     def close(self) -> None:
-        self.bus.close()
+        self.bus.shutdown()
+
+    def encode(self, name: str, **signals: float) -> tuple[int, bytes]:
+        can_id = self.db.get_message_by_name(name).frame_id
+        alive = self.alive.get(can_id, 0)
+        self.alive[can_id] = (alive + 1) & 0x0F
+        return protocol.encode(self.db, name, dict(signals), alive)
 
     def motor(self, tick: int, volts: float, enable: int = 1) -> None:
-        can_id, data = self.enc.encode(
+        can_id, data = self.encode(
             "CTRL_MOTOR", Tick=tick & 0xFFFF, MotorVoltage=volts, DriveEnable=enable
         )
-        self.bus.send(can_id, data)
+        self.raw(can_id, data)
         self.last_motor = (can_id, data)
 
     def heater(self, tick: int, duty_a_pct: float, duty_b_pct: float) -> None:
-        can_id, data = self.enc.encode(
+        can_id, data = self.encode(
             "CTRL_HEATER",
             Tick=tick & 0xFFFF,
             DutyA=duty_a_pct,
@@ -81,10 +90,12 @@ class ScriptedController:
             PowerEnableA=1,  # the plant node powers a heater only when enabled
             PowerEnableB=1,
         )
-        self.bus.send(can_id, data)
+        self.raw(can_id, data)
 
     def raw(self, can_id: int, data: bytes, dlc: int | None = None) -> None:
-        self.bus.send(can_id, data, dlc)
+        """One frame as given; ``dlc`` may differ from len(data) (wrong-DLC frames)."""
+        n = len(data) if dlc is None else dlc
+        self.bus.send(can.Message(arbitration_id=can_id, is_extended_id=False, dlc=n, data=data))
 
     def run(
         self, answer: Callable[[int, ScriptedController], None], until_tick: int, timeout_s: float
@@ -95,9 +106,9 @@ class ScriptedController:
             fr = self.bus.recv(timeout_s)
             if fr is None:
                 raise TimeoutError(f"no PLANT_ENC_PROBE for {timeout_s} s (last ticks {seen[-3:]})")
-            if fr.can_id != ENC_PROBE:
+            if fr.arbitration_id != ENC_PROBE:
                 continue
-            tick = enc_probe_tick(fr.data)
+            tick = enc_probe_tick(bytes(fr.data))
             if seen and tick == seen[-1]:
                 continue  # the plant resent a tick it had no answer for yet: answer once
             seen.append(tick)

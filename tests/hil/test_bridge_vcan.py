@@ -5,6 +5,9 @@ here on SocketCAN through the rig session: a node sends protected DBC frames (an
 ones), the host publishes a command on LCM; candump and the LCM logger of the session record
 both sides. Per frame name the LCM log holds exactly as many CAN.<name> messages as the CAN
 log has frames, the bridge's exit counters equal the CAN log, and nothing is left unread.
+Its alive-counter verdicts are judged against the bus itself: the repeats and skips that
+candump's log shows (a sender that a busy host moves between CPUs can have frames delivered
+out of order, to every receiver alike), never against an idle host's zero.
 """
 
 from __future__ import annotations
@@ -15,9 +18,10 @@ from pathlib import Path
 
 import can
 import lcm
+import protocol_check
 from rig_host import lcmtypes, protocol
+from rig_host.hil.session import Rig
 from rig_host.logio import read_lcm_log
-from rigsession import Rig
 
 # Its own port: no other rig on the bus, no other logger hears these messages.
 LCM_URL = "udpm://239.255.76.67:7695?ttl=0&recv_buf_size=16777216"
@@ -97,7 +101,15 @@ def test_bridge_counts_match_the_can_log_on_vcan(run_dir: Path) -> None:
     assert stats["can_rx_frames"] == received, stats
     assert stats["can_tx_frames"] == 1 and stats["lcm_commands"] == 1, stats
     assert (stats["crc_errors"], stats["unknown_frames"]) == (1, 1), stats
-    assert stats["decode_errors"] == stats["counter_errors"] == stats["counter_skips"] == 0
+    bus_frames = [f for f in protocol_check.read_candump(rig.can_log) if f.can_id != host_cmd_id]
+    bus_repeated, bus_skipped = protocol_check.alive_errors(bus_frames)
+    print(
+        f"alive counters: bridge {stats['counter_errors']} repeated, {stats['counter_skips']} "
+        f"skipped; bound applied: the bus's own, from candump: {bus_repeated} repeated, "
+        f"{bus_skipped} skipped"
+    )
+    assert stats["decode_errors"] == 0, stats
+    assert (stats["counter_errors"], stats["counter_skips"]) == (bus_repeated, bus_skipped)
     assert stats["kernel_drops"] == stats["lcm_queue_overflows"] == 0, stats
     assert stats["unread_at_exit"] == 0, stats
     print(

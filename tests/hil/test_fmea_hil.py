@@ -9,7 +9,7 @@ LCM (PLANT_FAULT_CMD), detected by rig_ctrl over the real bus, judged from the C
 Plant and controller run in lockstep, so every time is plant time: the onset is the plant's
 PLANT_FAULT record (tick), the reaction the first CTRL_MOTOR with the drive off or the first
 state frame with the row's state, both at the plant tick the controller computed them from
-(hil_analysis.closing_ticks), and the consequence the plant's PLANT_TRUTH after the onset.
+(rig_host.hil.analysis.closing_ticks), and the consequence the plant's PLANT_TRUTH after the onset.
 The bounds and the accepted detections are the SIL matrix's (rig_host.faults.ROWS). A row that
 is still open there (its detection is not in the firmware) must still fail here too: the test
 then checks that and says so, and turns red once the row passes, so that its `open` mark goes.
@@ -23,12 +23,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import hil_analysis as ha
 import lcm
-import lcmlog
 import numpy as np
-from rig_host import faults
-from rigsession import Host, Rig, lcm_url_for
+from rig_host import faults, lcmtypes
+from rig_host.hil import analysis as ha
+from rig_host.hil.session import Host, Rig, lcm_url_for
+from rig_host.logio import read_lcm_log
 
 FAULT, STOP = 5, 4
 ROWS = {r.id: r for r in faults.ROWS}
@@ -40,7 +40,7 @@ class Injector:
     at the moment of the injection would stall the lockstep pair."""
 
     def __init__(self) -> None:
-        self.F = lcmlog.types().plant_fault_t
+        self.F = lcmtypes.rig().plant_fault_t
         self.lc = lcm.LCM(lcm_url_for("vcan0"))
         self.seq = 0
 
@@ -58,8 +58,8 @@ class Injector:
 
 
 def onsets(log: Path) -> list[Any]:
-    F = lcmlog.types().plant_fault_t
-    msgs = [F.decode(d) for _, d in lcmlog.events(log, "PLANT_FAULT")]
+    F = lcmtypes.rig().plant_fault_t
+    msgs = [F.decode(e.data) for e in read_lcm_log(log).events if e.channel == "PLANT_FAULT"]
     return [m for m in msgs if m.action in (F.ACTION_ONSET, F.ACTION_REJECTED)]
 
 
@@ -84,7 +84,7 @@ def judge(
     if onset_tick is None:
         recs = onsets(rig.lcm_log)
         assert recs, "the plant recorded no fault onset (PLANT_FAULT)"
-        assert recs[0].action == lcmlog.types().plant_fault_t.ACTION_ONSET, recs[0].spec
+        assert recs[0].action == lcmtypes.rig().plant_fault_t.ACTION_ONSET, recs[0].spec
         onset_tick = int(recs[0].tick)
         what = recs[0].spec
     can = ha.read_can(rig.can_log)

@@ -13,12 +13,13 @@ from collections import defaultdict
 from pathlib import Path
 
 import lcm
-import lcmlog
 import numpy as np
+import protocol_check
 import pytest
-import rigbus
 from hil_drivers import ScriptedController, reprotect
-from rigsession import Rig
+from rig_host import lcmtypes
+from rig_host.hil.analysis import read_truth
+from rig_host.hil.session import Rig
 
 VOLTS = 4.0  # 2 A at standstill: below the 3 A drive limit, so applied == commanded
 
@@ -57,7 +58,7 @@ def test_plant_follows_commands_publishes_truth_and_sends_frames_in_order(run_di
     ticks = 600
     ctl = ScriptedController()
     rig = start_plant(run_dir, ticks=ticks).start()
-    types = lcmlog.types()
+    types = lcmtypes.rig()
     lc = lcm.LCM(rig.lcm_url)
 
     def release(alpha_deg: float) -> None:
@@ -82,7 +83,7 @@ def test_plant_follows_commands_publishes_truth_and_sends_frames_in_order(run_di
     rejected = sum(v for k, v in stats.items() if k.startswith("rej_"))
     assert rejected == 0, json.dumps(stats)
 
-    tr = lcmlog.truth(rig.lcm_log)
+    tr = read_truth(rig.lcm_log)
     assert list(tr["tick"]) == list(range(ticks + 1)), "one PLANT_TRUTH per tick, none lost"
     after = tr["tick"] >= 2
     np.testing.assert_allclose(tr["motor_voltage_V"][after], VOLTS, atol=1e-3)
@@ -97,10 +98,11 @@ def test_plant_follows_commands_publishes_truth_and_sends_frames_in_order(run_di
 
     # Bus order per tick: THERMO (n%10==0) / STATUS (n%10==5), ACCEL, ENC_PROBE closes it.
     per_tick: dict[int, list[int]] = defaultdict(list)
-    for fr in rigbus.read_candump(rig.can_log):
-        if fr.can_id in rigbus.PLANT_IDS:
-            assert rigbus.crc_ok(fr.can_id, fr.data), fr
-            sig = rigbus.decode(fr.can_id, fr.data)
+    plant_ids = protocol_check.sender_ids("PLANT")
+    for fr in protocol_check.read_candump(rig.can_log):
+        if fr.can_id in plant_ids:
+            assert protocol_check.crc_ok(fr.can_id, fr.data), fr
+            sig = protocol_check.decode(fr.can_id, fr.data)
             assert sig is not None
             per_tick[int(sig["Tick"])].append(fr.can_id)
     for n in range(1, ticks):
@@ -122,13 +124,13 @@ def test_plant_rejects_and_counts_bad_frames_and_never_applies_them(run_dir: Pat
             good_answer(tick, c)
             return
         if kind == "range_v":
-            can_id, data = c.enc.encode("CTRL_MOTOR", Tick=tick, MotorVoltage=1.0, DriveEnable=1)
+            can_id, data = c.encode("CTRL_MOTOR", Tick=tick, MotorVoltage=1.0, DriveEnable=1)
             raw = bytearray(data)
             raw[4:6] = (30000).to_bytes(2, "little", signed=True)  # 30 V > 24 V
             c.raw(can_id, reprotect(can_id, bytes(raw)))
             injected["rej_range"] += 1
         elif kind == "range_duty":
-            can_id, data = c.enc.encode("CTRL_HEATER", Tick=tick, DutyA=10.0, DutyB=10.0)
+            can_id, data = c.encode("CTRL_HEATER", Tick=tick, DutyA=10.0, DutyB=10.0)
             raw = bytearray(data)
             raw[4:6] = (10001).to_bytes(2, "little")  # 100.01 %
             c.raw(can_id, reprotect(can_id, bytes(raw)))
@@ -140,11 +142,11 @@ def test_plant_rejects_and_counts_bad_frames_and_never_applies_them(run_dir: Pat
             c.motor(tick + 1, 20.0)
             injected["rej_future"] += 1
         elif kind == "dlc":
-            can_id, data = c.enc.encode("CTRL_MOTOR", Tick=tick, MotorVoltage=20.0, DriveEnable=1)
+            can_id, data = c.encode("CTRL_MOTOR", Tick=tick, MotorVoltage=20.0, DriveEnable=1)
             c.raw(can_id, data[:6], dlc=6)
             injected["rej_dlc"] += 1
         elif kind == "crc":
-            can_id, data = c.enc.encode("CTRL_MOTOR", Tick=tick, MotorVoltage=20.0, DriveEnable=1)
+            can_id, data = c.encode("CTRL_MOTOR", Tick=tick, MotorVoltage=20.0, DriveEnable=1)
             c.raw(can_id, bytes([data[0] ^ 0xFF]) + data[1:])
             injected["rej_crc"] += 1
         elif kind == "repeat":
@@ -162,7 +164,7 @@ def test_plant_rejects_and_counts_bad_frames_and_never_applies_them(run_dir: Pat
     assert stats["rej_unknown"] == 0
     assert stats["accepted_motor"] == ticks and stats["misses"] == 0
 
-    tr = lcmlog.truth(rig.lcm_log)
+    tr = read_truth(rig.lcm_log)
     after = tr["tick"] >= 2
     np.testing.assert_allclose(tr["motor_voltage_V"][after], VOLTS, atol=1e-3)
     np.testing.assert_allclose(tr["heater_duty_a"][after], 0.40, atol=1e-4)
@@ -190,7 +192,7 @@ def test_lockstep_timeout_holds_command_then_safe_state_then_recovers(run_dir: P
     assert stats["lost_events"] == 1
     assert stats["safe_ticks"] == len(quiet) - 2
 
-    tr = lcmlog.truth(rig.lcm_log)
+    tr = read_truth(rig.lcm_log)
     by_tick = {int(t): i for i, t in enumerate(tr["tick"])}
 
     def volts(t: int) -> float:

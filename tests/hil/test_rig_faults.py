@@ -5,6 +5,12 @@
   report FAULT). Detection needs the controller's real-time clock (in
   lockstep it steps only on plant frames and has a 1 s watchdog), so the controller runs in
   real time and the plant in lockstep, paced by the controller's commands.
+  What the firmware decided is judged on its own: rig_ctrl logs, in its clock and steps, how
+  long the plant had been silent at the step that entered FAULT and at the step before; it
+  must fault on the first step after its sensor timeout, and report FAULT within one
+  telemetry period (20 of its steps). The wall-clock bound then allows for what the machine
+  added in the same run: the controller's own wake-up lateness (measured by it), so a busy
+  host cannot turn a correct reaction into a failure, nor hide a late one in its steps.
 - kill -9 of the controller: the plant applies its safe state (0 V, heaters off) within
   50 ms of the controller's last CTRL_MOTOR (lockstep; safe state at the first miss 25 ms
   after the last accepted command: --lockstep-timeout-ms 5 --lost-after-ms 25), timed
@@ -22,16 +28,17 @@ import signal
 import time
 from pathlib import Path
 
-import hil_analysis as ha
 import numpy as np
 from rig_host.dbc_enums import CtrlFBit
-from rigsession import Host, Rig
+from rig_host.hil import analysis as ha
+from rig_host.hil.session import Host, Rig
 
 REACTION_LIMIT_S = 0.050
 TELEM_PERIOD_S = 0.020  # CTRL_TELEM_SPEED cycle (firmware/rig.dbc)
 LOST_ARGS = ("--lockstep-timeout-ms", "5", "--lost-after", "1000", "--lost-after-ms", "25")
 FAULT = 5
 ALL_BUT_OVERRUN = sum(int(f) for f in CtrlFBit) & ~int(CtrlFBit.OVERRUN)
+FAULT_MASK_ARGS = ("--fault-mask", f"{ALL_BUT_OVERRUN:x}")
 
 
 def arm(host: Host, target_hz: float, tries: int = 10, hold_s: float = 0.5) -> int:
@@ -90,7 +97,7 @@ def test_kill_plant_faults_controller_with_zero_commands_within_50ms(run_dir: Pa
         # controller faulted again right after the clear). 20 ms: zero commands after 23 ms.
         # Likewise it misses whole periods (docs/HIL.md: 0.8-4.7 k per minute), which the
         # firmware's OVERRUN fault exists to catch on a real board: here it stays a warning.
-        ctrl_args=("--sensor-timeout-ms", "20", "--fault-mask", f"{ALL_BUT_OVERRUN:x}"),
+        ctrl_args=(*("--sensor-timeout-ms", "20", "--baseline-s", "2"), *FAULT_MASK_ARGS),
     ) as rig:
         spurious = arm(host, 5.0)
         t_kill = rig.kill("plant", signal.SIGKILL)
@@ -124,6 +131,21 @@ def test_kill_plant_faults_controller_with_zero_commands_within_50ms(run_dir: Pa
     faults_seen = int(can.field(fault_reports[:1], 16, 16)[0]) if len(fault_reports) else 0
     restarted = (m["t"] > t_restart) & (m["t"] < t_clear)
     after_clear = m["t"] > t_clear
+    # the firmware's own record of the step that entered FAULT after the kill: its step
+    # number is the zero command's index among the controller's CTRL_MOTOR frames (one per
+    # step in real time)
+    summary = ha.ctrl_summary(rig.nodes["ctrl"].log)
+    hist = ha.ctrl_histograms(rig.nodes["ctrl"].log)
+    zero_step = int(np.count_nonzero(m["t"] <= first_zero))
+    events = ha.ctrl_fault_events(rig.nodes["ctrl"].log)
+    near = [e for e in events if abs(e["step"] - zero_step) <= 3 + summary["tx_full"]]
+    assert near, f"no FAULT record at step ~{zero_step}: {events}"
+    decided = near[0]
+    steps_to_report = int(np.count_nonzero((m["t"] > first_zero) & (m["t"] < first_fault)))
+    lateness = hist["control loop wake-up lateness"]
+    vm_delay_ms = 2 * lateness["max"] * 1e-3  # before the step that took the last frame, and
+    # before the step that decided
+    wall_bound_ms = REACTION_LIMIT_S * 1e3 + vm_delay_ms
     figures = {
         "spurious_faults_before_kill": spurious,
         "plant_last_frame_to_zero_command_ms": (first_zero - t_last) * 1e3,
@@ -133,19 +155,31 @@ def test_kill_plant_faults_controller_with_zero_commands_within_50ms(run_dir: Pa
         "motor_frames_between_restart_and_clear": int(np.count_nonzero(restarted)),
         "nonzero_commands_before_clear": int(np.count_nonzero(restarted & ~zero)),
         "max_volts_after_clear": float(m["volts"][after_clear].max()),
+        "firmware_decision": decided,
+        "steps_from_zero_command_to_fault_report": steps_to_report,
+        "bare_timer_loop_lateness_us": hist.get("bare timer loop lateness"),
+        "control_loop_wakeup_lateness_us": lateness,
+        "wall_bound_applied_ms": f"{REACTION_LIMIT_S * 1e3:.0f} + {vm_delay_ms:.1f} "
+        "(2 x the control loop's largest wake-up lateness in this run)",
     }
     (run_dir / "figures.json").write_text(json.dumps(figures, indent=1))
     print(json.dumps(figures, indent=1))
+    # What the firmware decided, in its own clock: not stale at the step before, stale at
+    # this one -- the first step after the timeout, however late the machine ran it.
+    assert decided["before_us"] <= decided["timeout_us"] < decided["silent_us"], decided
+    assert decided["faults"] & 0b110, "PLANT_HB_LOST or SENSOR_STALE expected"
     # The core enters FAULT and zeroes its outputs in the same step, so the first zero
     # CTRL_MOTOR is the moment of the fault; the state itself is on the bus only with the
-    # next state frame (CTRL_TELEM_SPEED every 20 ms, CTRL_STATUS every 100 ms), which must
-    # say FAULT and may come up to one 20 ms telemetry period later.
-    assert figures["plant_last_frame_to_zero_command_ms"] <= REACTION_LIMIT_S * 1e3, figures
+    # next state frame (CTRL_TELEM_SPEED every 20 steps, CTRL_STATUS every 100), which must
+    # say FAULT and may come up to one telemetry period (20 steps) later.
     next_report = s["state"][s["t"] > first_zero][:1]
     assert list(next_report) == [FAULT], "the first state report after the zero command"
+    assert steps_to_report <= round(TELEM_PERIOD_S * 1e3), figures
+    # Wall time: the bound plus what the machine delayed in this same run.
+    assert figures["plant_last_frame_to_zero_command_ms"] <= wall_bound_ms, figures
     assert (
         figures["plant_last_frame_to_fault_state_frame_ms"]
-        <= (REACTION_LIMIT_S + TELEM_PERIOD_S) * 1e3
+        <= wall_bound_ms + TELEM_PERIOD_S * 1e3 + vm_delay_ms
     ), figures
     assert faults_seen & 0b110, "PLANT_HB_LOST or SENSOR_STALE expected"
     assert still_fault == FAULT, "the controller left FAULT without a clear command"

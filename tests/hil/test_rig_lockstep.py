@@ -15,13 +15,12 @@ import threading
 from collections.abc import Iterator
 from pathlib import Path
 
-import hil_analysis as ha
 import numpy as np
 import pytest
-import rigbus
 from hil_drivers import out_dir_for
 from rig_host import checkcan
-from rigsession import Host, Rig
+from rig_host.hil import analysis as ha
+from rig_host.hil.session import Host, Rig
 
 RAMP_HZ_S = 0.8  # 0 -> 20 Hz in 25 s
 # what `rig check-can` calls each kind of bad traffic the third node injects
@@ -120,7 +119,7 @@ def test_bad_traffic_from_a_third_node_is_rejected_and_counted(
     configured as a warning (--fault-mask 0x1fffbff) so the flood is survived, and it must be
     raised as one."""
     host = Host()
-    evil = rigbus.Encoder()
+    evil = Host()  # a second node: its own alive counters
     injected = {"wrong_dlc": 0, "bad_crc": 0, "unknown_id": 0, "repeated": 0}
     with Rig(
         run_dir,
@@ -142,16 +141,16 @@ def test_bad_traffic_from_a_third_node_is_rejected_and_counted(
             # wrong DLC on a real ID, bad CRC on a command that would stop the rotor,
             # unknown IDs inside the controller's filter windows, exact replays.
             can_id, data = evil.encode("HOST_CMD", Request=3, TargetSpeed=0.0, RampRate=5.0)
-            host.bus.send(can_id, data[:5], dlc=5)
+            host.send_raw(can_id, data[:5], dlc=5)
             injected["wrong_dlc"] += 1
-            host.bus.send(can_id, bytes([data[0] ^ 0x01]) + data[1:])
+            host.send_raw(can_id, bytes([data[0] ^ 0x01]) + data[1:])
             injected["bad_crc"] += 1
             for unknown in (0x112, 0x20E):
-                host.bus.send(unknown, data)
+                host.send_raw(unknown, data)
                 injected["unknown_id"] += 1
             if k % 5 == 0:
                 # the last accepted HOST_CMD again (same alive counter): a replay
-                host.bus.send(0x200, host.last_sent[0x200])
+                host.send_raw(0x200, host.last_sent[0x200])
                 injected["repeated"] += 1
         # The flood: cangen as fast as the bus takes it, for 10 s, an ID the filter passes.
         flood = subprocess.run(
@@ -161,7 +160,7 @@ def test_bad_traffic_from_a_third_node_is_rejected_and_counted(
                 "INT",
                 "10",
                 "cangen",
-                rig.iface,
+                rig.channel,
                 "-g",
                 "0",
                 "-I",
@@ -181,6 +180,7 @@ def test_bad_traffic_from_a_third_node_is_rejected_and_counted(
         state_after, faults_after = host.state, host.faults
         rig.stop_node("plant")
     host.close()
+    evil.close()
     assert "DROPCOUNT" not in (rig.out / "candump.out").read_text(), "candump lost frames"
     can = ha.read_can(rig.can_log)
     n_flood = int(np.count_nonzero(can.can_id == 0x20F))
@@ -248,7 +248,7 @@ class ChamberStep(threading.Thread):
         cap_s = 4.0 + SETTLE_S + HOLD_S + 10.0
         self.rig = rig = Rig(
             self.run_dir,
-            iface="vcan1",
+            channel="vcan1",
             config="sma",
             mode="lockstep",
             temp_degc=30.0,

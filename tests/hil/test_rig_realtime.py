@@ -5,6 +5,12 @@ docs/HIL.md), so this test asserts that the figures are measured and consistent,
 they meet a goal: the plant's wake-up lateness histogram and overruns, the controller's
 wake-up lateness and step time, the bare 1 kHz timer loop measured by the controller in the
 same run (the reference), and the controller's CTRL_TELEM_TIMING frames on the bus.
+
+Every count is judged against what the same run did, never against an idle host: the
+firmware sends CTRL_TELEM_TIMING once per 100 of its own steps (so the frame count follows
+its step count), and its steps plus the periods it counted as overruns must fill the wall
+time of its loop (seen on the bus: one CTRL_MOTOR per step). A busy host makes fewer steps
+and more overruns; it cannot make the two disagree.
 """
 
 from __future__ import annotations
@@ -13,9 +19,9 @@ import json
 import os
 from pathlib import Path
 
-import hil_analysis as ha
 import numpy as np
-from rigsession import Host, Rig
+from rig_host.hil import analysis as ha
+from rig_host.hil.session import Host, Rig
 
 RUN_S = 60.0
 BASELINE_S = 5.0
@@ -81,6 +87,28 @@ def test_realtime_60s_reports_jitter_and_overruns(run_dir: Path) -> None:
         h = hist[name]
         assert h["n"] > 0 and 0 <= h["p50"] <= h["p99"] <= h["max"], (name, h)
     assert hist["bare timer loop lateness"]["n"] == int(BASELINE_S * 1000)
-    assert len(i) >= 10 * (RUN_S - 5), "CTRL_TELEM_TIMING at 10 Hz"
+    # The firmware's own step count decides how many CTRL_TELEM_TIMING frames there are.
+    motor = can.sel(0x100)
+    steps_on_bus = len(motor)
+    span_s = float(can.t[motor[-1]] - can.t[motor[0]])
+    want_timing = summary["steps"] // 100
+    periods = steps_on_bus + summary["overruns"]
+    # A wake-up d >= 1 ms late counts floor(d / 1 ms) overruns and re-anchors the clock, so
+    # each such event also loses less than one period: at most one per counted overrun.
+    lo = span_s * 1000 - summary["overruns"] - 50
+    hi = span_s * 1000 + 50
+    verdict = {
+        "timing_frames": len(i),
+        "timing_frames_bound": f"{want_timing} +/- 1 (one per 100 of the firmware's "
+        f"{summary['steps']} steps; an idle host would give {int(10 * (RUN_S - 5))}+)",
+        "loop_periods": periods,
+        "loop_periods_bound": f"{lo:.0f}..{hi:.0f} (the loop's {span_s:.1f} s of wall time on "
+        "the bus, less up to one period per counted overrun, +/- 50)",
+    }
+    print(json.dumps(verdict, indent=1))
+    assert abs(len(i) - want_timing) <= 1, verdict
+    # one CTRL_MOTOR per step (less those the full tx queue refused), + <= 3 at the stop
+    assert summary["steps"] - summary["tx_full"] <= steps_on_bus <= summary["steps"] + 3, summary
+    assert lo <= periods <= hi, verdict
     assert np.all(np.diff(telem_overruns) >= 0), "overrun counter only grows"
     assert int(telem_overruns[-1]) <= summary["overruns"]

@@ -1,37 +1,41 @@
 /*
  * rig_ctrl: the rig controller on Linux with SocketCAN -- the worked example of a board
  * (firmware/PORTING.md). The control logic is rig_node + the portable core; this file only
- * does what a board does: clock, scheduling, CAN I/O through can_linux.c, shutdown.
+ * does what a board does: clock, scheduling, CAN I/O, shutdown, with the POSIX real-time kit
+ * (posix_rt/: SocketCAN adapter, stop signal, lateness histogram, SCHED_FIFO set-up).
  *
  * Real-time mode: a 1 kHz CLOCK_MONOTONIC absolute-time loop (clock_nanosleep TIMER_ABSTIME);
  * each period drains the socket, steps the node with the measured dt and sends. Lateness of
  * every wake-up goes into a histogram (p50/p99/max at exit) and CTRL_TELEM_TIMING; a wake-up
  * later than one period counts the missed periods as overruns and re-anchors the clock.
  * Lockstep mode (--lockstep): one step per PLANT_ENC_PROBE frame (the frame that closes a
- * plant tick), time = plant tick * 1 ms; if the plant falls silent for 1 s of wall time a
- * watchdog step advances the clock by 1 s so the stale checks fire.
+ * plant tick), time = plant tick * 1 ms; if the plant falls silent for --lockstep-watchdog-ms
+ * of wall time (1 s) a watchdog step advances the clock by as much so the stale checks fire.
  */
 #define _GNU_SOURCE
 #include <errno.h>
+#include <getopt.h>
 #include <math.h>
-#include <sched.h>
-#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/mman.h>
 #include <time.h>
 
 #include "can_linux.h"
 #include "rig_node.h"
+#include "rt_hist.h"
+#include "rt_setup.h"
+#include "stop_signal.h"
 
 static const char USAGE[] =
-    "usage: rig_ctrl --can IFACE [options]\n"
+    "usage: rig_ctrl -c IFACE [options]\n"
     "\n"
     "The rig controller firmware on Linux/SocketCAN (frames: firmware/rig.dbc).\n"
-    "  --can IFACE          CAN interface, e.g. vcan0 (required)\n"
+    "  -c, --channel IFACE  SocketCAN interface, e.g. vcan0 (required)\n"
     "  --lockstep           one control step per plant tick (PLANT_ENC_PROBE frame) instead\n"
     "                       of the 1 kHz real-time clock\n"
+    "  --lockstep-watchdog-ms T  lockstep: after T ms of wall time without a plant tick,\n"
+    "                       advance the clock by T so the stale checks fire (default 1000)\n"
     "  --duration-s S       stop after S seconds of wall time (default: run until SIGINT/TERM)\n"
     "  --fault-mask HEX     faults that stop the rig (default: all; others warn)\n"
     "  --rcvbuf BYTES       socket receive buffer to ask for (default 16777216)\n"
@@ -44,22 +48,14 @@ static const char USAGE[] =
     "  --baseline-s S       first measure the bare 1 kHz timer loop for S s (reference for\n"
     "                       the jitter figures)\n"
     "  --status-s S         print a status line every S s (default 0 = off)\n"
-    "  --help\n"
+    "  -h, --help\n"
     "Exit status: 0 after a signal or --duration-s, 2 bad arguments, 3 CAN interface\n"
     "unusable, 4 CAN failure while running.\n";
 
-#define PERIOD_NS 1000000L
-#define HIST_US   20000
-
-static volatile sig_atomic_t g_stop;
-
-static void on_signal(int sig)
-{
-    g_stop = sig;
-}
+#define PERIOD_NS RT_PERIOD_1KHZ_NS
 
 typedef struct {
-    const char *iface;
+    const char *channel;
     bool lockstep;
     double duration_s;
     unsigned long fault_mask;
@@ -69,27 +65,27 @@ typedef struct {
     double baseline_s;
     double status_s;
     double sensor_timeout_ms;
+    double lockstep_watchdog_ms;
     double host_timeout_ms;
 } args_t;
 
 typedef struct {
-    uint32_t hist[HIST_US + 1]; /* [us] wake-up lateness histogram, last bin = overflow */
-    uint64_t n;
-    uint32_t max_us;
-} hist_t;
-
-typedef struct {
     can_linux_t can;
     rig_node_t node;
-    hist_t late;
-    hist_t exec;
+    rt_hist_t late; /* [us] wake-up lateness of the control loop */
+    rt_hist_t exec; /* [us] step execution time */
     uint32_t overruns;
     uint32_t window_max_us;
     uint32_t tx_full;
     uint32_t tx_errors;
     uint32_t error_frames;
     bool bus_off;
-    int fatal; /* -errno of a CAN failure that ends the run */
+    int fatal;                  /* -errno of a CAN failure that ends the run */
+    uint32_t plant_rx_us;       /* [us] controller clock of the step that took a plant frame */
+    bool plant_heard;           /* a plant frame was taken since the start */
+    uint32_t prev_step_us;      /* [us] controller clock of the previous step */
+    bool in_fault;              /* the supervisor was in FAULT after the previous step */
+    uint32_t sensor_timeout_us; /* [us] stale timeout of the 1 kHz sensor frames */
 } board_t;
 
 static int bad_arg(const char *what, const char *v)
@@ -107,143 +103,156 @@ static bool parse_num(const char *s, double *v)
     return s[0] != '\0' && *end == '\0' && errno == 0 && isfinite(*v);
 }
 
+enum {
+    OPT_LOCKSTEP = 256,
+    OPT_DURATION_S,
+    OPT_FAULT_MASK,
+    OPT_RCVBUF,
+    OPT_SENSOR_TIMEOUT_MS,
+    OPT_NO_RT,
+    OPT_RT_PRIO,
+    OPT_BASELINE_S,
+    OPT_STATUS_S,
+    OPT_LOCKSTEP_WATCHDOG_MS,
+    OPT_HOST_TIMEOUT_MS,
+};
+
+static const struct option LONG_OPTIONS[] = {
+    {"channel", required_argument, NULL, 'c'},
+    {"lockstep", no_argument, NULL, OPT_LOCKSTEP},
+    {"lockstep-watchdog-ms", required_argument, NULL, OPT_LOCKSTEP_WATCHDOG_MS},
+    {"host-timeout-ms", required_argument, NULL, OPT_HOST_TIMEOUT_MS},
+    {"duration-s", required_argument, NULL, OPT_DURATION_S},
+    {"fault-mask", required_argument, NULL, OPT_FAULT_MASK},
+    {"rcvbuf", required_argument, NULL, OPT_RCVBUF},
+    {"sensor-timeout-ms", required_argument, NULL, OPT_SENSOR_TIMEOUT_MS},
+    {"no-rt", no_argument, NULL, OPT_NO_RT},
+    {"rt-prio", required_argument, NULL, OPT_RT_PRIO},
+    {"baseline-s", required_argument, NULL, OPT_BASELINE_S},
+    {"status-s", required_argument, NULL, OPT_STATUS_S},
+    {"help", no_argument, NULL, 'h'},
+    {NULL, 0, NULL, 0},
+};
+
+/* One option's value; 0 or the exit status 2 after a message. */
+static int parse_option(int opt, const char *v, args_t *a)
+{
+    double d;
+    switch (opt) {
+    case 'c':
+        a->channel = v;
+        return 0;
+    case OPT_LOCKSTEP:
+        a->lockstep = true;
+        return 0;
+    case OPT_NO_RT:
+        a->rt = false;
+        return 0;
+    case OPT_DURATION_S:
+        if (!parse_num(v, &d) || d <= 0.0) {
+            return bad_arg("--duration-s needs a positive number", v);
+        }
+        a->duration_s = d;
+        return 0;
+    case OPT_FAULT_MASK: {
+        char *end = NULL;
+        errno = 0;
+        a->fault_mask = strtoul(v, &end, 16);
+        if (v[0] == '\0' || *end != '\0' || errno != 0 || a->fault_mask > 0xFFFFFFFFuL) {
+            return bad_arg("--fault-mask needs a hex number <= ffffffff", v);
+        }
+        return 0;
+    }
+    case OPT_RCVBUF:
+        if (!parse_num(v, &d) || d < 0.0 || d > 1.0e9) {
+            return bad_arg("--rcvbuf needs a byte count", v);
+        }
+        a->rcvbuf = (long)d;
+        return 0;
+    case OPT_RT_PRIO:
+        if (!parse_num(v, &d) || d < 1.0 || d > 99.0) {
+            return bad_arg("--rt-prio needs 1..99", v);
+        }
+        a->rt_prio = (int)d;
+        return 0;
+    case OPT_BASELINE_S:
+        if (!parse_num(v, &d) || d < 0.0 || d > 600.0) {
+            return bad_arg("--baseline-s needs 0..600", v);
+        }
+        a->baseline_s = d;
+        return 0;
+    case OPT_SENSOR_TIMEOUT_MS:
+        if (!parse_num(v, &d) || d < 2.0 || d > 10000.0) {
+            return bad_arg("--sensor-timeout-ms needs 2..10000", v);
+        }
+        a->sensor_timeout_ms = d;
+        return 0;
+    case OPT_LOCKSTEP_WATCHDOG_MS:
+        if (!parse_num(v, &d) || d < 10.0 || d > 600000.0) {
+            return bad_arg("--lockstep-watchdog-ms needs 10..600000", v);
+        }
+        a->lockstep_watchdog_ms = d;
+        return 0;
+    case OPT_HOST_TIMEOUT_MS:
+        if (!parse_num(v, &d) || d < 20.0 || d > 10000.0) {
+            return bad_arg("--host-timeout-ms needs 20..10000", v);
+        }
+        a->host_timeout_ms = d;
+        return 0;
+    case OPT_STATUS_S:
+        if (!parse_num(v, &d) || d < 0.0) {
+            return bad_arg("--status-s needs a number >= 0", v);
+        }
+        a->status_s = d;
+        return 0;
+    default:
+        return bad_arg("unknown option", NULL);
+    }
+}
+
 static int parse_args(int argc, char **argv, args_t *a)
 {
-    *a = (args_t){.fault_mask = CTRL_F_ALL, .rcvbuf = 16L * 1024 * 1024, .rt = true, .rt_prio = 80};
-    for (int i = 1; i < argc; ++i) {
-        const char *o = argv[i];
-        if (strcmp(o, "--help") == 0 || strcmp(o, "-h") == 0) {
+    *a = (args_t){.fault_mask = CTRL_F_ALL,
+                  .rcvbuf = 16L * 1024 * 1024,
+                  .rt = true,
+                  .rt_prio = 80,
+                  .lockstep_watchdog_ms = 1000.0};
+    opterr = 0; /* our own one-line messages */
+    int opt;
+    while ((opt = getopt_long(argc, argv, ":c:h", LONG_OPTIONS, NULL)) != -1) {
+        if (opt == 'h') {
             fputs(USAGE, stdout);
             exit(0);
         }
-        if (strcmp(o, "--lockstep") == 0) {
-            a->lockstep = true;
-            continue;
+        if (opt == '?') {
+            return bad_arg("unknown option", argv[optind - 1]);
         }
-        if (strcmp(o, "--no-rt") == 0) {
-            a->rt = false;
-            continue;
+        if (opt == ':') {
+            return bad_arg("option needs a value", argv[optind - 1]);
         }
-        static const char *const with_value[] = {
-            "--can",        "--duration-s", "--fault-mask",        "--rcvbuf",         "--rt-prio",
-            "--baseline-s", "--status-s",   "--sensor-timeout-ms", "--host-timeout-ms"};
-        bool known = false;
-        for (size_t j = 0; j < sizeof with_value / sizeof with_value[0]; ++j) {
-            known = known || strcmp(o, with_value[j]) == 0;
-        }
-        if (!known) {
-            return bad_arg("unknown option", o);
-        }
-        if (i + 1 >= argc) {
-            return bad_arg("option needs a value", o);
-        }
-        const char *v = argv[++i];
-        double d;
-        if (strcmp(o, "--can") == 0) {
-            a->iface = v;
-        } else if (strcmp(o, "--duration-s") == 0) {
-            if (!parse_num(v, &d) || d <= 0.0) {
-                return bad_arg("--duration-s needs a positive number", v);
-            }
-            a->duration_s = d;
-        } else if (strcmp(o, "--fault-mask") == 0) {
-            char *end = NULL;
-            errno = 0;
-            a->fault_mask = strtoul(v, &end, 16);
-            if (v[0] == '\0' || *end != '\0' || errno != 0 || a->fault_mask > 0xFFFFFFFFuL) {
-                return bad_arg("--fault-mask needs a hex number <= ffffffff", v);
-            }
-        } else if (strcmp(o, "--rcvbuf") == 0) {
-            if (!parse_num(v, &d) || d < 0.0 || d > 1.0e9) {
-                return bad_arg("--rcvbuf needs a byte count", v);
-            }
-            a->rcvbuf = (long)d;
-        } else if (strcmp(o, "--rt-prio") == 0) {
-            if (!parse_num(v, &d) || d < 1.0 || d > 99.0) {
-                return bad_arg("--rt-prio needs 1..99", v);
-            }
-            a->rt_prio = (int)d;
-        } else if (strcmp(o, "--baseline-s") == 0) {
-            if (!parse_num(v, &d) || d < 0.0 || d > 600.0) {
-                return bad_arg("--baseline-s needs 0..600", v);
-            }
-            a->baseline_s = d;
-        } else if (strcmp(o, "--sensor-timeout-ms") == 0) {
-            if (!parse_num(v, &d) || d < 2.0 || d > 10000.0) {
-                return bad_arg("--sensor-timeout-ms needs 2..10000", v);
-            }
-            a->sensor_timeout_ms = d;
-        } else if (strcmp(o, "--host-timeout-ms") == 0) {
-            if (!parse_num(v, &d) || d < 20.0 || d > 10000.0) {
-                return bad_arg("--host-timeout-ms needs 20..10000", v);
-            }
-            a->host_timeout_ms = d;
-        } else if (strcmp(o, "--status-s") == 0) {
-            if (!parse_num(v, &d) || d < 0.0) {
-                return bad_arg("--status-s needs a number >= 0", v);
-            }
-            a->status_s = d;
-        } else {
-            --i;
-            return bad_arg("unknown option", o);
+        const int rc = parse_option(opt, optarg, a);
+        if (rc != 0) {
+            return rc;
         }
     }
-    if (a->iface == NULL) {
-        return bad_arg("--can IFACE is required", NULL);
+    if (optind < argc) {
+        return bad_arg("unexpected argument", argv[optind]);
+    }
+    if (a->channel == NULL) {
+        return bad_arg("-c/--channel IFACE is required", NULL);
     }
     return 0;
 }
 
-static int64_t ns_of(const struct timespec *t)
-{
-    return (int64_t)t->tv_sec * 1000000000LL + t->tv_nsec;
-}
-
-static struct timespec ts_of(int64_t ns)
-{
-    return (struct timespec){.tv_sec = (time_t)(ns / 1000000000LL),
-                             .tv_nsec = (long)(ns % 1000000000LL)};
-}
-
-static int64_t now_ns(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return ns_of(&t);
-}
-
-static void hist_add(hist_t *h, int64_t us)
-{
-    const uint32_t u = us < 0 ? 0u : (us > HIST_US ? (uint32_t)HIST_US : (uint32_t)us);
-    ++h->hist[u];
-    ++h->n;
-    if (u > h->max_us) {
-        h->max_us = u;
-    }
-}
-
-static uint32_t hist_pct(const hist_t *h, double p)
-{
-    const uint64_t want = (uint64_t)ceil(p * (double)h->n);
-    uint64_t acc = 0;
-    for (uint32_t i = 0; i <= HIST_US; ++i) {
-        acc += h->hist[i];
-        if (acc >= want && acc > 0) {
-            return i;
-        }
-    }
-    return h->max_us;
-}
-
-static void hist_print(const char *what, const hist_t *h)
+static void hist_print(const char *what, const rt_hist_t *h)
 {
     if (h->n == 0) {
         fprintf(stderr, "rig_ctrl: %s: no samples\n", what);
         return;
     }
-    fprintf(stderr, "rig_ctrl: %s: n %llu, p50 %u us, p99 %u us, max %u%s us\n", what,
-            (unsigned long long)h->n, hist_pct(h, 0.5), hist_pct(h, 0.99), h->max_us,
-            h->max_us >= HIST_US ? "+" : "");
+    fprintf(stderr, "rig_ctrl: %s: n %llu, p50 %lld us, p99 %lld us, max %lld us\n", what,
+            (unsigned long long)h->n, (long long)rt_hist_pct(h, 0.5),
+            (long long)rt_hist_pct(h, 0.99), (long long)h->max_us);
 }
 
 static int tx_hook(void *user, uint32_t id, const uint8_t *data, uint8_t dlc)
@@ -259,6 +268,25 @@ static int tx_hook(void *user, uint32_t id, const uint8_t *data, uint8_t dlc)
         }
     }
     return rc;
+}
+
+/* After each step: on the step that enters FAULT, one line with what the firmware decided in
+ * its own clock and steps (how long the plant had been silent at this step and at the one
+ * before, against the sensor timeout), so a test can tell that decision from the delays the
+ * machine added before the step ran. */
+static void note_fault(board_t *b, uint32_t now_us, uint64_t steps)
+{
+    const bool fault = b->node.ctrl.sup.state == CTRL_STATE_FAULT;
+    if (fault && !b->in_fault) {
+        fprintf(stderr,
+                "rig_ctrl: FAULT 0x%04x at step %llu: plant silent %u us at this step, %u us at "
+                "the step before (sensor timeout %u us)\n",
+                (unsigned)b->node.ctrl.sup.faults, (unsigned long long)steps,
+                b->plant_heard ? now_us - b->plant_rx_us : 0u,
+                b->plant_heard ? b->prev_step_us - b->plant_rx_us : 0u, b->sensor_timeout_us);
+    }
+    b->in_fault = fault;
+    b->prev_step_us = now_us;
 }
 
 /* Drain the socket into the node; in lockstep, step on each closing frame. */
@@ -292,50 +320,38 @@ static void drain(board_t *b, uint32_t *now_us, bool lockstep, uint64_t *steps)
             continue;
         }
         if (lockstep) { /* plant time drives the node; the host runs on the wall clock */
-            rig_node_set_host_clock(&b->node, (uint32_t)(now_ns() / 1000));
+            rig_node_set_host_clock(&b->node, (uint32_t)(rt_mono_ns() / 1000));
         }
         const int r = rig_node_rx(&b->node, f.id, f.data, f.dlc, *now_us);
+        if (f.id == RIG_ID_PLANT_STATUS || (f.id & 0x7F0u) == 0x110u) {
+            b->plant_rx_us = *now_us;
+            b->plant_heard = true;
+        }
         if (r == RIG_NODE_TICK && lockstep) {
-            const int64_t t0 = now_ns();
+            const int64_t t0 = rt_mono_ns();
             *now_us = rig_node_tick_time_us(&b->node);
             rig_node_set_timing(&b->node, b->overruns, b->window_max_us, b->can.rxq_drops);
             rig_node_step(&b->node, *now_us, 0.001f);
-            hist_add(&b->exec, (now_ns() - t0) / 1000);
+            rt_hist_add(&b->exec, (rt_mono_ns() - t0) / 1000);
             ++*steps;
+            note_fault(b, *now_us, *steps);
         }
     }
 }
 
-static void go_realtime(const args_t *a)
-{
-    if (!a->rt) {
-        fprintf(stderr, "rig_ctrl: --no-rt: normal scheduling, memory not locked\n");
-        return;
-    }
-    const struct sched_param sp = {.sched_priority = a->rt_prio};
-    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
-        fprintf(stderr,
-                "rig_ctrl: warning: no real-time priority (SCHED_FIFO %d: %s); timing will "
-                "jitter more\n",
-                a->rt_prio, strerror(errno));
-    }
-    if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
-        fprintf(stderr, "rig_ctrl: warning: memory not locked (mlockall: %s)\n", strerror(errno));
-    }
-}
-
+/* The bare 1 kHz timer loop for `seconds`: the reference the control loop's lateness is
+ * judged against (what this machine's scheduler does to a loop that does nothing). */
 static void baseline(double seconds)
 {
-    static hist_t h;
-    int64_t next = now_ns();
+    static rt_hist_t h;
+    int64_t next = rt_mono_ns();
     const int64_t end = next + (int64_t)(seconds * 1e9);
-    while (!g_stop && next < end) {
+    while (!stop_signal_requested() && next < end) {
         next += PERIOD_NS;
-        const struct timespec ts = ts_of(next);
-        if (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR) {
+        if (rt_sleep_until(next) == -EINTR) {
             continue;
         }
-        hist_add(&h, (now_ns() - next) / 1000);
+        rt_hist_add(&h, (rt_mono_ns() - next) / 1000);
     }
     hist_print("bare timer loop lateness", &h);
 }
@@ -359,6 +375,163 @@ static const char *open_hint(int rc)
     }
 }
 
+static void print_status(const board_t *b, uint64_t steps, bool with_overruns)
+{
+    fprintf(stderr, "rig_ctrl: steps %llu state %u faults 0x%04x speed %.3f Hz",
+            (unsigned long long)steps, (unsigned)b->node.ctrl.sup.state,
+            (unsigned)b->node.ctrl.sup.faults, (double)b->node.ctrl.speed_hz);
+    if (with_overruns) {
+        fprintf(stderr, " overruns %u", b->overruns);
+    }
+    fputc('\n', stderr);
+}
+
+/* Lockstep: one step per closing plant frame; if the plant falls silent for the watchdog time
+ * (wall clock), a watchdog step advances the clock by as much so the stale checks fire. */
+static uint64_t run_lockstep(board_t *b, const args_t *a, int64_t t_end)
+{
+    int64_t next_status = rt_mono_ns() + (int64_t)(a->status_s * 1e9);
+    uint64_t steps = 0;
+    uint32_t now_us = 0;
+    int64_t last_frame = rt_mono_ns();
+    const int64_t watchdog_ns = (int64_t)(a->lockstep_watchdog_ms * 1e6);
+    const uint32_t watchdog_us = (uint32_t)(a->lockstep_watchdog_ms * 1e3);
+    while (!stop_signal_requested() && b->fatal == 0 && (t_end == 0 || rt_mono_ns() < t_end)) {
+        const int w = can_linux_wait(&b->can, 100000);
+        if (w < 0 && w != -EINTR) {
+            b->fatal = w;
+            break;
+        }
+        const uint64_t before = steps;
+        if (w > 0) {
+            drain(b, &now_us, true, &steps);
+        }
+        const int64_t t = rt_mono_ns();
+        if (steps != before) {
+            last_frame = t;
+        } else if (t - last_frame >= watchdog_ns) {
+            now_us += watchdog_us; /* plant silent: let the stale checks fire */
+            rig_node_set_host_clock(&b->node, (uint32_t)(t / 1000));
+            rig_node_step(&b->node, now_us, 0.001f);
+            note_fault(b, now_us, steps);
+            last_frame = t;
+        }
+        if (a->status_s > 0.0 && t >= next_status) {
+            next_status += (int64_t)(a->status_s * 1e9);
+            print_status(b, steps, false);
+        }
+    }
+    return steps;
+}
+
+/* Real time: the 1 kHz absolute-time loop; each period drains the socket, steps the node
+ * with the measured dt and sends. A wake-up later than one period counts the missed periods
+ * as overruns and re-anchors the clock (missed periods are not made up). */
+static uint64_t run_realtime(board_t *b, const args_t *a, int64_t t_start, int64_t t_end)
+{
+    int64_t next_status = t_start + (int64_t)(a->status_s * 1e9);
+    uint64_t steps = 0;
+    uint32_t now_us = 0;
+    int64_t next = rt_mono_ns();
+    int64_t prev = next;
+    int64_t window_end = next + 100 * PERIOD_NS;
+    while (!stop_signal_requested() && b->fatal == 0 && (t_end == 0 || next < t_end)) {
+        next += PERIOD_NS;
+        if (rt_sleep_until(next) == -EINTR) {
+            continue;
+        }
+        const int64_t wake = rt_mono_ns();
+        const int64_t late_us = (wake - next) / 1000;
+        rt_hist_add(&b->late, late_us);
+        if ((uint32_t)late_us > b->window_max_us) {
+            b->window_max_us = (uint32_t)late_us;
+        }
+        if (wake - next >= PERIOD_NS) {
+            b->overruns += (uint32_t)((wake - next) / PERIOD_NS);
+            next = wake;
+        }
+        now_us = (uint32_t)((wake - t_start) / 1000);
+        drain(b, &now_us, false, &steps);
+        rig_node_set_timing(&b->node, b->overruns, b->window_max_us, b->can.rxq_drops);
+        const float dt = (float)((double)(wake - prev) * 1e-9);
+        prev = wake;
+        rig_node_step(&b->node, now_us, dt > 0.05f ? 0.05f : dt);
+        rt_hist_add(&b->exec, (rt_mono_ns() - wake) / 1000);
+        ++steps;
+        note_fault(b, now_us, steps);
+        if (wake >= window_end) {
+            window_end = wake + 100 * PERIOD_NS;
+            b->window_max_us = 0;
+        }
+        if (a->status_s > 0.0 && wake >= next_status) {
+            next_status += (int64_t)(a->status_s * 1e9);
+            print_status(b, steps, true);
+        }
+    }
+    return steps;
+}
+
+/* Open the bus with the controller's kernel filters; 0 or the exit status 3. */
+static int open_bus(board_t *b, const args_t *a)
+{
+    static const can_linux_filter_t filters[] = {
+        {RIG_ID_HOST_ESTOP, 0x7FFu},
+        {RIG_ID_PLANT_STATUS, 0x7FFu},
+        {RIG_ID_HOST_HEARTBEAT, 0x7FFu},
+        {0x110u, 0x7F0u}, /* PLANT_ENC_PROBE, PLANT_ACCEL, PLANT_THERMO (+ unknowns 0x11x) */
+        {0x200u, 0x7F0u}, /* HOST_CMD, _SETPOINT, _SCHED_ENTRY/COMMIT (+ unknowns 0x20x) */
+    };
+    const int rc = can_linux_open(&b->can, a->channel, filters, sizeof filters / sizeof filters[0],
+                                  (int)a->rcvbuf, CAN_LINUX_ERROR_FRAMES);
+    if (rc != 0) {
+        fprintf(stderr, "rig_ctrl: %s: %s (%s)\n", a->channel, open_hint(rc), strerror(-rc));
+        return 3;
+    }
+    fprintf(stderr, "rig_ctrl: %s open, receive buffer %d bytes (asked %ld)%s\n", a->channel,
+            b->can.rcvbuf_bytes, a->rcvbuf,
+            b->can.rcvbuf_bytes < a->rcvbuf ? " -- capped by net.core.rmem_max" : "");
+    return 0;
+}
+
+/* Zero actuator commands first (waiting briefly for room in the tx queue), then the exit
+ * summary and histograms; the exit status (0, or 4 after a CAN failure). */
+static int shut_down(board_t *b, const args_t *a, uint64_t steps)
+{
+    for (int attempt = 0; attempt < 3; ++attempt) {
+        const uint32_t fails = b->node.tx_fail;
+        rig_node_send_safe(&b->node);
+        if (b->node.tx_fail == fails) {
+            break;
+        }
+        (void)can_linux_wait_tx(&b->can, 10000);
+    }
+    if (stop_signal_requested()) {
+        fprintf(stderr, "rig_ctrl: %s: zero actuator commands sent, stopping\n",
+                strsignal(stop_signal_number()));
+    }
+    const rig_e2e_counters_t *k = &b->node.rx.cnt;
+    fprintf(stderr,
+            "rig_ctrl: %llu steps, state %u, faults 0x%04x, warnings 0x%04x; rx accepted %u, "
+            "wrong DLC %u, bad CRC %u, repeated %u, skipped %u (lost %u), unknown ID %u, stale "
+            "%u, decode %u; kernel rx drops (SO_RXQ_OVFL) %u; tx frames %u, tx queue full %u, "
+            "tx errors %u; error frames %u; overruns %u\n",
+            (unsigned long long)steps, (unsigned)b->node.ctrl.sup.state,
+            (unsigned)b->node.ctrl.sup.faults, (unsigned)b->node.ctrl.sup.warnings, k->accepted,
+            k->wrong_dlc, k->bad_crc, k->repeated, k->skipped, k->lost, k->unknown_id, k->stale,
+            b->node.decode_errors, b->can.rxq_drops, b->node.tx_frames, b->tx_full, b->tx_errors,
+            b->error_frames, b->overruns);
+    if (!a->lockstep) {
+        hist_print("control loop wake-up lateness", &b->late);
+    }
+    hist_print("step execution time", &b->exec);
+    can_linux_close(&b->can);
+    if (b->fatal != 0) {
+        fprintf(stderr, "rig_ctrl: %s: CAN failure: %s\n", a->channel, strerror(-b->fatal));
+        return 4;
+    }
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     args_t a;
@@ -367,22 +540,10 @@ int main(int argc, char **argv)
         return rc;
     }
     static board_t b;
-    static const can_linux_filter_t filters[] = {
-        {RIG_ID_HOST_ESTOP, 0x7FFu},
-        {RIG_ID_PLANT_STATUS, 0x7FFu},
-        {RIG_ID_HOST_HEARTBEAT, 0x7FFu},
-        {0x110u, 0x7F0u}, /* PLANT_ENC_PROBE, PLANT_ACCEL, PLANT_THERMO (+ unknowns 0x11x) */
-        {0x200u, 0x7F0u}, /* HOST_CMD, _SETPOINT, _SCHED_ENTRY/COMMIT (+ unknowns 0x20x) */
-    };
-    rc = can_linux_open(&b.can, a.iface, filters, sizeof filters / sizeof filters[0], (int)a.rcvbuf,
-                        CAN_LINUX_ERROR_FRAMES);
+    rc = open_bus(&b, &a);
     if (rc != 0) {
-        fprintf(stderr, "rig_ctrl: %s: %s (%s)\n", a.iface, open_hint(rc), strerror(-rc));
-        return 3;
+        return rc;
     }
-    fprintf(stderr, "rig_ctrl: %s open, receive buffer %d bytes (asked %ld)%s\n", a.iface,
-            b.can.rcvbuf_bytes, a.rcvbuf,
-            b.can.rcvbuf_bytes < a.rcvbuf ? " -- capped by net.core.rmem_max" : "");
     ctrl_calib_t cal;
     ctrl_calib_default(&cal);
     cal.fault_mask = (uint32_t)a.fault_mask;
@@ -394,127 +555,24 @@ int main(int argc, char **argv)
         fprintf(stderr, "rig_ctrl: controller init failed\n");
         return 3;
     }
+    b.sensor_timeout_us = RIG_NODE_SENSOR_TMO_US;
     if (a.sensor_timeout_ms > 0.0) {
         const uint32_t us = (uint32_t)(a.sensor_timeout_ms * 1000.0);
         (void)rig_node_set_timeouts(&b.node, us, 10u * us, 20u * us);
+        b.sensor_timeout_us = us;
     }
-    struct sigaction sa;
-    memset(&sa, 0, sizeof sa);
-    sa.sa_handler = on_signal;
-    sigaction(SIGINT, &sa, NULL);
-    sigaction(SIGTERM, &sa, NULL);
-    go_realtime(&a);
+    stop_signal_install();
+    if (a.rt) {
+        (void)rt_setup_realtime("rig_ctrl", a.rt_prio);
+    } else {
+        fprintf(stderr, "rig_ctrl: --no-rt: normal scheduling, memory not locked\n");
+    }
     if (a.baseline_s > 0.0) {
         baseline(a.baseline_s);
     }
-
-    const int64_t t_start = now_ns();
+    const int64_t t_start = rt_mono_ns();
     const int64_t t_end = a.duration_s > 0.0 ? t_start + (int64_t)(a.duration_s * 1e9) : 0;
-    int64_t next_status = t_start + (int64_t)(a.status_s * 1e9);
-    uint64_t steps = 0;
-    uint32_t now_us = 0;
-    if (a.lockstep) {
-        int64_t last_frame = now_ns();
-        while (!g_stop && b.fatal == 0 && (t_end == 0 || now_ns() < t_end)) {
-            const int w = can_linux_wait(&b.can, 100000);
-            if (w < 0 && w != -EINTR) {
-                b.fatal = w;
-                break;
-            }
-            const uint64_t before = steps;
-            if (w > 0) {
-                drain(&b, &now_us, true, &steps);
-            }
-            const int64_t t = now_ns();
-            if (steps != before) {
-                last_frame = t;
-            } else if (t - last_frame >= 1000000000LL) {
-                now_us += 1000000u; /* plant silent for 1 s: let the stale checks fire */
-                rig_node_set_host_clock(&b.node, (uint32_t)(t / 1000));
-                rig_node_step(&b.node, now_us, 0.001f);
-                last_frame = t;
-            }
-            if (a.status_s > 0.0 && t >= next_status) {
-                next_status += (int64_t)(a.status_s * 1e9);
-                fprintf(stderr, "rig_ctrl: steps %llu state %u faults 0x%04x speed %.3f Hz\n",
-                        (unsigned long long)steps, (unsigned)b.node.ctrl.sup.state,
-                        (unsigned)b.node.ctrl.sup.faults, (double)b.node.ctrl.speed_hz);
-            }
-        }
-    } else {
-        int64_t next = now_ns();
-        int64_t prev = next;
-        int64_t window_end = next + 100 * PERIOD_NS;
-        while (!g_stop && b.fatal == 0 && (t_end == 0 || next < t_end)) {
-            next += PERIOD_NS;
-            const struct timespec ts = ts_of(next);
-            const int s = clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL);
-            if (s == EINTR) {
-                continue;
-            }
-            const int64_t wake = now_ns();
-            const int64_t late_us = (wake - next) / 1000;
-            hist_add(&b.late, late_us);
-            if ((uint32_t)late_us > b.window_max_us) {
-                b.window_max_us = (uint32_t)late_us;
-            }
-            if (wake - next >= PERIOD_NS) {
-                b.overruns += (uint32_t)((wake - next) / PERIOD_NS);
-                next = wake; /* re-anchor: missed periods are not made up */
-            }
-            now_us = (uint32_t)((wake - t_start) / 1000);
-            drain(&b, &now_us, false, &steps);
-            rig_node_set_timing(&b.node, b.overruns, b.window_max_us, b.can.rxq_drops);
-            const float dt = (float)((double)(wake - prev) * 1e-9);
-            prev = wake;
-            rig_node_step(&b.node, now_us, dt > 0.05f ? 0.05f : dt);
-            hist_add(&b.exec, (now_ns() - wake) / 1000);
-            ++steps;
-            if (wake >= window_end) {
-                window_end = wake + 100 * PERIOD_NS;
-                b.window_max_us = 0;
-            }
-            if (a.status_s > 0.0 && wake >= next_status) {
-                next_status += (int64_t)(a.status_s * 1e9);
-                fprintf(stderr,
-                        "rig_ctrl: steps %llu state %u faults 0x%04x speed %.3f Hz overruns %u\n",
-                        (unsigned long long)steps, (unsigned)b.node.ctrl.sup.state,
-                        (unsigned)b.node.ctrl.sup.faults, (double)b.node.ctrl.speed_hz, b.overruns);
-            }
-        }
-    }
-
-    /* shutdown: zero actuator commands first, waiting briefly for room in the tx queue */
-    for (int attempt = 0; attempt < 3; ++attempt) {
-        const uint32_t fails = b.node.tx_fail;
-        rig_node_send_safe(&b.node);
-        if (b.node.tx_fail == fails) {
-            break;
-        }
-        (void)can_linux_wait_tx(&b.can, 10000);
-    }
-    if (g_stop) {
-        fprintf(stderr, "rig_ctrl: %s: zero actuator commands sent, stopping\n", strsignal(g_stop));
-    }
-    const rig_e2e_counters_t *k = &b.node.rx.cnt;
-    fprintf(stderr,
-            "rig_ctrl: %llu steps, state %u, faults 0x%04x, warnings 0x%04x; rx accepted %u, "
-            "wrong DLC %u, bad CRC %u, repeated %u, skipped %u (lost %u), unknown ID %u, stale "
-            "%u, decode %u; kernel rx drops (SO_RXQ_OVFL) %u; tx frames %u, tx queue full %u, "
-            "tx errors %u; error frames %u; overruns %u\n",
-            (unsigned long long)steps, (unsigned)b.node.ctrl.sup.state,
-            (unsigned)b.node.ctrl.sup.faults, (unsigned)b.node.ctrl.sup.warnings, k->accepted,
-            k->wrong_dlc, k->bad_crc, k->repeated, k->skipped, k->lost, k->unknown_id, k->stale,
-            b.node.decode_errors, b.can.rxq_drops, b.node.tx_frames, b.tx_full, b.tx_errors,
-            b.error_frames, b.overruns);
-    if (!a.lockstep) {
-        hist_print("control loop wake-up lateness", &b.late);
-    }
-    hist_print("step execution time", &b.exec);
-    can_linux_close(&b.can);
-    if (b.fatal != 0) {
-        fprintf(stderr, "rig_ctrl: %s: CAN failure: %s\n", a.iface, strerror(-b.fatal));
-        return 4;
-    }
-    return 0;
+    const uint64_t steps =
+        a.lockstep ? run_lockstep(&b, &a, t_end) : run_realtime(&b, &a, t_start, t_end);
+    return shut_down(&b, &a, steps);
 }

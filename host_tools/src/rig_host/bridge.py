@@ -145,7 +145,10 @@ class Bridge:
         if not protocol.crc_ok(msg.arbitration_id, data):
             self.stats.crc_errors += 1
             return
-        verdict = self.alive.check(msg.arbitration_id, protocol.alive_of(data), self.clock())
+        # Staleness on the frame's receive time (the kernel's stamp): what the bus carried
+        # decides, not how late this process got to it on a busy machine.
+        stamp = msg.timestamp if msg.timestamp and msg.timestamp > 0 else self.clock()
+        verdict = self.alive.check(msg.arbitration_id, protocol.alive_of(data), stamp)
         if not verdict.accepted:
             self.stats.counter_errors += 1
             return
@@ -157,7 +160,6 @@ class Bridge:
             return
         # The frame's receive time (kernel timestamp on SocketCAN), not the time the bridge got
         # to it: a bridge that lags behind the bus must not shift the data in time.
-        stamp = msg.timestamp if msg.timestamp and msg.timestamp > 0 else self.clock()
         utime = int(stamp * 1e6)
         typed = self._typed(spec.name, values, utime)
         if self.generic or typed is None:

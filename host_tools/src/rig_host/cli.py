@@ -30,15 +30,9 @@ def _lcm_url(arg: str | None) -> str:
 
 
 def _lcm(url: str) -> Any:
-    import lcm
+    from rig_host.runner import open_lcm
 
-    try:
-        return lcm.LCM(url)
-    except Exception as exc:  # the lcm module raises RuntimeError/IOError variants
-        raise RigError(f"cannot open LCM {url!r}: {exc}", exit_code=3) from None
-
-
-FIRST_PLANT_TIME_IN_SESSION_S = 30.0  # rig run inside a rig session: wait for the plant
+    return open_lcm(url)
 
 
 class _StopFlag:
@@ -115,7 +109,7 @@ def cmd_bridge(args: argparse.Namespace) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from rig_host import scenario
-    from rig_host.runner import PlantClock, Progress, Recorder, ScenarioRunner
+    from rig_host.runner import Recorder, run_scenario
 
     sc = scenario.load(args.scenario)
     if args.dry_run:
@@ -124,79 +118,34 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"{sc.duration_s:9.2f} s  end ({len(sc.commands)} commands)")
         return 0
     run_id = args.name or f"{Path(args.scenario).stem}-{time.strftime('%Y%m%d-%H%M%S')}"
-    session = os.environ.get("HIL_RUN_DIR")
-    logger = args.logger
-    if session and args.out is None and args.name is None:
-        # Inside a HIL rig session (scripts/hil/rigsession.py): its candump and lcm-logger
-        # already write can.log and run.lcmlog into that folder; add run.json beside them.
-        out_dir = Path(session)
-        run_id = out_dir.name
-        if logger == "auto":
-            logger = "none"
-    else:
-        out_dir = Path(args.out or "out") / run_id
+    out_dir = Path(args.out or "out") / run_id
     from rig_host import canbus
 
     url = _lcm_url(args.lcm_url)
     lc = _lcm(url)
     bus = canbus.bus_spec(args)
-    rec = None if logger == "none" else Recorder(out_dir, url, lc, bus, logger)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "scenario.toml").write_bytes(Path(args.scenario).read_bytes())
-    if rec is None and session:
-        print(f"rig run: logging left to the rig session in {out_dir}", file=sys.stderr)
+    rec = None if args.logger == "none" else Recorder(out_dir, url, lc, bus, args.logger)
     show = sys.stderr if (args.progress or sys.stderr.isatty()) else None
-    clock: Any = time.monotonic
-    plant_clock = None
-    # memq:// exists inside this process only: no plant can publish there, unless asked.
-    if args.clock == "plant" or (args.clock == "auto" and not url.startswith("memq")):
-        plant_clock = PlantClock(lc, stall_s=args.stall_s)
-        # A rig session starts its plant once this command listens: allow for that start.
-        if plant_clock.wait_first(FIRST_PLANT_TIME_IN_SESSION_S if session else 3.0):
-            clock = plant_clock
-            print("rig run: scenario time = plant time (PLANT_TRUTH.t_s)", file=sys.stderr)
-        elif args.clock == "plant":
-            raise RigError("--clock plant: no PLANT_TRUTH on LCM within 3 s", exit_code=3)
-        else:
-            plant_clock.close()
-            plant_clock = None
-            print("rig run: no plant on LCM: scenario time = wall clock", file=sys.stderr)
-    runner = ScenarioRunner(sc, lc, run_id, clock=clock, progress=Progress(sc.duration_s, show))
 
     def on_term(signum: int, frame: object) -> None:
         raise KeyboardInterrupt  # SIGTERM ends a run like Ctrl-C: stop sent, logs closed
 
     old_term = signal.signal(signal.SIGTERM, on_term)
-    if rec:
-        rec.start()
     try:
-        result = runner.run()
+        result = run_scenario(
+            sc,
+            lc,
+            url,
+            out_dir,
+            run_id,
+            scenario_path=Path(args.scenario),
+            recorder=rec,
+            clock=args.clock,
+            stall_s=args.stall_s,
+            progress=show,
+        )
     finally:
         signal.signal(signal.SIGTERM, old_term)
-        if plant_clock is not None:
-            plant_clock.close()
-        if rec:
-            rec.stop()
-    (out_dir / "run.json").write_text(
-        json.dumps(
-            {
-                "run_id": run_id,
-                "scenario": str(args.scenario),
-                "lcm_url": url,
-                "completed": result.completed,
-                "reason": result.reason,
-                "elapsed_s": result.elapsed_s,
-                "commands": result.sent,
-            },
-            indent=1,
-        )
-    )
-    where = f"{out_dir}/run.lcmlog" if rec or session else str(out_dir)
-    print(
-        f"rig run: {'completed' if result.completed else f'ABORTED: {result.reason} (stop sent)'}; "
-        f"{result.commands_sent} commands; log {where}",
-        file=sys.stderr,
-    )
     if result.completed:
         return 0
     return 130 if result.reason == "interrupted" else 3
@@ -509,8 +458,7 @@ def build_parser() -> argparse.ArgumentParser:
     canbus.add_bus_options(r, "CAN bus to log into can.log (python-can; none: no CAN log)")
     r.add_argument(
         "--out",
-        help="output folder (default out/; inside a HIL rig session, "
-        "$HIL_RUN_DIR, whose own loggers then write the logs)",
+        help="output folder (default out/)",
     )
     r.add_argument("--name", help="run name (default <scenario>-<date>-<time>)")
     r.add_argument(
@@ -615,7 +563,7 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("sim", "sil", "hil", "csv", "cmd"),
         default="sim",
         help="sim: build/hil_plant_sim open loop (default); sil: build/rig_sil closed "
-        "loop; hil: scripts/hil/run --rig (SocketCAN, VM if needed); csv: --csv-dir; "
+        "loop; hil: HIL rig sessions (SocketCAN, VM if needed); csv: --csv-dir; "
         "cmd: --runner",
     )
     d.add_argument("--csv-dir", help="folder with sma30.csv, sma70.csv, steel.csv")
@@ -721,6 +669,10 @@ def build_parser() -> argparse.ArgumentParser:
     from rig_host.identify.cli import add_parser as add_identify
 
     add_identify(sub)
+
+    from rig_host.hil.cli import add_parser as add_hil_parser
+
+    add_hil_parser(sub)
     return p
 
 

@@ -7,17 +7,17 @@ Where the runs come from (`--source`):
         as the paper's simulations): seconds, no CAN.
   sil   build/rig_sil, controller firmware + plant in one process, closed loop (the speed
         ramp and the chamber loops are the firmware's): seconds, no CAN.
-  hil   the HIL rig over SocketCAN (scripts/hil/run --rig: host vcan or the VM), lockstep,
-        one session per run, scenario scenarios/demo_ramp_<key>.toml.
+  hil   the HIL rig over SocketCAN (rig_host.hil: host vcan or the VM), lockstep, one
+        session per run (scenario scenarios/demo_ramp_<key>.toml), all three in one VM boot;
+        files in <out>/<key>/ (can.log, run.lcmlog, node logs), the VM's in <out>/rig/.
   csv   existing CSVs <dir>/<key>.csv (key = sma30, sma70, steel) from any runner.
-  cmd   any command per run, `--runner TEMPLATE`, e.g. the HIL harness running the scenarios
-        scenarios/demo_ramp_<key>.toml; placeholders {key} {config} {temp_c} {scenario}
-        {out} {root}. It must leave {out}.csv or {out}/run.lcmlog.
+  cmd   any command per run, `--runner TEMPLATE`; placeholders {key} {config} {temp_c}
+        {scenario} {scenario_rel} {out} {out_rel} {root}. It must leave {out}.csv or
+        {out}/run.lcmlog.
 """
 
 from __future__ import annotations
 
-import os
 import shlex
 import subprocess
 import sys
@@ -28,6 +28,7 @@ from typing import TextIO
 
 from rig_host import analysis, logio, progress, report, runmeta
 from rig_host.errors import RigError
+from rig_host.hil.session import SessionSpec, run_sessions
 from rig_host.lcmtypes import repo_root
 
 
@@ -43,39 +44,10 @@ DEMO_RUNS = (
     DemoRun("sma70", "sma", 70.0),
     DemoRun("steel", "steel", 25.0),
 )
-SIM_TEMPLATE = (
-    "{root}/build/hil_plant_sim --config {config} --temp-c {temp_c} "
-    "--ramp-hz 0:20:25 --duration-s 25 --seed 1 --out {out}.csv"
-)
-
-
-SIL_TEMPLATE = (
-    "{root}/build/rig_sil --config {config} --temp-c {temp_c} "
-    "--at 0.5:chambers:{temp_c}:{temp_c} --at 1:run:20:0.8 --duration-s 27 "
-    "--rate-hz 1000 --seed 1 --out {out}.csv"
-)
-
-
-HIL_TEMPLATE = (
-    "{root}/scripts/hil/run --rig --quiet --run {out_rel} --config {config} "
-    "--temp-degc {temp_c} --mode lockstep --scenario {scenario_rel} "
-    "--bridge-max-rate-hz {bridge_max_rate_hz:g}"
-)
-# Already inside the rig environment (scripts/hil/run sets HIL_INSIDE): start the rig session
-# directly, so `scripts/hil/run -- rig demo --source hil` boots the VM once for all three runs.
-HIL_INSIDE_TEMPLATE = (
-    "{root}/.venv/bin/python {root}/scripts/hil/rigsession.py --out out/{out_rel} "
-    "--config {config} --temp-degc {temp_c} --mode lockstep --seed 1 --scenario {scenario_rel} "
-    "--bridge-max-rate-hz {bridge_max_rate_hz:g}"
-)
 # The report needs the controller's telemetry (50 Hz) from the bridge, not the 1 kHz sensor
 # and actuator frames (the plant's own PLANT_TRUTH and the CAN log have those): kernel filters
 # keep the bridge's load, inside a TCG guest beside the rig's real-time nodes, small.
 DEMO_BRIDGE_MAX_RATE_HZ = 100.0
-
-
-def hil_template() -> str:
-    return HIL_INSIDE_TEMPLATE if os.environ.get("HIL_INSIDE") else HIL_TEMPLATE
 
 
 def _root() -> Path:
@@ -85,16 +57,47 @@ def _root() -> Path:
     return root
 
 
-def produce(run: DemoRun, template: str, out_base: Path, log: TextIO, source: str = "cmd") -> Path:
-    """Run one template command; return the CSV or LCM log it produced, with its sidecar
-    (runmeta) saying what the run is."""
-    root = _root()
+def sim_argv(run: DemoRun, root: Path, out: Path) -> list[str]:
+    """build/hil_plant_sim: the paper's open-loop ramp (prescribed speed and air)."""
+    return [
+        str(root / "build" / "hil_plant_sim"),
+        *("--config", run.config, "--temp-c", f"{run.temp_c:g}"),
+        *("--ramp-hz", "0:20:25", "--duration-s", "25", "--seed", "1"),
+        *("--out", f"{out}.csv"),
+    ]
+
+
+def sil_argv(run: DemoRun, root: Path, out: Path) -> list[str]:
+    """build/rig_sil: the firmware's own ramp and chamber loops, closed loop."""
+    t = f"{run.temp_c:g}"
+    return [
+        str(root / "build" / "rig_sil"),
+        *("--config", run.config, "--temp-c", t),
+        *("--at", f"0.5:chambers:{t}:{t}", "--at", "1:run:20:0.8"),
+        *("--duration-s", "27", "--rate-hz", "1000", "--seed", "1", "--out", f"{out}.csv"),
+    ]
+
+
+def hil_spec(run: DemoRun, out: Path) -> SessionSpec:
+    """One lockstep session over SocketCAN with the run's scenario file."""
+    return SessionSpec(
+        out_dir=str(out),
+        config=run.config,
+        mode="lockstep",
+        seed=1,
+        temp_degc=run.temp_c,
+        scenario=f"scenarios/demo_ramp_{run.key}.toml",
+        bridge_max_rate_hz=DEMO_BRIDGE_MAX_RATE_HZ,
+    )
+
+
+def _template_argv(run: DemoRun, template: str, root: Path, out: Path) -> list[str]:
+    """`--source cmd`: the user's command template for one run."""
     scenario = root / "scenarios" / f"demo_ramp_{run.key}.toml"
-    out_abs = out_base if out_base.is_absolute() else root / out_base
     try:
-        out_rel = out_abs.relative_to(root / "out")  # scripts/hil/run --run is under out/
+        out_rel = out.relative_to(root / "out")
     except ValueError:
-        out_rel = out_abs
+        out_rel = out
     try:
         cmd = template.format(
             key=run.key,
@@ -102,29 +105,19 @@ def produce(run: DemoRun, template: str, out_base: Path, log: TextIO, source: st
             temp_c=f"{run.temp_c:g}",
             scenario=scenario,
             scenario_rel=scenario.relative_to(root),
-            out=out_base,
+            out=out,
             out_rel=out_rel,
             root=root,
-            bridge_max_rate_hz=DEMO_BRIDGE_MAX_RATE_HZ,
         )
     except (KeyError, IndexError, ValueError) as exc:
         raise RigError(f"--runner template {template!r}: bad placeholder {exc}") from None
-    log.write(f"demo: {run.key}: {cmd}\n")
-    log.flush()
-    t0 = time.monotonic()
-    try:
-        proc = subprocess.run(shlex.split(cmd), cwd=root, capture_output=True, text=True)
-    except FileNotFoundError as exc:
-        raise RigError(
-            f"demo: {run.key}: cannot run {exc.filename!r} (build it first: make)"
-        ) from None
-    if proc.returncode != 0:
-        raise RigError(
-            f"demo: {run.key}: command failed with status {proc.returncode}:\n"
-            f"  {cmd}\n{(proc.stderr or proc.stdout).strip()[-2000:]}",
-            exit_code=3,
-        )
-    log.write(f"demo: {run.key}: done in {time.monotonic() - t0:.1f} s\n")
+    return shlex.split(cmd)
+
+
+def _produced(run: DemoRun, out_base: Path, source: str, command: list[str]) -> Path:
+    """The CSV or LCM log a run left, with its sidecar (runmeta) saying what the run is."""
+    root = _root()
+    scenario = root / "scenarios" / f"demo_ramp_{run.key}.toml"
     for cand in (Path(f"{out_base}.csv"), out_base / "run.lcmlog"):
         if cand.exists():
             runmeta.write(
@@ -137,14 +130,58 @@ def produce(run: DemoRun, template: str, out_base: Path, log: TextIO, source: st
                     kind="ramp",
                     source=source,
                     speed="prescribed" if source == "sim" else "controlled",
-                    command=shlex.split(cmd),
+                    command=command,
                 ),
             )
             return cand
     raise RigError(
-        f"demo: {run.key}: the command left neither {out_base}.csv nor {out_base}/run.lcmlog",
+        f"demo: {run.key}: the run left neither {out_base}.csv nor {out_base}/run.lcmlog",
         exit_code=3,
     )
+
+
+def produce(run: DemoRun, argv: list[str], out_base: Path, log: TextIO, source: str) -> Path:
+    """Run one program; return the CSV or LCM log it produced."""
+    root = _root()
+    log.write(f"demo: {run.key}: {shlex.join(argv)}\n")
+    log.flush()
+    t0 = time.monotonic()
+    try:
+        proc = subprocess.run(argv, cwd=root, capture_output=True, text=True)
+    except FileNotFoundError as exc:
+        raise RigError(
+            f"demo: {run.key}: cannot run {exc.filename!r} (build it first: make)"
+        ) from None
+    if proc.returncode != 0:
+        raise RigError(
+            f"demo: {run.key}: command failed with status {proc.returncode}:\n"
+            f"  {shlex.join(argv)}\n{(proc.stderr or proc.stdout).strip()[-2000:]}",
+            exit_code=3,
+        )
+    log.write(f"demo: {run.key}: done in {time.monotonic() - t0:.1f} s\n")
+    return _produced(run, out_base, source, argv)
+
+
+def produce_hil(out: Path, log: TextIO) -> dict[str, Path]:
+    """Every demo run as a HIL session, all in one rig environment (one VM boot)."""
+    root = _root()
+    out_abs = out if out.is_absolute() else root / out
+    specs = [hil_spec(r, out_abs / r.key) for r in DEMO_RUNS]
+    log.write(f"demo: {len(specs)} HIL sessions, files in {out_abs}/<run>/\n")
+    log.flush()
+    t0 = time.monotonic()
+    statuses = run_sessions(specs, run_dir=out_abs / "rig")
+    paths: dict[str, Path] = {}
+    for i, r in enumerate(DEMO_RUNS):
+        status = statuses[i] if i < len(statuses) else None
+        if status != 0:
+            what = "did not run" if status is None else f"ended with status {status}"
+            raise RigError(
+                f"demo: {r.key}: HIL session {what}; logs in {out_abs / r.key}/", exit_code=3
+            )
+        paths[r.key] = _produced(r, out_abs / r.key, "hil", [])
+    log.write(f"demo: HIL sessions done in {time.monotonic() - t0:.1f} s\n")
+    return paths
 
 
 def run_demo(
@@ -156,6 +193,7 @@ def run_demo(
 ) -> dict[str, object]:
     out.mkdir(parents=True, exist_ok=True)
     results: list[tuple[analysis.RunAnalysis, logio.RunData | None]] = []
+    hil_paths = produce_hil(out, log) if source == "hil" else {}
     for r in progress.each(DEMO_RUNS, len(DEMO_RUNS), f"rig demo ({source})"):
         if source == "csv":
             if csv_dir is None:
@@ -166,13 +204,16 @@ def run_demo(
                     f"{path}: no such file (expected one CSV per run: "
                     f"{', '.join(d.key + '.csv' for d in DEMO_RUNS)})"
                 )
+        elif source == "hil":
+            path = hil_paths[r.key]
+        elif source in ("sim", "sil"):
+            argv = (sim_argv if source == "sim" else sil_argv)(r, _root(), out / r.key)
+            path = produce(r, argv, out / r.key, log, source)
         else:
-            template = {"sim": SIM_TEMPLATE, "sil": SIL_TEMPLATE, "hil": hil_template()}.get(
-                source, runner
-            )
-            if not template:
+            if not runner:
                 raise RigError("--source cmd needs --runner TEMPLATE")
-            path = produce(r, template, out / r.key, log, source)
+            argv = _template_argv(r, runner, _root(), out / r.key)
+            path = produce(r, argv, out / r.key, log, source)
         data = logio.load_run(path)
         side = runmeta.read(path)
         if side is not None:

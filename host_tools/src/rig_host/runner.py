@@ -364,3 +364,89 @@ class ScenarioRunner:
         return RunResult(
             self.run_id, completed, len(self.sent), elapsed, self.sent, "" if completed else reason
         )
+
+
+def open_lcm(url: str) -> Any:
+    """An LCM instance on `url` (a clear RigError when it cannot be opened)."""
+    try:
+        return lcm.LCM(url)
+    except Exception as exc:  # the lcm module raises RuntimeError/IOError variants
+        raise RigError(f"cannot open LCM {url!r}: {exc}", exit_code=3) from None
+
+
+def run_scenario(
+    sc: Scenario,
+    lc: Any,
+    url: str,
+    out_dir: Path,
+    run_id: str,
+    *,
+    scenario_path: Path,
+    recorder: Recorder | None = None,
+    clock: str = "auto",
+    stall_s: float = 10.0,
+    first_plant_s: float = 3.0,
+    on_listening: Callable[[], object] | None = None,
+    progress: TextIO | None = None,
+    log: TextIO = sys.stderr,
+) -> RunResult:
+    """Run a scenario: timed host commands and run markers on LCM, then out_dir/run.json.
+
+    ``clock``: ``plant`` (PLANT_TRUTH.t_s, lockstep HIL), ``wall``, or ``auto`` (plant time if
+    a plant publishes within ``first_plant_s``; never for memq://, which no plant can reach).
+    ``on_listening`` runs once this listens on LCM, before the first plant time is awaited:
+    a rig session starts its plant there, so simulated time starts with the scenario.
+    ``recorder``: the run's own logs (None when a rig session's loggers write them).
+    Ctrl-C (KeyboardInterrupt) sends stop and ends the run as aborted.
+    """
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "scenario.toml").write_bytes(scenario_path.read_bytes())
+    time_source: Callable[[], float] = time.monotonic
+    plant_clock = None
+    if clock == "plant" or (clock == "auto" and not url.startswith("memq")):
+        plant_clock = PlantClock(lc, stall_s=stall_s)
+    if on_listening is not None:
+        on_listening()
+    if plant_clock is not None:
+        if plant_clock.wait_first(first_plant_s):
+            time_source = plant_clock
+            log.write("rig run: scenario time = plant time (PLANT_TRUTH.t_s)\n")
+        elif clock == "plant":
+            plant_clock.close()
+            raise RigError(
+                f"--clock plant: no PLANT_TRUTH on LCM within {first_plant_s:g} s", exit_code=3
+            )
+        else:
+            plant_clock.close()
+            plant_clock = None
+            log.write("rig run: no plant on LCM: scenario time = wall clock\n")
+    runner = ScenarioRunner(
+        sc, lc, run_id, clock=time_source, progress=Progress(sc.duration_s, progress)
+    )
+    if recorder:
+        recorder.start()
+    try:
+        result = runner.run()
+    finally:
+        if plant_clock is not None:
+            plant_clock.close()
+        if recorder:
+            recorder.stop()
+    (out_dir / "run.json").write_text(
+        json.dumps(
+            {
+                "run_id": run_id,
+                "scenario": str(scenario_path),
+                "lcm_url": url,
+                "completed": result.completed,
+                "reason": result.reason,
+                "elapsed_s": result.elapsed_s,
+                "commands": result.sent,
+            },
+            indent=1,
+        )
+    )
+    where = f"{out_dir}/run.lcmlog"
+    state = "completed" if result.completed else f"ABORTED: {result.reason} (stop sent)"
+    log.write(f"rig run: {state}; {result.commands_sent} commands; log {where}\n")
+    return result

@@ -52,6 +52,7 @@ class RigSocketcanBus(can.BusABC):
     """Classic CAN on a SocketCAN interface with drop counting (see module docstring)."""
 
     def __init__(self, channel: str, rcvbuf_bytes: int = 16 * 1024 * 1024, **kwargs: Any) -> None:
+        """`rcvbuf_bytes`: receive buffer to ask for (0 = the kernel's default)."""
         self.channel = channel
         self.channel_info = f"socketcan (rig) {channel}"
         self.kernel_drops = 0
@@ -64,10 +65,11 @@ class RigSocketcanBus(can.BusABC):
             raise can.CanInterfaceNotImplementedError(
                 f"cannot open a CAN socket ({exc.strerror}): the kernel has no SocketCAN"
             ) from exc
-        try:
-            self.socket.setsockopt(socket.SOL_SOCKET, SO_RCVBUFFORCE, rcvbuf_bytes)
-        except OSError:
-            self.socket.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf_bytes)
+        if rcvbuf_bytes:  # 0: the kernel's default size
+            try:
+                self.socket.setsockopt(socket.SOL_SOCKET, SO_RCVBUFFORCE, rcvbuf_bytes)
+            except OSError:
+                self.socket.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf_bytes)
         # The kernel reports twice the usable size; keep what it reports.
         self.rcvbuf_bytes = self.socket.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF)
         self.socket.setsockopt(socket.SOL_SOCKET, SO_RXQ_OVFL, 1)

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import cantools
 import pytest
+from protocol_check import crc8  # tests/protocol_check.py: the tests' independent CRC-8
 
 ROOT = Path(__file__).resolve().parents[3]
 DBC = ROOT / "firmware" / "rig.dbc"
@@ -21,24 +22,14 @@ TOOL = ROOT / "build" / "tests" / "firmware" / "fw_vectors"
 N_PER_FRAME = 200
 
 
-def crc8_j1850(data: bytes) -> int:
-    """CRC-8 SAE J1850: poly 0x1D, init 0xFF, xorout 0xFF, not reflected (README)."""
-    crc = 0xFF
-    for b in data:
-        crc ^= b
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
-    return crc ^ 0xFF
-
-
 def protect(frame_id: int, payload: bytearray) -> bytearray:
-    payload[0] = crc8_j1850(bytes([frame_id & 0xFF, frame_id >> 8]) + bytes(payload[1:8]))
+    payload[0] = crc8(bytes([frame_id & 0xFF, frame_id >> 8]) + bytes(payload[1:8]))
     return payload
 
 
 def test_crc_check_values() -> None:
-    assert crc8_j1850(b"123456789") == 0x4B
-    assert crc8_j1850(bytes(4)) == 0x59
+    assert crc8(b"123456789") == 0x4B
+    assert crc8(bytes(4)) == 0x59
 
 
 def random_raw(sig: cantools.database.can.Signal, rng: random.Random) -> float:

@@ -1,17 +1,15 @@
-"""rig_ctrl on real SocketCAN: boots the rig environment once (host vcan when the kernel has
-it, else the HIL VM of scripts/hil) and runs tests/python/firmware/vcan_rig_ctrl.py there."""
+"""rig_ctrl on real SocketCAN: boots the rig environment once (rig_host.hil.environment: host
+vcan when the kernel has it, else the HIL VM) and runs tests/python/firmware/vcan_rig_ctrl.py
+there."""
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import pytest
+from rig_host.hil import environment as harness
 
 ROOT = Path(__file__).resolve().parents[3]
-sys.path.insert(0, str(ROOT / "scripts" / "hil"))
-
-import harness  # noqa: E402
 
 
 def test_rig_ctrl_on_vcan() -> None:

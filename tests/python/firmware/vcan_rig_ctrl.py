@@ -26,6 +26,9 @@ import can
 import cantools
 
 ROOT = Path(__file__).resolve().parents[3]
+sys.path.insert(0, str(ROOT / "tests"))
+from protocol_check import crc8  # noqa: E402  (the tests' independent CRC-8)
+
 RIG_CTRL = ROOT / "build" / "rig_ctrl"
 DB = cantools.database.load_file(str(ROOT / "firmware" / "rig.dbc"))
 FAILED: list[str] = []
@@ -35,15 +38,6 @@ def check(ok: bool, what: str) -> None:
     print(("ok   " if ok else "FAIL ") + what, flush=True)
     if not ok:
         FAILED.append(what)
-
-
-def crc8(data: bytes) -> int:
-    crc = 0xFF
-    for b in data:
-        crc ^= b
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
-    return crc ^ 0xFF
 
 
 class Sender:
@@ -118,12 +112,12 @@ def wait_motor(bus: can.BusABC, tick: int, seen: dict[str, dict], timeout: float
 
 def main() -> int:
     proc = subprocess.run(
-        [str(RIG_CTRL), "--can", "vcan9"], capture_output=True, text=True, check=False
+        [str(RIG_CTRL), "-c", "vcan9"], capture_output=True, text=True, check=False
     )
     check(proc.returncode == 3 and "no such interface" in proc.stderr, "missing interface")
 
     proc = subprocess.run(
-        [str(RIG_CTRL), "--can", "vcan0", "--duration-s", "1", "--no-rt", "--baseline-s", "0.5"],
+        [str(RIG_CTRL), "-c", "vcan0", "--duration-s", "1", "--no-rt", "--baseline-s", "0.5"],
         capture_output=True,
         text=True,
         check=False,
@@ -138,7 +132,7 @@ def main() -> int:
 
     bus = can.Bus(interface="socketcan", channel="vcan0", receive_own_messages=False)
     ctrl = subprocess.Popen(
-        [str(RIG_CTRL), "--can", "vcan0", "--lockstep", "--no-rt"],
+        [str(RIG_CTRL), "-c", "vcan0", "--lockstep", "--no-rt"],
         stderr=subprocess.PIPE,
         text=True,
     )

@@ -372,20 +372,44 @@ def test_rig_run_process_interrupted_by_sigint(tmp_path: Path):
     assert json.loads((tmp_path / "cc" / "run.json").read_text())["completed"] is False
 
 
-def test_run_inside_a_hil_session_leaves_logging_to_it(tmp_path: Path, monkeypatch, capsys):
-    session = tmp_path / "session"
-    session.mkdir()
+def test_run_with_logger_none_leaves_logging_to_the_caller(tmp_path: Path):
+    """A HIL rig session's own candump and LCM logger write can.log and run.lcmlog; the
+    scenario run adds only scenario.toml and run.json beside them."""
+    session = tmp_path / "out" / "session"
+    session.mkdir(parents=True)
     (session / "can.log").write_text("(candump's)\n")
-    monkeypatch.setenv("HIL_RUN_DIR", str(session))
     sc_path = tmp_path / "q.toml"
     sc_path.write_text(
         '[[step]]\nkind = "clear_faults"\n[[step]]\nkind = "dwell"\nduration_s = 0.05\n'
     )
-    assert main(["run", str(sc_path), "--lcm-url", "memq://", "-i", "virtual", "-c", "s"]) == 0
+    argv = ["run", str(sc_path), "--lcm-url", "memq://", "--logger", "none"]
+    assert main([*argv, "--out", str(tmp_path / "out"), "--name", "session"]) == 0
     assert (session / "can.log").read_text() == "(candump's)\n"  # not overwritten
-    assert not (session / "run.lcmlog").exists()  # the session's lcm-logger writes it
+    assert not (session / "run.lcmlog").exists()
     assert json.loads((session / "run.json").read_text())["completed"] is True
-    assert "logging left to the rig session" in capsys.readouterr().err
+
+
+def test_run_scenario_calls_on_listening_before_it_waits_for_the_plant(tmp_path: Path):
+    """A rig session starts its plant from on_listening: by then the scenario must listen."""
+    from rig_host import scenario
+    from rig_host.runner import open_lcm, run_scenario
+
+    sc_path = tmp_path / "q.toml"
+    sc_path.write_text('[[step]]\nkind = "dwell"\nduration_s = 0.05\n')
+    lc = open_lcm("memq://")
+    calls: list[bool] = []
+    res = run_scenario(
+        scenario.load(sc_path),
+        lc,
+        "memq://",
+        tmp_path / "r",
+        "r",
+        scenario_path=sc_path,
+        clock="wall",
+        on_listening=lambda: calls.append(True),
+    )
+    assert calls == [True] and res.completed
+    assert json.loads((tmp_path / "r" / "run.json").read_text())["run_id"] == "r"
 
 
 def test_plant_clock_drives_the_scenario_and_a_stalled_plant_aborts(tmp_path: Path):

@@ -17,7 +17,8 @@ def test_compile_commands_lists_every_component_with_its_flags() -> None:
     for src in (
         "hil_plant/src/plant.c",
         "firmware/core/ctrl.c",
-        "firmware/boards/linux/can_linux.c",
+        "posix_rt/can_linux.c",
+        "firmware/boards/linux/rig_ctrl.c",
         "hil_plant/node/main.c",
     ):
         assert src in files, f"{src} not in {DB} ({len(entries)} entries)"

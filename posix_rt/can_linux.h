@@ -1,6 +1,6 @@
 /*
- * can_linux - the Linux SocketCAN adapter: the only file that touches sockets. Used by the
- * rig_ctrl board and by the HIL plant node (build/hil_plant, hil_plant/node/main.c).
+ * can_linux - the Linux SocketCAN adapter (posix_rt): the only file that touches CAN sockets.
+ * Used by the rig_ctrl board (firmware/boards/linux/) and the HIL plant node (hil_plant/node/).
  * Every fallible call returns 0 (or a count) on success and -errno on failure, so the board
  * logic never reads errno. Classic CAN, raw socket, non-blocking.
  */

@@ -1,4 +1,4 @@
-"""Fast readers and figures for the HIL tests (Python runs ~10x slower inside the TCG VM).
+"""Fast readers of a rig session's logs and figures (Python runs ~10x slower in the TCG VM).
 
 - ``read_can``: a candump log as numpy arrays (one C-level regex pass, vectorised fields);
 - ``read_truth``: PLANT_TRUTH from an lcm-logger file decoded with numpy, with the record
@@ -15,8 +15,9 @@ import struct
 from dataclasses import dataclass
 from pathlib import Path
 
-import lcmlog
 import numpy as np
+
+from rig_host import lcmtypes
 
 _CAN_RE = re.compile(rb"\((\d+\.\d+)\) \S+ ([0-9A-Fa-f]{3,8})#([0-9A-Fa-f]*)")
 
@@ -86,7 +87,7 @@ _LCM_TYPES = {
 
 
 def _truth_dtype() -> np.dtype:
-    cls = lcmlog.types().plant_truth_t
+    cls = lcmtypes.rig().plant_truth_t
     fields = [("fingerprint", ">u8")]
     for name, typ, dim in zip(cls.__slots__, cls.__typenames__, cls.__dimensions__, strict=True):
         if dim is None:
@@ -100,7 +101,7 @@ def read_truth(path: Path) -> np.ndarray:
     """Every PLANT_TRUTH event as one structured array (fields of plant_truth_t + log_us),
     in tick order."""
     dt = _truth_dtype()
-    cls = lcmlog.types().plant_truth_t
+    cls = lcmtypes.rig().plant_truth_t
     fp = struct.unpack(">Q", cls._get_packed_fingerprint())[0]
     data = path.read_bytes()
     hdr = struct.Struct(">IqqII")
@@ -139,7 +140,7 @@ _SUMMARY = re.compile(
     r"rig_ctrl: (\d+) steps, state (\d+), faults 0x([0-9a-f]+), warnings 0x([0-9a-f]+); "
     r"rx accepted (\d+), wrong DLC (\d+), bad CRC (\d+), repeated (\d+), skipped (\d+) "
     r"\(lost (\d+)\), unknown ID (\d+), stale (\d+), decode (\d+); kernel rx drops "
-    r"\(SO_RXQ_OVFL\) (\d+).*overruns (\d+)"
+    r"\(SO_RXQ_OVFL\) (\d+); tx frames (\d+), tx queue full (\d+).*overruns (\d+)"
 )
 _HIST = re.compile(r"rig_ctrl: ([a-z -]+): n (\d+), p50 (\d+) us, p99 (\d+) us, max (\d+)(\+?) us")
 
@@ -164,6 +165,8 @@ def ctrl_summary(log: Path) -> dict[str, int]:
         "stale",
         "decode",
         "rxq_drops",
+        "tx_frames",
+        "tx_full",
         "overruns",
     )
     vals = found[-1]
@@ -171,6 +174,22 @@ def ctrl_summary(log: Path) -> dict[str, int]:
         k: int(v, 16) if k in ("faults", "warnings") else int(v)
         for k, v in zip(keys, vals, strict=True)
     }
+
+
+_FAULT_EVENT = re.compile(
+    r"rig_ctrl: FAULT 0x([0-9a-f]+) at step (\d+): plant silent (\d+) us at this step, (\d+) us "
+    r"at the step before \(sensor timeout (\d+) us\)"
+)
+
+
+def ctrl_fault_events(log: Path) -> list[dict[str, int]]:
+    """Every entry into FAULT that rig_ctrl logged, in its own clock and steps: faults, step,
+    silent_us (plant silence at that step), before_us (at the step before), timeout_us."""
+    keys = ("faults", "step", "silent_us", "before_us", "timeout_us")
+    return [
+        {k: int(v, 16) if k == "faults" else int(v) for k, v in zip(keys, m, strict=True)}
+        for m in _FAULT_EVENT.findall(log.read_text(errors="replace"))
+    ]
 
 
 def ctrl_histograms(log: Path) -> dict[str, dict[str, int | bool]]:

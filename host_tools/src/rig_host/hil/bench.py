@@ -1,5 +1,4 @@
-#!/usr/bin/env python3
-"""make bench-hil: real-time loop latency and lockstep throughput of the HIL rig.
+"""`rig hil bench` (make bench-hil): real-time loop latency and lockstep throughput.
 
 Runs on every backend available: always the VM (qemu TCG, Debian kernel), and host vcan
 when this kernel has it. On each:
@@ -21,31 +20,26 @@ import sys
 import time
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent.parent
-sys.path.insert(0, str(HERE))
-sys.path.insert(0, str(ROOT / "tests" / "hil"))
+from rig_host.hil import analysis as ha
+from rig_host.hil import environment
+from rig_host.hil.session import Host, Rig
 
 
-def inside(args: argparse.Namespace) -> int:
+def inside(out: Path, backend: str, rt_s: float, baseline_s: float, lockstep_s: float) -> int:
     """The measurement itself, in the rig environment."""
-    import hil_analysis as ha
-    from rigsession import Host, Rig
-
-    out = Path(args.out)
-    results: dict[str, object] = {"backend": args.backend}
+    results: dict[str, object] = {"backend": backend}
     host = Host()
     with Rig(
         out / "realtime",
         mode="realtime",
         with_bridge=False,
-        ctrl_args=("--baseline-s", str(args.baseline_s)),
-        plant_args=("--duration-s", str(args.rt_s), "--truth-every", "10"),
+        ctrl_args=("--baseline-s", str(baseline_s)),
+        plant_args=("--duration-s", str(rt_s), "--truth-every", "10"),
     ) as rig:
         host.wait_state({"IDLE", "FAULT"}, timeout_s=120)
         host.command("CLEAR_FAULTS")
         host.command("RUN", 10.0, 2.0)
-        rig.wait("plant", args.rt_s * 30 + 60)
+        rig.wait("plant", rt_s * 30 + 60)
     st = rig.stats()
     hist = ha.ctrl_histograms(rig.nodes["ctrl"].log)
     summ = ha.ctrl_summary(rig.nodes["ctrl"].log)
@@ -63,12 +57,12 @@ def inside(args: argparse.Namespace) -> int:
         out / "lockstep",
         mode="lockstep",
         with_bridge=False,
-        plant_args=("--duration-s", str(args.lockstep_s)),
+        plant_args=("--duration-s", str(lockstep_s)),
     ) as rig:
         host.setpoints(30.0, 30.0)
         host.wait_state({"IDLE"}, timeout_s=120)
         host.command("RUN", 10.0, 1.0)
-        rig.wait("plant", args.lockstep_s * 30 + 60)
+        rig.wait("plant", lockstep_s * 30 + 60)
     st = rig.stats()
     results["lockstep"] = {
         "sim_s": st["sim_s"],
@@ -90,33 +84,27 @@ def fmt_hist(h: object) -> str:
 
 
 def outside(args: argparse.Namespace) -> int:
-    import harness
-
+    """On every backend there is: the VM always, host vcan when this kernel has it."""
+    rt_s, baseline_s, lockstep_s = args.rt_s, args.baseline_s, args.lockstep_s
+    root = environment.project_root()
     backends = ["vm"]
-    if harness.choose_backend("auto") == "host":
+    if environment.choose_backend("auto") == "host":
         backends.insert(0, "host")
     rc = 0
     for backend in backends:
-        run_dir = harness.new_run_dir(time.strftime(f"bench-hil-{backend}-%Y%m%d-%H%M%S"))
-        rel = run_dir.relative_to(ROOT)
+        run_dir = environment.new_run_dir(time.strftime(f"bench-hil-{backend}-%Y%m%d-%H%M%S"))
+        rel = run_dir.relative_to(root)
         cmd = [
-            str(ROOT / ".venv" / "bin" / "python"),
-            str(HERE / "bench.py"),
-            "--inside",
-            "--backend",
-            backend,
-            "--out",
-            str(rel),
-            "--rt-s",
-            str(args.rt_s),
-            "--baseline-s",
-            str(args.baseline_s),
-            "--lockstep-s",
-            str(args.lockstep_s),
+            str(root / ".venv" / "bin" / "python"),
+            "-m",
+            "rig_host.hil.bench",
+            *("--backend", backend, "--out", str(run_dir)),
+            *("--rt-s", str(rt_s), "--baseline-s", str(baseline_s)),
+            *("--lockstep-s", str(lockstep_s)),
         ]
         try:
-            res = harness.run(cmd, run_dir=run_dir, backend=backend, timeout_s=3600)
-        except harness.HarnessError as exc:
+            res = environment.run(cmd, run_dir=run_dir, backend=backend, timeout_s=3600)
+        except environment.HarnessError as exc:
             print(f"bench-hil: {backend}: {exc}", file=sys.stderr)
             rc = 1
             continue
@@ -129,7 +117,7 @@ def outside(args: argparse.Namespace) -> int:
         where = "inside the VM (qemu TCG, Debian kernel)" if backend == "vm" else "on host vcan"
         boot = f", VM boot {res.boot_s:.1f} s" if res.boot_s else ""
         print(f"\n== HIL bench, measured {where}{boot}; files in {rel}/")
-        print(f"real time ({args.rt_s:g} s), wake-up lateness [us]:")
+        print(f"real time ({rt_s:g} s), wake-up lateness [us]:")
         print(f"  bare 1 kHz timer loop    {fmt_hist(rt['ctrl_bare_timer_lateness_us'])}")
         print(
             f"  controller loop          {fmt_hist(rt['ctrl_wakeup_lateness_us'])}"
@@ -150,15 +138,15 @@ def outside(args: argparse.Namespace) -> int:
 
 
 def main() -> int:
+    """Inside the rig environment (what `outside` starts there)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--inside", action="store_true", help=argparse.SUPPRESS)
-    parser.add_argument("--backend", default="vm", help=argparse.SUPPRESS)
-    parser.add_argument("--out", default="out/bench-hil", help=argparse.SUPPRESS)
-    parser.add_argument("--rt-s", type=float, default=20.0, help="real-time run [s]")
-    parser.add_argument("--baseline-s", type=float, default=5.0, help="bare timer loop [s]")
-    parser.add_argument("--lockstep-s", type=float, default=20.0, help="simulated lockstep [s]")
-    args = parser.parse_args()
-    return inside(args) if args.inside else outside(args)
+    parser.add_argument("--backend", required=True)
+    parser.add_argument("--out", required=True, type=Path)
+    parser.add_argument("--rt-s", type=float, required=True)
+    parser.add_argument("--baseline-s", type=float, required=True)
+    parser.add_argument("--lockstep-s", type=float, required=True)
+    a = parser.parse_args()
+    return inside(a.out, a.backend, a.rt_s, a.baseline_s, a.lockstep_s)
 
 
 if __name__ == "__main__":

@@ -8,8 +8,7 @@ static volatile sig_atomic_t g_stop = 0;
 
 static void on_signal(int sig)
 {
-    (void)sig;
-    g_stop = 1;
+    g_stop = sig;
 }
 
 void stop_signal_install(void)
@@ -25,4 +24,9 @@ void stop_signal_install(void)
 bool stop_signal_requested(void)
 {
     return g_stop != 0;
+}
+
+int stop_signal_number(void)
+{
+    return (int)g_stop;
 }

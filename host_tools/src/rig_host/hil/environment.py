@@ -1,4 +1,4 @@
-"""Run commands on a real SocketCAN bus: host vcan when the kernel has it, otherwise a VM.
+"""The rig environment: run a command on a real SocketCAN bus, host vcan or the HIL VM.
 
 The rig environment every HIL command sees, whichever backend provides it:
 
@@ -22,7 +22,6 @@ Backends:
          ``vcan1`` are used as they are.
 
 Every run keeps its files under ``out/<run>/`` (console log, job script, exit status).
-This module uses only the standard library: it must work before and without ``rig_host``.
 """
 
 from __future__ import annotations
@@ -39,8 +38,9 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent.parent
-VM_CACHE = ROOT / ".cache" / "vm"
+from rig_host.errors import RigError
+from rig_host.lcmtypes import repo_root
+
 RMEM_MAX = 16 * 1024 * 1024
 
 # Exit statuses of the guest's stage 2 when the rig environment could not be set up.
@@ -52,8 +52,24 @@ GUEST_SETUP_ERRORS = {
 }
 
 
-class HarnessError(RuntimeError):
+# Exit status of `rig hil` when the environment itself failed (as `env` and `timeout` use
+# it): distinct from every status the command run inside can return.
+EXIT_ENVIRONMENT = 125
+
+
+class HarnessError(RigError):
     """The rig environment could not be provided (VM does not boot, no kernel, ...)."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(message, exit_code=EXIT_ENVIRONMENT)
+
+
+def project_root() -> Path:
+    """The project checkout (build/, .venv, scripts/vm/): the VM and the nodes need it."""
+    root = repo_root()
+    if root is None:
+        raise HarnessError("the HIL rig needs the project checkout (build/, scripts/vm/)")
+    return root
 
 
 @dataclass
@@ -122,7 +138,7 @@ def choose_backend(requested: str = "auto") -> str:
 
 def new_run_dir(name: str | None = None, parent: Path | None = None) -> Path:
     """Create and return out/<name> (default: hil-<date>-<time>-<pid>)."""
-    parent = parent or ROOT / "out"
+    parent = parent or project_root() / "out"
     if name is None:
         name = time.strftime("hil-%Y%m%d-%H%M%S") + f"-{os.getpid()}"
     run_dir = parent / name
@@ -132,7 +148,7 @@ def new_run_dir(name: str | None = None, parent: Path | None = None) -> Path:
 
 def _job_script(cmd: list[str] | str) -> str:
     line = cmd if isinstance(cmd, str) else shlex.join(cmd)
-    return f"# written by scripts/hil/harness.py\n{line}\n"
+    return f"# written by rig_host.hil.environment\n{line}\n"
 
 
 def _env_script(env: dict[str, str]) -> str:
@@ -154,7 +170,9 @@ def _pump(stream: object, sink_path: Path, echo: bool) -> None:
 
 def vm_kernel() -> tuple[Path, Path]:
     """Return (vmlinuz, initramfs), fetching the kernel and building the initramfs if needed."""
-    build = ROOT / "scripts" / "vm" / "build_initramfs.sh"
+    root = project_root()
+    vm_cache = root / ".cache" / "vm"
+    build = root / "scripts" / "vm" / "build_initramfs.sh"
     proc = subprocess.run([str(build)], capture_output=True, text=True)
     if proc.returncode != 0:
         raise HarnessError(
@@ -163,20 +181,21 @@ def vm_kernel() -> tuple[Path, Path]:
             + proc.stderr
         )
     env: dict[str, str] = {}
-    for line in (VM_CACHE / "kernel.env").read_text().splitlines():
+    for line in (vm_cache / "kernel.env").read_text().splitlines():
         key, _, value = line.partition("=")
         env[key] = value
     vmlinuz = Path(env["VM_VMLINUZ"])
     if not vmlinuz.is_absolute():
-        vmlinuz = ROOT / vmlinuz
-    return vmlinuz, VM_CACHE / "initramfs.cpio.gz"
+        vmlinuz = root / vmlinuz
+    return vmlinuz, vm_cache / "initramfs.cpio.gz"
 
 
 def qemu_command(vmlinuz: Path, initrd: Path, job_rel: str, memory_mb: int, cpus: int) -> list[str]:
     qemu = shutil.which("qemu-system-x86_64")
     if qemu is None:
         raise HarnessError("qemu-system-x86_64 is not installed (apt-get install qemu-system-x86)")
-    append = f"console=ttyS0 quiet panic=-1 hil_root={ROOT} hil_job={job_rel}"
+    root = project_root()
+    append = f"console=ttyS0 quiet panic=-1 hil_root={root} hil_job={job_rel}"
     return [
         qemu,
         # A stock Debian guest kernel hangs under KVM here; TCG boots it in ~10 s.
@@ -202,7 +221,7 @@ def qemu_command(vmlinuz: Path, initrd: Path, job_rel: str, memory_mb: int, cpus
         "-virtfs",
         "local,path=/,mount_tag=hostroot,security_model=none,readonly=on,multidevs=remap",
         "-virtfs",
-        f"local,path={ROOT},mount_tag=project,security_model=none,multidevs=remap",
+        f"local,path={root},mount_tag=project,security_model=none,multidevs=remap",
     ]
 
 
@@ -215,11 +234,12 @@ def _run_vm(
     memory_mb: int = 1024,
     cpus: int = 2,
 ) -> RunResult:
+    root = project_root()
     try:
-        job_rel = str(run_dir.resolve().relative_to(ROOT)) + "/vm"
+        job_rel = str(run_dir.resolve().relative_to(root)) + "/vm"
     except ValueError as exc:
-        raise HarnessError(f"run folder {run_dir} must be inside the project {ROOT}") from exc
-    job = ROOT / job_rel
+        raise HarnessError(f"run folder {run_dir} must be inside the project {root}") from exc
+    job = root / job_rel
     job.mkdir(parents=True, exist_ok=True)
     for stale in ("rc", "rc.tmp", "booted"):
         (job / stale).unlink(missing_ok=True)
@@ -278,11 +298,12 @@ def _run_host(
 ) -> RunResult:
     script = run_dir / "host_cmd.sh"
     script.write_text(_job_script(cmd))
+    root = project_root()
     full_env = dict(os.environ)
     full_env.update(env)
     full_env["HIL_INSIDE"] = "host"
-    full_env["HIL_ROOT"] = str(ROOT)
-    full_env["PATH"] = f"{ROOT / '.venv' / 'bin'}:{full_env.get('PATH', '/usr/bin:/bin')}"
+    full_env["HIL_ROOT"] = str(root)
+    full_env["PATH"] = f"{root / '.venv' / 'bin'}:{full_env.get('PATH', '/usr/bin:/bin')}"
     argv = ["sh", str(script)]
     ns = None
     if _host_can_create_vcan():
@@ -308,7 +329,7 @@ def _run_host(
     try:
         proc = subprocess.Popen(
             argv,
-            cwd=ROOT,
+            cwd=root,
             env=full_env,
             stdin=subprocess.DEVNULL,
             stdout=subprocess.PIPE,

@@ -1,30 +1,31 @@
-#!/usr/bin/env python3
 """One HIL rig session on a SocketCAN bus: loggers, controller, plant node, bridge.
 
-Runs INSIDE the rig environment (scripts/hil/harness.py: vcan0 up, LCM multicast on lo).
-:class:`Rig` starts, in this order,
+Runs INSIDE the rig environment (:mod:`rig_host.hil.environment`: vcan0 up, LCM multicast on
+lo). :class:`Rig` starts, in this order,
 
-  can     ``candump -l`` on the interface (16 MiB receive buffer, drop monitor) -> can.log
+  can     ``candump -l`` on the channel (16 MiB receive buffer, drop monitor) -> can.log
   lcm     ``build/hil_lcm_logger`` (deep queue, loss report; 16 MiB UDP buffer) -> run.lcmlog
-  ctrl    ``build/rig_ctrl --can IFACE [--lockstep]``      (when built)         -> ctrl.log
-  bridge  ``rig bridge -i socketcan -c IFACE``              (when installed)    -> bridge.log
-  plant   ``build/hil_plant --can IFACE ...``          (when built)        -> plant.log
+  ctrl    ``build/rig_ctrl --channel CHANNEL [--lockstep]``  (when built)     -> ctrl.log
+  bridge  ``rig bridge -i socketcan -c CHANNEL``              (when installed) -> bridge.log
+  plant   ``build/hil_plant --channel CHANNEL ...``           (when built)     -> plant.log
 
 and stops bridge, controller, plant, then the loggers (SIGINT, then SIGKILL after a grace
 time). Every file of the run is in its out folder; ``rig.json`` records the command lines,
 what was missing and exit codes.
-:class:`Host` is the third node of the tests: it sends HOST_HEARTBEAT (10 Hz, from a thread,
-until ``close()`` or ``silence()``) and HOST_CMD / HOST_SETPOINT / HOST_ESTOP
-frames with the E2E protection of firmware/rig.dbc.
 
-As a program (what ``scripts/hil/run --rig`` calls): start the rig, run the scenario
-(``rig run FILE``) or the given command, stop the rig; exit with the command's status
-(or 3 when a rig node failed).
+:class:`Host` is the host's node on the bus: it sends HOST_HEARTBEAT (10 Hz, from a thread,
+until ``close()`` or ``silence()``) and HOST_CMD / HOST_SETPOINT / HOST_ESTOP frames with the
+E2E protection of firmware/rig.dbc (:mod:`rig_host.protocol`) and follows the controller's
+state.
+
+:class:`SessionSpec` and :func:`run_session` are the one way to run a whole session: start the
+rig, run the scenario (in this process, on the plant's clock) or a command, stop the rig.
+:func:`run_sessions` runs several from anywhere: directly when this process is already in the
+rig environment, otherwise in one rig environment (one VM boot) for all of them.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import secrets
@@ -35,30 +36,32 @@ import subprocess
 import sys
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
+from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import canraw
-import rigbus
+import can
+from cantools.database.can import Database
 
-ROOT = Path(__file__).resolve().parent.parent.parent
-BUILD = ROOT / "build"
-VENV_BIN = ROOT / ".venv" / "bin"
+from rig_host import protocol
+from rig_host.errors import RigError
+from rig_host.hil import environment
+from rig_host.socketcan_adapter import RigSocketcanBus
+
 LCM_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=16777216"
-
-
-def lcm_url_for(iface: str) -> str:
-    """One LCM port per bus (vcan0 -> 7667, vcan1 -> 7668, ...), so side-by-side rigs and
-    their loggers do not see each other's messages."""
-    digits = "".join(c for c in iface if c.isdigit())
-    return LCM_URL.replace(":7667?", f":{7667 + int(digits or 0)}?")
-
-
 BIG = 16 * 1024 * 1024
 LOCKSTEP_TIMEOUT_MS = 5000
 LOGGER_RT_PRIO = 90
+FIRST_PLANT_TIME_S = 30.0  # the plant starts after the scenario listens: allow for its start
+BRIDGE_READY_S = 120.0  # the bridge's Python start-up in a TCG guest on a busy host
+
+
+def lcm_url_for(channel: str) -> str:
+    """One LCM port per bus (vcan0 -> 7667, vcan1 -> 7668, ...), so side-by-side rigs and
+    their loggers do not see each other's messages."""
+    digits = "".join(c for c in channel if c.isdigit())
+    return LCM_URL.replace(":7667?", f":{7667 + int(digits or 0)}?")
 
 
 def lcm_tool(name: str) -> Path:
@@ -91,17 +94,6 @@ def _socket_count(pid: int) -> int:
         return 0
 
 
-def wait_listening(proc: subprocess.Popen[bytes], timeout_s: float = 60.0) -> None:
-    """Wait until ``proc`` has a socket open (LCM), then a moment for its subscriptions;
-    return at once if it exited, and after ``timeout_s`` in any case."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline and proc.poll() is None:
-        if _socket_count(proc.pid) >= 1:
-            time.sleep(1.0)
-            return
-        time.sleep(0.05)
-
-
 class Rig:
     """A rig session writing into ``out_dir``; use as a context manager or start()/stop()."""
 
@@ -114,7 +106,7 @@ class Rig:
         ctrl_mode: str | None = None,
         seed: int = 1,
         temp_degc: float = 30.0,
-        iface: str = "vcan0",
+        channel: str = "vcan0",
         duration_s: float = 0.0,
         plant_args: tuple[str, ...] = (),
         ctrl_args: tuple[str, ...] = (),
@@ -128,14 +120,17 @@ class Rig:
         for m in (mode, ctrl_mode):
             if m not in ("lockstep", "realtime"):
                 raise ValueError(f"mode must be lockstep or realtime, not {m!r}")
+        self.root = root = environment.project_root()
+        build = root / "build"
+        venv_bin = root / ".venv" / "bin"
         self.out = Path(out_dir)
         self.out.mkdir(parents=True, exist_ok=True)
-        self.iface = iface
+        self.channel = channel
         self.mode = mode
         self.ctrl_mode = ctrl_mode
-        self.lcm_url = lcm_url = lcm_url or lcm_url_for(iface)
+        self.lcm_url = lcm_url = lcm_url or lcm_url_for(channel)
         self.env = dict(os.environ, LCM_DEFAULT_URL=lcm_url)
-        self.env["PATH"] = f"{VENV_BIN}:{self.env.get('PATH', '/usr/bin:/bin')}"
+        self.env["PATH"] = f"{venv_bin}:{self.env.get('PATH', '/usr/bin:/bin')}"
         self.nodes: dict[str, Node] = {}
         self.missing: list[str] = []
         self.can_log = self.out / "can.log"
@@ -144,38 +139,39 @@ class Rig:
 
         candump = shutil.which("candump")
         if candump is None:
-            raise RuntimeError("candump (can-utils) is not installed")
-        self._add("can", [candump, "-l", "-d", "-r", str(BIG), iface], "candump.out")
+            raise RigError("candump (can-utils) is not installed", exit_code=3)
+        self._add("can", [candump, "-l", "-d", "-r", str(BIG), channel], "candump.out")
         self.lcm_stats = self.out / "lcm_stats.json"
-        ours = BUILD / "hil_lcm_logger"
+        ours = build / "hil_lcm_logger"
         if ours.exists():
-            argv = [str(ours), "--lcm", lcm_url, "--stats", str(self.lcm_stats)]
+            argv = [str(ours), "--lcm-url", lcm_url, "--stats", str(self.lcm_stats)]
             self._add("lcm", [*argv, str(self.lcm_log)])
         else:
             # lcm-logger keeps LCM's default queue of 30 messages and drops beyond it
             # without a word; the tests check PLANT_TRUTH for gaps either way.
             logger = lcm_tool("lcm-logger")
             if not logger.exists():
-                raise RuntimeError(f"{logger} missing: run scripts/bootstrap.sh")
-            self.missing.append(f"{ours} (make {ours.relative_to(ROOT)}); using lcm-logger")
+                raise RigError(f"{logger} missing: run scripts/bootstrap.sh", exit_code=3)
+            self.missing.append(f"{ours} (make {ours.relative_to(root)}); using lcm-logger")
             self._add("lcm", [str(logger), "-q", "-f", f"--lcm-url={lcm_url}", str(self.lcm_log)])
 
-        ctrl = BUILD / "rig_ctrl"
+        ctrl = build / "rig_ctrl"
         if with_ctrl:
             if ctrl.exists():
-                argv = [str(ctrl), "--can", iface]
+                argv = [str(ctrl), "--channel", channel]
                 if ctrl_mode == "lockstep":
-                    argv.append("--lockstep")
+                    # the same patience as the plant's (below): a starved VM is not a fault
+                    argv += ["--lockstep", "--lockstep-watchdog-ms", str(LOCKSTEP_TIMEOUT_MS)]
                 self._add("ctrl", self._pinned(argv + list(ctrl_args), 1))
             else:
                 self.missing.append(f"controller {ctrl} (firmware: make build/rig_ctrl)")
-        plant = BUILD / "hil_plant"
+        plant = build / "hil_plant"
         if with_plant:
             if plant.exists():
                 argv = [
                     str(plant),
-                    "--can",
-                    iface,
+                    "--channel",
+                    channel,
                     "--config",
                     config,
                     "--mode",
@@ -188,7 +184,7 @@ class Rig:
                     str(duration_s),
                     "--stats",
                     str(self.plant_stats),
-                    "--lcm",
+                    "--lcm-url",
                     lcm_url,
                     # Deterministic lockstep: wait for a slow controller rather than move on
                     # (a TCG VM on a busy host stalls for up to ~1 s); fault tests that
@@ -199,13 +195,13 @@ class Rig:
                 self._add("plant", self._pinned(argv + list(plant_args), 0))
             else:
                 self.missing.append(f"plant node {plant} (make build/hil_plant)")
-        rig_cli = VENV_BIN / "rig"
+        rig_cli = venv_bin / "rig"
         if with_bridge is None:
             with_bridge = rig_cli.exists() and self._has_bridge(rig_cli)
             if not with_bridge:
                 self.missing.append("bridge `rig bridge` (host_tools)")
         if with_bridge:
-            argv = [str(rig_cli), "bridge", "-i", "socketcan", "-c", iface, "--lcm-url", lcm_url]
+            argv = [str(rig_cli), "bridge", "-i", "socketcan", "-c", channel, "--lcm-url", lcm_url]
             if bridge_max_rate_hz:
                 argv += ["--max-rate-hz", f"{bridge_max_rate_hz:g}"]
             self._add("bridge", argv)
@@ -238,10 +234,10 @@ class Rig:
             # In lockstep the loggers and the bridge run above the rig's SCHED_FIFO nodes
             # (controller 80, plant 50): they mostly consume what arrives, so they cannot
             # hold the rig up beyond their own CPU time, but plant and controller
-            # ping-ponging on both vCPUs would otherwise leave them ~5 % of the CPU (measured:
-            # a bridge below them handled ~30 frames/s in the TCG guest and had a backlog of
-            # thousands at the stop). In real time they stay below, so they do not add to the
-            # loops' latency (their deep buffers absorb the wait).
+            # ping-ponging on both vCPUs would otherwise leave them ~5 % of the CPU (a
+            # bridge below them handles ~30 frames/s in the TCG guest and has a backlog of
+            # thousands at the stop). In real time they stay below, so they do not add to
+            # the loops' latency (their deep buffers absorb the wait).
             argv = ["chrt", "-f", str(LOGGER_RT_PRIO), *argv]
         self.nodes[name] = Node(name, argv, self.out / (log or f"{name}.log"))
 
@@ -256,7 +252,7 @@ class Rig:
             log.flush()
             node.proc = subprocess.Popen(
                 node.argv,
-                cwd=self.out if name == "can" else ROOT,
+                cwd=self.out if name == "can" else self.root,
                 env=self.env,
                 stdin=subprocess.DEVNULL,
                 stdout=log,
@@ -276,16 +272,17 @@ class Rig:
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             if node.proc.poll() is not None:
-                raise RuntimeError(
+                raise RigError(
                     f"{node.name} exited with {node.proc.returncode} at start; see {node.log}:\n"
-                    + node.log.read_text(errors="replace")[-2000:]
+                    + node.log.read_text(errors="replace")[-2000:],
+                    exit_code=3,
                 )
             if _socket_count(node.proc.pid) >= want:
                 time.sleep(0.2)  # socket() to bind() and the receive loop
                 return
             time.sleep(0.05)
         if node.name in ("can", "lcm"):
-            raise RuntimeError(f"{node.name} did not open its socket within {timeout_s} s")
+            raise RigError(f"{node.name} did not open its socket within {timeout_s} s", 3)
 
     def start(self, plant: bool = True) -> Rig:
         """Start the nodes; the plant last (or not at all, ``plant=False``, for a caller that
@@ -351,7 +348,7 @@ class Rig:
         self._collect_can_log()
         codes = {n: node.returncode for n, node in self.nodes.items()}
         summary = {
-            "iface": self.iface,
+            "channel": self.channel,
             "mode": self.mode,
             "ctrl_mode": self.ctrl_mode,
             "lcm_url": self.lcm_url,
@@ -400,19 +397,80 @@ class Rig:
 
     def stats(self) -> dict[str, Any]:
         """The plant node's exit statistics (after it stopped)."""
-        return json.loads(self.plant_stats.read_text())
+        data: dict[str, Any] = json.loads(self.plant_stats.read_text())
+        return data
+
+
+# -- the host's node ---------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Field:
+    """One DBC signal as bit arithmetic (cantools costs ~1 ms a frame in the TCG guest, and
+    the host node may run beside a busy rig)."""
+
+    start: int
+    length: int
+    signed: bool
+    scale: float
+    offset: float
+
+    def value(self, word: int) -> float:
+        raw = (word >> self.start) & ((1 << self.length) - 1)
+        if self.signed and raw >= 1 << (self.length - 1):
+            raw -= 1 << self.length
+        return raw * self.scale + self.offset
+
+
+@cache
+def _dbc() -> Database:
+    return protocol.load_dbc()
+
+
+def _field(message: str, signal_name: str) -> _Field:
+    sig = _dbc().get_message_by_name(message).get_signal_by_name(signal_name)
+    if sig.byte_order != "little_endian":
+        raise RigError(f"{message}.{signal_name}: only little-endian signals are decoded here")
+    return _Field(sig.start, sig.length, sig.is_signed, float(sig.scale), float(sig.offset))
+
+
+def choices(message: str, signal_name: str) -> dict[int, str]:
+    """The value table of a DBC signal (e.g. CTRL_STATUS.State: 0 -> "BOOT")."""
+    sig = _dbc().get_message_by_name(message).get_signal_by_name(signal_name)
+    return {int(k): str(v) for k, v in (sig.choices or {}).items()}
+
+
+def frame_id(message: str) -> int:
+    return int(_dbc().get_message_by_name(message).frame_id)
 
 
 class Host:
     """The host node: commands to the controller over CAN, E2E-protected, and the
     controller's state from its CTRL_STATUS / CTRL_TELEM_SPEED frames (kernel-filtered)."""
 
-    def __init__(self, iface: str = "vcan0", thermo: bool = False) -> None:
+    def __init__(self, channel: str = "vcan0", thermo: bool = False) -> None:
         """``thermo``: also follow the plant's thermocouple frames (temps, simulated time)."""
-        ids = (0x020, 0x300, 0x118) if thermo else (0x020, 0x300)
-        self.bus = canraw.RawCan(iface, rcvbuf=0, loopback=False, ids=())
-        self.rx = canraw.RawCan(iface, rcvbuf=1 << 20, loopback=False, ids=ids)
-        self.enc = rigbus.Encoder()
+        self.status_id = frame_id("CTRL_STATUS")
+        self.speed_id = frame_id("CTRL_TELEM_SPEED")
+        self.thermo_id = frame_id("PLANT_THERMO")
+        ids = [self.status_id, self.speed_id] + ([self.thermo_id] if thermo else [])
+        self.states = choices("CTRL_STATUS", "State")
+        self.requests = {v: k for k, v in choices("HOST_CMD", "Request").items()}
+        self._f = {
+            "state": _field("CTRL_STATUS", "State"),
+            "faults": _field("CTRL_STATUS", "Faults"),
+            "speed": _field("CTRL_TELEM_SPEED", "SpeedEst"),
+            "tc_a": _field("PLANT_THERMO", "TempA"),
+            "tc_b": _field("PLANT_THERMO", "TempB"),
+            "tick": _field("PLANT_THERMO", "Tick"),
+        }
+        self.tx = RigSocketcanBus(channel, rcvbuf_bytes=0)
+        self.rx = RigSocketcanBus(
+            channel,
+            rcvbuf_bytes=1 << 20,
+            can_filters=[{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in ids],
+        )
+        self.alive: dict[int, int] = {}
         self.state: int | None = None
         self.faults = 0
         self.speed_hz = 0.0
@@ -425,7 +483,7 @@ class Host:
         # stop when the heartbeat stops (HOST_LOST). One session per Host: a new Host is a
         # restarted host for the controller.
         self.session = 1 + secrets.randbelow(2**32 - 1)
-        self._hb_id, hb = self.enc.encode("HOST_HEARTBEAT", Session=self.session)
+        self._hb_id, hb = self.encode("HOST_HEARTBEAT", Session=self.session)
         self._hb = bytearray(hb)
         self._hb_alive = 0
         self._hb_stop = threading.Event()
@@ -436,15 +494,15 @@ class Host:
     def _beat(self) -> None:
         # encoded once (cantools is slow in the guest): only the counter and the CRC change
         self._hb[1] = (self._hb[1] & 0xF0) | self._hb_alive
-        self._hb[0] = rigbus.frame_crc(self._hb_id, self._hb)
+        self._hb[0] = protocol.frame_crc(self._hb_id, self._hb)
         self._hb_alive = (self._hb_alive + 1) & 0x0F
-        self.bus.send(self._hb_id, bytes(self._hb))
+        self.send_raw(self._hb_id, bytes(self._hb))
 
     def _heartbeat(self) -> None:
         while not self._hb_stop.wait(0.1):
             try:
                 self._beat()
-            except OSError:  # the bus went away (close): nothing left to keep alive
+            except (OSError, can.CanError):  # the bus went away (close): nothing to keep alive
                 return
 
     def silence(self) -> None:
@@ -454,38 +512,34 @@ class Host:
 
     def close(self) -> None:
         self.silence()
-        self.bus.close()
-        self.rx.close()
+        self.tx.shutdown()
+        self.rx.shutdown()
 
     def poll(self, timeout_s: float = 0.0) -> None:
         """Read the controller's state frames that are waiting (at most ``timeout_s``)."""
         deadline = time.monotonic() + timeout_s
+        f = self._f
         while True:
-            fr = self.rx.recv(max(0.0, deadline - time.monotonic()))
-            if fr is None:
+            msg = self.rx.recv(max(0.0, deadline - time.monotonic()))
+            if msg is None:
                 return
-            # Decoded by hand (layouts of firmware/rig.dbc): cantools costs ~1 ms a frame in
-            # the TCG guest, and this may run beside a busy rig.
-            if not rigbus.crc_ok(fr.can_id, fr.data):
+            can_id, data = msg.arbitration_id, bytes(msg.data)
+            if not protocol.crc_ok(can_id, data):
                 continue
-            v = int.from_bytes(fr.data, "little")
-            if fr.can_id == 0x118:  # PLANT_THERMO
-                self.tc_degc = (
-                    ((v >> 32) & 0xFFFF) * 0.01 - 100.0,
-                    ((v >> 48) & 0xFFFF) * 0.01 - 100.0,
-                )
-                tick = (v >> 16) & 0xFFFF
+            word = int.from_bytes(data, "little")
+            if can_id == self.thermo_id:
+                self.tc_degc = (f["tc_a"].value(word), f["tc_b"].value(word))
+                tick = int(f["tick"].value(word))
                 if tick < self._tick_last:
-                    self._tick_hi += 1 << 16
+                    self._tick_hi += 1 << f["tick"].length
                 self._tick_last = tick
                 self.sim_s = (self._tick_hi + tick) * 1e-3
                 continue
-            self.state = (v >> 12) & 0xF
-            if fr.can_id == 0x020:  # CTRL_STATUS
-                self.faults = (v >> 16) & 0xFFFFFFFF
-            else:  # CTRL_TELEM_SPEED
-                est = (v >> 16) & 0xFFFF
-                self.speed_hz = (est - 65536 if est >= 32768 else est) * 1e-3
+            self.state = int(f["state"].value(word))
+            if can_id == self.status_id:
+                self.faults = int(f["faults"].value(word))
+            else:
+                self.speed_hz = f["speed"].value(word)
 
     def wait_speed(self, target_hz: float, tol_hz: float, timeout_s: float) -> float:
         """Block until the controller's speed estimate is within tol of the target."""
@@ -498,25 +552,38 @@ class Host:
 
     def wait_state(self, wanted: set[str], timeout_s: float) -> str:
         """Block until the controller reports one of ``wanted`` (names); return it."""
-        codes = {v: k for k, v in rigbus.STATES.items()}
+        codes = {v: k for k, v in self.states.items()}
         want = {codes[w] for w in wanted}
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             self.poll(0.05)
             if self.state in want:
-                return rigbus.STATES[self.state]
-        now = rigbus.STATES.get(self.state, "none") if self.state is not None else "none"
+                return self.states[self.state]
+        now = self.states.get(self.state, "none") if self.state is not None else "none"
         raise TimeoutError(f"controller not in {sorted(wanted)} after {timeout_s} s (is {now})")
 
+    def encode(self, name: str, **signals: float) -> tuple[int, bytes]:
+        """A frame of this node's E2E sequence (the next alive counter of its ID)."""
+        can_id = frame_id(name)
+        alive = self.alive.get(can_id, 0)
+        can_id, data = protocol.encode(_dbc(), name, dict(signals), alive)
+        self.alive[can_id] = (alive + 1) & 0x0F
+        return can_id, data
+
+    def send_raw(self, can_id: int, data: bytes, dlc: int | None = None) -> None:
+        """One frame as given; ``dlc`` may differ from len(data) to forge wrong-DLC frames."""
+        n = len(data) if dlc is None else dlc
+        self.tx.send(can.Message(arbitration_id=can_id, is_extended_id=False, dlc=n, data=data))
+
     def send(self, name: str, **signals: float) -> None:
-        can_id, data = self.enc.encode(name, **signals)
-        self.bus.send(can_id, data)
+        can_id, data = self.encode(name, **signals)
+        self.send_raw(can_id, data)
         self.last_sent[can_id] = data
 
     def command(self, request: str, target_hz: float = 0.0, ramp_hz_s: float = 0.0) -> None:
         self.send(
             "HOST_CMD",
-            Request=rigbus.REQUESTS[request],
+            Request=self.requests[request],
             TargetSpeed=target_hz,
             RampRate=ramp_hz_s,
         )
@@ -534,85 +601,187 @@ class Host:
         self.send("HOST_ESTOP", EStop=int(on))
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", required=True, help="run folder (relative to the project)")
-    parser.add_argument("--config", default="sma")
-    parser.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"))
-    parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--temp-degc", type=float, default=30.0)
-    parser.add_argument("--iface", default="vcan0")
-    parser.add_argument("--scenario", default=None, help="scenario file for `rig run`")
-    parser.add_argument(
-        "--bridge-max-rate-hz",
-        type=float,
-        default=None,
-        help="bridge receives only frames sent at this rate or slower (rig bridge --max-rate-hz)",
+# -- whole sessions ----------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SessionSpec:
+    """What one session runs: the rig's set-up and a scenario file or a command."""
+
+    out_dir: str  # run folder (absolute, or relative to the project)
+    config: str = "sma"
+    mode: str = "lockstep"
+    seed: int = 1
+    temp_degc: float = 30.0
+    channel: str = "vcan0"
+    scenario: str | None = None  # scenario file (TOML), run on the plant's clock
+    command: tuple[str, ...] = ()  # or a command run while the rig is up
+    bridge_max_rate_hz: float | None = None
+
+    def out_path(self) -> Path:
+        p = Path(self.out_dir)
+        return p if p.is_absolute() else environment.project_root() / p
+
+
+def _bridge_listens(lc: Any, timeout_s: float) -> bool:
+    """Wait for the bridge's first BRIDGE_STATS: it subscribes to HOST_CMD before it
+    publishes them, so a command sent after this reaches the bus."""
+    from rig_host import runner
+
+    heard: list[bool] = []
+    sub = lc.subscribe("BRIDGE_STATS", lambda channel, data: heard.append(True))
+    deadline = time.monotonic() + timeout_s
+    try:
+        while not heard and time.monotonic() < deadline:
+            runner.handle(lc, 0.1)
+    finally:
+        lc.unsubscribe(sub)
+    return bool(heard)
+
+
+def _run_scenario(spec: SessionSpec, rig: Rig, out: Path, log: TextIO) -> int:
+    """The scenario on the plant's clock, sent through the bridge over LCM; the plant starts
+    once this listens, so simulated time starts with the scenario (otherwise the plant would
+    tick at rest, heaters off, through the start-up, and a run meant at 70 degC would begin
+    with chambers that had cooled towards the ambient)."""
+    from rig_host import runner, scenario
+
+    assert spec.scenario is not None
+    path = Path(spec.scenario)
+    if not path.is_absolute():
+        path = rig.root / path
+    sc = scenario.load(path)
+    lc = runner.open_lcm(rig.lcm_url)
+    if "bridge" in rig.nodes and not _bridge_listens(lc, BRIDGE_READY_S):
+        raise RigError(
+            f"the bridge published no BRIDGE_STATS within {BRIDGE_READY_S:.0f} s: the "
+            f"scenario's commands would be lost; see {rig.nodes['bridge'].log}",
+            exit_code=3,
+        )
+    start_plant = (lambda: rig.start_node("plant")) if "plant" in rig.nodes else None
+    result = runner.run_scenario(
+        sc,
+        lc,
+        rig.lcm_url,
+        out,
+        out.name,
+        scenario_path=path,
+        first_plant_s=FIRST_PLANT_TIME_S,
+        on_listening=start_plant,
+        progress=None,
+        log=log,
     )
-    parser.add_argument("command", nargs=argparse.REMAINDER)
-    args = parser.parse_args()
-    command = args.command[1:] if args.command[:1] == ["--"] else args.command
-    out = (ROOT / args.out).resolve()
-    if args.scenario:
-        rig_cli = VENV_BIN / "rig"
-        if not rig_cli.exists():
-            print("rig: --scenario needs the host tools' `rig` command", file=sys.stderr)
-            return 2
-        command = [str(rig_cli), "run", args.scenario, *command]
-    if not command:
-        print("rig: nothing to run (give --scenario FILE or -- COMMAND)", file=sys.stderr)
-        return 2
+    if result.completed:
+        return 0
+    return 130 if result.reason == "interrupted" else 3
+
+
+def run_session(spec: SessionSpec, log: TextIO = sys.stderr) -> int:
+    """Start the rig, run the scenario or command, stop the rig (in the rig environment).
+
+    Returns the scenario's or command's status, or 3 when it succeeded but a rig node failed.
+    """
+    if not spec.scenario and not spec.command:
+        raise RigError("a session needs a scenario file or a command")
+    out = spec.out_path()
     rig = Rig(
         out,
-        config=args.config,
-        mode=args.mode,
-        seed=args.seed,
-        temp_degc=args.temp_degc,
-        iface=args.iface,
-        bridge_max_rate_hz=args.bridge_max_rate_hz,
+        config=spec.config,
+        mode=spec.mode,
+        seed=spec.seed,
+        temp_degc=spec.temp_degc,
+        channel=spec.channel,
+        bridge_max_rate_hz=spec.bridge_max_rate_hz,
     )
     for what in rig.missing:
-        print(f"rig: not started, missing: {what}", file=sys.stderr)
+        log.write(f"rig session: not started, missing: {what}\n")
+
+    def on_term(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt  # SIGTERM ends a session like Ctrl-C: stop sent, logs closed
+
+    old_term = signal.signal(signal.SIGTERM, on_term)
     try:
         rig.start(plant=False)
-        env = dict(rig.env, HIL_RUN_DIR=str(out))
-        proc = subprocess.Popen(command, cwd=ROOT, env=env)
-        if "plant" in rig.nodes:
-            # The plant starts once the command listens on LCM: simulated time starts with
-            # the scenario. Otherwise the plant would tick at rest, heaters off, through the
-            # command's start-up (~15 simulated s in a TCG guest), and a run meant at 70 degC
-            # would begin with chambers that had cooled towards the ambient.
-            wait_listening(proc)
-            rig.start_node("plant")
-        rc = proc.wait()
+        if spec.scenario:
+            rc = _run_scenario(spec, rig, out, log)
+        else:
+            if "plant" in rig.nodes:
+                rig.start_node("plant")
+            rc = subprocess.run(list(spec.command), cwd=rig.root, env=rig.env).returncode
     finally:
         rig.stop()
-        write_run_meta(out, args, command)
+        signal.signal(signal.SIGTERM, old_term)
+        write_run_meta(out, spec)
     bad = rig.failed_nodes()
     for what in bad:
-        print(f"rig: node failed: {what}", file=sys.stderr)
-    print(f"rig: CAN log {rig.can_log}, LCM log {rig.lcm_log}", file=sys.stderr)
+        log.write(f"rig session: node failed: {what}\n")
+    log.write(f"rig session: CAN log {rig.can_log}, LCM log {rig.lcm_log}\n")
     return rc if rc != 0 else (3 if bad else 0)
 
 
-def write_run_meta(out: Path, args: argparse.Namespace, command: list[str]) -> None:
+def write_run_meta(out: Path, spec: SessionSpec) -> None:
     """The run folder's sidecar (rig_host.runmeta): what `rig analyze` / `rig report` read."""
     from rig_host import runmeta
 
     runmeta.write(
         out,
         runmeta.RunMeta(
-            config=args.config if args.config in runmeta.CONFIGS else None,
-            temp_degc=args.temp_degc,
-            seed=args.seed,
-            scenario=args.scenario,
+            config=spec.config if spec.config in runmeta.CONFIGS else None,
+            temp_degc=spec.temp_degc,
+            seed=spec.seed,
+            scenario=spec.scenario,
             source="hil",
             speed="controlled",
-            mode=args.mode,
-            command=command,
+            mode=spec.mode,
+            command=list(spec.command),
         ),
     )
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+def run_sessions(
+    specs: list[SessionSpec],
+    *,
+    run_dir: Path,
+    backend: str = "auto",
+    timeout_s: float = 3600.0,
+    echo: bool = False,
+) -> list[int]:
+    """Run every session in one rig environment (one VM boot); return their statuses.
+
+    Already inside the rig environment, they run here one after the other. ``run_dir`` keeps
+    the environment's own files (console log, the sessions' description and statuses).
+    Raises :class:`~rig_host.hil.environment.HarnessError` when the environment fails.
+    """
+    if environment.inside_rig():
+        return [run_session(s) for s in specs]
+    run_dir.mkdir(parents=True, exist_ok=True)
+    spec_file = run_dir / "sessions.json"
+    status_file = run_dir / "sessions-status.json"
+    status_file.unlink(missing_ok=True)
+    write_specs(spec_file, specs)
+    python = environment.project_root() / ".venv" / "bin" / "python"
+    res = environment.run(
+        [str(python), "-m", "rig_host.hil.inside", str(spec_file), str(status_file)],
+        run_dir=run_dir,
+        backend=backend,
+        timeout_s=timeout_s,
+        echo=echo,
+    )
+    if not status_file.exists():
+        tail = res.console_log.read_text(errors="replace")[-3000:]
+        raise environment.HarnessError(
+            f"the rig sessions wrote no statuses (exit {res.returncode}); "
+            f"console log {res.console_log}:\n{tail}"
+        )
+    statuses: list[int] = json.loads(status_file.read_text())
+    return statuses
+
+
+def write_specs(path: Path, specs: list[SessionSpec]) -> None:
+    """The sessions as JSON, for ``python -m rig_host.hil.inside``."""
+    path.write_text(json.dumps([asdict(s) for s in specs], indent=1))
+
+
+def load_specs(path: Path) -> list[SessionSpec]:
+    raw = json.loads(path.read_text())
+    return [SessionSpec(**{**d, "command": tuple(d.get("command", ()))}) for d in raw]
