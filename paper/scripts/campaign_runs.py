@@ -27,11 +27,8 @@ from pathlib import Path
 from typing import TextIO
 
 import numpy as np
+from rig_host.errors import CampaignError
 from rig_host.tasks import CommandResult, CommandTask, Engine
-
-
-class CampaignError(RuntimeError):
-    """A runner failed or wrote something the campaign cannot use."""
 
 
 @dataclass

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from rig_host.errors import CampaignError
 from rig_host.harmonic_balance import HBResult, RotorHB, solve_response
 from rig_host.rig_params import RigParams
 from rig_host.sma_modulus import ModulusTable
@@ -32,10 +33,6 @@ TABLE_FREQS_HZ = "5,10,15"
 # ~0.14 Hz wide) and 0.02 Hz through modes 3-4 where the branches fold.
 SWEEP_UP = "5:5.9:0.1,5.95:8.5:0.05,8.6:12.3:0.1,12.32:13.7:0.02,13.8:15:0.1"
 SWEEP_DOWN = "15:13.8:0.1,13.7:12.32:0.02,12.3:8.6:0.1,8.5:5.95:0.05,5.9:5:0.1"
-
-
-class CampaignError(RuntimeError):
-    pass
 
 
 @dataclass(frozen=True)

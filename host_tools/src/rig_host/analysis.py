@@ -531,6 +531,23 @@ def speed_tracking(
 # ---------------------------------------------------------------- whole run -----
 
 
+def json_safe(obj: Any, where: str = "", bad: list[str] | None = None) -> Any:
+    """obj with every non-finite float replaced by None (JSON null; bare NaN is no JSON), the
+    path of each replaced value appended to `bad`."""
+    if isinstance(obj, float | np.floating):
+        v = float(obj)
+        if math.isfinite(v):
+            return v
+        if bad is not None:
+            bad.append(where or "value")
+        return None
+    if isinstance(obj, dict):
+        return {k: json_safe(v, f"{where}.{k}" if where else str(k), bad) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_safe(v, f"{where}[{i}]", bad) for i, v in enumerate(obj)]
+    return obj
+
+
 @dataclass
 class RunAnalysis:
     source: str
@@ -554,30 +571,44 @@ class RunAnalysis:
         def arr(a: np.ndarray) -> list[float]:
             return [round(float(v), 9) for v in a]
 
-        return {
-            "source": self.source,
-            "label": self.label,
-            "kind": self.kind,
-            "meta": self.meta,
-            "issues": self.issues,
-            "summary": self.summary,
-            "modes": {str(k): (asdict(v) if v else None) for k, v in self.modes.items()},
-            "peaks": {k: [asdict(p) for p in v] for k, v in self.peaks.items()},
-            "release": {k: [asdict(p) for p in v] for k, v in self.release.items()},
-            "harmonics": {k: [asdict(p) for p in v] for k, v in self.harmonics.items()},
-            "chambers": {k: [asdict(s) for s in v] for k, v in self.chambers.items()},
-            "tracking": asdict(self.tracking) if self.tracking else None,
-            "faults": [asdict(e) for e in self.faults],
-            "envelopes": {
-                k: {
-                    "t_s": arr(e.t_s),
-                    "speed_hz": arr(e.speed_hz),
-                    "upper": arr(e.upper),
-                    "lower": arr(e.lower),
-                }
-                for k, e in self.envelopes.items()
-            },
-        }
+        return json_safe(
+            {
+                "source": self.source,
+                "label": self.label,
+                "kind": self.kind,
+                "meta": self.meta,
+                "issues": self.issues,
+                "summary": self.summary,
+                "modes": {str(k): (asdict(v) if v else None) for k, v in self.modes.items()},
+                "peaks": {k: [asdict(p) for p in v] for k, v in self.peaks.items()},
+                "release": {k: [asdict(p) for p in v] for k, v in self.release.items()},
+                "harmonics": {k: [asdict(p) for p in v] for k, v in self.harmonics.items()},
+                "chambers": {k: [asdict(s) for s in v] for k, v in self.chambers.items()},
+                "tracking": asdict(self.tracking) if self.tracking else None,
+                "faults": [asdict(e) for e in self.faults],
+                "envelopes": {
+                    k: {
+                        "t_s": arr(e.t_s),
+                        "speed_hz": arr(e.speed_hz),
+                        "upper": arr(e.upper),
+                        "lower": arr(e.lower),
+                    }
+                    for k, e in self.envelopes.items()
+                },
+            }
+        )
+
+    def note_nonfinite(self) -> None:
+        """Record, as an input problem, every result that came out NaN/Inf (written as null)."""
+        bad: list[str] = []
+        self.issues = [i for i in self.issues if not i.startswith("results not finite")]
+        json_safe(self.to_json(), "", bad)
+        if bad:
+            shown = ", ".join(sorted({b.split("[")[0] for b in bad})[:6])
+            self.issues.append(
+                f"results not finite (written as null): {len(bad)} value(s) in {shown}; "
+                "the input has no finite samples there"
+            )
 
 
 def classify(t: np.ndarray, speed_hz: np.ndarray) -> str:
@@ -676,6 +707,7 @@ def analyze(
             res.summary[f"{sig}_max_amplitude_rad"] = float(np.max(e.amplitude))
     res.summary["duration_s"] = float(t[-1] - t[0]) if len(t) else 0.0
     res.summary["max_speed_hz"] = float(np.max(speed)) if len(speed) else 0.0
+    res.note_nonfinite()
     return res
 
 
@@ -743,4 +775,5 @@ def analyze_sweep_table(
     res.modes = best
     res.summary["max_speed_hz"] = float(np.max(speed)) if len(speed) else 0.0
     res.summary["duration_s"] = 0.0
+    res.note_nonfinite()
     return res

@@ -19,10 +19,19 @@ import time
 from pathlib import Path
 from typing import Any
 
-from rig_host.errors import RigError
+from rig_host import cli_args
+from rig_host.cli_args import OneLineParser, integer, number
+from rig_host.errors import (
+    EXIT_CHECKS_FAILED,
+    EXIT_INPUT_PROBLEMS,
+    EXIT_INTERRUPTED,
+    EXIT_RUNTIME,
+    RigError,
+)
 
 DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=16777216"
-EXIT_INPUT_PROBLEMS = 4
+DURATION_MAX_S = 1e7  # [s] --duration of bridge and log (about 4 months)
+TEMP_RANGE_DEGC = (-20.0, 120.0)  # [degC] --temp-degc, and temp_c in a run's metadata
 
 
 def _lcm_url(arg: str | None) -> str:
@@ -79,11 +88,18 @@ def cmd_bridge(args: argparse.Namespace) -> int:
     def factory() -> can.BusABC:
         return canbus.open_bus(spec, can_filters=filters)
 
+    can_log_path = cli_args.out_file(args.can_log, "--can-log") if args.can_log else None
     bus = factory()
-    can_log = can.Logger(args.can_log) if args.can_log else None
+    can_log = None
+    if can_log_path is not None:
+        try:
+            can_log = can.Logger(str(can_log_path))
+        except (OSError, ValueError) as exc:
+            bus.shutdown()
+            raise RigError(f"--can-log {can_log_path}: {exc}") from None
     bridge = Bridge(bus, lc, db, bus_factory=factory, can_log=can_log, generic=args.generic)
     stop = _StopFlag(sigint=True)
-    deadline = time.monotonic() + args.duration if args.duration else None
+    deadline = time.monotonic() + args.duration if args.duration is not None else None
 
     def should_stop() -> bool:
         return stop() or (deadline is not None and time.monotonic() >= deadline)
@@ -118,7 +134,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"{sc.duration_s:9.2f} s  end ({len(sc.commands)} commands)")
         return 0
     run_id = args.name or f"{Path(args.scenario).stem}-{time.strftime('%Y%m%d-%H%M%S')}"
-    out_dir = Path(args.out or "out") / run_id
+    out_dir = cli_args.out_dir(Path(args.out or "out") / run_id)
     from rig_host import canbus
 
     url = _lcm_url(args.lcm_url)
@@ -148,7 +164,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         signal.signal(signal.SIGTERM, old_term)
     if result.completed:
         return 0
-    return 130 if result.reason == "interrupted" else 3
+    return EXIT_INTERRUPTED if result.reason == "interrupted" else EXIT_RUNTIME
 
 
 def cmd_log(args: argparse.Namespace) -> int:
@@ -158,9 +174,9 @@ def cmd_log(args: argparse.Namespace) -> int:
     url = _lcm_url(args.lcm_url)
     lc = _lcm(url)
     bus = canbus.bus_spec(args)
-    rec = Recorder(Path(args.out), url, lc, bus, args.logger)
+    rec = Recorder(cli_args.out_dir(args.out), url, lc, bus, args.logger)
     stop = _StopFlag(sigint=True)
-    deadline = time.monotonic() + args.duration if args.duration else None
+    deadline = time.monotonic() + args.duration if args.duration is not None else None
     rec.start()
     try:
         while not stop() and (deadline is None or time.monotonic() < deadline):
@@ -173,6 +189,21 @@ def cmd_log(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------- analyze / report / demo
+
+
+def _meta_temp(path: str, text: str | None) -> float | None:
+    """temp_c from a run's metadata (CSV '# temp_c = ..', RUN_START marker, sidecar): a number
+    in TEMP_RANGE_DEGC, else a RigError naming the file."""
+    if text is None or str(text).strip() == "":
+        return None
+    lo, hi = TEMP_RANGE_DEGC
+    try:
+        v = float(text)
+    except ValueError:
+        raise RigError(f"{path}: metadata temp_c {text!r}: not a number") from None
+    if not math.isfinite(v) or not lo <= v <= hi:
+        raise RigError(f"{path}: metadata temp_c {text!r}: outside {lo:g}..{hi:g} degC")
+    return v
 
 
 def _load_and_analyze(
@@ -195,8 +226,10 @@ def _load_and_analyze(
         print(f"rig: warning: {runmeta.missing_warning(path)}", file=sys.stderr)
     key = None
     if "config" in data.meta:
-        temp = data.meta.get("temp_c")
-        key = paper.config_key(data.meta["config"], float(temp) if temp else None)
+        config_name = data.meta["config"].strip().lower()
+        if config_name not in ("steel", "sma"):
+            raise RigError(f"{path}: metadata config {data.meta['config']!r}: not steel or sma")
+        key = paper.config_key(config_name, _meta_temp(path, data.meta.get("temp_c")))
     ref = None
     if key in paper.TABLE3:
         ref = {m: r.speed_hz for m, r in paper.TABLE3[key].items() if r is not None} or None
@@ -226,6 +259,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         out = Path(args.out) if args.out else Path("out") / "analysis" / res.label
         if len(args.logs) > 1 and args.out:
             out = out / f"{i}_{res.label}"
+        cli_args.out_dir(out)
         files = report.write_run_report(res, data, out)
         print(f"{path}: {res.kind}; {files['json']}; {files['html']}")
         results.append(res)
@@ -235,11 +269,11 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     from rig_host import progress, report
 
+    out = cli_args.out_dir(args.out)
     runs = [
         _load_and_analyze(p, args.config, args.temp_degc, args.kind)
         for p in progress.each(args.runs, len(args.runs), "rig report")
     ]
-    out = Path(args.out)
     rep = report.write_comparison_report(runs, out)
     print(report.peak_table_text(rep["rows"]))
     for c in rep["checks"]:
@@ -252,9 +286,9 @@ def cmd_report(args: argparse.Namespace) -> int:
             "a kind the paper's values apply to); see --config, --temp-degc, --kind",
             file=sys.stderr,
         )
-        return 1
+        return EXIT_CHECKS_FAILED
     if args.strict and rep["failed"]:
-        return 1
+        return EXIT_CHECKS_FAILED
     return EXIT_INPUT_PROBLEMS if problems else 0
 
 
@@ -264,7 +298,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
     t0 = time.monotonic()
     rep = run_demo(
-        args.source, Path(args.out), Path(args.csv_dir) if args.csv_dir else None, args.runner
+        args.source,
+        cli_args.out_dir(args.out),
+        Path(args.csv_dir) if args.csv_dir else None,
+        args.runner,
     )
     print(report.peak_table_text(rep["rows"]))
     for c in rep["checks"]:
@@ -276,8 +313,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     print(f"report: {Path(rep['html']).resolve()}")
     if args.strict and rep["passed"] + rep["failed"] == 0:
         print("rig demo: --strict: nothing was judged", file=sys.stderr)
-        return 1
-    return 1 if args.strict and rep["failed"] else 0
+        return EXIT_CHECKS_FAILED
+    return EXIT_CHECKS_FAILED if args.strict and rep["failed"] else 0
 
 
 def cmd_faults(args: argparse.Namespace) -> int:
@@ -347,7 +384,7 @@ def cmd_check_can(args: argparse.Namespace) -> int:
         checkcan.write_json(rep, Path(args.json))
     problems = _print_issues(rep.issues)
     if not rep.ok:
-        return 1
+        return EXIT_CHECKS_FAILED
     return EXIT_INPUT_PROBLEMS if problems else 0
 
 
@@ -358,16 +395,6 @@ def _print_issues(issues: list[str]) -> int:
 
 
 # ---------------------------------------------------------------- parser
-
-
-def _finite_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
-    return v
 
 
 def _version() -> str:
@@ -389,7 +416,7 @@ def _version() -> str:
 def build_parser() -> argparse.ArgumentParser:
     from rig_host import canbus
 
-    p = argparse.ArgumentParser(
+    p = OneLineParser(
         prog="rig", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     p.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
@@ -421,7 +448,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     b.add_argument(
         "--nice",
-        type=int,
+        type=integer(0, 19),
         default=10,
         metavar="N",
         help="lower the bridge's CPU priority by N (default 10; 0 = unchanged): on "
@@ -429,17 +456,22 @@ def build_parser() -> argparse.ArgumentParser:
     )
     b.add_argument(
         "--max-rate-hz",
-        type=float,
+        type=number(1e-3, 1e5, "Hz"),
         metavar="R",
         help="receive only frames the DBC sends at R Hz or less, and event frames "
         "(kernel filters): on a slow host (the TCG VM) a bridge cannot take the 1 kHz "
         "frames, which candump's CAN log and the plant's PLANT_TRUTH carry anyway; "
         "frames outside the filter are not counted either",
     )
-    b.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
+    b.add_argument(
+        "--duration",
+        type=number(1e-3, DURATION_MAX_S, "s"),
+        metavar="S",
+        help="stop after S seconds (default: until SIGINT/SIGTERM)",
+    )
     b.add_argument(
         "--stats-period",
-        type=float,
+        type=number(0.01, 3600.0, "s"),
         default=1.0,
         metavar="S",
         help="BRIDGE_STATS period (default 1 s)",
@@ -477,7 +509,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.add_argument(
         "--stall-s",
-        type=float,
+        type=number(0.1, 3600.0, "s"),
         default=10.0,
         metavar="S",
         help="with plant time: abort (stop sent) if it stands still for S seconds",
@@ -501,7 +533,12 @@ def build_parser() -> argparse.ArgumentParser:
         default="auto",
         help="LCM logging backend",
     )
-    g.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
+    g.add_argument(
+        "--duration",
+        type=number(1e-3, DURATION_MAX_S, "s"),
+        metavar="S",
+        help="stop after S seconds (default: until SIGINT/SIGTERM)",
+    )
     g.set_defaults(func=cmd_log)
 
     a = sub.add_parser(
@@ -520,7 +557,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="spring configuration (default: the run's metadata, meta.json / X.csv.meta.json)",
     )
     a.add_argument(
-        "--temp-degc", type=_finite_float, help="SMA chamber temperature of the run [degC]"
+        "--temp-degc",
+        type=number(*TEMP_RANGE_DEGC, "degC"),
+        help="SMA chamber temperature of the run [degC]",
     )
     a.add_argument(
         "--kind",
@@ -542,7 +581,11 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("steel", "sma"),
         help="configuration for all runs (default: each run's metadata)",
     )
-    rp.add_argument("--temp-degc", type=_finite_float, help="SMA temperature for all runs [degC]")
+    rp.add_argument(
+        "--temp-degc",
+        type=number(*TEMP_RANGE_DEGC, "degC"),
+        help="SMA temperature for all runs [degC]",
+    )
     rp.add_argument(
         "--kind",
         choices=("ramp", "sweep", "release", "constant"),
@@ -687,9 +730,13 @@ def main(argv: list[str] | None = None) -> int:
     except RigError as exc:
         print(f"rig {args.command}: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except OSError as exc:  # a write that failed (disk full, folder gone): never a traceback
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"rig {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return EXIT_RUNTIME
     except KeyboardInterrupt:
         print(f"rig {args.command}: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     return rc
 
 

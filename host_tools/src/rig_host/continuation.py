@@ -23,10 +23,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from rig_host.errors import RigRuntimeError
+
 Residual = Callable[[np.ndarray], np.ndarray]
 
 
-class ContinuationError(RuntimeError):
+class ContinuationError(RigRuntimeError, RuntimeError):
     """The corrector failed to converge even at the minimum step."""
 
 

@@ -50,6 +50,8 @@ import cantools
 from cantools.database.can import Database
 from cantools.database.can.c_source import camel_to_snake_case
 
+from rig_host.errors import RigError
+
 #: LCM constant prefix -> the value table the constants mirror.
 LCM_MIRRORS = {"STATE": "CTRL_STATE", "CMD": "CTRL_REQ"}
 
@@ -74,7 +76,7 @@ class Table:
         return "".join(p.capitalize() for p in self.name.split("_"))
 
 
-class GenError(Exception):
+class GenError(RigError):
     """A DBC or LCM file that breaks the single-source rules."""
 
 

@@ -50,6 +50,7 @@ from rig_host.continuation import (
     newton_fixed_lam,
     sweep_indices,
 )
+from rig_host.errors import RigRuntimeError
 from rig_host.rig_params import (
     SMA_SPRING,
     RigParams,
@@ -87,7 +88,7 @@ def cubic_fundamental(p: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndar
     return p * s0 + 0.5 * (p * sc + q * pq), q * s0 + 0.5 * (p * pq - q * sc)
 
 
-class HBError(RuntimeError):
+class HBError(RigRuntimeError, RuntimeError):
     """Bad configuration or a failed solve."""
 
 

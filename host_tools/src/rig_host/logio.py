@@ -378,9 +378,50 @@ def read_csv(path: str | Path) -> RunData:
         for base in ("alpha", "beta"):
             if f"{base}_amp_rad" not in raw and f"{base}_amp_deg" in raw:
                 raw[f"{base}_amp_rad"] = np.deg2rad(raw[f"{base}_amp_deg"])
+        raw = _sanitise(p, raw, issues)
+        if not np.all(np.isfinite(raw.get("speed_hz", np.zeros(0)))):
+            raise RigError(f"{p}: sweep table: speed_hz has values that are not finite")
         raw["t_s"] = np.arange(len(rows), dtype=float)  # row index: the sweep's order
         return RunData(p, raw, meta=meta, issues=issues)
-    return RunData(p, _canonicalise(raw), meta=meta, issues=issues)
+    return RunData(p, _canonicalise(_sanitise(p, raw, issues)), meta=meta, issues=issues)
+
+
+VALUE_LIMIT = 1e15  # |value| of any column of a run (not a utime): beyond it, not a measurement
+MIN_SAMPLES = 2  # a time series needs two samples to have a rate, an envelope, a duration
+
+
+def _sanitise(p: Path, cols: dict[str, np.ndarray], issues: list[str]) -> dict[str, np.ndarray]:
+    """Values that are not finite, or beyond VALUE_LIMIT, become NaN (missing) with one issue
+    per column; samples without a finite time are dropped. Fewer than MIN_SAMPLES usable
+    samples: a RigError (nothing to analyse)."""
+    out: dict[str, np.ndarray] = {}
+    counts: list[str] = []
+    for name, v in cols.items():
+        a = np.asarray(v, dtype=float)
+        if name.startswith("utime"):
+            out[name] = a
+            continue
+        bad = ~np.isfinite(a) | (np.abs(np.nan_to_num(a, nan=0.0)) > VALUE_LIMIT)
+        n = int(np.count_nonzero(bad))
+        if n:
+            counts.append(f"{name} ({n} of {len(a)})")
+            a = np.where(bad, np.nan, a)
+        out[name] = a
+    if counts:
+        shown = ", ".join(counts[:8]) + (f" and {len(counts) - 8} more" if len(counts) > 8 else "")
+        issues.append(
+            f"{p}: values not finite or beyond {VALUE_LIMIT:g}, treated as missing: {shown}"
+        )
+    if "t_s" in out:
+        keep = np.isfinite(out["t_s"])
+        if not np.all(keep):
+            out = {k: v[keep] for k, v in out.items()}
+        if len(out["t_s"]) < MIN_SAMPLES:
+            raise RigError(
+                f"{p}: {len(out['t_s'])} usable sample(s) with a finite time; at least "
+                f"{MIN_SAMPLES} are needed"
+            )
+    return out
 
 
 def _is_float(s: str) -> bool:
@@ -413,6 +454,11 @@ def run_from_lcm(log: LcmLog) -> RunData:
             utime = utime[order]
     if not cols and chans.get("SENSORS"):
         sens, _ = decode_channel(log, "SENSORS")
+        if 0 < len(sens) < MIN_SAMPLES:
+            raise RigError(
+                f"{log.path}: {len(sens)} SENSORS event(s) and no PLANT_TRUTH; at least "
+                f"{MIN_SAMPLES} samples are needed"
+            )
         if len(sens):
             utime = sens.get("utime_us")
             t = (utime - utime[0]) * 1e-6
@@ -488,9 +534,15 @@ def run_from_lcm(log: LcmLog) -> RunData:
         if m.event == 3:  # run_marker_t.EVENT_SETPOINT
             try:
                 d = json.loads(m.detail_json)
+                if not isinstance(d, dict):
+                    raise TypeError("not an object")
                 a = float(d["chamber_a_setpoint_degc"]) if d.get("chamber_a_enable", True) else 0.0
                 b = float(d["chamber_b_setpoint_degc"]) if d.get("chamber_b_enable", True) else 0.0
-            except (ValueError, KeyError, TypeError):
+                if not (math.isfinite(a) and math.isfinite(b)):
+                    raise ValueError("not finite")
+            except (ValueError, KeyError, TypeError) as exc:
+                log.issues.append(f"{log.path}: SETPOINT marker at {m.t_s:.3f} s: bad detail "
+                                  f"({exc}); ignored")  # fmt: skip
                 continue
             key = int(np.interp(m.t_s, cols["t_s"], utime)) // 10_000 if len(utime) > 1 else 0
             if not any(abs(k - key) <= 1 for k in sp_events):
@@ -502,9 +554,9 @@ def run_from_lcm(log: LcmLog) -> RunData:
             vals = np.asarray([sp_events[k][i] for k in keys])
             held = _zoh(t_sp, vals, cols["t_s"])
             cols[dst] = np.where(cols["t_s"] < t_sp[0], 0.0, held)  # 0 = no set-point yet
-    return RunData(
-        log.path, _canonicalise(cols), meta=meta, markers=markers, issues=list(log.issues)
-    )
+    issues = list(log.issues)
+    cols = _sanitise(log.path, cols, issues)
+    return RunData(log.path, _canonicalise(cols), meta=meta, markers=markers, issues=issues)
 
 
 def load_run(path: str | Path) -> RunData:

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from rig_host import paper, plots
-from rig_host.analysis import RunAnalysis
+from rig_host.analysis import RunAnalysis, json_safe
 from rig_host.logio import RunData
 
 DEG = 180.0 / math.pi
@@ -411,7 +411,7 @@ def write_run_report(res: RunAnalysis, run: RunData | None, out: Path) -> dict[s
     out.mkdir(parents=True, exist_ok=True)
     stem = "run"
     js = out / "analysis.json"
-    js.write_text(json.dumps(res.to_json(), indent=1))
+    js.write_text(json.dumps(res.to_json(), indent=1, allow_nan=False))
     figs = run_figures(res, run, out, stem)
     body = [_run_section(res, figs)]
     if res.modes:
@@ -494,5 +494,5 @@ def write_comparison_report(
         "passed": n_pass,
         "failed": n_fail,
     }
-    (out / "report.json").write_text(json.dumps(summary, indent=1))
+    (out / "report.json").write_text(json.dumps(json_safe(summary), indent=1, allow_nan=False))
     return {"html": rep, "rows": rows, "checks": checks, "passed": n_pass, "failed": n_fail}

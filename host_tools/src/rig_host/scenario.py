@@ -61,6 +61,10 @@ SETPOINT_RANGE_DEGC = (
     bound("HOST_SETPOINT", "TrefA").maximum,
 )
 SWEEP_RATE_HZ_S = 1.0  # speed change between sweep steps [Hz/s]
+RAMP_RESOLUTION_HZ_S = 1e-3  # HOST_CMD.RampRate resolution: the smallest rate the wire carries
+MAX_DIRECTIONS = 16  # entries of a sweep's `directions`
+MAX_COMMANDS = 100_000  # host commands of one scenario (a sweep makes one per speed)
+MAX_FILE_BYTES = 1 << 20  # scenario files are small; a larger one is not a scenario
 
 
 @dataclass
@@ -183,20 +187,51 @@ def check_fault_spec(where: _Where, k: int, step: dict[str, Any]) -> str:
     return proc.stdout.strip()
 
 
+RIG_CONFIGS = ("steel", "sma")
+RIG_TEMP_RANGE_DEGC = (-20.0, 120.0)
+
+
+def _check_rig(p: Path, rig: dict[str, Any]) -> None:
+    """[rig] goes into the run's metadata: its known fields must be what readers expect."""
+    if "config" in rig and rig["config"] not in RIG_CONFIGS:
+        raise RigError(f"{p}: [rig] config must be steel or sma, got {rig['config']!r:.60}")
+    if "temp_c" in rig:
+        v = rig["temp_c"]
+        lo, hi = RIG_TEMP_RANGE_DEGC
+        if isinstance(v, bool) or not isinstance(v, int | float) or not lo <= v <= hi:
+            raise RigError(f"{p}: [rig] temp_c must be a number in {lo:g}..{hi:g}, got {v!r:.60}")
+
+
+def _bool(where: _Where, k: int, step: dict[str, Any], key: str, default: bool) -> bool:
+    v = step.get(key, default)
+    if not isinstance(v, bool):
+        raise where.error(k, key, f"must be true or false, got {v!r}")
+    return v
+
+
 def load(path: str | Path) -> Scenario:
     p = Path(path)
     try:
+        if p.stat().st_size > MAX_FILE_BYTES:
+            raise RigError(f"{p}: larger than {MAX_FILE_BYTES} bytes: not a scenario file")
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise RigError(f"{p}: no such scenario file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise RigError(f"{p}: cannot read: {exc}") from None
+    return loads(p, text)
+
+
+def loads(p: Path, text: str) -> Scenario:
+    """Parse scenario text (p names it in messages)."""
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         m = re.search(r"line (\d+)", str(exc))
         line = f"{m.group(1)}:" if m else ""
         raise RigError(f"{p}:{line} TOML syntax error: {exc}") from None
+    except RecursionError:
+        raise RigError(f"{p}: TOML nested too deeply (not a scenario file)") from None
     return parse(p, text, doc)
 
 
@@ -211,18 +246,24 @@ def parse(p: Path, text: str, doc: dict[str, Any]) -> Scenario:
     rig = doc.get("rig", {})
     if not isinstance(rig, dict):
         raise RigError(f"{p}:1: [rig] must be a table")
+    _check_rig(p, rig)
+    name = doc.get("name", p.stem)
+    if not isinstance(name, str):
+        raise RigError(f"{p}:1: name must be a string, got {name!r:.60}")
     cmds: list[Command] = []
     segs: list[Segment] = []
     t = 0.0
     speed = 0.0
     running = False
     for k, step in enumerate(steps):
+        if not isinstance(step, dict):
+            raise where.error(k, None, f"a step must be a [[step]] table, got {step!r:.60}")
         kind = step.get("kind")
-        if kind not in KINDS:
+        if not isinstance(kind, str) or kind not in KINDS:
             raise where.error(
                 k,
                 "kind" if "kind" in step else None,
-                f"kind must be one of {', '.join(sorted(KINDS))}, got {kind!r}",
+                f"kind must be one of {', '.join(sorted(KINDS))}, got {kind!r:.60}",
             )
         extra = set(step) - FIELDS[kind] - {"kind", "label"}
         if extra:
@@ -233,7 +274,9 @@ def parse(p: Path, text: str, doc: dict[str, Any]) -> Scenario:
                 f"not a field of a {kind!r} step "
                 f"(allowed: {', '.join(sorted(FIELDS[kind])) or 'none'})",
             )
-        label = str(step.get("label", kind))
+        label = step.get("label", kind)
+        if not isinstance(label, str):
+            raise where.error(k, "label", f"must be a string, got {label!r:.60}")
         t0 = t
         detail: dict[str, Any] = {"kind": kind}
         if kind == "setpoint":
@@ -252,8 +295,8 @@ def parse(p: Path, text: str, doc: dict[str, Any]) -> Scenario:
             args: dict[str, float | bool] = {
                 "chamber_a_setpoint_degc": a,
                 "chamber_b_setpoint_degc": b,
-                "chamber_a_enable": bool(step.get("a_enable", True)),
-                "chamber_b_enable": bool(step.get("b_enable", True)),
+                "chamber_a_enable": _bool(where, k, step, "a_enable", True),
+                "chamber_b_enable": _bool(where, k, step, "b_enable", True),
             }
             cmds.append(Command(t, "setpoint", args, k, label))
             detail.update(a_degc=a, b_degc=b)
@@ -261,13 +304,20 @@ def parse(p: Path, text: str, doc: dict[str, Any]) -> Scenario:
             t += _num(where, k, step, "duration_s", 0.0, 1e6)
         elif kind == "ramp":
             to = _num(where, k, step, "to_hz", 0.0, SPEED_MAX_HZ)
+            if "rate_hz_s" in step and "duration_s" in step:
+                raise where.error(k, "duration_s", "give rate_hz_s or duration_s, not both")
             if "rate_hz_s" in step:
-                rate = _num(where, k, step, "rate_hz_s", 1e-3, RAMP_MAX_HZ_S)
+                rate = _num(where, k, step, "rate_hz_s", RAMP_RESOLUTION_HZ_S, RAMP_MAX_HZ_S)
+                ramp_s = abs(to - speed) / rate
             elif "duration_s" in step:
-                dur = _num(where, k, step, "duration_s", 1e-3, 1e6)
-                rate = abs(to - speed) / dur
+                ramp_s = _num(where, k, step, "duration_s", 1e-3, 1e6)
+                rate = abs(to - speed) / ramp_s
                 if rate > RAMP_MAX_HZ_S:
                     raise where.error(k, "duration_s", f"needs {rate:.2f} Hz/s > {RAMP_MAX_HZ_S}")
+                # a ramp to the current speed (or slower than the wire resolves) still sends a
+                # valid rate: the firmware refuses RUN / SET_SPEED with rate 0; the speed is
+                # reached within duration_s and held for the rest of it
+                rate = max(rate, RAMP_RESOLUTION_HZ_S)
             else:
                 raise where.error(k, None, "give rate_hz_s or duration_s")
             cmds.append(
@@ -280,7 +330,7 @@ def parse(p: Path, text: str, doc: dict[str, Any]) -> Scenario:
                 )
             )
             running = True
-            t += abs(to - speed) / rate if rate > 0 else 0.0
+            t += ramp_s
             detail.update(from_hz=speed, to_hz=to, rate_hz_s=rate)
             speed = to
         elif kind == "sweep":
@@ -290,10 +340,22 @@ def parse(p: Path, text: str, doc: dict[str, Any]) -> Scenario:
             dwell = _num(where, k, step, "dwell_s", 0.1, 1e5)
             rate = _num(where, k, step, "rate_hz_s", 1e-3, RAMP_MAX_HZ_S, SWEEP_RATE_HZ_S)
             dirs = step.get("directions", ["up"])
-            if not isinstance(dirs, list) or not dirs or any(d not in ("up", "down") for d in dirs):
-                raise where.error(k, "directions", f'must be a list of "up"/"down", got {dirs!r}')
+            if (
+                not isinstance(dirs, list)
+                or not 1 <= len(dirs) <= MAX_DIRECTIONS
+                or any(d not in ("up", "down") for d in dirs)
+            ):
+                raise where.error(
+                    k,
+                    "directions",
+                    f'must be a list of 1..{MAX_DIRECTIONS} "up"/"down", got {dirs!r:.60}',
+                )
             lo_f, hi_f = min(f0, f1), max(f0, f1)
             n = math.floor((hi_f - lo_f) / df + 1e-9)
+            if len(cmds) + (n + 1) * len(dirs) > MAX_COMMANDS:
+                raise where.error(
+                    k, "step_hz", f"the scenario would send more than {MAX_COMMANDS} commands"
+                )
             grid = [lo_f + i * df for i in range(n + 1)]
             for d in dirs:
                 for f in grid if d == "up" else grid[::-1]:
@@ -327,4 +389,4 @@ def parse(p: Path, text: str, doc: dict[str, Any]) -> Scenario:
             cmds.append(Command(t, "fault", {"spec": spec}, k, label))
             detail.update(spec=spec)
         segs.append(Segment(k, kind, t0, t - t0, detail))
-    return Scenario(p, str(doc.get("name", p.stem)), dict(rig), cmds, segs)
+    return Scenario(p, name, dict(rig), cmds, segs)

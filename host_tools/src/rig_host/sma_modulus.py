@@ -21,8 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
+from rig_host.errors import RigError
 
-class ModulusTableError(ValueError):
+
+class ModulusTableError(RigError, ValueError):
     """A complex-modulus table file is malformed."""
 
 

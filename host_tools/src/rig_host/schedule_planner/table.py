@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
+from rig_host.errors import RigError
+
 MAX_ENTRIES = 16  # table capacity of the controller [-]
 SETPOINT_MIN_DEGC = 20.0  # [degC] the firmware's chamber limits (chamber.tref_min/max_degc)
 SETPOINT_MAX_DEGC = 85.0  # [degC]
@@ -20,7 +22,7 @@ RAMP_START_HZ = 0.1  # [Hz] "from the start of the ramp": twice the firmware's 0
 MIN_INTERVAL_HZ = 0.08  # [Hz] narrowest entry interval the planner writes (> the hysteresis)
 
 
-class ScheduleError(ValueError):
+class ScheduleError(RigError, ValueError):
     """An invalid schedule table or planner input."""
 
 
