@@ -390,3 +390,29 @@ def parse(p: Path, text: str, doc: dict[str, Any]) -> Scenario:
             detail.update(spec=spec)
         segs.append(Segment(k, kind, t0, t - t0, detail))
     return Scenario(p, name, dict(rig), cmds, segs)
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int | float):
+        f = float(v)
+        if not math.isfinite(f):
+            raise RigError(f"scenario value {v!r} is not finite")
+        return repr(v) if isinstance(v, int) else repr(f)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise RigError(f"scenario value {v!r:.60} has no TOML form here")
+
+
+def dumps(name: str, rig: dict[str, Any], steps: list[dict[str, Any]]) -> str:
+    """The scenario file text of (name, [rig], [[step]] tables): what `load` reads back to the
+    same document."""
+    lines = [f"name = {_toml_value(name)}"]
+    if rig:
+        lines += ["", "[rig]"] + [f"{k} = {_toml_value(v)}" for k, v in rig.items()]
+    for step in steps:
+        lines += ["", "[[step]]"] + [f"{k} = {_toml_value(v)}" for k, v in step.items()]
+    return "\n".join(lines) + "\n"
