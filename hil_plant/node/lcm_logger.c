@@ -15,8 +15,8 @@
  * (--channel is an LCM channel regular expression, as lcm-logger's; the rig's CAN programs
  * use -c/--channel for the SocketCAN interface.)
  *
- * Stops on SIGINT/SIGTERM after writing what is queued. Exit status 0, 1 on a write error or
- * lost messages, 2 on bad arguments or setup.
+ * Stops on SIGINT/SIGTERM after writing what is queued. Exit status (README.md) 0, 2 on bad
+ * arguments or setup, 3 on a write error or lost messages.
  */
 #define _GNU_SOURCE
 #include <dirent.h>
@@ -248,5 +248,6 @@ int main(int argc, char **argv)
             fclose(f);
         }
     }
-    return (lg.write_errors > 0 || own_drops != 0 || lg.max_backlog >= HIL_LOG_QUEUE) ? 1 : 0;
+    /* 3 = RIG_EXIT_RUNTIME (cli/cli_args.h) */
+    return (lg.write_errors > 0 || own_drops != 0 || lg.max_backlog >= HIL_LOG_QUEUE) ? 3 : 0;
 }

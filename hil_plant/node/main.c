@@ -21,8 +21,8 @@
  * bus kinds act on the frames it sends (bus_silent, bus_loss, bus_babble, clock_late,
  * clock_frozen; hil_plant/README.md "Fault injection").
  *
- * Exit status: 0 clean stop (duration reached or SIGINT/SIGTERM), 1 run-time error (CAN
- * interface gone, plant non-finite), 2 bad arguments or setup. A summary goes to stderr and,
+ * Exit status (README.md): 0 clean stop (duration reached or SIGINT/SIGTERM), 2 bad arguments
+ * or setup, 3 run-time error (CAN interface gone, plant non-finite). A summary goes to stderr and,
  * with --stats FILE, as JSON to FILE.
  */
 #define _GNU_SOURCE
@@ -826,7 +826,7 @@ int main(int argc, char **argv)
     int64_t t_from = r.opt.mode == HIL_NODE_LOCKSTEP && r.first_answer_ns != 0 ? r.first_answer_ns
                                                                                : r.t_start_ns;
     double wall_s = (double)(rt_mono_ns() - t_from) * 1e-9;
-    r.exit_code = rc == 0 ? 0 : 1;
+    r.exit_code = rc == 0 ? 0 : 3; /* RIG_EXIT_RUNTIME (cli/cli_args.h) */
     write_stats(&r, wall_s);
     if (r.lcm != NULL) {
         lcm_destroy(r.lcm);

@@ -49,8 +49,8 @@ static const char USAGE[] =
     "                       the jitter figures)\n"
     "  --status-s S         print a status line every S s (default 0 = off)\n"
     "  -h, --help\n"
-    "Exit status: 0 after a signal or --duration-s, 2 bad arguments, 3 CAN interface\n"
-    "unusable, 4 CAN failure while running.\n";
+    "Exit status (README.md): 0 after a signal or --duration-s, 2 bad arguments, 3 CAN\n"
+    "interface unusable or a CAN failure while running.\n";
 
 #define PERIOD_NS RT_PERIOD_1KHZ_NS
 
@@ -527,7 +527,7 @@ static int shut_down(board_t *b, const args_t *a, uint64_t steps)
     can_linux_close(&b->can);
     if (b->fatal != 0) {
         fprintf(stderr, "rig_ctrl: %s: CAN failure: %s\n", a->channel, strerror(-b->fatal));
-        return 4;
+        return 3; /* RIG_EXIT_RUNTIME (cli/cli_args.h) */
     }
     return 0;
 }
