@@ -12,7 +12,7 @@ int chamber_set(chamber_t *c, const chamber_cfg_t *cfg, bool enable, float targe
     if (!ctrl_finite(target_degc) || target_degc < cfg->tref_min_degc ||
         target_degc > cfg->tref_max_degc) {
         ctrl_inc(&c->rejected_sp);
-        return -1;
+        return -RIG_ERANGE;
     }
     c->target_degc = target_degc;
     c->enabled = enable;
@@ -35,7 +35,7 @@ int chamber_cfg_check_fast(const chamber_cfg_t *cfg)
                     fraction(cfg->fast_headroom_up) && fraction(cfg->fast_headroom_dn) &&
                     ctrl_finite(cfg->model_C_J_K) && cfg->model_C_J_K > 0.0f &&
                     ctrl_finite(cfg->model_G_W_K) && cfg->model_G_W_K >= 0.0f;
-    return ok ? 0 : -1;
+    return ok ? 0 : -RIG_EINVAL;
 }
 
 /* Rate of the shaped reference [K/s] at r. */

@@ -34,6 +34,7 @@
 #include <stdint.h>
 
 #include "pi.h"
+#include "rig_errno.h"
 
 typedef struct {
     float kp_W_K;           /**< [W/K] proportional gain */
@@ -77,14 +78,14 @@ typedef struct {
 void chamber_init(chamber_t *c);
 
 /** Set-point and enable. A set-point outside [tref_min, tref_max] or non-finite is rejected
- * (returns -1, counted, nothing changes); else 0. */
+ * (returns -RIG_ERANGE, counted, nothing changes); else 0. */
 int chamber_set(chamber_t *c, const chamber_cfg_t *cfg, bool enable, float target_degc);
 
 /** Select the reference shaping: fast mode (true) or the normal one (false). The
  * reference itself is continuous across a change (no jump in the set-point it tracks). */
 void chamber_set_fast(chamber_t *c, bool fast);
 
-/** Check the configuration's fast-mode fields: 0, or -1 (non-finite, tau <= 0, a headroom
+/** Check the configuration's fast-mode fields: 0, or -RIG_EINVAL (non-finite, tau <= 0, a headroom
  * outside (0, 1], or a model with C <= 0 or G < 0, which the rate limits divide by). */
 int chamber_cfg_check_fast(const chamber_cfg_t *cfg);
 

@@ -170,7 +170,7 @@ int ctrl_calib_check(const ctrl_calib_t *c)
     const bool ok_guard = motor_guard_cfg_check(&mg) == 0 && heater_guard_cfg_check(&hg) == 0 &&
                           c->max_target_hz < c->overspeed_emf_hz && pos(c->overrun_limit) &&
                           ctrl_finite(c->overrun_leak_1_s) && c->overrun_leak_1_s >= 0.0f;
-    return ok && ok_guard ? 0 : -1;
+    return ok && ok_guard ? 0 : -RIG_EINVAL;
 }
 
 int ctrl_init(ctrl_t *c, const ctrl_calib_t *cal)
@@ -181,7 +181,7 @@ int ctrl_init(ctrl_t *c, const ctrl_calib_t *cal)
         c->cal = *cal;
     } else {
         ctrl_calib_default(&c->cal);
-        rc = -1;
+        rc = -RIG_EINVAL;
     }
     supervisor_init(&c->sup);
     speed_est_reset(&c->est);
@@ -283,7 +283,7 @@ int ctrl_sched_op(ctrl_t *c, uint8_t op, uint8_t table, uint8_t count, uint16_t 
         ctrl_inc(&c->sched.rejected);
         c->sched.last_error = TSCHED_E_OP;
         c->sched.rejected_flag = true;
-        return -TSCHED_E_OP;
+        return tsched_errno(TSCHED_E_OP);
     }
 }
 

@@ -195,23 +195,24 @@ typedef struct {
 /** The rig's calibration (values documented in firmware/README.md). */
 void ctrl_calib_default(ctrl_calib_t *cal);
 
-/** Check a calibration: 0, or -1 when a value is non-finite or out of its sane range. */
+/** Check a calibration: 0, or -RIG_EINVAL when a value is non-finite or out of its sane
+ * range. */
 int ctrl_calib_check(const ctrl_calib_t *cal);
 
-/** Initialise with a copy of *cal (checked: returns -1 and leaves *c in BOOT with the default
- * calibration if it fails). */
+/** Initialise with a copy of *cal (checked: returns -RIG_EINVAL and leaves *c in BOOT with the
+ * default calibration if it fails). */
 int ctrl_init(ctrl_t *c, const ctrl_calib_t *cal);
 
 /** One control period. See the file comment. */
 void ctrl_step(ctrl_t *c, const ctrl_inputs_t *in, float dt_s, ctrl_outputs_t *out);
 
-/** A received schedule entry (HOST_SCHED_ENTRY). @return 0 or -TSCHED_E_* (counted). */
+/** A received schedule entry (HOST_SCHED_ENTRY). @return 0 or tsched_errno(reason) (counted). */
 int ctrl_sched_entry(ctrl_t *c, uint8_t table, uint8_t index, uint8_t count, float speed_hz,
                      float setpoint_degc);
 
 /** A schedule operation (HOST_SCHED_COMMIT): TSCHED_OP_COMMIT validates and installs the
  * open transfer of `table` (count, checksum), _ON (follow_a/_b), _OFF, _CLEAR.
- * @return 0 or -TSCHED_E_* (counted). */
+ * @return 0 or tsched_errno(reason) (counted). */
 int ctrl_sched_op(ctrl_t *c, uint8_t op, uint8_t table, uint8_t count, uint16_t checksum,
                   bool follow_a, bool follow_b);
 

@@ -6,6 +6,8 @@
 #include <stdbool.h>
 #include <stdint.h>
 
+#include "rig_errno.h"
+
 static inline float ctrl_clampf(float v, float lo, float hi)
 {
     return v < lo ? lo : (v > hi ? hi : v);

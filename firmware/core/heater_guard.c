@@ -18,7 +18,7 @@ int heater_guard_cfg_check(const heater_guard_cfg_t *c)
                     ctrl_finite(c->ambient_degc) && nonneg(c->delay_s) && pos(c->tc_lag_s) &&
                     nonneg(c->corr_1_s) && pos(c->fail_K) && pos(c->stuck_K) && pos(c->xcheck_K) &&
                     nonneg(c->hold_s) && nonneg(c->settle_s);
-    return ok ? 0 : -1;
+    return ok ? 0 : -RIG_EINVAL;
 }
 
 void heater_guard_init(heater_guard_t *g)

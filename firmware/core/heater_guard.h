@@ -84,7 +84,7 @@ typedef struct {
     float power_W[HEATER_GUARD_N];   /**< [W] heater power applied since the last sample */
 } heater_guard_in_t;
 
-/** 0, or -1 when a value is non-finite or out of range. */
+/** 0, or -RIG_EINVAL when a value is non-finite or out of range. */
 int heater_guard_cfg_check(const heater_guard_cfg_t *cfg);
 
 void heater_guard_init(heater_guard_t *g);

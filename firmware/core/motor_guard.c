@@ -17,7 +17,7 @@ int motor_guard_cfg_check(const motor_guard_cfg_t *c)
                     c->follow_s >= 0.0f && pos(c->overspeed_emf_hz) && pos(c->overcurrent_A) &&
                     ctrl_finite(c->overcurrent_s) && c->overcurrent_s >= 0.0f && pos(c->ilimit_A) &&
                     c->ilimit_A < c->overcurrent_A && pos(c->i2t_rated_A) && pos(c->i2t_tau_s);
-    return ok ? 0 : -1;
+    return ok ? 0 : -RIG_EINVAL;
 }
 
 void motor_guard_init(motor_guard_t *g)

@@ -84,7 +84,7 @@ typedef struct {
     bool limited;     /**< the speed loop's output was clamped in the last period */
 } motor_guard_in_t;
 
-/** 0, or -1 when a value is non-finite or not positive (L_H may be 0). */
+/** 0, or -RIG_EINVAL when a value is non-finite or not positive (L_H may be 0). */
 int motor_guard_cfg_check(const motor_guard_cfg_t *cfg);
 
 void motor_guard_init(motor_guard_t *g);

@@ -16,7 +16,7 @@ void ramp_reset(ramp_t *r, float out)
 int ramp_set(ramp_t *r, float target, float rate)
 {
     if (!ctrl_finite(target) || !ctrl_finite(rate) || rate <= 0.0f) {
-        return -1;
+        return -RIG_EINVAL;
     }
     r->target = target;
     r->rate = rate;

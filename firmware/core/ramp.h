@@ -10,6 +10,8 @@
 
 #include <stdbool.h>
 
+#include "rig_errno.h"
+
 typedef struct {
     float out;    /**< [u] reference output */
     float target; /**< [u] where the ramp goes */
@@ -21,7 +23,8 @@ typedef struct {
 /** Start at out (target = out, no motion). */
 void ramp_reset(ramp_t *r, float out);
 
-/** New target and slope; a non-finite value or rate <= 0 is ignored (returns -1, else 0). */
+/** New target and slope; a non-finite value or rate <= 0 is ignored (returns -RIG_EINVAL,
+ * else 0). */
 int ramp_set(ramp_t *r, float target, float rate);
 
 /** Advance by dt_s (> 0, finite; otherwise no change); returns out. */

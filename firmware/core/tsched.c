@@ -17,7 +17,32 @@ int tsched_cfg_check(const tsched_cfg_t *c)
                     c->hyst_hz < 1.0f && ctrl_finite(c->sp_min_degc) &&
                     ctrl_finite(c->sp_max_degc) && c->sp_min_degc >= 0.0f &&
                     c->sp_min_degc < c->sp_max_degc && c->sp_max_degc <= 655.35f;
-    return ok ? 0 : -1;
+    return ok ? 0 : -RIG_EINVAL;
+}
+
+int tsched_errno(uint8_t reason)
+{
+    switch (reason) {
+    case TSCHED_E_INDEX:
+    case TSCHED_E_SPEED:
+    case TSCHED_E_SETPOINT:
+        return -RIG_ERANGE;
+    case TSCHED_E_SEQUENCE:
+        return -RIG_EPROTO;
+    case TSCHED_E_INCOMPLETE:
+        return -RIG_ENODATA;
+    case TSCHED_E_NONFINITE:
+        return -RIG_EDOM;
+    case TSCHED_E_CHECKSUM:
+    case TSCHED_E_DECODE:
+        return -RIG_EBADMSG;
+    case TSCHED_E_NO_TABLE:
+        return -RIG_ENOENT;
+    case TSCHED_E_OP:
+        return -RIG_EOPNOTSUPP;
+    default: /* TABLE, COUNT, FIRST, ORDER, FOLLOW */
+        return -RIG_EINVAL;
+    }
 }
 
 static int refuse_entry(tsched_t *s, int code)
@@ -26,7 +51,7 @@ static int refuse_entry(tsched_t *s, int code)
     s->last_error = (uint8_t)code;
     s->rejected_flag = true;
     s->st_open = false;
-    return -code;
+    return tsched_errno((uint8_t)code);
 }
 
 static int reject(tsched_t *s, int code)
@@ -35,7 +60,7 @@ static int reject(tsched_t *s, int code)
     s->last_error = (uint8_t)code;
     s->rejected_flag = true;
     s->st_open = false;
-    return -code;
+    return tsched_errno((uint8_t)code);
 }
 
 int tsched_entry(tsched_t *s, uint8_t table, uint8_t index, uint8_t count, float speed_hz,
@@ -173,13 +198,13 @@ int tsched_on(tsched_t *s, bool follow_a, bool follow_b)
         ctrl_inc(&s->rejected);
         s->last_error = TSCHED_E_NO_TABLE;
         s->rejected_flag = true;
-        return -TSCHED_E_NO_TABLE;
+        return tsched_errno(TSCHED_E_NO_TABLE);
     }
     if (!follow_a && !follow_b) {
         ctrl_inc(&s->rejected);
         s->last_error = TSCHED_E_FOLLOW;
         s->rejected_flag = true;
-        return -TSCHED_E_FOLLOW;
+        return tsched_errno(TSCHED_E_FOLLOW);
     }
     if (!s->on) {
         s->have_index = false;

@@ -80,6 +80,7 @@
  *   DECODE     a schedule frame outside its DBC range (from the node)
  *   OP         unknown op */
 #include "rig_enums.h"
+#include "rig_errno.h"
 
 /** Success (TSCHED_E_NONE in last_error). */
 enum { TSCHED_OK = TSCHED_E_NONE };
@@ -122,10 +123,15 @@ typedef struct {
 
 void tsched_init(tsched_t *s);
 
-/** Check a configuration: 0, or -1 (non-finite, speed_max <= 0, hyst < 0, sp_min >= sp_max). */
+/** Check a configuration: 0, or -RIG_EINVAL (non-finite, speed_max <= 0, hyst < 0,
+ * sp_min >= sp_max). */
 int tsched_cfg_check(const tsched_cfg_t *cfg);
 
-/** One received entry. @return 0, or -TSCHED_E_* (refused, counted, transfer closed). */
+/** The errno value (rig_errno.h) a function returns for rejection reason TSCHED_E_*; the reason
+ * itself is in last_error (and on the wire). */
+int tsched_errno(uint8_t reason);
+
+/** One received entry. @return 0, or tsched_errno(reason) (refused, counted, transfer closed). */
 int tsched_entry(tsched_t *s, uint8_t table, uint8_t index, uint8_t count, float speed_hz,
                  float setpoint_degc);
 
@@ -133,11 +139,11 @@ int tsched_entry(tsched_t *s, uint8_t table, uint8_t index, uint8_t count, float
  * error, the open transfer is closed. */
 void tsched_bad_frame(tsched_t *s);
 
-/** Validate the open transfer of `table` and install it. @return 0 or -TSCHED_E_*. */
+/** Validate the open transfer of `table` and install it. @return 0 or tsched_errno(reason). */
 int tsched_commit(tsched_t *s, const tsched_cfg_t *cfg, uint8_t table, uint8_t count,
                   uint16_t checksum);
 
-/** Scheduling on for the chambers with follow_a / follow_b. @return 0 or -TSCHED_E_*. */
+/** Scheduling on for the chambers with follow_a / follow_b. @return 0 or tsched_errno(reason). */
 int tsched_on(tsched_t *s, bool follow_a, bool follow_b);
 
 /** Scheduling off (tables kept). */

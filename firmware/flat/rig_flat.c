@@ -198,11 +198,12 @@ static uint16_t wire(float v, float per_unit)
     return (ctrl_finite(q) && q >= 0.0f && q <= 65535.0f) ? (uint16_t)q : 0u;
 }
 
-/* keep the first failure's code */
-static void note(int rc, int *first)
+/* keep the first failure's reason (TSCHED_E_*: the call returns an errno value, the schedule
+ * keeps the reason in last_error) */
+static void note(const ctrl_t *c, int rc, int *first)
 {
     if (rc != 0 && *first == 0) {
-        *first = -rc;
+        *first = c->sched.last_error;
     }
 }
 
@@ -210,7 +211,7 @@ static void note(int rc, int *first)
 static uint8_t schedule_transfer(ctrl_t *c, const float *s)
 {
     int first = 0;
-    note(ctrl_sched_op(c, TSCHED_OP_CLEAR, 0u, 0u, 0u, false, false), &first);
+    note(c, ctrl_sched_op(c, TSCHED_OP_CLEAR, 0u, 0u, 0u, false, false), &first);
     static const uint8_t tables[2] = {TSCHED_RAMP, TSCHED_STEADY};
     static const int count_at[2] = {RIG_FLAT_SCHED_RAMP_COUNT, RIG_FLAT_SCHED_STEADY_COUNT};
     static const int hz_at[2] = {RIG_FLAT_SCHED_RAMP_HZ, RIG_FLAT_SCHED_STEADY_HZ};
@@ -228,22 +229,24 @@ static uint8_t schedule_transfer(ctrl_t *c, const float *s)
             const float hz = s[hz_at[t] + i];
             const float degc = s[degc_at[t] + i];
             const int rc = ctrl_sched_entry(c, tables[t], i, count, hz, degc);
-            note(rc, &first);
+            note(c, rc, &first);
             ok = rc == 0;
             mhz[i] = wire(hz, 1000.0f);
             cdeg[i] = wire(degc, 100.0f);
         }
         if (ok) {
             const uint16_t crc = tsched_checksum(tables[t], count, mhz, cdeg);
-            note(ctrl_sched_op(c, TSCHED_OP_COMMIT, tables[t], count, crc, false, false), &first);
+            note(c, ctrl_sched_op(c, TSCHED_OP_COMMIT, tables[t], count, crc, false, false),
+                 &first);
         }
     }
     if (flag(s[RIG_FLAT_SCHED_ON])) {
-        note(ctrl_sched_op(c, TSCHED_OP_ON, 0u, 0u, 0u, flag(s[RIG_FLAT_SCHED_FOLLOW_A]),
+        note(c,
+             ctrl_sched_op(c, TSCHED_OP_ON, 0u, 0u, 0u, flag(s[RIG_FLAT_SCHED_FOLLOW_A]),
                            flag(s[RIG_FLAT_SCHED_FOLLOW_B])),
              &first);
     } else {
-        note(ctrl_sched_op(c, TSCHED_OP_OFF, 0u, 0u, 0u, false, false), &first);
+        note(c, ctrl_sched_op(c, TSCHED_OP_OFF, 0u, 0u, 0u, false, false), &first);
     }
     return (uint8_t)first;
 }

@@ -49,14 +49,14 @@ int rig_node_init(rig_node_t *n, const ctrl_calib_t *cal, const rig_node_io_t *i
         n->spec[i] = rig_node_rx_spec[i];
     }
     if (rig_e2e_rx_init(&n->rx, n->spec, RX_N) != 0) {
-        rc = -1;
+        rc = -RIG_EINVAL;
     }
     for (size_t i = 0; i < sizeof host_channels; ++i) {
         rig_e2e_rx_set_strict(&n->rx, host_channels[i]);
     }
     n->cmd_tokens = n->ctrl.cal.host_cmd_burst;
     if (io == NULL || io->tx == NULL) {
-        return -1;
+        return -RIG_EINVAL;
     }
     n->io = *io;
     n->lockstep = lockstep;
@@ -446,7 +446,7 @@ int rig_node_set_timeouts(rig_node_t *n, uint32_t sensor_us, uint32_t thermo_us,
     const uint32_t v[3] = {sensor_us, thermo_us, hb_us};
     for (int i = 0; i < 3; ++i) {
         if (v[i] != 0u && (v[i] < 2000u || v[i] >= 0x80000000u)) {
-            return -1;
+            return -RIG_EINVAL;
         }
     }
     if (sensor_us != 0u) {

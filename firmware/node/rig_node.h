@@ -58,15 +58,15 @@
 #include "rig_e2e.h"
 #include "rig_proto.h"
 
-#define RIG_NODE_TICK          1       /**< rig_node_rx: this frame closed a plant tick */
-#define RIG_NODE_ERR_DECODE    (-30)   /**< rig_node_rx: passed E2E but out of DBC range */
-#define RIG_NODE_ERR_RATE      (-31)   /**< rig_node_rx: host frame beyond the rate limit */
-#define RIG_NODE_N_RX          10u     /**< receive channels (rig_node_rx_spec_len) */
-#define RIG_NODE_CMD_QUEUE     4u      /**< host commands buffered between steps */
-#define RIG_NODE_ESTOP_HOLD_US 300000u /**< [us] e-stop stays asserted after the last frame */
-#define RIG_NODE_SENSOR_TMO_US 5000u   /**< [us] PLANT_ENC_PROBE / PLANT_ACCEL timeout */
-#define RIG_NODE_THERMO_TMO_US 50000u  /**< [us] PLANT_THERMO timeout */
-#define RIG_NODE_HB_TMO_US     100000u /**< [us] PLANT_STATUS timeout */
+#define RIG_NODE_TICK          1             /**< rig_node_rx: this frame closed a plant tick */
+#define RIG_NODE_ERR_DECODE    (-RIG_ERANGE) /**< rig_node_rx: passed E2E, out of DBC range */
+#define RIG_NODE_ERR_RATE      (-RIG_EAGAIN) /**< rig_node_rx: host frame beyond the rate limit */
+#define RIG_NODE_N_RX          10u           /**< receive channels (rig_node_rx_spec_len) */
+#define RIG_NODE_CMD_QUEUE     4u            /**< host commands buffered between steps */
+#define RIG_NODE_ESTOP_HOLD_US 300000u       /**< [us] e-stop stays asserted after the last frame */
+#define RIG_NODE_SENSOR_TMO_US 5000u         /**< [us] PLANT_ENC_PROBE / PLANT_ACCEL timeout */
+#define RIG_NODE_THERMO_TMO_US 50000u        /**< [us] PLANT_THERMO timeout */
+#define RIG_NODE_HB_TMO_US     100000u       /**< [us] PLANT_STATUS timeout */
 
 /** Board transmit hook. */
 typedef struct {
@@ -137,8 +137,8 @@ typedef struct {
 extern const rig_e2e_rx_spec_t rig_node_rx_spec[];
 extern const size_t rig_node_rx_spec_len;
 
-/** Initialise (cal NULL: the default calibration, and -1 as for a bad one). Returns 0, or -1 on
- * a bad calibration or io without tx. */
+/** Initialise (cal NULL: the default calibration, and -RIG_EINVAL as for a bad one). Returns 0,
+ * or -RIG_EINVAL on a bad calibration or io without tx. */
 int rig_node_init(rig_node_t *n, const ctrl_calib_t *cal, const rig_node_io_t *io, bool lockstep);
 
 /** One received frame. @retval RIG_NODE_TICK closing frame of a plant tick (lockstep: step
@@ -170,8 +170,8 @@ void rig_node_set_bus_off(rig_node_t *n, bool bus_off);
 /**
  * Change the receive timeouts [us] (0 keeps a value): the 1 kHz sensor frames, the
  * thermocouple frame and the plant heartbeat. For boards whose scheduling jitter exceeds the
- * defaults (e.g. real-time mode inside an emulated VM). @retval 0 @retval -1 a timeout is
- * >= 2^31 us or shorter than 2 ms.
+ * defaults (e.g. real-time mode inside an emulated VM). @retval 0 @retval -RIG_EINVAL a
+ * timeout is >= 2^31 us or shorter than 2 ms.
  */
 int rig_node_set_timeouts(rig_node_t *n, uint32_t sensor_us, uint32_t thermo_us, uint32_t hb_us);
 

@@ -102,7 +102,7 @@ int rig_e2e_rx_find(const rig_e2e_rx_t *rx, uint32_t can_id)
             return (int)i;
         }
     }
-    return -1;
+    return -RIG_ENOENT;
 }
 
 /* ID, DLC and CRC: the channel index, or a negative code (counted). */

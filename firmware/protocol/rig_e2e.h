@@ -43,6 +43,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "rig_errno.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -52,13 +54,13 @@ extern "C" {
 /** Most receive channels one rig_e2e_rx_t can hold. */
 #define RIG_E2E_MAX_RX 16u
 
-/** Return codes of rig_e2e_rx_accept (negative: frame rejected). */
-#define RIG_E2E_ERR_DLC     (-1) /**< DLC is not RIG_E2E_DLC */
-#define RIG_E2E_ERR_UNKNOWN (-2) /**< CAN ID not in the receive table */
-#define RIG_E2E_ERR_CRC     (-3) /**< CRC-8 mismatch */
-#define RIG_E2E_ERR_REPEAT  (-4) /**< alive counter repeated (duplicate or frozen sender) */
-#define RIG_E2E_ERR_ARG     (-5) /**< NULL pointer or bad table (programming error) */
-#define RIG_E2E_ERR_SEQ     (-6) /**< counter jumped on a strict channel */
+/** Return codes of rig_e2e_rx_accept (negative errno values, rig_errno.h: frame rejected). */
+#define RIG_E2E_ERR_DLC     (-RIG_EMSGSIZE) /**< DLC is not RIG_E2E_DLC */
+#define RIG_E2E_ERR_UNKNOWN (-RIG_ENOENT)   /**< CAN ID not in the receive table */
+#define RIG_E2E_ERR_CRC     (-RIG_EBADMSG)  /**< CRC-8 mismatch */
+#define RIG_E2E_ERR_REPEAT  (-RIG_EALREADY) /**< alive counter repeated (duplicate/frozen) */
+#define RIG_E2E_ERR_ARG     (-RIG_EINVAL)   /**< NULL pointer or bad table (programming error) */
+#define RIG_E2E_ERR_SEQ     (-RIG_EPROTO)   /**< counter jumped on a strict channel */
 
 /** CRC-8 SAE J1850 (poly 0x1D, init 0xFF, xorout 0xFF) of len bytes. */
 uint8_t rig_e2e_crc8(const uint8_t *data, size_t len);
@@ -152,7 +154,7 @@ size_t rig_e2e_rx_poll(rig_e2e_rx_t *rx, uint32_t now_us);
 /** True when channel idx has accepted a frame and has not gone stale. */
 bool rig_e2e_rx_fresh(const rig_e2e_rx_t *rx, size_t idx);
 
-/** Index of can_id in the table, or -1. */
+/** Index of can_id in the table, or -RIG_ENOENT. */
 int rig_e2e_rx_find(const rig_e2e_rx_t *rx, uint32_t can_id);
 
 /** Zero the counters (explicit clear only); channel states are kept. */

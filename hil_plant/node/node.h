@@ -57,17 +57,17 @@ extern "C" {
 #define HIL_NODE_HEATER_STALE_us 200000u
 #define HIL_NODE_STATUS_STALE_us 500000u
 
-/* Why on_frame rejected a frame (negative) or 0 when accepted. */
+/* Why on_frame rejected a frame (a negative errno value, rig_errno.h) or 0 when accepted. */
 enum {
     HIL_NODE_OK = 0,
-    HIL_NODE_REJ_DLC = -1,
-    HIL_NODE_REJ_UNKNOWN = -2,
-    HIL_NODE_REJ_CRC = -3,
-    HIL_NODE_REJ_REPEAT = -4,
-    HIL_NODE_REJ_RANGE = -5,
-    HIL_NODE_REJ_PAST = -6,
-    HIL_NODE_REJ_FUTURE = -7,
-    HIL_NODE_EINVAL = -22
+    HIL_NODE_REJ_DLC = -RIG_EMSGSIZE,
+    HIL_NODE_REJ_UNKNOWN = -RIG_ENOENT,
+    HIL_NODE_REJ_CRC = -RIG_EBADMSG,
+    HIL_NODE_REJ_REPEAT = -RIG_EALREADY,
+    HIL_NODE_REJ_RANGE = -RIG_ERANGE,
+    HIL_NODE_REJ_PAST = -RIG_ESTALE,
+    HIL_NODE_REJ_FUTURE = -RIG_EAGAIN,
+    HIL_NODE_EINVAL = -RIG_EINVAL
 };
 
 typedef enum { HIL_NODE_LOCKSTEP = 0, HIL_NODE_REALTIME = 1 } hil_node_mode_t;

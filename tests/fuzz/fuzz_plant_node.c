@@ -97,7 +97,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         now_us += 50u * r[11];
         const uint64_t before = node.cnt.rx_frames;
         const int rc = hil_node_on_frame(&node, id, frame, dlc, now_us);
-        CHECK(rc == HIL_NODE_OK || (rc >= HIL_NODE_REJ_FUTURE && rc <= HIL_NODE_REJ_DLC));
+        CHECK(rc == HIL_NODE_OK || rc == HIL_NODE_REJ_DLC || rc == HIL_NODE_REJ_UNKNOWN ||
+              rc == HIL_NODE_REJ_CRC || rc == HIL_NODE_REJ_REPEAT || rc == HIL_NODE_REJ_RANGE ||
+              rc == HIL_NODE_REJ_PAST || rc == HIL_NODE_REJ_FUTURE);
         CHECK(node.cnt.rx_frames == before + 1u);
         const hil_node_counters_t *c = &node.cnt;
         CHECK(c->rx_frames ==

@@ -7,7 +7,7 @@
  *           op bit 3: a NaN set-point), 3 commit (op bit 4: the checksum of the entries
  *           sent so far, so a well-formed transfer passes its CRC; else a = checksum),
  *           4 on (follow a&1, a&2), 5 off, 6 clear, 7 step (speed a [10 mHz], ramp phase b&1)
- * Invariants: every call returns 0 or -TSCHED_E_* of the header; an installed table always
+ * Invariants: every call returns 0 or tsched_errno(last_error); an installed table always
  * obeys every rule of the header (1..16 entries, entry 0 at 0 Hz, strictly rising speeds within
  * speed_max_hz, set-points within [sp_min_degc, sp_max_degc]); while on, the set-point is
  * finite and one of the active table's entries; the counters never go down.
@@ -99,7 +99,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             break;
         }
         }
-        CHECK(rc == 0 || (rc < 0 && -rc >= 1 && -rc <= TSCHED_E_OP));
+        CHECK(rc == 0 || rc == tsched_errno(s.last_error));
         check_tables(&s);
         CHECK(s.rejected >= rejected && s.entry_errors >= entry_errors && s.committed >= committed);
         rejected = s.rejected;

@@ -95,12 +95,13 @@ static void plant_tick(fix_t *f)
     ++f->tick;
 }
 
-/* cal NULL: the defaults (rig_node_init then returns -1, as documented) */
+/* cal NULL: the defaults (rig_node_init then returns -RIG_EINVAL, as documented) */
 static void fix_init_cal(fix_t *f, const ctrl_calib_t *cal, bool lockstep)
 {
     memset(f, 0, sizeof *f);
     const rig_node_io_t io = {.tx = tx_hook, .user = &f->tx};
-    TEST_ASSERT_EQUAL_INT64(cal == NULL ? -1 : 0, rig_node_init(&f->node, cal, &io, lockstep));
+    TEST_ASSERT_EQUAL_INT64(cal == NULL ? -RIG_EINVAL : 0,
+                            rig_node_init(&f->node, cal, &io, lockstep));
     f->tick = 65000u; /* the tick wraps during the tests */
     f->enc_step = 7u;
 }

@@ -147,34 +147,34 @@ static void test_cfg_check_and_nan(void)
     for (size_t i = 0; i < sizeof bad_tau / sizeof bad_tau[0]; ++i) {
         cfg = cfg_default();
         cfg.fast_tau_s = bad_tau[i];
-        TEST_ASSERT_EQUAL_INT64(-1, chamber_cfg_check_fast(&cfg));
+        TEST_ASSERT_EQUAL_INT64(-RIG_EINVAL, chamber_cfg_check_fast(&cfg));
     }
     const float bad_frac[] = {0.0f, -0.1f, 1.01f, NAN};
     for (size_t i = 0; i < sizeof bad_frac / sizeof bad_frac[0]; ++i) {
         cfg = cfg_default();
         cfg.fast_headroom_up = bad_frac[i];
-        TEST_ASSERT_EQUAL_INT64(-1, chamber_cfg_check_fast(&cfg));
+        TEST_ASSERT_EQUAL_INT64(-RIG_EINVAL, chamber_cfg_check_fast(&cfg));
         cfg = cfg_default();
         cfg.fast_headroom_dn = bad_frac[i];
-        TEST_ASSERT_EQUAL_INT64(-1, chamber_cfg_check_fast(&cfg));
+        TEST_ASSERT_EQUAL_INT64(-RIG_EINVAL, chamber_cfg_check_fast(&cfg));
     }
     cfg = cfg_default();
     cfg.model_C_J_K = 0.0f;
-    TEST_ASSERT_EQUAL_INT64(-1, chamber_cfg_check_fast(&cfg));
+    TEST_ASSERT_EQUAL_INT64(-RIG_EINVAL, chamber_cfg_check_fast(&cfg));
     cfg = cfg_default();
     cfg.model_G_W_K = NAN;
-    TEST_ASSERT_EQUAL_INT64(-1, chamber_cfg_check_fast(&cfg));
+    TEST_ASSERT_EQUAL_INT64(-RIG_EINVAL, chamber_cfg_check_fast(&cfg));
     /* the controller's calibration check includes it */
     ctrl_calib_t cal;
     ctrl_calib_default(&cal);
     TEST_ASSERT_EQUAL_INT64(0, ctrl_calib_check(&cal));
     cal.chamber.fast_headroom_up = 2.0f;
-    TEST_ASSERT_EQUAL_INT64(-1, ctrl_calib_check(&cal));
+    TEST_ASSERT_EQUAL_INT64(-RIG_EINVAL, ctrl_calib_check(&cal));
     /* NaN set-point refused, NaN measurement holds the duty, in fast mode as in normal */
     cfg = cfg_default();
     chamber_t c;
     start_at(&c, &cfg, 30.0f, 70.0f, true);
-    TEST_ASSERT_EQUAL_INT64(-1, chamber_set(&c, &cfg, true, NAN));
+    TEST_ASSERT_EQUAL_INT64(-RIG_ERANGE, chamber_set(&c, &cfg, true, NAN));
     TEST_ASSERT_EQUAL_INT64(1, c.rejected_sp);
     const float d = chamber_step(&c, &cfg, 30.0f, false, true, 0.01f);
     const float r = c.ref_degc;

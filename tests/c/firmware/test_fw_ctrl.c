@@ -50,7 +50,7 @@ static void rig_steps(rig_t *r, int n)
 static void rig_init(rig_t *r)
 {
     memset(r, 0, sizeof *r);
-    TEST_ASSERT_EQUAL_INT64(-1, ctrl_init(&r->c, NULL)); /* NULL: defaults, reported */
+    TEST_ASSERT_EQUAL_INT64(-RIG_EINVAL, ctrl_init(&r->c, NULL)); /* NULL: defaults, reported */
     ctrl_calib_t cal;
     ctrl_calib_default(&cal);
     /* no chamber physics here: the thermocouples do not answer the heaters, which the heater
@@ -316,12 +316,12 @@ static void test_calibration_checked(void)
     ctrl_calib_default(&cal);
     TEST_ASSERT_EQUAL_INT64(0, ctrl_calib_check(&cal));
     cal.est.pole_rad_s = NAN;
-    TEST_ASSERT_EQUAL_INT64(-1, ctrl_calib_check(&cal));
+    TEST_ASSERT_EQUAL_INT64(-RIG_EINVAL, ctrl_calib_check(&cal));
     ctrl_calib_default(&cal);
     cal.max_target_hz = 26.0f; /* above over-speed */
-    TEST_ASSERT_EQUAL_INT64(-1, ctrl_calib_check(&cal));
+    TEST_ASSERT_EQUAL_INT64(-RIG_EINVAL, ctrl_calib_check(&cal));
     ctrl_t c;
-    TEST_ASSERT_EQUAL_INT64(-1, ctrl_init(&c, &cal));
+    TEST_ASSERT_EQUAL_INT64(-RIG_EINVAL, ctrl_init(&c, &cal));
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 24.0f, c.cal.max_target_hz);
 }
 

@@ -101,7 +101,7 @@ static void test_init_rejects_bad_tables(void)
     TEST_ASSERT_EQUAL_INT64(0, rig_e2e_rx_init(&rx, SPEC, 2));
     TEST_ASSERT_FALSE(rig_e2e_rx_fresh(&rx, 0));
     TEST_ASSERT_EQUAL_INT64(1, rig_e2e_rx_find(&rx, ID_B));
-    TEST_ASSERT_EQUAL_INT64(-1, rig_e2e_rx_find(&rx, 0x7FF));
+    TEST_ASSERT_EQUAL_INT64(-RIG_ENOENT, rig_e2e_rx_find(&rx, 0x7FF));
 }
 
 static void test_accepts_good_sequence(void)

@@ -133,7 +133,8 @@ static void test_custom_timeouts(void)
 {
     static fix_t f;
     fix_init(&f, false);
-    TEST_ASSERT_EQUAL_INT64(-1, rig_node_set_timeouts(&f.node, 1000u, 0u, 0u)); /* < 2 ms */
+    TEST_ASSERT_EQUAL_INT64(-RIG_EINVAL,
+                            rig_node_set_timeouts(&f.node, 1000u, 0u, 0u)); /* < 2 ms */
     TEST_ASSERT_EQUAL_INT64(0, rig_node_set_timeouts(&f.node, 20000u, 200000u, 400000u));
     for (int i = 0; i < 200; ++i) {
         plant_tick(&f);

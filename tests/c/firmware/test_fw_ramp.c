@@ -63,10 +63,10 @@ static void test_bad_inputs_ignored(void)
     ramp_t r = {0};
     ramp_reset(&r, 2.0f);
     TEST_ASSERT_EQUAL_INT64(0, ramp_set(&r, 3.0f, 1.0f));
-    TEST_ASSERT_EQUAL_INT64(-1, ramp_set(&r, NAN, 1.0f));
-    TEST_ASSERT_EQUAL_INT64(-1, ramp_set(&r, 5.0f, 0.0f));
-    TEST_ASSERT_EQUAL_INT64(-1, ramp_set(&r, 5.0f, -1.0f));
-    TEST_ASSERT_EQUAL_INT64(-1, ramp_set(&r, 5.0f, INFINITY));
+    TEST_ASSERT_EQUAL_INT64(-RIG_EINVAL, ramp_set(&r, NAN, 1.0f));
+    TEST_ASSERT_EQUAL_INT64(-RIG_EINVAL, ramp_set(&r, 5.0f, 0.0f));
+    TEST_ASSERT_EQUAL_INT64(-RIG_EINVAL, ramp_set(&r, 5.0f, -1.0f));
+    TEST_ASSERT_EQUAL_INT64(-RIG_EINVAL, ramp_set(&r, 5.0f, INFINITY));
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 3.0f, r.target);
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 2.0f, ramp_step(&r, NAN));
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 2.0f, ramp_step(&r, -1.0f));

@@ -102,7 +102,7 @@ static void test_good_table_installs(void)
 
 static void expect_entry_error(tsched_t *s, int rc, int code, uint32_t errors)
 {
-    TEST_ASSERT_EQUAL_INT64(-code, rc);
+    TEST_ASSERT_EQUAL_INT64(tsched_errno((uint8_t)code), rc);
     TEST_ASSERT_EQUAL_INT64(code, s->last_error);
     TEST_ASSERT_EQUAL_INT64(errors, s->entry_errors);
     TEST_ASSERT_TRUE(s->rejected_flag);
@@ -132,10 +132,10 @@ static void test_entry_rules(void)
     /* a frame that failed to decode */
     TEST_ASSERT_EQUAL_INT64(0, tsched_entry(&s, 0, 0, 3, 0.0f, 30.0f));
     tsched_bad_frame(&s);
-    expect_entry_error(&s, -TSCHED_E_DECODE, TSCHED_E_DECODE, 10);
+    expect_entry_error(&s, tsched_errno(TSCHED_E_DECODE), TSCHED_E_DECODE, 10);
     /* none of it touched the installed table; commits of the closed transfers fail */
     TEST_ASSERT_EQUAL_INT64(
-        -TSCHED_E_SEQUENCE,
+        tsched_errno(TSCHED_E_SEQUENCE),
         tsched_commit(&s, &CFG, 0, 3, tsched_checksum(0, 3, RAMP_MHZ, RAMP_CDEG)));
     TEST_ASSERT_EQUAL_INT64(1, s.rejected);
     TEST_ASSERT_EQUAL_INT64(3, s.tab[TSCHED_RAMP].n);
@@ -154,7 +154,7 @@ static void test_entry_rules(void)
  * table (the planner's) still the one in use. */
 static void expect_rejected(tsched_t *s, int rc, int code, uint32_t n_rejected)
 {
-    TEST_ASSERT_EQUAL_INT64(-code, rc);
+    TEST_ASSERT_EQUAL_INT64(tsched_errno((uint8_t)code), rc);
     TEST_ASSERT_EQUAL_INT64(code, s->last_error);
     TEST_ASSERT_EQUAL_INT64(n_rejected, s->rejected);
     TEST_ASSERT_TRUE(s->rejected_flag);
@@ -254,12 +254,12 @@ static void test_on_off_clear(void)
 {
     tsched_t s;
     tsched_init(&s);
-    TEST_ASSERT_EQUAL_INT64(-TSCHED_E_NO_TABLE, tsched_on(&s, true, true));
+    TEST_ASSERT_EQUAL_INT64(tsched_errno(TSCHED_E_NO_TABLE), tsched_on(&s, true, true));
     TEST_ASSERT_EQUAL_INT64(1, s.rejected);
     TEST_ASSERT_TRUE(s.rejected_flag);
     TEST_ASSERT_FALSE(s.on);
     TEST_ASSERT_EQUAL_INT64(0, send_raw(&s, 0, 3, RAMP_MHZ, RAMP_CDEG, 0));
-    TEST_ASSERT_EQUAL_INT64(-TSCHED_E_FOLLOW, tsched_on(&s, false, false));
+    TEST_ASSERT_EQUAL_INT64(tsched_errno(TSCHED_E_FOLLOW), tsched_on(&s, false, false));
     TEST_ASSERT_EQUAL_INT64(2, s.rejected);
     TEST_ASSERT_FALSE(s.on);
     TEST_ASSERT_EQUAL_INT64(0, tsched_on(&s, false, true));
@@ -277,7 +277,7 @@ static void test_on_off_clear(void)
     TEST_ASSERT_FALSE(s.on);
     TEST_ASSERT_FALSE(s.rejected_flag);
     TEST_ASSERT_EQUAL_INT64(0, s.tab[0].n);
-    TEST_ASSERT_EQUAL_INT64(-TSCHED_E_NO_TABLE, tsched_on(&s, true, true));
+    TEST_ASSERT_EQUAL_INT64(tsched_errno(TSCHED_E_NO_TABLE), tsched_on(&s, true, true));
     TEST_ASSERT_EQUAL_INT64(3, s.rejected); /* counters only grow */
     TEST_ASSERT_EQUAL_INT64(1, s.committed);
 }
@@ -357,21 +357,21 @@ static void test_cfg_check(void)
     TEST_ASSERT_EQUAL_INT64(0, tsched_cfg_check(&CFG));
     tsched_cfg_t c = CFG;
     c.hyst_hz = -0.1f;
-    TEST_ASSERT_EQUAL_INT64(-1, tsched_cfg_check(&c));
+    TEST_ASSERT_EQUAL_INT64(-RIG_EINVAL, tsched_cfg_check(&c));
     c = CFG;
     c.speed_max_hz = NAN;
-    TEST_ASSERT_EQUAL_INT64(-1, tsched_cfg_check(&c));
+    TEST_ASSERT_EQUAL_INT64(-RIG_EINVAL, tsched_cfg_check(&c));
     c = CFG;
     c.speed_max_hz = 70.0f; /* beyond the 16-bit mHz range */
-    TEST_ASSERT_EQUAL_INT64(-1, tsched_cfg_check(&c));
+    TEST_ASSERT_EQUAL_INT64(-RIG_EINVAL, tsched_cfg_check(&c));
     c = CFG;
     c.sp_min_degc = 90.0f;
-    TEST_ASSERT_EQUAL_INT64(-1, tsched_cfg_check(&c));
+    TEST_ASSERT_EQUAL_INT64(-RIG_EINVAL, tsched_cfg_check(&c));
     ctrl_calib_t cal;
     ctrl_calib_default(&cal);
     TEST_ASSERT_EQUAL_INT64(0, ctrl_calib_check(&cal));
     cal.sched_hyst_hz = INFINITY;
-    TEST_ASSERT_EQUAL_INT64(-1, ctrl_calib_check(&cal));
+    TEST_ASSERT_EQUAL_INT64(-RIG_EINVAL, ctrl_calib_check(&cal));
 }
 
 /* ---- in ctrl_step ---- */
@@ -422,7 +422,7 @@ static void test_ctrl_follows_schedule(void)
 {
     static rig_t r;
     memset(&r, 0, sizeof r);
-    TEST_ASSERT_EQUAL_INT64(-1, ctrl_init(&r.c, NULL));
+    TEST_ASSERT_EQUAL_INT64(-RIG_EINVAL, ctrl_init(&r.c, NULL));
     /* no chamber physics here: the thermocouples do not answer the heaters, which the heater
      * guard rightly calls failed heaters (it is tested in test_fw_heater_guard.c) */
     ctrl_calib_t cal;
@@ -433,9 +433,9 @@ static void test_ctrl_follows_schedule(void)
     r.pos = 1.0e6;
     rig_run(&r, 150);
     TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, r.c.sup.state);
-    TEST_ASSERT_EQUAL_INT64(-TSCHED_E_NO_TABLE,
+    TEST_ASSERT_EQUAL_INT64(tsched_errno(TSCHED_E_NO_TABLE),
                             ctrl_sched_op(&r.c, TSCHED_OP_ON, 0, 0, 0, true, true));
-    TEST_ASSERT_EQUAL_INT64(-TSCHED_E_OP, ctrl_sched_op(&r.c, 7, 0, 0, 0, true, true));
+    TEST_ASSERT_EQUAL_INT64(tsched_errno(TSCHED_E_OP), ctrl_sched_op(&r.c, 7, 0, 0, 0, true, true));
     send_table_ctrl(&r.c, TSCHED_RAMP, 3, RAMP_MHZ, RAMP_CDEG);
     send_table_ctrl(&r.c, TSCHED_STEADY, 4, STEADY_MHZ, STEADY_CDEG);
     TEST_ASSERT_EQUAL_INT64(0, ctrl_sched_op(&r.c, TSCHED_OP_ON, 0, 0, 0, true, false));

@@ -385,8 +385,10 @@ static void test_random_traffic_never_breaks_the_node(void)
         memcpy(d, &x, 8);
         size_t dlc = (size_t)((x >> 60) & 0xFu) > 8u ? 8u : (size_t)((x >> 60) & 0xFu);
         int rc = hil_node_on_frame(&g_node, ids[(x >> 3) & 3u], d, dlc, (uint32_t)i);
-        TEST_ASSERT_TRUE(rc == HIL_NODE_OK ||
-                         (rc <= HIL_NODE_REJ_DLC && rc >= HIL_NODE_REJ_FUTURE));
+        TEST_ASSERT_TRUE(rc == HIL_NODE_OK || rc == HIL_NODE_REJ_DLC ||
+                         rc == HIL_NODE_REJ_UNKNOWN || rc == HIL_NODE_REJ_CRC ||
+                         rc == HIL_NODE_REJ_REPEAT || rc == HIL_NODE_REJ_RANGE ||
+                         rc == HIL_NODE_REJ_PAST || rc == HIL_NODE_REJ_FUTURE);
         accepted += rc == HIL_NODE_OK;
         if (i % 7 == 0) {
             hil_node_end_tick(&g_node, (uint32_t)i, &u);
