@@ -19,7 +19,11 @@ import numpy as np
 
 from rig_host import lcmtypes
 
-_CAN_RE = re.compile(rb"\((\d+\.\d+)\) \S+ ([0-9A-Fa-f]{3,8})#([0-9A-Fa-f]*)")
+# One whole candump line: whole bytes, and its newline (a log cut mid-line, as a killed
+# candump leaves it, ends in a partial line that is no frame).
+_CAN_RE = re.compile(
+    rb"^\((\d+\.\d+)\) \S+ ([0-9A-Fa-f]{3,8})#((?:[0-9A-Fa-f]{2})*)\r?\n", re.MULTILINE
+)
 
 
 @dataclass
