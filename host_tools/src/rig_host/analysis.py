@@ -616,9 +616,10 @@ def classify(t: np.ndarray, speed_hz: np.ndarray) -> str:
     without dwells; whatever follows the top, a stop or run-down, does not count), sweep
     (both directions, or steps with dwells), release (no rotation), constant (one speed),
     idle (nothing rotating, nothing moving)."""
-    if len(speed_hz) == 0:
-        return "idle"
     s = np.asarray(speed_hz, dtype=float)
+    s = s[np.isfinite(s)]  # missing samples (NaN) say nothing about the profile
+    if len(s) == 0:
+        return "idle"
     smax = float(np.max(np.abs(s)))
     if smax < 0.5:
         return "release"
@@ -647,9 +648,9 @@ def ramp_top_index(speed_hz: np.ndarray) -> int:
     """The sample where a ramp-up reaches its highest speed (first time within 0.1 % of it):
     what comes after (a hold, a stop, a run-down) is not the ramp."""
     s = np.asarray(speed_hz, dtype=float)
-    if len(s) == 0:
+    if len(s) == 0 or not np.any(np.isfinite(s)):
         return 0
-    top = float(np.max(s))
+    top = float(np.nanmax(s))
     return int(np.flatnonzero(s >= top - 1e-3 * max(abs(top), 1e-9))[0])
 
 
