@@ -70,11 +70,11 @@ def header_of(p: Path) -> str:
         ("[[step]]\nkind = {a = 1}", ("kind",)),
         ("x = " + "[" * 5000 + "]" * 5000, ("nested too deeply",)),
         (
-            '[[step]]\nkind = "sweep"\nfrom_hz = 0\nto_hz = 25\nstep_hz = 0.001\ndwell_s = 1\n'
+            '[[step]]\nkind = "sweep"\nfrom_hz = 0\nto_hz = 20\nstep_hz = 0.001\ndwell_s = 1\n'
             "directions = [" + ", ".join(['"up"'] * 20000) + "]",
             ("directions",),
         ),
-        ('[[step]]\nkind = "sweep"\nfrom_hz = 0\nto_hz = 25\nstep_hz = 0.001\ndwell_s = 1\n'
+        ('[[step]]\nkind = "sweep"\nfrom_hz = 0\nto_hz = 20\nstep_hz = 0.001\ndwell_s = 1\n'
          'directions = ["up", "down", "up", "down", "up"]', ("step_hz", "commands")),
         ('[[step]]\nkind = "setpoint"\ndegc = 30\na_enable = "false"', ("a_enable",)),
         ('[[step]]\nkind = "setpoint"\ndegc = 30\nb_enable = 0', ("b_enable",)),
@@ -128,22 +128,22 @@ def test_enable_flags_are_booleans(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("args", "names"),
     [
-        (["bridge", "--can", "virtual:x", "--duration", "nan"], ("--duration",)),
-        (["bridge", "--can", "virtual:x", "--duration", "-1"], ("--duration",)),
-        (["bridge", "--can", "virtual:x", "--duration", "inf"], ("--duration",)),
+        (["bridge", "-i", "virtual", "-c", "x", "--duration", "nan"], ("--duration",)),
+        (["bridge", "-i", "virtual", "-c", "x", "--duration", "-1"], ("--duration",)),
+        (["bridge", "-i", "virtual", "-c", "x", "--duration", "inf"], ("--duration",)),
         (["log", "--out", "OUT", "--duration", "-5"], ("--duration",)),
-        (["bridge", "--can", "virtual:x", "--nice", "40"], ("--nice",)),
-        (["bridge", "--can", "virtual:x", "--stats-period", "0"], ("--stats-period",)),
+        (["bridge", "-i", "virtual", "-c", "x", "--nice", "40"], ("--nice",)),
+        (["bridge", "-i", "virtual", "-c", "x", "--stats-period", "0"], ("--stats-period",)),
         (["run", "SC", "--stall-s", "nan"], ("--stall-s",)),
-        (["analyze", "CSV", "--temp-c", "nan"], ("--temp-c",)),
-        (["analyze", "CSV", "--temp-c", "inf"], ("--temp-c",)),
-        (["report", "CSV", "--temp-c", "nan"], ("--temp-c",)),
+        (["analyze", "CSV", "--temp-degc", "nan"], ("--temp-degc",)),
+        (["analyze", "CSV", "--temp-degc", "inf"], ("--temp-degc",)),
+        (["report", "CSV", "--temp-degc", "nan"], ("--temp-degc",)),
         (["analyze", "CSV", "--out", "/proc/nope"], ("--out", "/proc/nope")),
         (["analyze", "CSV", "--out", "/dev/null"], ("--out", "/dev/null")),
         (["report", "CSV", "--out", "/proc/nope"], ("--out", "/proc/nope")),
-        (["log", "--out", "/proc/nope", "--lcm", "memq://", "--duration", "1"], ("--out",)),
-        (["run", "SC", "--out", "/proc/nope", "--lcm", "memq://", "--logger", "none"], ("--out",)),
-        (["bridge", "--can", "virtual:x", "--lcm", "memq://", "--can-log", "/proc/nope/x",
+        (["log", "--out", "/proc/nope", "--lcm-url", "memq://", "--duration", "1"], ("--out",)),
+        (["run", "SC", "--out", "/proc/nope", "--lcm-url", "memq://", "--logger", "none"], ("--out",)),
+        (["bridge", "-i", "virtual", "-c", "x", "--lcm-url", "memq://", "--can-log", "/proc/nope/x",
           "--duration", "0.1"], ("--can-log",)),
         (["demo", "--source", "csv", "--out", "/dev/null"], ("--out",)),
     ],

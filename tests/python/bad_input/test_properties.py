@@ -21,6 +21,7 @@ SETTINGS = settings(
 # ---------------------------------------------------------------- scenario round trip
 
 finite = st.floats(allow_nan=False, allow_infinity=False)
+SP = scenario.SETPOINT_RANGE_DEGC
 
 
 def _in(lo: float, hi: float) -> st.SearchStrategy[float]:
@@ -30,26 +31,28 @@ def _in(lo: float, hi: float) -> st.SearchStrategy[float]:
 label = st.text(st.characters(codec="utf-8", exclude_categories=("Cs", "Cc")), max_size=20)
 steps = st.one_of(
     st.fixed_dictionaries(
-        {"kind": st.just("setpoint"), "a_degc": _in(20, 85), "b_degc": _in(20, 85)},
+        {"kind": st.just("setpoint"), "a_degc": _in(*SP), "b_degc": _in(*SP)},
         optional={"a_enable": st.booleans(), "b_enable": st.booleans(), "label": label},
     ),
     st.fixed_dictionaries({"kind": st.just("dwell"), "duration_s": _in(0, 1e4)}),
     st.fixed_dictionaries(
-        {"kind": st.just("ramp"), "to_hz": _in(0, 25)},
+        {"kind": st.just("ramp"), "to_hz": _in(0, scenario.SPEED_MAX_HZ)},
         optional={"label": label},
     ).flatmap(
         lambda d: st.one_of(
             st.just({**d, "rate_hz_s": 0.8}),
-            _in(1e-3, 10).map(lambda r: {**d, "rate_hz_s": r}),
-            _in(2.5, 1e4).map(lambda s: {**d, "duration_s": s}),
+            _in(1e-3, scenario.RAMP_MAX_HZ_S).map(lambda r: {**d, "rate_hz_s": r}),
+            _in(scenario.SPEED_MAX_HZ / scenario.RAMP_MAX_HZ_S, 1e4).map(
+                lambda s: {**d, "duration_s": s}
+            ),
         )
     ),
     st.fixed_dictionaries(
         {
             "kind": st.just("sweep"),
-            "from_hz": _in(0, 25),
-            "to_hz": _in(0, 25),
-            "step_hz": _in(0.5, 25),
+            "from_hz": _in(0, scenario.SPEED_MAX_HZ),
+            "to_hz": _in(0, scenario.SPEED_MAX_HZ),
+            "step_hz": _in(0.5, scenario.SPEED_MAX_HZ),
             "dwell_s": _in(0.1, 100),
             "directions": st.lists(st.sampled_from(["up", "down"]), min_size=1, max_size=4),
         }
