@@ -33,6 +33,8 @@
 #include <stdbool.h>
 #include <stdint.h>
 
+#include "rig_errno.h"
+
 #define HEATER_GUARD_N         2
 #define HEATER_GUARD_DELAY_MAX 64 /**< [samples] delay line capacity (0.64 s at 100 Hz) */
 

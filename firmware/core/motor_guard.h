@@ -35,6 +35,8 @@
 #include <stdbool.h>
 #include <stdint.h>
 
+#include "rig_errno.h"
+
 #define MOTOR_GUARD_C_FOLLOWING     (1u << 0)
 #define MOTOR_GUARD_C_SPEED_PLAUS   (1u << 1)
 #define MOTOR_GUARD_C_OVERSPEED_EMF (1u << 2)

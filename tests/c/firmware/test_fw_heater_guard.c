@@ -241,13 +241,13 @@ static void test_cfg_check(void)
     TEST_ASSERT_EQUAL_INT(0, heater_guard_cfg_check(&CFG));
     heater_guard_cfg_t c = CFG;
     c.fail_K = 0.0f;
-    TEST_ASSERT_EQUAL_INT(-1, heater_guard_cfg_check(&c));
+    TEST_ASSERT_EQUAL_INT(-RIG_EINVAL, heater_guard_cfg_check(&c));
     c = CFG;
     c.tc_lag_s = NAN;
-    TEST_ASSERT_EQUAL_INT(-1, heater_guard_cfg_check(&c));
+    TEST_ASSERT_EQUAL_INT(-RIG_EINVAL, heater_guard_cfg_check(&c));
     c = CFG;
     c.delay_s = -0.1f;
-    TEST_ASSERT_EQUAL_INT(-1, heater_guard_cfg_check(&c));
+    TEST_ASSERT_EQUAL_INT(-RIG_EINVAL, heater_guard_cfg_check(&c));
 }
 
 int main(void)

@@ -250,15 +250,15 @@ static void test_cfg_check(void)
     TEST_ASSERT_EQUAL_INT(0, motor_guard_cfg_check(&CFG));
     motor_guard_cfg_t c = CFG;
     c.ilimit_A = 2.7f; /* the limit must lie below the trip */
-    TEST_ASSERT_EQUAL_INT(-1, motor_guard_cfg_check(&c));
+    TEST_ASSERT_EQUAL_INT(-RIG_EINVAL, motor_guard_cfg_check(&c));
     c = CFG;
     c.emf_tau_s = NAN;
-    TEST_ASSERT_EQUAL_INT(-1, motor_guard_cfg_check(&c));
+    TEST_ASSERT_EQUAL_INT(-RIG_EINVAL, motor_guard_cfg_check(&c));
     c = CFG;
     c.L_H = 0.0f;
     TEST_ASSERT_EQUAL_INT(0, motor_guard_cfg_check(&c));
     c.i2t_tau_s = 0.0f;
-    TEST_ASSERT_EQUAL_INT(-1, motor_guard_cfg_check(&c));
+    TEST_ASSERT_EQUAL_INT(-RIG_EINVAL, motor_guard_cfg_check(&c));
 }
 
 int main(void)
