@@ -15,15 +15,6 @@
 #include <sys/uio.h>
 #include <time.h>
 #include <unistd.h>
-#include "rig_errno.h"
-
-/* The portable code's errno numbers (rig_errno.h) are Linux's: checked where both are seen. */
-_Static_assert(RIG_ENOENT == ENOENT && RIG_EIO == EIO && RIG_E2BIG == E2BIG &&
-                   RIG_EAGAIN == EAGAIN && RIG_EINVAL == EINVAL && RIG_EDOM == EDOM &&
-                   RIG_ERANGE == ERANGE && RIG_ENODATA == ENODATA && RIG_EPROTO == EPROTO &&
-                   RIG_EBADMSG == EBADMSG && RIG_EMSGSIZE == EMSGSIZE &&
-                   RIG_EOPNOTSUPP == EOPNOTSUPP && RIG_EALREADY == EALREADY && RIG_ESTALE == ESTALE,
-               "rig_errno.h differs from <errno.h>");
 
 #define MAX_FILTERS 16
 

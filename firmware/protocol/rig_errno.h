@@ -3,7 +3,7 @@
  * documented non-negative result) or a negative errno value. The values are the Linux errno
  * numbers, written out here so that portable code (firmware core, protocol, the plant node's
  * logic; bare-metal and freestanding builds) needs no <errno.h>; Linux code may compare them
- * with -EINVAL etc. directly (firmware/boards/linux/can_linux.c checks that they agree). The plant
+ * with -EINVAL etc. directly (firmware/boards/linux/rig_ctrl.c checks that they agree). The plant
  * library's PLANT_E* codes (hil_plant/plant.h) are the same numbers.
  *
  * A reason that must travel on the bus (the schedule's TSCHED_E_* in CTRL_TELEM_SCHED) is a

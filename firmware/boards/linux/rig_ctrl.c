@@ -27,6 +27,16 @@
 #include "rt_setup.h"
 #include "stop_signal.h"
 
+#include "rig_errno.h"
+
+/* The portable code's errno numbers (rig_errno.h) are Linux's: checked where both are seen. */
+_Static_assert(RIG_ENOENT == ENOENT && RIG_EIO == EIO && RIG_E2BIG == E2BIG &&
+                   RIG_EAGAIN == EAGAIN && RIG_EINVAL == EINVAL && RIG_EDOM == EDOM &&
+                   RIG_ERANGE == ERANGE && RIG_ENODATA == ENODATA && RIG_EPROTO == EPROTO &&
+                   RIG_EBADMSG == EBADMSG && RIG_EMSGSIZE == EMSGSIZE &&
+                   RIG_EOPNOTSUPP == EOPNOTSUPP && RIG_EALREADY == EALREADY && RIG_ESTALE == ESTALE,
+               "rig_errno.h differs from <errno.h>");
+
 static const char USAGE[] =
     "usage: rig_ctrl -c IFACE [options]\n"
     "\n"
