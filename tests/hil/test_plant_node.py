@@ -97,17 +97,25 @@ def test_plant_follows_commands_publishes_truth_and_sends_frames_in_order(run_di
     np.testing.assert_allclose(tr["t_s"], (tr["tick"] + 1) * 1e-3, atol=1e-9)
 
     # Bus order per tick: THERMO (n%10==0) / STATUS (n%10==5), ACCEL, ENC_PROBE closes it.
-    per_tick: dict[int, list[int]] = defaultdict(list)
+    # The ENC_PROBE's 16-bit Tick names the tick its group closes; PLANT_ACCEL carries only
+    # the tick's low 8 bits (firmware/rig.dbc).
+    per_tick: dict[int, list[tuple[int, int]]] = defaultdict(list)
+    group: list[tuple[int, int]] = []
     plant_ids = protocol_check.sender_ids("PLANT")
     for fr in protocol_check.read_candump(rig.can_log):
         if fr.can_id in plant_ids:
             assert protocol_check.crc_ok(fr.can_id, fr.data), fr
             sig = protocol_check.decode(fr.can_id, fr.data)
             assert sig is not None
-            per_tick[int(sig["Tick"])].append(fr.can_id)
+            group.append((fr.can_id, int(sig["Tick"])))
+            if fr.can_id == 0x110:
+                per_tick[int(sig["Tick"])] = group
+                group = []
     for n in range(1, ticks):
         head = [0x118] if n % 10 == 0 else [0x030] if n % 10 == 5 else []
-        assert per_tick[n] == [*head, 0x111, 0x110], (n, per_tick[n])
+        got = per_tick[n]
+        assert [i for i, _ in got] == [*head, 0x111, 0x110], (n, got)
+        assert [t for _, t in got] == [n] * len(head) + [n & 0xFF, n], (n, got)
 
 
 def test_plant_rejects_and_counts_bad_frames_and_never_applies_them(run_dir: Path) -> None:
