@@ -39,7 +39,7 @@ class Traffic:
         if n % 10 == 5:
             self.send(n, "PLANT_STATUS", 0.0, Tick=t16)
         if "PLANT_ACCEL" not in skip:
-            self.send(n, "PLANT_ACCEL", 1e-5, Tick=t16)
+            self.send(n, "PLANT_ACCEL", 1e-5, Tick=n % 256)  # the tick's low 8 bits
         else:
             self.alive["PLANT_ACCEL"] = (self.alive["PLANT_ACCEL"] + 1) % 16  # lost on the bus
         self.send(n, "PLANT_ENC_PROBE", 2e-5, Tick=t16, EncoderCount=n % 4096)
