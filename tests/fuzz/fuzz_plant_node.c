@@ -23,14 +23,7 @@
 
 #include "node.h"
 #include "rig_proto.h"
-
-#define CHECK(cond)                                                                                \
-    do {                                                                                           \
-        if (!(cond)) {                                                                             \
-            fprintf(stderr, "invariant failed: %s (%s:%d)\n", #cond, __FILE__, __LINE__);          \
-            abort();                                                                               \
-        }                                                                                          \
-    } while (0)
+#include "fuzz_check.h"
 
 static const uint32_t IDS[3] = {RIG_ID_CTRL_MOTOR, RIG_ID_CTRL_HEATER, RIG_ID_CTRL_STATUS};
 

@@ -22,14 +22,7 @@
 #include <string.h>
 
 #include "rig_node.h"
-
-#define CHECK(cond)                                                                                \
-    do {                                                                                           \
-        if (!(cond)) {                                                                             \
-            fprintf(stderr, "invariant failed: %s (%s:%d)\n", #cond, __FILE__, __LINE__);          \
-            abort();                                                                               \
-        }                                                                                          \
-    } while (0)
+#include "fuzz_check.h"
 
 /* alive counter of the last frame sent per CAN ID (+1 = seen) */
 static uint8_t tx_alive_next[0x800];

@@ -19,14 +19,7 @@
 
 #include "rig_enums.h"
 #include "tsched.h"
-
-#define CHECK(cond)                                                                                \
-    do {                                                                                           \
-        if (!(cond)) {                                                                             \
-            fprintf(stderr, "invariant failed: %s (%s:%d)\n", #cond, __FILE__, __LINE__);          \
-            abort();                                                                               \
-        }                                                                                          \
-    } while (0)
+#include "fuzz_check.h"
 
 static const tsched_cfg_t CFG = {
     .speed_max_hz = 50.0f, .hyst_hz = 0.05f, .sp_min_degc = 20.0f, .sp_max_degc = 85.0f};
