@@ -119,7 +119,7 @@ def test_bad_traffic_from_a_third_node_is_rejected_and_counted(
     configured as a warning (--fault-mask 0x1fffbff) so the flood is survived, and it must be
     raised as one."""
     host = Host()
-    evil = Host()  # a second node: its own alive counters
+    evil = Host(heartbeat=False)  # a third node, not a host: its own alive counters
     injected = {"wrong_dlc": 0, "bad_crc": 0, "unknown_id": 0, "repeated": 0}
     with Rig(
         run_dir,

@@ -448,8 +448,13 @@ class Host:
     """The host node: commands to the controller over CAN, E2E-protected, and the
     controller's state from its CTRL_STATUS / CTRL_TELEM_SPEED frames (kernel-filtered)."""
 
-    def __init__(self, channel: str = "vcan0", thermo: bool = False) -> None:
-        """``thermo``: also follow the plant's thermocouple frames (temps, simulated time)."""
+    def __init__(
+        self, channel: str = "vcan0", thermo: bool = False, heartbeat: bool = True
+    ) -> None:
+        """``thermo``: also follow the plant's thermocouple frames (temps, simulated time).
+        ``heartbeat=False``: a node that is not a host (it forges frames, sends no
+        HOST_HEARTBEAT): a second heartbeat with its own session would resynchronise the
+        controller's host channels at every session change."""
         self.status_id = frame_id("CTRL_STATUS")
         self.speed_id = frame_id("CTRL_TELEM_SPEED")
         self.thermo_id = frame_id("PLANT_THERMO")
@@ -487,9 +492,12 @@ class Host:
         self._hb = bytearray(hb)
         self._hb_alive = 0
         self._hb_stop = threading.Event()
-        self._beat()  # the first one before any command
         self._hb_thread = threading.Thread(target=self._heartbeat, daemon=True)
-        self._hb_thread.start()
+        if heartbeat:
+            self._beat()  # the first one before any command
+            self._hb_thread.start()
+        else:
+            self._hb_stop.set()
 
     def _beat(self) -> None:
         # encoded once (cantools is slow in the guest): only the counter and the CRC change
@@ -508,7 +516,8 @@ class Host:
     def silence(self) -> None:
         """Stop the heartbeat (a host that died): the controller reports HOST_LOST."""
         self._hb_stop.set()
-        self._hb_thread.join(timeout=1.0)
+        if self._hb_thread.is_alive():
+            self._hb_thread.join(timeout=1.0)
 
     def close(self) -> None:
         self.silence()
