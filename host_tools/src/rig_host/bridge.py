@@ -43,9 +43,6 @@ MAX_FRAMES_PER_STEP = 200
 # rest for up to DRAIN_COUNT_S (within the 10 s a rig session waits before SIGKILL).
 DRAIN_AT_EXIT_S = 5.0
 DRAIN_COUNT_S = 2.0
-# HOST_HEARTBEAT period (the DBC's cycle time): the controller takes the host as lost after
-# its host timeout (300 ms by default, 3 heartbeats) and ramps the rotor to a stop.
-HEARTBEAT_PERIOD_S = 0.1
 
 
 @dataclass
@@ -114,6 +111,9 @@ class Bridge:
         if not 1 <= self.session < 2**32:
             raise ValueError(f"session {self.session} outside 1..2^32-1")
         self._next_heartbeat = 0.0
+        # HOST_HEARTBEAT's cycle time in the DBC: the controller takes the host as lost after
+        # its host timeout (300 ms by default, 3 heartbeats) and ramps the rotor to a stop.
+        self._heartbeat_period_s = protocol.cycle_time_s(self.db, "HOST_HEARTBEAT")
         self._enc_low: int | None = None
         self._last_tick: int | None = None  # 16-bit tick of the last frame that carries one
         self._enc_full = 0
@@ -362,9 +362,13 @@ class Bridge:
         return ok
 
     def _heartbeat_due(self) -> None:
+        # On a fixed schedule (a beat that came late does not delay the next ones), so the
+        # rate is the DBC's even when the loop is busy; after a stall, one beat and on.
         now = time.monotonic()
         if now >= self._next_heartbeat:
-            self._next_heartbeat = now + HEARTBEAT_PERIOD_S
+            self._next_heartbeat += self._heartbeat_period_s
+            if self._next_heartbeat <= now:
+                self._next_heartbeat = now + self._heartbeat_period_s
             self._send_frame("HOST_HEARTBEAT", {"Session": self.session})
 
     def _send_frame(self, name: str, sigs: dict[str, float]) -> bool:

@@ -126,6 +126,14 @@ def encode(db: Database, name: str, signals: dict[str, float], alive: int) -> tu
     return msg.frame_id, bytes(data)
 
 
+def cycle_time_s(db: Database, name: str) -> float:
+    """The DBC's cycle time (GenMsgCycleTime) of frame `name`, in seconds."""
+    msg = db.get_message_by_name(name)
+    if not msg.cycle_time:
+        raise RigError(f"{name} has no cycle time in the DBC")
+    return float(msg.cycle_time) / 1000.0
+
+
 def slow_frame_filters(db: Database, max_rate_hz: float) -> list[dict[str, int | bool]]:
     """python-can filters for the DBC frames sent at `max_rate_hz` or less (by their cycle
     time) and for every event frame (no cycle time)."""

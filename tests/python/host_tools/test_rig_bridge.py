@@ -209,6 +209,25 @@ def test_host_commands_become_protected_frames(rig_bus):
     assert bridge.stats.can_tx_frames == 4 + len(beats)
 
 
+def test_heartbeat_keeps_the_dbc_rate_when_the_loop_wakes_late(rig_bus, monkeypatch):
+    # a loop that looks every 30 ms: beats must stay on the 100 ms schedule (a period counted
+    # from each late beat gives one beat every 120 ms, 25 in 3 s instead of 30)
+    db = protocol.load_dbc()
+    period_s = db.get_message_by_name("HOST_HEARTBEAT").cycle_time / 1000.0
+    node_bus = rig_bus()
+    now_s = [1000.0]
+    monkeypatch.setattr("rig_host.bridge.time.monotonic", lambda: now_s[0])
+    bridge = Bridge(rig_bus(), lcm.LCM("memq://"), db, session=7)
+    for _ in range(100):  # 3 s
+        bridge.step(timeout_s=0.0)
+        now_s[0] += 0.030
+    hb_id = db.get_message_by_name("HOST_HEARTBEAT").frame_id
+    beats = 0
+    while (m := node_bus.recv(timeout=0.01)) is not None:
+        beats += m.arbitration_id == hb_id
+    assert beats == round(3.0 / period_s)
+
+
 class FlakyBus(can.BusABC):
     """A bus whose receive fails a given number of times (a bus error / interface down)."""
 

@@ -507,11 +507,19 @@ class Host:
         self.send_raw(self._hb_id, bytes(self._hb))
 
     def _heartbeat(self) -> None:
-        while not self._hb_stop.wait(0.1):
+        # On a fixed schedule at the DBC's cycle time: a late wake-up does not delay the
+        # next beats (a wait of one period after each beat ran 10-22 % slow in the guest).
+        period_s = protocol.cycle_time_s(_dbc(), "HOST_HEARTBEAT")
+        next_s = time.monotonic() + period_s
+        while not self._hb_stop.wait(max(0.0, next_s - time.monotonic())):
             try:
                 self._beat()
             except (OSError, can.CanError):  # the bus went away (close): nothing to keep alive
                 return
+            next_s += period_s
+            now_s = time.monotonic()
+            if next_s <= now_s:  # stalled for a whole period: one beat now, then on
+                next_s = now_s + period_s
 
     def silence(self) -> None:
         """Stop the heartbeat (a host that died): the controller reports HOST_LOST."""
