@@ -67,7 +67,7 @@ void ctrl_calib_default(ctrl_calib_t *cal)
         /* motor and heater protection: why each value, firmware/README.md "Protection" */
         .motor_L_H = 1.0e-3f,
         .emf_tau_s = 0.005f,
-        .speed_plaus_hz = 0.5f,
+        .speed_plaus_hz = 0.3f,
         .speed_plaus_s = 0.005f,
         .following_hz = 1.0f,
         .following_s = 0.02f,

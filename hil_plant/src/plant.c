@@ -68,6 +68,7 @@ static const char *const STATE_NAMES[PLANT_NX] = {
     "sma_y2_pos_x",
     "sma_y2_neg_y",
     "sma_y2_pos_y",
+    "motor_slip",
 };
 
 const char *plant_state_name(int index)
@@ -495,13 +496,17 @@ static ALWAYS_INLINE void deriv_impl(const plant_t *restrict pl, const inputs_t 
     if (!motor) {
         omd = pl->omega_dot_cmd_rad_s2;
         curd = 0.0;
+        dx[PLANT_X_SLIP] = 0.0;
     } else {
         /* the bridge: supply limit, and the chopper caps the voltage so that the current
          * returns to the limit within motor_ilim_tau_s */
         /* motor constants in effect: the parameters', or a shorted winding's (fault.h) */
         const plant_fault_effects_t *fe = &pl->fx;
         const double R = fe->motor_R_ohm, il = p->motor_ilim_A, kl = pl->motor_kl_V_A;
-        const double vs = p->motor_supply_V, emf = fe->motor_ke_V_s_rad * om;
+        /* a slipping coupling (fault.h): the motor side turns at om + slip, its own speed */
+        const bool slip = fe->slip_torque_N_m < INFINITY && pl->inv_Jm > 0.0;
+        const double om_m = slip ? om + x[PLANT_X_SLIP] : om;
+        const double vs = p->motor_supply_V, emf = fe->motor_ke_V_s_rad * om_m;
         const double v_hi = emf + fe->motor_Ril_V + kl * (il - cur);
         const double v_lo = emf - fe->motor_Ril_V + kl * (-il - cur);
         v_eff = in->v_cmd_V;
@@ -514,15 +519,30 @@ static ALWAYS_INLINE void deriv_impl(const plant_t *restrict pl, const inputs_t 
             curd = 0.0;
             t_motor = 0.0;
         }
-        if (t_motor > fe->slip_torque_N_m) { /* slipping coupling: the rest is lost in slip */
-            t_motor = fe->slip_torque_N_m;
-        } else if (t_motor < -fe->slip_torque_N_m) {
-            t_motor = -fe->slip_torque_N_m;
-        }
-        omd = (t_motor - p->motor_b_N_m_s * om - p->motor_Tc_N_m * th_om + torque_contact) *
-              pl->inv_J;
-        if (fe->load_torque_N_m != 0.0) { /* extra load / jam, Coulomb-like */
-            omd -= fe->load_torque_N_m * th_om * pl->inv_J;
+        if (!slip) { /* rigid coupling: motor and rotor are one body of inertia J */
+            if (t_motor > fe->slip_torque_N_m) { /* slip with no motor inertia: torque cap */
+                t_motor = fe->slip_torque_N_m;
+            } else if (t_motor < -fe->slip_torque_N_m) {
+                t_motor = -fe->slip_torque_N_m;
+            }
+            omd = (t_motor - p->motor_b_N_m_s * om - p->motor_Tc_N_m * th_om + torque_contact) *
+                  pl->inv_J;
+            if (fe->load_torque_N_m != 0.0) { /* extra load / jam, Coulomb-like */
+                omd -= fe->load_torque_N_m * th_om * pl->inv_J;
+            }
+            dx[PLANT_X_SLIP] = 0.0;
+        } else {
+            /* slipping coupling: a friction torque Ts tanh(slip / w_s) joins the motor side
+             * (motor_J_extra_kg_m2) to the rotor (Ip_kg_m2), which carries the drag, the
+             * load and the contact; w_s keeps the slip ODE within RK4's stable range at the
+             * physics step (decay rate Ts/w_s (1/Jm + 1/Ip) <= 1/dt), at least 0.01 rad/s */
+            const double ts = fe->slip_torque_N_m;
+            const double ws = fmax(0.01, ts * (pl->inv_Jm + pl->inv_Ip) * pl->dt_s);
+            const double tc = ts * tanh(x[PLANT_X_SLIP] / ws);
+            omd = (tc - p->motor_b_N_m_s * om - (p->motor_Tc_N_m + fe->load_torque_N_m) * th_om +
+                   torque_contact) *
+                  pl->inv_Ip;
+            dx[PLANT_X_SLIP] = (t_motor - tc) * pl->inv_Jm - omd;
         }
     }
 
@@ -697,6 +717,8 @@ void plant_init(plant_t *pl, const plant_params_t *p, double initial_temp_degc, 
     pl->ambient_degc = p->ambient_degc;
     pl->J_kg_m2 = p->Ip_kg_m2 + p->motor_J_extra_kg_m2;
     pl->inv_J = 1.0 / pl->J_kg_m2;
+    pl->inv_Ip = 1.0 / p->Ip_kg_m2;
+    pl->inv_Jm = p->motor_J_extra_kg_m2 > 0.0 ? 1.0 / p->motor_J_extra_kg_m2 : 0.0;
     pl->inv_L = 1.0 / p->motor_L_H;
     pl->inv_Tc_omega = 1.0 / p->motor_Tc_omega_rad_s;
     pl->motor_kl_V_A = p->motor_L_H / p->motor_ilim_tau_s;
@@ -805,6 +827,7 @@ static void fill_truth(plant_t *pl, const aux_t *a)
     t->theta_rad = x[PLANT_X_THETA];
     t->omega_rad_s = x[PLANT_X_OMEGA];
     t->omega_dot_rad_s2 = a->omega_dot;
+    t->motor_omega_rad_s = x[PLANT_X_OMEGA] + x[PLANT_X_SLIP];
     for (int i = 0; i < 4; i++) {
         t->q[i] = x[PLANT_X_Q + i];
         t->qd[i] = x[PLANT_X_QD + i];
@@ -878,6 +901,11 @@ int plant_step_1ms(plant_t *pl, const plant_actuators_t *u, plant_sensors_t *y)
         duty[1] = clamp(u->heater_duty_b, 0.0, 1.0);
     }
     plant_fault_begin_period(pl, (int64_t)(pl->steps / (uint64_t)pl->substeps));
+    if (!(pl->fx.slip_torque_N_m < INFINITY) && pl->x[PLANT_X_SLIP] != 0.0) {
+        /* the coupling grips again: both sides take the common speed (momentum kept) */
+        pl->x[PLANT_X_OMEGA] += pl->x[PLANT_X_SLIP] * pl->p.motor_J_extra_kg_m2 * pl->inv_J;
+        pl->x[PLANT_X_SLIP] = 0.0;
+    }
     /* heater transport delay (1 ms resolution) */
     for (int c = 0; c < PLANT_N_CHAMBERS; c++) {
         /* a failed-open heater gives nothing, a welded one full power (fault.h); the power
@@ -1100,8 +1128,8 @@ void plant_jacobian(const plant_t *pl, double J[PLANT_NX][PLANT_NX])
 {
     /* perturbation per state, scaled to its typical size */
     static const double H[PLANT_NX] = {
-        1e-7, 1e-7, 1e-8, 1e-8, 1e-6, 1e-6, 1e-7, 1e-7, 1e-6, 1e-5, 1e-6, 1e-4, 1e-4, 1e-4,
-        1e-4, 1e-4, 1e-4, 1e-4, 1e-7, 1e-7, 1e-7, 1e-7, 1e-4, 1e-4, 1e-7, 1e-7, 1e-7, 1e-7,
+        1e-7, 1e-7, 1e-8, 1e-8, 1e-6, 1e-6, 1e-7, 1e-7, 1e-6, 1e-5, 1e-6, 1e-4, 1e-4, 1e-4, 1e-4,
+        1e-4, 1e-4, 1e-4, 1e-7, 1e-7, 1e-7, 1e-7, 1e-4, 1e-4, 1e-7, 1e-7, 1e-7, 1e-7, 1e-5,
     };
     const inputs_t in = {0.0, {0.0, 0.0}};
     double xp[PLANT_NX], xm[PLANT_NX], fp[PLANT_NX], fm[PLANT_NX];

@@ -256,15 +256,17 @@ typedef struct {
 
 /* Ground truth (noise-free), refreshed at the end of every plant_step_1ms(). */
 typedef struct {
-    double t_s;              /* simulated time [s] */
-    double theta_rad;        /* shaft angle, unwrapped [rad] */
-    double omega_rad_s;      /* shaft speed [rad/s] */
-    double omega_dot_rad_s2; /* shaft acceleration [rad/s^2] */
-    double q[4];             /* alpha [rad], beta [rad], x [m], y [m] */
-    double qd[4];            /* their rates [rad/s, rad/s, m/s, m/s] */
-    double qdd[4];           /* their accelerations [rad/s^2, rad/s^2, m/s^2, m/s^2] */
-    double motor_current_A;  /* armature current [A] */
-    double motor_voltage_V;  /* voltage the bridge actually applies (after limits) [V] */
+    double t_s;               /* simulated time [s] */
+    double theta_rad;         /* shaft angle, unwrapped [rad] */
+    double omega_rad_s;       /* shaft speed [rad/s] */
+    double omega_dot_rad_s2;  /* shaft acceleration [rad/s^2] */
+    double motor_omega_rad_s; /* motor-side speed [rad/s]: the shaft's, unless the coupling
+                               * slips (coupling_slip fault) */
+    double q[4];              /* alpha [rad], beta [rad], x [m], y [m] */
+    double qd[4];             /* their rates [rad/s, rad/s, m/s, m/s] */
+    double qdd[4];            /* their accelerations [rad/s^2, rad/s^2, m/s^2, m/s^2] */
+    double motor_current_A;   /* armature current [A] */
+    double motor_voltage_V;   /* voltage the bridge actually applies (after limits) [V] */
     double spring_tension_N[PLANT_N_SPRINGS];  /* axial tension N of each spring [N] */
     double spring_fx_N[PLANT_N_SPRINGS];       /* force of each spring on the housing, x [N] */
     double spring_fy_N[PLANT_N_SPRINGS];       /* force of each spring on the housing, y [N] */
@@ -301,7 +303,9 @@ enum {
     PLANT_X_Z = 18,       /* SMA hysteretic forces [4] */
     PLANT_X_TC = 22,      /* thermocouple lag states A, B */
     PLANT_X_Y2 = 24,      /* SMA wide-element states y [4] (dimensionless, |y| <= 1) */
-    PLANT_NX = 28
+    PLANT_X_SLIP = 28,    /* coupling slip speed: motor side - shaft [rad/s] (0 unless a
+                             coupling_slip fault is active) */
+    PLANT_NX = 29
 };
 
 /* Parameter-only constants of the SMA law, precomputed at init (private). */
@@ -375,6 +379,7 @@ typedef struct {
     double kK_const;                       /* kK without the upper-bearing terms [N m/rad] */
     double J_kg_m2;                        /* shaft inertia for the motor model [kg m^2] */
     double inv_J, inv_L, inv_Tc_omega;     /* 1/J, 1/motor_L_H, 1/motor_Tc_omega_rad_s */
+    double inv_Ip, inv_Jm;                 /* 1/Ip_kg_m2, 1/motor_J_extra_kg_m2 (0 if none) */
     double motor_kl_V_A;                   /* current-limit gain L / motor_ilim_tau_s [V/A] */
     double C_ch_J_K;                       /* chamber heat capacity [J/K] */
     double tau_spring_s;                   /* spring thermal time constant [s] */

@@ -329,9 +329,8 @@ ROWS: tuple[Row, ...] = (
         "steady",
         ("FOLLOWING", "SPEED_PLAUS"),
         MOTOR_BOUND_MS,
-        open="seen only by the following error once the speed has fallen (1.6 s): the "
-        "plant's slip model has no motor-side speed, so the back-EMF check sees no slip "
-        "(hil_plant/README.md)",
+        note="the motor side runs ahead of the rotor on its own inertia: its back-EMF "
+        "leaves the encoder speed",
     ),
     Row(
         "current_stuck",

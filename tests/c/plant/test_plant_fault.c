@@ -257,12 +257,29 @@ static void test_motor(void)
     run(&A, &u3, NULL, 3000);
     run(&B, &u3, NULL, 3000);
     TEST_ASSERT_TRUE(B.truth.omega_rad_s > 1.2 * A.truth.omega_rad_s);
-    /* slipping coupling: the shaft accelerates at the slip torque at most */
+    /* slipping coupling: the rotor accelerates at the slip torque at most (on Ip alone), the
+     * motor side runs ahead on its own inertia, and the back-EMF (the current) follows the
+     * motor's speed while the encoder reads the rotor */
     init_sma(&A, 1);
-    inject(&A, "coupling_slip,torque_N_m=0.005");
+    init_sma(&B, 1);
+    const int slot = inject(&A, "coupling_slip,torque_N_m=0.005");
     run(&A, &u, NULL, 100);
-    TEST_ASSERT_TRUE(A.truth.omega_dot_rad_s2 <=
-                     0.005 / (P.Ip_kg_m2 + P.motor_J_extra_kg_m2) + 1e-9);
+    run(&B, &u, NULL, 100);
+    TEST_ASSERT_TRUE(A.truth.omega_dot_rad_s2 <= 0.005 / P.Ip_kg_m2 + 1e-9);
+    TEST_ASSERT_TRUE(A.truth.motor_omega_rad_s > 2.0 * A.truth.omega_rad_s);
+    TEST_ASSERT_TRUE(A.truth.motor_omega_rad_s > B.truth.omega_rad_s);   /* less inertia */
+    TEST_ASSERT_TRUE(A.truth.motor_current_A < B.truth.motor_current_A); /* more back-EMF */
+    TEST_ASSERT_TRUE(B.truth.motor_omega_rad_s == B.truth.omega_rad_s);  /* rigid: one speed */
+    /* the coupling grips again at the end of the window: one speed, momentum kept */
+    const double L0 =
+        P.Ip_kg_m2 * A.truth.omega_rad_s + P.motor_J_extra_kg_m2 * A.truth.motor_omega_rad_s;
+    plant_sensors_t y;
+    plant_actuators_t u0 = {.motor_voltage_V = 0.0};
+    plant_fault_clear(&A, slot);
+    TEST_ASSERT_EQUAL_INT64(0, plant_step_1ms(&A, &u0, &y));
+    TEST_ASSERT_TRUE(A.truth.motor_omega_rad_s == A.truth.omega_rad_s);
+    const double L1 = (P.Ip_kg_m2 + P.motor_J_extra_kg_m2) * A.truth.omega_rad_s;
+    TEST_ASSERT_DOUBLE_WITHIN(0.02 * L0, L0, L1); /* 1 ms of drag and current decay */
 }
 
 static void test_mechanics(void)
