@@ -77,6 +77,9 @@ void ctrl_calib_default(ctrl_calib_t *cal)
         .current_limit_A = 2.5f,
         .i2t_rated_A = 1.5f,
         .i2t_tau_s = 10.0f,
+        .load_tau_s = 0.02f,
+        .load_excess_N_m = 0.025f,
+        .load_s = 0.01f,
         .heater_delay_s = 0.3f,
         .heater_tc_lag_s = 0.4f,
         .heater_corr_1_s = 5.0f,
@@ -105,7 +108,15 @@ motor_guard_cfg_t ctrl_motor_guard_cfg(const ctrl_calib_t *k)
                                .overcurrent_s = k->overcurrent_s,
                                .ilimit_A = k->current_limit_A,
                                .i2t_rated_A = k->i2t_rated_A,
-                               .i2t_tau_s = k->i2t_tau_s};
+                               .i2t_tau_s = k->i2t_tau_s,
+                               .kt_N_m_A = k->motor_kt_N_m_A,
+                               .J_kg_m2 = k->motor_J_kg_m2,
+                               .b_N_m_s = k->motor_b_N_m_s,
+                               .Tc_N_m = k->motor_Tc_N_m,
+                               .w0_rad_s = k->motor_w0_rad_s,
+                               .load_tau_s = k->load_tau_s,
+                               .load_excess_N_m = k->load_excess_N_m,
+                               .load_s = k->load_s};
 }
 
 heater_guard_cfg_t ctrl_heater_guard_cfg(const ctrl_calib_t *k)
@@ -332,12 +343,13 @@ static float motor_ff(const ctrl_calib_t *k, float ref_hz, float acc_hz_s)
 /* motor_guard / heater_guard cause bits -> fault bits */
 static uint32_t guard_faults(uint32_t m, uint32_t h)
 {
-    static const uint32_t MG[5] = {CTRL_F_FOLLOWING, CTRL_F_SPEED_PLAUS, CTRL_F_OVERSPEED_EMF,
-                                   CTRL_F_OVERCURRENT, CTRL_F_I2T};
-    static const uint32_t HG[5] = {CTRL_F_HEATER_A, CTRL_F_HEATER_B, CTRL_F_HEATER_STUCK_A,
-                                   CTRL_F_HEATER_STUCK_B, CTRL_F_CHAMBER_XCHECK};
+    static const uint32_t MG[6] = {CTRL_F_FOLLOWING,   CTRL_F_SPEED_PLAUS, CTRL_F_OVERSPEED_EMF,
+                                   CTRL_F_OVERCURRENT, CTRL_F_I2T,         CTRL_F_LOAD_TORQUE};
+    static const uint32_t HG[6] = {CTRL_F_HEATER_A,       CTRL_F_HEATER_B,
+                                   CTRL_F_HEATER_STUCK_A, CTRL_F_HEATER_STUCK_B,
+                                   CTRL_F_CHAMBER_XCHECK, 0u};
     uint32_t f = 0u;
-    for (unsigned i = 0; i < 5u; ++i) {
+    for (unsigned i = 0; i < 6u; ++i) {
         f |= (m & (1u << i)) ? MG[i] : 0u;
         f |= (h & (1u << i)) ? HG[i] : 0u;
     }

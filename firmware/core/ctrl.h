@@ -103,6 +103,9 @@ typedef struct {
     float current_limit_A;  /**< [A] firmware current limit (voltage window of the PI) */
     float i2t_rated_A;      /**< [A] continuous current rating -> I2T */
     float i2t_tau_s;        /**< [s] winding thermal time constant of the I2T model */
+    float load_tau_s;       /**< [s] low-pass of the load-torque estimate (motor_* model) */
+    float load_excess_N_m;  /**< [N m] load torque beyond the nominal drag -> LOAD_TORQUE */
+    float load_s;           /**< [s] time above it before LOAD_TORQUE */
     /* heater protection (heater_guard.h; chamber model C, G, P_max, ambient from .chamber) */
     float heater_delay_s;   /**< [s] heater -> air transport delay of the guard's model */
     float heater_tc_lag_s;  /**< [s] thermocouple lag of the guard's model */

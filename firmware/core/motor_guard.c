@@ -4,25 +4,33 @@
 
 #define TWO_PI 6.28318531f
 
-static bool pos(float v)
+/* every value finite and > 0 (strict) or >= 0 */
+static bool all_above(const float *v, unsigned n, bool strict)
 {
-    return ctrl_finite(v) && v > 0.0f;
+    bool ok = true;
+    for (unsigned k = 0; k < n; ++k) {
+        ok = ok && ctrl_finite(v[k]) && (strict ? v[k] > 0.0f : v[k] >= 0.0f);
+    }
+    return ok;
 }
 
 int motor_guard_cfg_check(const motor_guard_cfg_t *c)
 {
-    const bool ok = pos(c->R_ohm) && ctrl_finite(c->L_H) && c->L_H >= 0.0f && pos(c->ke_V_s_rad) &&
-                    pos(c->emf_tau_s) && pos(c->plaus_hz) && ctrl_finite(c->plaus_s) &&
-                    c->plaus_s >= 0.0f && pos(c->follow_hz) && ctrl_finite(c->follow_s) &&
-                    c->follow_s >= 0.0f && pos(c->overspeed_emf_hz) && pos(c->overcurrent_A) &&
-                    ctrl_finite(c->overcurrent_s) && c->overcurrent_s >= 0.0f && pos(c->ilimit_A) &&
-                    c->ilimit_A < c->overcurrent_A && pos(c->i2t_rated_A) && pos(c->i2t_tau_s);
+    const float positive[] = {c->R_ohm,       c->ke_V_s_rad,       c->emf_tau_s,     c->plaus_hz,
+                              c->follow_hz,   c->overspeed_emf_hz, c->overcurrent_A, c->ilimit_A,
+                              c->i2t_rated_A, c->i2t_tau_s,        c->kt_N_m_A,      c->w0_rad_s,
+                              c->load_tau_s,  c->load_excess_N_m};
+    const float nonneg[] = {c->L_H,     c->plaus_s, c->follow_s, c->overcurrent_s,
+                            c->J_kg_m2, c->b_N_m_s, c->Tc_N_m,   c->load_s};
+    const bool ok = all_above(positive, sizeof positive / sizeof positive[0], true) &&
+                    all_above(nonneg, sizeof nonneg / sizeof nonneg[0], false) &&
+                    c->ilimit_A < c->overcurrent_A;
     return ok ? 0 : -RIG_EINVAL;
 }
 
 void motor_guard_init(motor_guard_t *g)
 {
-    *g = (motor_guard_t){0};
+    *g = (motor_guard_t){.w_rad_s = NAN}; /* no speed yet: no dw/dt from the first step */
 }
 
 static float absf(float v)
@@ -93,6 +101,21 @@ uint32_t motor_guard_step(motor_guard_t *g, const motor_guard_cfg_t *cfg,
         if (g->i2t_A2 > cfg->i2t_rated_A * cfg->i2t_rated_A) {
             c |= MOTOR_GUARD_C_I2T;
         }
+    }
+    /* load torque: the drive's torque less the nominal drag and J dw/dt, low-passed */
+    const float w = TWO_PI * enc_hz;
+    if (g->emf_valid) {
+        const float drag = cfg->b_N_m_s * w + cfg->Tc_N_m * w / (absf(w) + cfg->w0_rad_s);
+        const float w_prev = ctrl_finite(g->w_rad_s) ? g->w_rad_s : w;
+        const float t = cfg->kt_N_m_A * i - cfg->J_kg_m2 * (w - w_prev) / dt_s - drag;
+        g->load_N_m += (t - g->load_N_m) * ctrl_clampf(dt_s / cfg->load_tau_s, 0.0f, 1.0f);
+    } else {
+        g->load_N_m = 0.0f;
+    }
+    g->w_rad_s = w;
+    g->load_t_s = held(g->load_t_s, absf(g->load_N_m) > cfg->load_excess_N_m, dt_s);
+    if (g->load_t_s >= cfg->load_s && g->load_t_s > 0.0f) {
+        c |= MOTOR_GUARD_C_LOAD;
     }
     g->causes = c;
     return c;

@@ -18,6 +18,12 @@
  *  - OVERCURRENT: |i| > overcurrent_A for overcurrent_s (the drive at its chopper limit);
  *  - I2T: the winding heating model th' = (i^2 - th) / i2t_tau_s above i2t_rated_A^2 (the
  *    continuous rating); it cools down with the drive off, and the cause stays until it has.
+ *  - LOAD: a load-torque (disturbance) estimate, the drive's torque minus the nominal drag
+ *    and the inertia's share, T_load = LP(kt i - J dw/dt - b w - Tc w / (|w| + w0)) with
+ *    w the encoder speed [rad/s], dw/dt its change over the period and LP a first-order
+ *    low-pass of load_tau_s (only while the drive was on for the period; reset to 0 with it
+ *    off); |T_load| > load_excess_N_m for load_s (an extra load, a dragging bearing, a
+ *    rub the drive still carries).
  *
  * Current limit in the firmware: motor_guard_v_window() gives the voltage window
  * [h - R ilimit_A, h + R ilimit_A] around h = V_prev - R i (the back-EMF as the end-of-period
@@ -42,6 +48,7 @@
 #define MOTOR_GUARD_C_OVERSPEED_EMF (1u << 2)
 #define MOTOR_GUARD_C_OVERCURRENT   (1u << 3)
 #define MOTOR_GUARD_C_I2T           (1u << 4)
+#define MOTOR_GUARD_C_LOAD          (1u << 5)
 
 typedef struct {
     float R_ohm;            /**< [ohm] armature resistance (the motor model's) */
@@ -58,6 +65,14 @@ typedef struct {
     float ilimit_A;         /**< [A] the firmware's current limit (voltage window) */
     float i2t_rated_A;      /**< [A] continuous current rating (I2T trip at its square) */
     float i2t_tau_s;        /**< [s] winding thermal time constant of the I2T model */
+    float kt_N_m_A;         /**< [N m/A] torque constant */
+    float J_kg_m2;          /**< [kg m^2] inertia the motor drives (rotor + motor) */
+    float b_N_m_s;          /**< [N m s/rad] nominal viscous drag */
+    float Tc_N_m;           /**< [N m] nominal Coulomb drag */
+    float w0_rad_s;         /**< [rad/s] smoothing speed of the Coulomb drag */
+    float load_tau_s;       /**< [s] low-pass of the load-torque estimate */
+    float load_excess_N_m;  /**< [N m] |load torque| limit -> LOAD */
+    float load_s;           /**< [s] time above it before LOAD */
 } motor_guard_cfg_t;
 
 typedef struct {
@@ -69,6 +84,9 @@ typedef struct {
     float plaus_t_s;    /**< [s] time the plausibility limit has been exceeded */
     float follow_t_s;   /**< [s] time the following limit has been exceeded */
     float oc_t_s;       /**< [s] time above the overcurrent level */
+    float w_rad_s;      /**< [rad/s] encoder speed of the last step (NaN: none yet) */
+    float load_N_m;     /**< [N m] load-torque estimate beyond the nominal drag */
+    float load_t_s;     /**< [s] time above the load limit */
     bool have_i;        /**< a finite current sample was seen */
     bool emf_valid;     /**< the drive was on for the last period: emf_V is a measurement */
     uint32_t causes;    /**< MOTOR_GUARD_C_* present after the last step */
@@ -86,7 +104,8 @@ typedef struct {
     bool limited;     /**< the speed loop's output was clamped in the last period */
 } motor_guard_in_t;
 
-/** 0, or -RIG_EINVAL when a value is non-finite or not positive (L_H may be 0). */
+/** 0, or -RIG_EINVAL when a value is non-finite or not positive (L_H, J_kg_m2, b_N_m_s,
+ * Tc_N_m and load_s may be 0). */
 int motor_guard_cfg_check(const motor_guard_cfg_t *cfg);
 
 void motor_guard_init(motor_guard_t *g);

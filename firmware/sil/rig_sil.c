@@ -544,7 +544,7 @@ static void header(FILE *f)
                "rx_errors,plant_rx_errors,sched_on,sched_table,sched_index,sched_setpoint_degc,"
                "sched_rejected,sched_reject_count,sched_entry_errors,sched_committed,"
                "motor_current_A,emf_speed_hz,i2t_A2,heater_resid_a_K,heater_resid_b_K,"
-               "chamber_xcheck_K,heater_enable_a,heater_enable_b\n");
+               "chamber_xcheck_K,heater_enable_a,heater_enable_b,load_torque_N_m\n");
 }
 
 static void row(FILE *f, const plant_truth_t *t, const plant_sensors_t *y, const rig_node_t *n,
@@ -570,10 +570,10 @@ static void row(FILE *f, const plant_truth_t *t, const plant_sensors_t *y, const
             (unsigned long)s->committed);
     const motor_guard_t *m = &c->mguard;
     const heater_guard_t *h = &c->hguard;
-    fprintf(f, ",%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d,%d\n", y->motor_current_A, (double)m->emf_hz,
+    fprintf(f, ",%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d,%d,%.5f\n", y->motor_current_A, (double)m->emf_hz,
             (double)m->i2t_A2, (double)h->ch[0].resid_K, (double)h->ch[1].resid_K,
             (double)(h->ch[0].resid0_K - h->ch[1].resid0_K), n->out.heater_enable[0] ? 1 : 0,
-            n->out.heater_enable[1] ? 1 : 0);
+            n->out.heater_enable[1] ? 1 : 0, (double)m->load_N_m);
 }
 
 /* ---- host frames from the scenario events ---- */

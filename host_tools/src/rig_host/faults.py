@@ -311,17 +311,17 @@ ROWS: tuple[Row, ...] = (
         "motor_jam",
         "motor_load,torque_N_m=0.5,start_s=5",
         "steady",
-        ("FOLLOWING", "OVERCURRENT", "I2T", "SPEED_PLAUS"),
+        ("FOLLOWING", "OVERCURRENT", "I2T", "SPEED_PLAUS", "LOAD_TORQUE"),
         MOTOR_BOUND_MS,
     ),
     Row(
         "motor_extra_load",
         "motor_load,torque_N_m=0.05,start_s=5",
         "steady",
-        ("FOLLOWING", "OVERCURRENT", "I2T", "SPEED_PLAUS"),
+        ("LOAD_TORQUE", "FOLLOWING", "OVERCURRENT", "I2T", "SPEED_PLAUS"),
         MOTOR_BOUND_MS,
-        open="an extra load the drive carries (0.05 of its 0.135 N m) is not detected: the "
-        "speed follows and the current stays below the I2T rating within the run",
+        note="a load the drive carries (0.05 of its 0.135 N m): the speed follows, the "
+        "load-torque estimate (current, inertia, nominal drag) sees it",
     ),
     Row(
         "coupling_slip",

@@ -416,7 +416,9 @@ static void can_period(uint32_t late)
         rig_pack_plant_status(&st, &al_st, b);
         put_rx(RIG_ID_PLANT_STATUS, b);
     }
-    const rig_accel_t ac = {.tick = plant_tick};
+    /* the current of the shaft's drag at the encoder's 2 Hz (the feed-forward's motor model:
+     * b w + Tc w / (w + 0.5) over kt), so a drive holding 2 Hz sees a consistent back-EMF */
+    const rig_accel_t ac = {.tick = plant_tick, .motor_current_A = 0.068f};
     rig_pack_accel(&ac, &al_acc, b);
     put_rx(RIG_ID_PLANT_ACCEL, b);
     const rig_enc_probe_t ep = {.encoder_low = (uint16_t)(plant_tick * 4u & RIG_ENC_WIRE_MASK),
@@ -472,6 +474,7 @@ static void test_can_variant(void)
         can_period(0u);
     }
     rig_motor_t motor;
+    TEST_ASSERT_EQUAL_HEX32(0u, board.telem.faults);
     TEST_ASSERT_EQUAL_INT64(1, sent(RIG_ID_CTRL_MOTOR, b));
     TEST_ASSERT_EQUAL_INT64(0, rig_unpack_motor(b, &motor));
     TEST_ASSERT_TRUE(motor.drive_enable);

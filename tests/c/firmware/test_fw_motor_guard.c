@@ -1,6 +1,6 @@
 /* Unit tests of firmware/core/motor_guard: back-EMF speed, plausibility, following error,
- * back-EMF over-speed, overcurrent, I2T, the current-limit voltage window. The motor is a
- * DC motor model (the plant's drive parameters) integrated here at 0.1 ms. */
+ * back-EMF over-speed, overcurrent, I2T, load torque, the current-limit voltage window. The motor
+ * is a DC motor model (the plant's drive parameters) integrated here at 0.1 ms. */
 #include <math.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -26,12 +26,21 @@ static const motor_guard_cfg_t CFG = {
     .ilimit_A = 2.5f,
     .i2t_rated_A = 1.5f,
     .i2t_tau_s = 10.0f,
+    .kt_N_m_A = 0.045f,
+    .J_kg_m2 = 406e-6f,
+    .b_N_m_s = 2e-5f,
+    .Tc_N_m = 3e-3f,
+    .w0_rad_s = 1.0f,
+    .load_tau_s = 0.02f,
+    .load_excess_N_m = 0.025f,
+    .load_s = 0.01f,
 };
 
-/* DC motor: L di/dt = V - R i - ke w, J dw/dt = kt i - b w - Tc w / (|w| + 1) */
+/* DC motor: L di/dt = V - R i - ke w, J dw/dt = kt i - b w - Tc w / (|w| + 1) - load */
 typedef struct {
     float i_A, w_rad_s;
     bool stalled;
+    float load_N_m; /* extra load against the motion */
 } motor_t;
 
 static void motor_ms(motor_t *m, float v_V)
@@ -40,8 +49,9 @@ static void motor_ms(motor_t *m, float v_V)
         const float dt = 1.0e-4f;
         const float di = (v_V - 2.0f * m->i_A - 0.045f * m->w_rad_s) / 1.0e-3f;
         const float aw = m->w_rad_s < 0.0f ? -m->w_rad_s : m->w_rad_s;
-        const float dw =
-            (0.045f * m->i_A - 2e-5f * m->w_rad_s - 3e-3f * m->w_rad_s / (aw + 1.0f)) / 406e-6f;
+        const float dw = (0.045f * m->i_A - 2e-5f * m->w_rad_s - 3e-3f * m->w_rad_s / (aw + 1.0f) -
+                          (m->w_rad_s < 0.0f ? -m->load_N_m : m->load_N_m)) /
+                         406e-6f;
         m->i_A += dt * di;
         m->w_rad_s = m->stalled ? 0.0f : m->w_rad_s + dt * dw;
     }
@@ -245,6 +255,57 @@ static void test_nonfinite_current_is_ignored_and_counted(void)
     TEST_ASSERT_EQUAL_UINT32(2u, g.nonfinite);
 }
 
+/* speed loop of the test: V = ke w_ref + 1.5 V/Hz (f_ref - f) */
+static float loop_v(const motor_t *m, float ref_hz)
+{
+    return 0.045f * TWO_PI * ref_hz + 1.5f * (ref_hz - hz(m));
+}
+
+static void test_load_torque_estimate_sees_an_extra_load_and_no_sound_transient(void)
+{
+    motor_guard_t g;
+    motor_guard_init(&g);
+    motor_t m = {0};
+    float worst = 0.0f;
+    /* sound: ramps at 10 Hz/s (the host's limit) up to 12 Hz, steady, down to 6 Hz */
+    for (int k = 0; k < 4000; ++k) {
+        const float t = 0.001f * (float)k;
+        const float ref =
+            t < 1.2f ? 10.0f * t : (t < 2.5f ? 12.0f : fmaxf(6.0f, 12.0f - 10.0f * (t - 2.5f)));
+        TEST_ASSERT_EQUAL_UINT32(0u, step(&g, &m, loop_v(&m, ref), hz(&m), ref, false) &
+                                         MOTOR_GUARD_C_LOAD);
+        worst = fmaxf(worst, fabsf(g.load_N_m));
+    }
+    TEST_ASSERT_TRUE(worst < 0.5f * CFG.load_excess_N_m);
+    /* 0.05 N m extra load at 6 Hz: LOAD within 40 ms, the estimate settles on the load */
+    m.load_N_m = 0.05f;
+    int first = -1;
+    for (int k = 0; k < 300; ++k) {
+        const uint32_t c = step(&g, &m, loop_v(&m, 6.0f), hz(&m), 6.0f, false);
+        if (first < 0 && (c & MOTOR_GUARD_C_LOAD)) {
+            first = k;
+        }
+    }
+    TEST_ASSERT_TRUE(first >= 10 && first < 40);
+    TEST_ASSERT_FLOAT_WITHIN(0.005f, 0.05f, g.load_N_m);
+    /* a load below the limit is no cause */
+    motor_guard_init(&g);
+    m.load_N_m = 0.02f;
+    for (int k = 0; k < 500; ++k) {
+        TEST_ASSERT_EQUAL_UINT32(0u, step(&g, &m, loop_v(&m, 6.0f), hz(&m), 6.0f, false) &
+                                         MOTOR_GUARD_C_LOAD);
+    }
+    /* drive off: no estimate, no cause */
+    m.load_N_m = 0.05f;
+    motor_guard_in_t in = {.current_A = 0.0f, .current_new = true, .drive_prev = false};
+    for (int k = 0; k < 100; ++k) {
+        in.speed_hz = hz(&m);
+        motor_ms(&m, 0.0f);
+        TEST_ASSERT_EQUAL_UINT32(0u, motor_guard_step(&g, &CFG, &in, 0.001f) & MOTOR_GUARD_C_LOAD);
+    }
+    TEST_ASSERT_TRUE(g.load_N_m == 0.0f);
+}
+
 static void test_cfg_check(void)
 {
     TEST_ASSERT_EQUAL_INT(0, motor_guard_cfg_check(&CFG));
@@ -258,6 +319,12 @@ static void test_cfg_check(void)
     c.L_H = 0.0f;
     TEST_ASSERT_EQUAL_INT(0, motor_guard_cfg_check(&c));
     c.i2t_tau_s = 0.0f;
+    TEST_ASSERT_EQUAL_INT(-RIG_EINVAL, motor_guard_cfg_check(&c));
+    c = CFG;
+    c.load_excess_N_m = 0.0f;
+    TEST_ASSERT_EQUAL_INT(-RIG_EINVAL, motor_guard_cfg_check(&c));
+    c = CFG;
+    c.J_kg_m2 = -1e-6f;
     TEST_ASSERT_EQUAL_INT(-RIG_EINVAL, motor_guard_cfg_check(&c));
 }
 
@@ -273,6 +340,7 @@ int main(void)
     RUN_TEST(test_i2t_trips_at_the_model_time_and_stays_until_cooled);
     RUN_TEST(test_current_window_holds_a_stalled_motor_at_the_limit);
     RUN_TEST(test_nonfinite_current_is_ignored_and_counted);
+    RUN_TEST(test_load_torque_estimate_sees_an_extra_load_and_no_sound_transient);
     RUN_TEST(test_cfg_check);
     return UNITY_END();
 }

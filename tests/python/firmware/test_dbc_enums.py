@@ -14,13 +14,13 @@ ROOT = Path(__file__).resolve().parents[3]
 DBC = ROOT / "firmware" / "rig.dbc"
 HEADER = ROOT / "build" / "gen" / "firmware" / "rig_enums.h"
 
-# The team's fixed allocation (bit -> name); bits 25..31 reserved.
-FAULT_BITS = [
+# The team's fixed allocation (bit -> name); the bits not listed are reserved.
+FAULT_BITS = {n: name for n, name in enumerate([
     "ESTOP", "PLANT_HB_LOST", "SENSOR_STALE", "OVERSPEED", "OVERTEMP_A", "OVERTEMP_B",
     "TC_A", "TC_B", "VIBRATION", "CONTACT", "CAN_ERRORS", "INPUT_INVALID", "HOST_LOST",
     "CMD_RATE", "FOLLOWING", "SPEED_PLAUS", "OVERSPEED_EMF", "OVERCURRENT", "I2T",
     "HEATER_A", "HEATER_B", "HEATER_STUCK_A", "HEATER_STUCK_B", "CHAMBER_XCHECK", "OVERRUN",
-]  # fmt: skip
+])} | {27: "LOAD_TORQUE", 28: "HOST_SESSION"}  # fmt: skip
 
 
 def test_fault_word_is_32_bits_with_every_allocated_name() -> None:
@@ -28,8 +28,8 @@ def test_fault_word_is_32_bits_with_every_allocated_name() -> None:
     faults = db.get_message_by_name("CTRL_STATUS").get_signal_by_name("Faults")
     assert faults.length == 32 and not faults.is_signed
     table = dict(db.dbc.value_tables["CTRL_F_BIT"])
-    assert table == dict(enumerate(FAULT_BITS))
-    assert [f.name for f in dbc_enums.CtrlFBit] == FAULT_BITS
+    assert table == FAULT_BITS
+    assert [f.name for f in dbc_enums.CtrlFBit] == list(FAULT_BITS.values())
     assert dbc_enums.fault_names((1 << 0) | (1 << 12) | (1 << 31)) == [
         "ESTOP",
         "HOST_LOST",
@@ -40,10 +40,10 @@ def test_fault_word_is_32_bits_with_every_allocated_name() -> None:
 def test_generated_header_matches_the_dbc() -> None:
     assert HEADER.exists(), "make builds build/gen/firmware/rig_enums.h"
     text = HEADER.read_text()
-    for n, name in enumerate(FAULT_BITS):
+    for n, name in FAULT_BITS.items():
         assert f"#define CTRL_F_{name} (1u << {n})\n" in text
         assert f"    CTRL_F_BIT_{name} = {n},\n" in text
-    assert "#define CTRL_F_ALL 0x01FFFFFFu\n" in text
+    assert "#define CTRL_F_ALL 0x19FFFFFFu\n" in text
     for value, label in dbc_enums.CtrlState.__members__.items():
         assert f"    CTRL_STATE_{value} = {int(label)},\n" in text
     assert "    CTRL_REQ_CLEAR_FAULTS = 4,\n" in text
