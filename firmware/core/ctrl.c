@@ -135,11 +135,6 @@ heater_guard_cfg_t ctrl_heater_guard_cfg(const ctrl_calib_t *k)
                                 .settle_s = k->heater_settle_s};
 }
 
-static bool pos(float v)
-{
-    return ctrl_finite(v) && v > 0.0f;
-}
-
 tsched_cfg_t ctrl_sched_cfg(const ctrl_calib_t *cal)
 {
     return (tsched_cfg_t){.speed_max_hz = cal->sched_speed_max_hz,
@@ -148,40 +143,71 @@ tsched_cfg_t ctrl_sched_cfg(const ctrl_calib_t *cal)
                           .sp_max_degc = cal->chamber.tref_max_degc};
 }
 
+/* every value finite and > 0 (strict) or >= 0 */
+static bool all_above(const float *v, unsigned n, bool strict)
+{
+    bool ok = true;
+    for (unsigned k = 0; k < n; ++k) {
+        ok = ok && ctrl_finite(v[k]) && (strict ? v[k] > 0.0f : v[k] >= 0.0f);
+    }
+    return ok;
+}
+
+#define N_OF(a) (unsigned)(sizeof(a) / sizeof((a)[0]))
+
 int ctrl_calib_check(const ctrl_calib_t *c)
 {
     const chamber_cfg_t *h = &c->chamber;
     const tsched_cfg_t sc = ctrl_sched_cfg(c);
-    const bool ok =
-        pos(c->est.counts_per_rev) && pos(c->est.pole_rad_s) && c->est.pole_rad_s < 300.0f &&
-        pos(c->est.resync_counts) && pos(c->vib.probe_height_m) && pos(c->vib.counts_per_rev) &&
-        pos(c->vib.window_timeout_s) && ctrl_finite(h->kp_W_K) && h->kp_W_K >= 0.0f &&
-        ctrl_finite(h->ki_W_K_s) && h->ki_W_K_s >= 0.0f && pos(h->heater_max_W) &&
-        ctrl_finite(h->model_C_J_K) && ctrl_finite(h->model_G_W_K) &&
-        ctrl_finite(h->ambient_degc) && pos(h->ref_tau_s) && pos(h->ref_rate_up) &&
-        pos(h->ref_rate_dn) && ctrl_finite(h->meas_lag_s) && h->meas_lag_s >= 0.0f &&
-        h->tref_min_degc < h->tref_max_degc && h->tc_min_degc < h->tc_max_degc &&
-        ctrl_finite(h->tc_frozen_s) && h->tc_bad_limit > 0u && ctrl_finite(c->speed_kp_V_Hz) &&
-        ctrl_finite(c->speed_ki_V_Hz_s) && pos(c->v_max_V) && pos(c->motor_R_ohm) &&
-        pos(c->motor_kt_N_m_A) && ctrl_finite(c->motor_ke_V_s_rad) &&
-        ctrl_finite(c->motor_J_kg_m2) && ctrl_finite(c->motor_b_N_m_s) &&
-        ctrl_finite(c->motor_Tc_N_m) && pos(c->motor_w0_rad_s) && pos(c->max_target_hz) &&
-        c->max_target_hz < c->overspeed_hz && c->max_target_hz <= RIG_HOST_CMD_TARGET_SPEED_MAX &&
-        pos(c->max_ramp_hz_s) && c->max_ramp_hz_s <= RIG_HOST_CMD_RAMP_RATE_MAX &&
-        c->v_max_V <= RIG_CTRL_MOTOR_MOTOR_VOLTAGE_MAX && pos(c->stop_rate_hz_s) &&
-        pos(c->stopped_hz) && pos(c->overtemp_degc) && pos(c->vib_limit_rad) &&
-        pos(c->can_err_limit) && ctrl_finite(c->can_err_leak_1_s) && c->can_err_leak_1_s >= 0.0f &&
-        ctrl_finite(c->boot_min_s) && c->boot_min_s >= 0.0f && c->nonfinite_limit > 0u &&
-        c->host_timeout_us >= 2000u && c->host_timeout_us < 0x80000000u &&
-        pos(c->host_lost_stop_rate_hz_s) && pos(c->host_cmd_rate_hz) && c->host_cmd_burst >= 1.0f &&
-        ctrl_finite(c->host_cmd_burst) && chamber_cfg_check_fast(h) == 0 &&
-        tsched_cfg_check(&sc) == 0;
+    const float positive[] = {
+        c->est.counts_per_rev,
+        c->est.pole_rad_s,
+        c->est.resync_counts,
+        c->vib.probe_height_m,
+        c->vib.counts_per_rev,
+        c->vib.window_timeout_s,
+        h->heater_max_W,
+        h->ref_tau_s,
+        h->ref_rate_up,
+        h->ref_rate_dn,
+        c->v_max_V,
+        c->motor_R_ohm,
+        c->motor_kt_N_m_A,
+        c->motor_w0_rad_s,
+        c->max_target_hz,
+        c->max_ramp_hz_s,
+        c->stop_rate_hz_s,
+        c->stopped_hz,
+        c->overtemp_degc,
+        c->vib_limit_rad,
+        c->can_err_limit,
+        c->host_lost_stop_rate_hz_s,
+        c->host_cmd_rate_hz,
+        c->overrun_limit,
+    };
+    const float nonneg[] = {
+        h->kp_W_K,     h->ki_W_K_s,         h->meas_lag_s,           c->can_err_leak_1_s,
+        c->boot_min_s, c->overrun_leak_1_s, c->host_cmd_burst - 1.0f};
+    const float finite[] = {h->model_C_J_K,      h->model_G_W_K,   h->ambient_degc,
+                            h->tc_frozen_s,      c->speed_kp_V_Hz, c->speed_ki_V_Hz_s,
+                            c->motor_ke_V_s_rad, c->motor_J_kg_m2, c->motor_b_N_m_s,
+                            c->motor_Tc_N_m};
+    bool ok = all_above(positive, N_OF(positive), true) && all_above(nonneg, N_OF(nonneg), false);
+    for (unsigned k = 0; k < N_OF(finite); ++k) {
+        ok = ok && ctrl_finite(finite[k]);
+    }
+    ok = ok && c->est.pole_rad_s < 300.0f && h->tref_min_degc < h->tref_max_degc &&
+         h->tc_min_degc < h->tc_max_degc && h->tc_bad_limit > 0u &&
+         c->max_target_hz < c->overspeed_hz && c->max_target_hz <= RIG_HOST_CMD_TARGET_SPEED_MAX &&
+         c->max_ramp_hz_s <= RIG_HOST_CMD_RAMP_RATE_MAX &&
+         c->v_max_V <= RIG_CTRL_MOTOR_MOTOR_VOLTAGE_MAX && c->nonfinite_limit > 0u &&
+         c->host_timeout_us >= 2000u && c->host_timeout_us < 0x80000000u &&
+         chamber_cfg_check_fast(h) == 0 && tsched_cfg_check(&sc) == 0 &&
+         c->max_target_hz < c->overspeed_emf_hz;
     const motor_guard_cfg_t mg = ctrl_motor_guard_cfg(c);
     const heater_guard_cfg_t hg = ctrl_heater_guard_cfg(c);
-    const bool ok_guard = motor_guard_cfg_check(&mg) == 0 && heater_guard_cfg_check(&hg) == 0 &&
-                          c->max_target_hz < c->overspeed_emf_hz && pos(c->overrun_limit) &&
-                          ctrl_finite(c->overrun_leak_1_s) && c->overrun_leak_1_s >= 0.0f;
-    return ok && ok_guard ? 0 : -RIG_EINVAL;
+    ok = ok && motor_guard_cfg_check(&mg) == 0 && heater_guard_cfg_check(&hg) == 0;
+    return ok ? 0 : -RIG_EINVAL;
 }
 
 int ctrl_init(ctrl_t *c, const ctrl_calib_t *cal)
@@ -371,6 +397,9 @@ static uint32_t fault_causes(ctrl_t *c, const ctrl_inputs_t *in, float dt_s)
     }
     if (in->cmd_rate_high) {
         f |= CTRL_F_CMD_RATE;
+    }
+    if (in->host_session_conflict) {
+        f |= CTRL_F_HOST_SESSION;
     }
     if (c->sup.state != CTRL_STATE_BOOT) {
         if (!in->plant_alive) {

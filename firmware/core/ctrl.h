@@ -143,14 +143,15 @@ typedef struct {
     uint32_t rx_errors; /**< [frames] total receive errors so far (monotonic) */
     bool bus_off;       /**< CAN controller reports bus-off */
 
-    bool estop;          /**< e-stop asserted (level) */
-    bool host_lost;      /**< no fresh host heartbeat (never received, or timed out) */
-    bool cmd_rate_high;  /**< host command frames beyond the allowed rate were refused */
-    bool cmd_new;        /**< a host command arrived */
-    uint8_t cmd_request; /**< CTRL_REQ_* */
-    float cmd_target_hz; /**< [Hz] for RUN / SET_SPEED */
-    float cmd_ramp_hz_s; /**< [Hz/s] for RUN / SET_SPEED */
-    bool sp_new;         /**< a set-point frame arrived */
+    bool estop;                 /**< e-stop asserted (level) */
+    bool host_lost;             /**< no fresh host heartbeat (never received, or timed out) */
+    bool cmd_rate_high;         /**< host command frames beyond the allowed rate were refused */
+    bool host_session_conflict; /**< two host heartbeat sessions live at once (rig_node) */
+    bool cmd_new;               /**< a host command arrived */
+    uint8_t cmd_request;        /**< CTRL_REQ_* */
+    float cmd_target_hz;        /**< [Hz] for RUN / SET_SPEED */
+    float cmd_ramp_hz_s;        /**< [Hz/s] for RUN / SET_SPEED */
+    bool sp_new;                /**< a set-point frame arrived */
     bool sp_enable[CTRL_N_CHAMBERS];
     float sp_tref_degc[CTRL_N_CHAMBERS]; /**< [degC] */
 } ctrl_inputs_t;

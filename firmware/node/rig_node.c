@@ -256,15 +256,34 @@ int rig_node_rx(rig_node_t *n, uint32_t can_id, const uint8_t *data, size_t dlc,
         if (rig_unpack_host_heartbeat(data, &m) != 0) {
             return decode_failed(n);
         }
-        n->hb_have = true;
-        n->hb_last_us = host_time(n, now_us);
-        if (m.session != n->host_session) { /* the host (re)started: take its counters */
+        const uint32_t t = host_time(n, now_us);
+        const uint32_t tmo = n->ctrl.cal.host_timeout_us;
+        if (m.session != n->host_session) {
+            const bool live = n->hb_have && (uint32_t)(t - n->hb_last_us) <= tmo;
+            if (live && (m.session == n->host_session_old ||
+                         (n->session_recent && (uint32_t)(t - n->session_change_us) <= tmo))) {
+                /* two sessions live at once: follow neither (a resynchronisation the
+                 * last change armed is withdrawn), raise HOST_SESSION */
+                for (size_t i = 0; i < sizeof host_channels; ++i) {
+                    rig_e2e_rx_unresync(&n->rx, host_channels[i]);
+                }
+                n->session_conflict = true;
+                n->session_conflict_us = t;
+                inc(&n->session_conflicts);
+                return 0;
+            }
+            /* the host (re)started: take its counters */
             for (size_t i = 0; i < sizeof host_channels; ++i) {
                 rig_e2e_rx_resync(&n->rx, host_channels[i]);
             }
+            n->host_session_old = n->host_session;
             n->host_session = m.session;
+            n->session_recent = live; /* a restart faster than the timeout: once per timeout */
+            n->session_change_us = t;
             inc(&n->session_changes);
         }
+        n->hb_have = true;
+        n->hb_last_us = t;
         return 0;
     }
     default:
@@ -393,6 +412,14 @@ void rig_node_step(rig_node_t *n, uint32_t now_us, float dt_s)
         rig_e2e_rx_resync(&n->rx, RX_HEARTBEAT);
     }
     in->host_lost = lost;
+    const uint32_t ht = host_time(n, now_us);
+    if ((uint32_t)(ht - n->session_change_us) > n->ctrl.cal.host_timeout_us) {
+        n->session_recent = false;
+    }
+    if ((uint32_t)(ht - n->session_conflict_us) > n->ctrl.cal.host_timeout_us) {
+        n->session_conflict = false;
+    }
+    in->host_session_conflict = n->session_conflict;
     if (n->stop_pending) {
         in->cmd_new = true;
         in->cmd_request = CTRL_REQ_STOP;

@@ -26,8 +26,15 @@
  *     (counted in cmd_superseded);
  *   - the other host frames (HOST_CMD, HOST_SETPOINT, HOST_SCHED_*, HOST_ESTOP with EStop=0)
  *     follow the strict counter rule (a jump is refused: no replayed older frame is taken)
- *     and never go stale; a HOST_HEARTBEAT with a Session not seen before resynchronises them
- *     (the host restarted: its next frame on each channel is accepted with any counter);
+ *     and never go stale; a HOST_HEARTBEAT with a new Session resynchronises them (the host
+ *     restarted: its next frame on each channel is accepted with any counter) when the
+ *     current session is silent (no heartbeat for cal.host_timeout_us), or, while it is
+ *     live, once per host timeout (a restart faster than the timeout);
+ *   - two live sessions: a heartbeat of the session a restart replaced, or a second session
+ *     change within cal.host_timeout_us of the last, while the current session is live, is a
+ *     conflict (a second host, a forger): it resynchronises nothing, refreshes no host
+ *     timeout, is counted in session_conflicts and raises CTRL_F_HOST_SESSION until no
+ *     conflicting heartbeat came for cal.host_timeout_us;
  *   - rate limit: the non-stop host frames draw on a token bucket of cal.host_cmd_burst
  *     frames refilled at cal.host_cmd_rate_hz; a frame beyond it is refused
  *     (RIG_NODE_ERR_RATE, counted in cmd_rate_dropped) and raises CTRL_F_CMD_RATE in the
@@ -124,13 +131,19 @@ typedef struct {
     uint32_t cmd_superseded;   /**< queued commands dropped by a later STOP (grows) */
     uint32_t host_session;     /**< [-] Session of the last HOST_HEARTBEAT (0: none yet) */
     uint32_t session_changes;  /**< new host sessions seen (grows) */
-    float cmd_tokens;          /**< [frames] rate-limit bucket level */
-    uint32_t cmd_tokens_us;    /**< [us] time of the last refill */
-    uint32_t cmd_rate_dropped; /**< host frames refused by the rate limit (grows) */
-    bool hb_have;              /**< a heartbeat arrived within the host timeout */
-    uint32_t hb_last_us;       /**< [us] host time of the last heartbeat */
-    bool host_clock_set;       /**< the board gives the host's time (rig_node_set_host_clock) */
-    uint32_t host_now_us;      /**< [us] the board's host clock, last value given */
+    uint32_t host_session_old; /**< [-] the Session the last change replaced (0: none) */
+    bool session_recent; /**< the last change replaced a live session, within the host timeout */
+    uint32_t session_change_us;   /**< [us] host time of the last session change */
+    bool session_conflict;        /**< a conflicting heartbeat within the host timeout */
+    uint32_t session_conflict_us; /**< [us] host time of the last conflicting heartbeat */
+    uint32_t session_conflicts;   /**< conflicting heartbeats refused (grows) */
+    float cmd_tokens;             /**< [frames] rate-limit bucket level */
+    uint32_t cmd_tokens_us;       /**< [us] time of the last refill */
+    uint32_t cmd_rate_dropped;    /**< host frames refused by the rate limit (grows) */
+    bool hb_have;                 /**< a heartbeat arrived within the host timeout */
+    uint32_t hb_last_us;          /**< [us] host time of the last heartbeat */
+    bool host_clock_set;          /**< the board gives the host's time (rig_node_set_host_clock) */
+    uint32_t host_now_us;         /**< [us] the board's host clock, last value given */
 } rig_node_t;
 
 /** The node's default receive table (ID, timeout), for board kernel filters and tests. */

@@ -184,6 +184,13 @@ void rig_e2e_rx_resync(rig_e2e_rx_t *rx, size_t idx)
     }
 }
 
+void rig_e2e_rx_unresync(rig_e2e_rx_t *rx, size_t idx)
+{
+    if (rx != NULL && idx < rx->n && rx->chan[idx].accepted > 0u) {
+        rx->chan[idx].synced = true;
+    }
+}
+
 size_t rig_e2e_rx_poll(rig_e2e_rx_t *rx, uint32_t now_us)
 {
     size_t n_stale = 0;

@@ -147,6 +147,10 @@ void rig_e2e_rx_set_strict(rig_e2e_rx_t *rx, size_t idx);
  * restarted). Freshness is kept. */
 void rig_e2e_rx_resync(rig_e2e_rx_t *rx, size_t idx);
 
+/** Cancel a pending resynchronisation of channel idx: it is held to the counter of its last
+ * accepted frame again (a channel that never accepted a frame stays as it is). */
+void rig_e2e_rx_unresync(rig_e2e_rx_t *rx, size_t idx);
+
 /** Mark channels stale whose timeout passed at now_us; counts each new stale once. Call once
  * per control step. @return number of channels that are stale now (incl. never received). */
 size_t rig_e2e_rx_poll(rig_e2e_rx_t *rx, uint32_t now_us);

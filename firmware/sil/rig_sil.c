@@ -68,6 +68,9 @@ static const char USAGE[] =
     "  --at T:hold  --at T:stop  --at T:clear  --at T:estop (pressed for 0.1 s)\n"
     "  --at T:host-silent  --at T:host-back   the simulated host stops / resumes its\n"
     "                           HOST_HEARTBEAT (10 Hz from t = 1 ms on, Session = seed + 1)\n"
+    "  --at T:host-restart      the host restarts: a new Session, its counters from 0\n"
+    "  --at T:host-second       a second host (a forger) starts its own HOST_HEARTBEAT,\n"
+    "                           another Session, 10 Hz, 50 ms after the host's\n"
     "  --at T:chambers:TA:TB    both chamber loops on at TA, TB degC (20..85)\n"
     "  --at T:chambers-off      both chamber loops off\n"
     "  --at T:ambient:TAMB      plant ambient temperature steps to TAMB degC (-20..60)\n"
@@ -106,7 +109,9 @@ typedef enum {
     EV_SCHED_OFF,
     EV_SCHED_CLEAR,
     EV_HOST_SILENT,
-    EV_HOST_BACK
+    EV_HOST_BACK,
+    EV_HOST_RESTART,
+    EV_HOST_SECOND
 } ev_kind_t;
 
 typedef struct {
@@ -189,7 +194,9 @@ static int parse_event(const char *s, event_t *e)
                  {"schedule-off", EV_SCHED_OFF, 0, NULL},
                  {"schedule-clear", EV_SCHED_CLEAR, 0, NULL},
                  {"host-silent", EV_HOST_SILENT, 0, NULL},
-                 {"host-back", EV_HOST_BACK, 0, NULL}};
+                 {"host-back", EV_HOST_BACK, 0, NULL},
+                 {"host-restart", EV_HOST_RESTART, 0, NULL},
+                 {"host-second", EV_HOST_SECOND, 0, NULL}};
     char buf[128];
     if (strlen(s) >= sizeof buf) {
         return bad("--at: too long", s);
@@ -583,18 +590,28 @@ typedef struct {
     long estop_until;
     bool silent;      /**< heartbeat stopped (--at T:host-silent) */
     uint32_t session; /**< [-] HOST_HEARTBEAT.Session */
+    bool second;      /**< a second host sends its heartbeat (--at T:host-second) */
+    uint8_t alive_hb2;
 } host_t;
 
-/* The simulated host's heartbeat: every 100 ms from tick 1 on, unless silent. */
+static void send_heartbeat(rig_node_t *n, uint32_t session, uint8_t *alive, long k)
+{
+    uint8_t buf[8];
+    const rig_host_heartbeat_t hb = {.session = session};
+    rig_pack_host_heartbeat(&hb, alive, buf);
+    (void)rig_node_rx(n, RIG_ID_HOST_HEARTBEAT, buf, 8, (uint32_t)k * 1000u);
+}
+
+/* The simulated host's heartbeat: every 100 ms from tick 1 on, unless silent; the second
+ * host's 50 ms later, with a Session of its own. */
 static void host_heartbeat(rig_node_t *n, host_t *h, long k)
 {
-    if (h->silent || k % 100 != 1) {
-        return;
+    if (!h->silent && k % 100 == 1) {
+        send_heartbeat(n, h->session, &h->alive_hb, k);
     }
-    uint8_t buf[8];
-    const rig_host_heartbeat_t hb = {.session = h->session};
-    rig_pack_host_heartbeat(&hb, &h->alive_hb, buf);
-    (void)rig_node_rx(n, RIG_ID_HOST_HEARTBEAT, buf, 8, (uint32_t)k * 1000u);
+    if (h->second && k % 100 == 51) {
+        send_heartbeat(n, h->session ^ 0x80000000u, &h->alive_hb2, k);
+    }
 }
 
 static void sched_op(rig_node_t *n, host_t *h, uint8_t op, uint8_t table, uint8_t count,
@@ -735,6 +752,14 @@ static void apply_event(const event_t *e, rig_node_t *n, host_t *h, plant_t *pl,
         break;
     case EV_HOST_BACK:
         h->silent = false;
+        break;
+    case EV_HOST_RESTART: /* a new process: another Session, every counter from 0 */
+        *h = (host_t){.estop_until = h->estop_until,
+                      .session = h->session % 0x7FFFFFFFu + 1u,
+                      .second = h->second};
+        break;
+    case EV_HOST_SECOND:
+        h->second = true;
         break;
     }
 }

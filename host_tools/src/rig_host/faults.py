@@ -143,6 +143,10 @@ MOTOR_DET = ("FOLLOWING", "SPEED_PLAUS", "OVERSPEED_EMF")
 # heartbeat, which came at most one heartbeat period (100 ms) before the silence
 HOST_LOST_BOUND_MS = 400.0
 MOTOR_BOUND_MS = 100.0  # [ms] the motor faults' detection bound (issue 11)
+# [ms] a second host: its first heartbeat comes at most one heartbeat period (100 ms) after
+# it starts, and looks like a restart; the two sessions are live at the first host's next
+# heartbeat, at most one period later
+HOST_SESSION_BOUND_MS = 200.0
 # [ms] vibration: the per-revolution monitor closes a window every revolution, so a vibration
 # fault at 13 Hz is seen within two revolutions (the one it starts in and the next)
 VIB_BOUND_MS = float(round(2.0 / 13.0 * 1e3))
@@ -416,6 +420,16 @@ ROWS: tuple[Row, ...] = (
         reaction="STOP",
         events=("5:host-silent",),
         note="host heartbeat stops at 5 s; reaction: controlled ramp to stop",
+    ),
+    Row(
+        "host_second_session",
+        "",
+        "steady",
+        ("HOST_SESSION",),
+        HOST_SESSION_BOUND_MS,
+        events=("5:host-second",),
+        note="a second heartbeat source (a forger) with its own Session from 5 s: its first "
+        "heartbeat looks like a restart, the first host's next one makes two live sessions",
     ),
 )
 

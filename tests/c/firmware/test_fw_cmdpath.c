@@ -1,7 +1,8 @@
 /* Regression tests of the host command path (issue 11 part 4): forged frames with a correct
  * CRC and alive counter, driven through rig_node_rx / rig_node_step. A stop and an e-stop win
  * whatever the counters and the queue hold; a restarted host is resynchronised by its new
- * session, a replayed frame is not taken; a command flood raises CMD_RATE; the e-stop cannot
+ * session, a replayed frame is not taken, two live sessions are a fault (HOST_SESSION) that
+ * ends the resynchronisations; a command flood raises CMD_RATE; the e-stop cannot
  * be masked; a lost host ramps the rotor to a stop; full scale survives the codec. */
 #include <math.h>
 #include <stdint.h>
@@ -260,6 +261,100 @@ static void test_new_session_resyncs_without_accepting_replays(void)
     TEST_ASSERT_EQUAL_INT64(2, f.node.session_changes); /* 0x5EE5 at boot, then 0xB0B0 */
 }
 
+/* The fixture's host sends its heartbeat at tick % 100 == 50: run to just after the next. */
+static void run_past_host_heartbeat(fix_t *f)
+{
+    do {
+        run_ticks(f, 1);
+    } while ((f->tick + 99u) % 100u != 50u);
+}
+
+static void test_two_live_sessions_are_a_fault_and_stop_the_resyncs(void)
+{
+    static fix_t f;
+    boot(&f, NULL);
+    TEST_ASSERT_EQUAL_INT64(0, send_cmd(&f, CTRL_REQ_RUN, 5.0f, 5.0f));
+    run_ticks(&f, 1000);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_RUN, state(&f));
+    /* a second host (its own session) between the fixture host's heartbeats: the first
+     * change cannot be told from a restart faster than the timeout, and is followed */
+    run_past_host_heartbeat(&f);
+    run_ticks(&f, 20);
+    heartbeat(&f, 0xF0F0u);
+    run_ticks(&f, 1);
+    TEST_ASSERT_EQUAL_HEX32(0u, f.node.ctrl.sup.faults);
+    TEST_ASSERT_EQUAL_UINT32(0xF0F0u, f.node.host_session);
+    /* the forger's capture: the first host's last RUN, its counter already taken */
+    uint8_t replay[8];
+    cmd_frame(CTRL_REQ_RUN, 5.0f, 5.0f, (uint8_t)((f.al_cmd + 15u) & 0x0Fu), replay);
+    /* the first host's next heartbeat: two sessions live -> HOST_SESSION, FAULT */
+    int detect_ms = 0;
+    while ((f.node.ctrl.sup.faults & CTRL_F_HOST_SESSION) == 0u && detect_ms < 200) {
+        run_ticks(&f, 1);
+        ++detect_ms;
+    }
+    TEST_ASSERT_TRUE(detect_ms <= 81); /* the fixture's heartbeat 80 ms later, one step */
+    printf("host session conflict: detected %d ms after the second session\n", detect_ms + 1);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT, state(&f));
+    TEST_ASSERT_FALSE(f.node.out.drive_enable);
+    TEST_ASSERT_EQUAL_UINT32(1u, f.node.session_conflicts);
+    /* both keep sending: no more resyncs, a replayed frame is refused at every flip */
+    const uint32_t changes = f.node.session_changes;
+    for (int k = 0; k < 5; ++k) {
+        run_past_host_heartbeat(&f);
+        run_ticks(&f, 20);
+        heartbeat(&f, 0xF0F0u);
+        TEST_ASSERT_TRUE(
+            rig_node_rx(&f.node, RIG_ID_HOST_CMD, replay, 8, rig_node_tick_time_us(&f.node)) < 0);
+    }
+    TEST_ASSERT_EQUAL_UINT32(changes, f.node.session_changes);
+    TEST_ASSERT_EQUAL_UINT32(6u, f.node.session_conflicts);
+    /* the clear is refused while both are live ... */
+    TEST_ASSERT_EQUAL_INT64(0, send_cmd(&f, CTRL_REQ_CLEAR_FAULTS, 0.0f, 0.0f));
+    run_ticks(&f, 1);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT, state(&f));
+    TEST_ASSERT_EQUAL_INT64(1, f.node.ctrl.sup.clear_refused);
+    /* ... and taken once the second host has been silent for the host timeout (the first
+     * host's heartbeat then restarts its session) and no conflicting heartbeat came for
+     * another host timeout */
+    run_ticks(&f, 300);
+    TEST_ASSERT_TRUE(f.node.session_conflict);
+    run_ticks(&f, 400);
+    TEST_ASSERT_FALSE(f.node.session_conflict);
+    TEST_ASSERT_EQUAL_UINT32(0x5EE5u, f.node.host_session);
+    TEST_ASSERT_EQUAL_INT64(0, send_cmd(&f, CTRL_REQ_CLEAR_FAULTS, 0.0f, 0.0f));
+    run_ticks(&f, 1);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, state(&f));
+    TEST_ASSERT_EQUAL_HEX32(0u, f.node.ctrl.sup.faults);
+}
+
+static void test_a_host_restart_is_no_session_conflict(void)
+{
+    static fix_t f;
+    boot(&f, NULL);
+    TEST_ASSERT_EQUAL_INT64(0, send_cmd(&f, CTRL_REQ_RUN, 5.0f, 5.0f));
+    run_ticks(&f, 500);
+    /* the host restarts faster than the timeout: its old session stops, the new one
+     * follows 30 ms after the old one's last heartbeat, then every 100 ms */
+    run_past_host_heartbeat(&f);
+    f.host_silent = true;
+    run_ticks(&f, 30);
+    for (int k = 0; k < 10; ++k) {
+        heartbeat(&f, 0x0A0Au);
+        run_ticks(&f, 100);
+    }
+    TEST_ASSERT_EQUAL_HEX32(0u, f.node.ctrl.sup.faults);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_RUN, state(&f));
+    /* and once more after the old session went silent for longer than the timeout */
+    run_ticks(&f, 400);
+    TEST_ASSERT_TRUE((f.node.ctrl.sup.faults & CTRL_F_HOST_LOST) != 0u);
+    f.al_cmd = 3u; /* the new host's counters start anywhere */
+    heartbeat(&f, 0x0B0Bu);
+    TEST_ASSERT_EQUAL_INT64(0, send_cmd(&f, CTRL_REQ_HOLD, 0.0f, 0.0f));
+    TEST_ASSERT_EQUAL_UINT32(0u, f.node.session_conflicts);
+    TEST_ASSERT_EQUAL_UINT32(0u, f.node.ctrl.sup.faults & CTRL_F_HOST_SESSION);
+}
+
 static void test_run_is_refused_without_a_host_heartbeat(void)
 {
     static fix_t f;
@@ -373,6 +468,8 @@ int main(void)
     RUN_TEST(test_flood_cannot_drop_a_stop_and_raises_cmd_rate);
     RUN_TEST(test_new_session_resyncs_without_accepting_replays);
     RUN_TEST(test_e2e_strict_channel_rules);
+    RUN_TEST(test_two_live_sessions_are_a_fault_and_stop_the_resyncs);
+    RUN_TEST(test_a_host_restart_is_no_session_conflict);
     RUN_TEST(test_run_is_refused_without_a_host_heartbeat);
     RUN_TEST(test_host_lost_ramps_to_a_stop_then_faults);
     return UNITY_END();

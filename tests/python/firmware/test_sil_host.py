@@ -1,7 +1,7 @@
 """The host command path in closed loop (rig_sil with its simulated host): a host that goes
 silent in RUN is HOST_LOST, the rotor ramps to a stop at the calibrated rate with the drive on
 (not a free-wheel), then FAULT; the clear is refused while the host is silent and taken once
-it is back."""
+it is back. A host restart (a new Session) is followed; two live Sessions are HOST_SESSION."""
 
 from __future__ import annotations
 
@@ -58,3 +58,38 @@ def test_clear_is_taken_once_the_host_is_back(tmp_path: Path) -> None:
     )  # fmt: skip
     assert int(d["state"][-1]) == int(CtrlState.IDLE)
     assert int(d["faults"][-1]) == 0
+
+
+def test_a_host_restart_is_followed_and_no_fault(tmp_path: Path) -> None:
+    # the host restarts (new Session, counters from 0) while the rotor runs: its next
+    # command is taken, and no fault or warning is raised
+    d = run_sil(
+        tmp_path,
+        "host_restart",
+        "--duration-s", "4", "--rate-hz", "100",
+        "--at", "0.5:run:5:5", "--at", "2:host-restart", "--at", "2.5:speed:8:5",
+    )  # fmt: skip
+    assert (
+        int(np.bitwise_or.reduce(d["faults"].astype(np.int64) | d["warnings"].astype(np.int64)))
+        == 0
+    )
+    assert int(d["state"][-1]) == int(CtrlState.RUN)
+    assert float(d["speed_target_hz"][-1]) == pytest.approx(8.0)
+
+
+def test_a_second_host_session_is_a_fault(tmp_path: Path) -> None:
+    # a second heartbeat source with its own Session (a forger) from 2 s: its first
+    # heartbeat (2.051 s) looks like a restart, the first host's next one (2.101 s) makes
+    # two live sessions: HOST_SESSION, FAULT; the clear is refused while both send
+    d = run_sil(
+        tmp_path,
+        "host_second",
+        "--duration-s", "4", "--rate-hz", "1000",
+        "--at", "0.5:run:5:5", "--at", "2:host-second", "--at", "3:clear",
+    )  # fmt: skip
+    bit = (d["faults"].astype(np.int64) & int(CtrlFBit.HOST_SESSION)) != 0
+    assert not np.any(bit[d["t_s"] < 2.1])
+    t_det = float(d["t_s"][np.argmax(bit)])
+    assert t_det == pytest.approx(2.102, abs=0.0015)
+    assert np.all(d["state"][d["t_s"] >= t_det] == int(CtrlState.FAULT))
+    assert np.all(d["motor_voltage_V"][d["t_s"] >= t_det] == 0.0)
