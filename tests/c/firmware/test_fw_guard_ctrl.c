@@ -1,7 +1,7 @@
 /* ctrl_step with its guards in closed loop around a DC motor model (the plant's drive, 3 A
  * chopper limit, 0.1 ms steps) and its encoder: a frozen encoder with fresh frames, a jammed
- * shaft, CLEAR refused while a cause persists, the board's missed periods, the heater-power
- * enable outputs. */
+ * shaft, an extra load the drive carries, CLEAR refused while a cause persists, the board's missed
+ * periods, the heater-power enable outputs. */
 #include <math.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -20,6 +20,7 @@ typedef struct {
     ctrl_outputs_t out;
     float i_A, w_rad_s, theta_rad; /* motor state */
     bool jammed, enc_frozen;
+    float load_N_m; /* extra load against the motion */
     uint32_t enc_held;
     int k;
 } rig_t;
@@ -40,8 +41,9 @@ static void plant_ms(rig_t *r)
             r->i_A += dt * (v - 2.0f * r->i_A - emf) / 1.0e-3f;
         }
         const float aw = r->w_rad_s < 0.0f ? -r->w_rad_s : r->w_rad_s;
-        const float torque =
-            0.045f * r->i_A - 2e-5f * r->w_rad_s - 3e-3f * r->w_rad_s / (aw + 1.0f);
+        const float torque = 0.045f * r->i_A - 2e-5f * r->w_rad_s -
+                             3e-3f * r->w_rad_s / (aw + 1.0f) -
+                             (r->w_rad_s > 0.0f ? r->load_N_m : 0.0f);
         r->w_rad_s = r->jammed ? 0.0f : r->w_rad_s + dt * torque / 366e-6f;
         r->theta_rad += dt * r->w_rad_s;
     }
@@ -159,6 +161,51 @@ static void test_jammed_shaft_faults_and_clear_waits_for_the_winding(void)
     TEST_ASSERT_TRUE(r.c.sup.faults & (CTRL_F_FOLLOWING | CTRL_F_SPEED_PLAUS));
 }
 
+/* steps until FAULT (at most 200) */
+static int steps_to_fault(rig_t *r)
+{
+    int k = 0;
+    for (; k < 200 && r->c.sup.state != CTRL_STATE_FAULT; ++k) {
+        rig_step(r);
+    }
+    return k;
+}
+
+static void test_extra_load_is_load_torque_and_seen_again_after_a_clear(void)
+{
+    static rig_t r;
+    rig_init(&r);
+    command(&r, CTRL_REQ_RUN, 12.0f, 4.0f);
+    for (int i = 0; i < 4000; ++i) {
+        rig_step(&r);
+        TEST_ASSERT_EQUAL_UINT32(0u, r.c.sup.faults); /* the ramp raises nothing */
+    }
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_RUN, r.c.sup.state);
+    r.load_N_m = 0.05f; /* 37 % of the drive's 0.135 N m: the speed loop carries it */
+    const int k = steps_to_fault(&r);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT, r.c.sup.state);
+    TEST_ASSERT_EQUAL_UINT32(CTRL_F_LOAD_TORQUE, r.c.sup.faults);
+    TEST_ASSERT_TRUE(k < 100); /* motor faults within 100 ms */
+    TEST_ASSERT_FALSE(r.out.drive_enable);
+    printf("extra load 0.05 N m at 12 Hz: LOAD_TORQUE after %d ms\n", k);
+    /* sticky; with the drive off the load cannot be estimated, so the clear is taken, and
+     * the load, still there, is found again within 100 ms of the next RUN (taken while the
+     * shaft still turns: from rest the drive must first break the load away) */
+    for (int i = 0; i < 20; ++i) {
+        rig_step(&r);
+    }
+    TEST_ASSERT_TRUE(shaft_hz(&r) > 10.0f);
+    TEST_ASSERT_EQUAL_UINT32(CTRL_F_LOAD_TORQUE, r.c.sup.faults);
+    command(&r, CTRL_REQ_CLEAR_FAULTS, 0.0f, 0.0f);
+    rig_step(&r);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, r.c.sup.state);
+    command(&r, CTRL_REQ_RUN, 12.0f, 4.0f);
+    const int k2 = steps_to_fault(&r);
+    TEST_ASSERT_EQUAL_UINT32(CTRL_F_LOAD_TORQUE, r.c.sup.faults & CTRL_F_LOAD_TORQUE);
+    TEST_ASSERT_TRUE(k2 < 100);
+    printf("the same load at the next RUN: LOAD_TORQUE after %d ms\n", k2);
+}
+
 static void test_clear_refused_while_the_winding_is_hot(void)
 {
     static rig_t r;
@@ -227,6 +274,7 @@ int main(void)
     UNITY_BEGIN();
     RUN_TEST(test_frozen_encoder_with_fresh_frames_faults_at_once);
     RUN_TEST(test_jammed_shaft_faults_and_clear_waits_for_the_winding);
+    RUN_TEST(test_extra_load_is_load_torque_and_seen_again_after_a_clear);
     RUN_TEST(test_clear_refused_while_the_winding_is_hot);
     RUN_TEST(test_missed_periods_fill_the_overrun_bucket);
     RUN_TEST(test_heater_power_enable_follows_state_and_chamber);
