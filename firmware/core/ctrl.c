@@ -1,6 +1,7 @@
 #include "ctrl.h"
 
 #include <stddef.h>
+#include <string.h>
 
 #include "ctrl_util.h"
 #include "rig_bounds.h" /* the DBC's signal ranges (generated) */
@@ -88,6 +89,16 @@ void ctrl_calib_default(ctrl_calib_t *cal)
         .chamber_xcheck_K = 2.0f,
         .heater_hold_s = 0.02f,
         .heater_settle_s = 2.0f,
+        /* sensor plausibility: why each value, firmware/README.md "Protection" */
+        .probe_range_m = 0.99975e-3f, /* the 1 mm range end, less half a wire step */
+        .probe_acc_max_m_s2 = 300.0f,
+        .accel_range_m_s2 = 490.0f, /* +/- 50 g */
+        .accel_mean_tau_s = 0.1f,
+        .accel_mean_max_m_s2 = 5.0f,
+        .sensor_stuck_min_hz = 2.0f,
+        .sensor_stuck_s = 0.05f,
+        .sensor_range_s = 0.002f,
+        .centre_limit_m = 0.1e-3f,
         .overrun_limit = 10.0f,
         .overrun_leak_1_s = 10.0f,
     };
@@ -135,6 +146,18 @@ heater_guard_cfg_t ctrl_heater_guard_cfg(const ctrl_calib_t *k)
                                 .settle_s = k->heater_settle_s};
 }
 
+sensor_guard_cfg_t ctrl_sensor_guard_cfg(const ctrl_calib_t *k)
+{
+    return (sensor_guard_cfg_t){.probe_range_m = k->probe_range_m,
+                                .probe_acc_max_m_s2 = k->probe_acc_max_m_s2,
+                                .accel_range_m_s2 = k->accel_range_m_s2,
+                                .accel_mean_tau_s = k->accel_mean_tau_s,
+                                .accel_mean_max_m_s2 = k->accel_mean_max_m_s2,
+                                .stuck_min_hz = k->sensor_stuck_min_hz,
+                                .stuck_s = k->sensor_stuck_s,
+                                .range_s = k->sensor_range_s};
+}
+
 tsched_cfg_t ctrl_sched_cfg(const ctrl_calib_t *cal)
 {
     return (tsched_cfg_t){.speed_max_hz = cal->sched_speed_max_hz,
@@ -143,70 +166,113 @@ tsched_cfg_t ctrl_sched_cfg(const ctrl_calib_t *cal)
                           .sp_max_degc = cal->chamber.tref_max_degc};
 }
 
-/* every value finite and > 0 (strict) or >= 0 */
-static bool all_above(const float *v, unsigned n, bool strict)
-{
-    bool ok = true;
-    for (unsigned k = 0; k < n; ++k) {
-        ok = ok && ctrl_finite(v[k]) && (strict ? v[k] > 0.0f : v[k] >= 0.0f);
-    }
-    return ok;
-}
-
-#define N_OF(a) (unsigned)(sizeof(a) / sizeof((a)[0]))
+/* The calibration's range rules, one table entry per float field: its offset and its rule
+ * (finite, finite and >= 0, finite and > 0). The guards' own checks (motor_guard_cfg_check,
+ * heater_guard_cfg_check, sensor_guard_cfg_check) hold for every calibration this accepts
+ * (test_fw_ctrl.c checks it field by field); a table costs 2 bytes a field where a
+ * comparison chain costs 10-20 on the Cortex-M4F. */
+#define CAL_FINITE       0u
+#define CAL_NONNEG       1u
+#define CAL_POS          2u
+#define CAL(rule, field) ((uint16_t)(offsetof(ctrl_calib_t, field) | (rule) << 14))
+static const uint16_t CAL_RULES[] = {
+    CAL(CAL_POS, est.counts_per_rev),
+    CAL(CAL_POS, est.pole_rad_s),
+    CAL(CAL_POS, est.resync_counts),
+    CAL(CAL_POS, vib.probe_height_m),
+    CAL(CAL_POS, vib.counts_per_rev),
+    CAL(CAL_POS, vib.window_timeout_s),
+    CAL(CAL_NONNEG, chamber.kp_W_K),
+    CAL(CAL_NONNEG, chamber.ki_W_K_s),
+    CAL(CAL_POS, chamber.heater_max_W),
+    CAL(CAL_POS, chamber.model_C_J_K),
+    CAL(CAL_POS, chamber.model_G_W_K),
+    CAL(CAL_FINITE, chamber.ambient_degc),
+    CAL(CAL_POS, chamber.ref_tau_s),
+    CAL(CAL_POS, chamber.ref_rate_up),
+    CAL(CAL_POS, chamber.ref_rate_dn),
+    CAL(CAL_NONNEG, chamber.meas_lag_s),
+    CAL(CAL_FINITE, chamber.tc_frozen_s),
+    CAL(CAL_FINITE, speed_kp_V_Hz),
+    CAL(CAL_FINITE, speed_ki_V_Hz_s),
+    CAL(CAL_POS, v_max_V),
+    CAL(CAL_POS, motor_R_ohm),
+    CAL(CAL_POS, motor_kt_N_m_A),
+    CAL(CAL_POS, motor_ke_V_s_rad),
+    CAL(CAL_NONNEG, motor_J_kg_m2),
+    CAL(CAL_NONNEG, motor_b_N_m_s),
+    CAL(CAL_NONNEG, motor_Tc_N_m),
+    CAL(CAL_POS, motor_w0_rad_s),
+    CAL(CAL_POS, max_target_hz),
+    CAL(CAL_POS, max_ramp_hz_s),
+    CAL(CAL_POS, stop_rate_hz_s),
+    CAL(CAL_POS, stopped_hz),
+    CAL(CAL_POS, overspeed_hz),
+    CAL(CAL_POS, overtemp_degc),
+    CAL(CAL_POS, vib_limit_rad),
+    CAL(CAL_POS, can_err_limit),
+    CAL(CAL_NONNEG, can_err_leak_1_s),
+    CAL(CAL_NONNEG, boot_min_s),
+    CAL(CAL_POS, host_lost_stop_rate_hz_s),
+    CAL(CAL_POS, host_cmd_rate_hz),
+    CAL(CAL_FINITE, host_cmd_burst),
+    CAL(CAL_NONNEG, motor_L_H),
+    CAL(CAL_POS, emf_tau_s),
+    CAL(CAL_POS, speed_plaus_hz),
+    CAL(CAL_NONNEG, speed_plaus_s),
+    CAL(CAL_POS, following_hz),
+    CAL(CAL_NONNEG, following_s),
+    CAL(CAL_POS, overspeed_emf_hz),
+    CAL(CAL_POS, overcurrent_A),
+    CAL(CAL_NONNEG, overcurrent_s),
+    CAL(CAL_POS, current_limit_A),
+    CAL(CAL_POS, i2t_rated_A),
+    CAL(CAL_POS, i2t_tau_s),
+    CAL(CAL_POS, load_tau_s),
+    CAL(CAL_POS, load_excess_N_m),
+    CAL(CAL_NONNEG, load_s),
+    CAL(CAL_NONNEG, heater_delay_s),
+    CAL(CAL_POS, heater_tc_lag_s),
+    CAL(CAL_NONNEG, heater_corr_1_s),
+    CAL(CAL_POS, heater_fail_K),
+    CAL(CAL_POS, heater_stuck_K),
+    CAL(CAL_POS, chamber_xcheck_K),
+    CAL(CAL_NONNEG, heater_hold_s),
+    CAL(CAL_NONNEG, heater_settle_s),
+    CAL(CAL_POS, probe_range_m),
+    CAL(CAL_POS, probe_acc_max_m_s2),
+    CAL(CAL_POS, accel_range_m_s2),
+    CAL(CAL_POS, accel_mean_tau_s),
+    CAL(CAL_POS, accel_mean_max_m_s2),
+    CAL(CAL_POS, sensor_stuck_min_hz),
+    CAL(CAL_POS, sensor_stuck_s),
+    CAL(CAL_POS, sensor_range_s),
+    CAL(CAL_POS, centre_limit_m),
+    CAL(CAL_POS, overrun_limit),
+    CAL(CAL_NONNEG, overrun_leak_1_s),
+};
 
 int ctrl_calib_check(const ctrl_calib_t *c)
 {
+    for (unsigned i = 0; i < sizeof CAL_RULES / sizeof CAL_RULES[0]; ++i) {
+        float v;
+        memcpy(&v, (const unsigned char *)c + (CAL_RULES[i] & 0x3FFFu), sizeof v);
+        const unsigned rule = (unsigned)CAL_RULES[i] >> 14;
+        if (!ctrl_finite(v) || (rule == CAL_NONNEG && v < 0.0f) || (rule == CAL_POS && v <= 0.0f)) {
+            return -RIG_EINVAL;
+        }
+    }
     const chamber_cfg_t *h = &c->chamber;
     const tsched_cfg_t sc = ctrl_sched_cfg(c);
-    const float positive[] = {
-        c->est.counts_per_rev,
-        c->est.pole_rad_s,
-        c->est.resync_counts,
-        c->vib.probe_height_m,
-        c->vib.counts_per_rev,
-        c->vib.window_timeout_s,
-        h->heater_max_W,
-        h->ref_tau_s,
-        h->ref_rate_up,
-        h->ref_rate_dn,
-        c->v_max_V,
-        c->motor_R_ohm,
-        c->motor_kt_N_m_A,
-        c->motor_w0_rad_s,
-        c->max_target_hz,
-        c->max_ramp_hz_s,
-        c->stop_rate_hz_s,
-        c->stopped_hz,
-        c->overtemp_degc,
-        c->vib_limit_rad,
-        c->can_err_limit,
-        c->host_lost_stop_rate_hz_s,
-        c->host_cmd_rate_hz,
-        c->overrun_limit,
-    };
-    const float nonneg[] = {
-        h->kp_W_K,     h->ki_W_K_s,         h->meas_lag_s,           c->can_err_leak_1_s,
-        c->boot_min_s, c->overrun_leak_1_s, c->host_cmd_burst - 1.0f};
-    const float finite[] = {h->model_C_J_K,      h->model_G_W_K,   h->ambient_degc,
-                            h->tc_frozen_s,      c->speed_kp_V_Hz, c->speed_ki_V_Hz_s,
-                            c->motor_ke_V_s_rad, c->motor_J_kg_m2, c->motor_b_N_m_s,
-                            c->motor_Tc_N_m};
-    bool ok = all_above(positive, N_OF(positive), true) && all_above(nonneg, N_OF(nonneg), false);
-    for (unsigned k = 0; k < N_OF(finite); ++k) {
-        ok = ok && ctrl_finite(finite[k]);
-    }
-    ok = ok && c->est.pole_rad_s < 300.0f && h->tref_min_degc < h->tref_max_degc &&
-         h->tc_min_degc < h->tc_max_degc && h->tc_bad_limit > 0u &&
-         c->max_target_hz < c->overspeed_hz && c->max_target_hz <= RIG_HOST_CMD_TARGET_SPEED_MAX &&
-         c->max_ramp_hz_s <= RIG_HOST_CMD_RAMP_RATE_MAX &&
-         c->v_max_V <= RIG_CTRL_MOTOR_MOTOR_VOLTAGE_MAX && c->nonfinite_limit > 0u &&
-         c->host_timeout_us >= 2000u && c->host_timeout_us < 0x80000000u &&
-         chamber_cfg_check_fast(h) == 0 && tsched_cfg_check(&sc) == 0 &&
-         c->max_target_hz < c->overspeed_emf_hz;
-    const motor_guard_cfg_t mg = ctrl_motor_guard_cfg(c);
-    const heater_guard_cfg_t hg = ctrl_heater_guard_cfg(c);
-    ok = ok && motor_guard_cfg_check(&mg) == 0 && heater_guard_cfg_check(&hg) == 0;
+    const bool ok =
+        c->est.pole_rad_s < 300.0f && h->tref_min_degc < h->tref_max_degc &&
+        h->tc_min_degc < h->tc_max_degc && h->tc_bad_limit > 0u &&
+        c->max_target_hz < c->overspeed_hz && c->max_target_hz <= RIG_HOST_CMD_TARGET_SPEED_MAX &&
+        c->max_target_hz < c->overspeed_emf_hz && c->max_ramp_hz_s <= RIG_HOST_CMD_RAMP_RATE_MAX &&
+        c->v_max_V <= RIG_CTRL_MOTOR_MOTOR_VOLTAGE_MAX && c->nonfinite_limit > 0u &&
+        c->host_timeout_us >= 2000u && c->host_timeout_us < 0x80000000u &&
+        c->host_cmd_burst >= 1.0f && c->current_limit_A < c->overcurrent_A &&
+        chamber_cfg_check_fast(h) == 0 && tsched_cfg_check(&sc) == 0;
     return ok ? 0 : -RIG_EINVAL;
 }
 
@@ -226,6 +292,7 @@ int ctrl_init(ctrl_t *c, const ctrl_calib_t *cal)
     tsched_init(&c->sched);
     motor_guard_init(&c->mguard);
     heater_guard_init(&c->hguard);
+    sensor_guard_init(&c->sguard);
     for (int i = 0; i < CTRL_N_CHAMBERS; ++i) {
         chamber_init(&c->ch[i]);
     }
@@ -431,6 +498,14 @@ static uint32_t fault_causes(ctrl_t *c, const ctrl_inputs_t *in, float dt_s)
     if (in->plant_contact) {
         f |= CTRL_F_CONTACT;
     }
+    f |= (c->sguard.causes & SENSOR_GUARD_C_PROBE) ? CTRL_F_PROBE_PLAUS : 0u;
+    f |= (c->sguard.causes & SENSOR_GUARD_C_ACCEL) ? CTRL_F_ACCEL_PLAUS : 0u;
+    /* the rotor's centre: where the last revolution's probe readings lay on average */
+    const float centre_rad = k->centre_limit_m / k->vib.probe_height_m;
+    if (c->vib.mean_alpha_rad > centre_rad || c->vib.mean_alpha_rad < -centre_rad ||
+        c->vib.mean_beta_rad > centre_rad || c->vib.mean_beta_rad < -centre_rad) {
+        f |= CTRL_F_HOUSING;
+    }
     /* CAN errors: leaky bucket over the growth of the monotonic rx error total */
     const uint32_t d = in->rx_errors - c->last_rx_errors;
     c->last_rx_errors = in->rx_errors;
@@ -478,6 +553,14 @@ void ctrl_step(ctrl_t *c, const ctrl_inputs_t *in, float dt_s, ctrl_outputs_t *o
                       c->vib_dt_s);
         c->vib_dt_s = 0.0f;
     }
+    /* 2a: sensor plausibility */
+    const sensor_guard_cfg_t sgc = ctrl_sensor_guard_cfg(k);
+    const sensor_guard_in_t sgi = {.probe_m = {in->probe_x_m, in->probe_y_m},
+                                   .probe_new = in->enc_new,
+                                   .accel_m_s2 = {in->accel_x_m_s2, in->accel_y_m_s2},
+                                   .accel_new = in->accel_new,
+                                   .speed_hz = c->speed_hz};
+    (void)sensor_guard_step(&c->sguard, &sgc, &sgi, dt_s);
     /* 2b: motor guard, on the period the last output drove */
     const motor_guard_cfg_t mgc = ctrl_motor_guard_cfg(k);
     const motor_guard_in_t mgi = {.current_A = in->motor_current_A,

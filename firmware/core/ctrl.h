@@ -8,6 +8,8 @@
  * blocks, includes no OS header and uses float32 only. Per step, in order:
  *   1. speed estimator (speed_est.h) from the 32-bit encoder count
  *   2. vibration monitor (vibmon.h) from the probes
+ *   2a. sensor guard (sensor_guard.h) on the probes and accelerometers: PROBE_PLAUS,
+ *      ACCEL_PLAUS; the rotor's centre (vibmon's per-revolution mean) -> HOUSING
  *   2b. motor guard (motor_guard.h) on the current sample and the last output: back-EMF
  *      speed, SPEED_PLAUS, FOLLOWING, OVERSPEED_EMF, OVERCURRENT, I2T
  *   3. host commands and set-points (validated: non-finite or out-of-range values are refused
@@ -49,6 +51,7 @@
 #include "motor_guard.h"
 #include "pi.h"
 #include "ramp.h"
+#include "sensor_guard.h"
 #include "speed_est.h"
 #include "supervisor.h"
 #include "tsched.h"
@@ -115,6 +118,16 @@ typedef struct {
     float chamber_xcheck_K; /**< [K] open-loop residual A - B -> CHAMBER_XCHECK */
     float heater_hold_s;    /**< [s] time beyond a heater limit before the cause */
     float heater_settle_s;  /**< [s] heater guard not judged after its model (re)starts */
+    /* sensor plausibility (sensor_guard.h) and the rotor's centre */
+    float probe_range_m;       /**< [m] |probe| at or beyond: range end -> PROBE_PLAUS */
+    float probe_acc_max_m_s2;  /**< [m/s^2] probe second difference beyond -> PROBE_PLAUS */
+    float accel_range_m_s2;    /**< [m/s^2] |accel| at or beyond: range end -> ACCEL_PLAUS */
+    float accel_mean_tau_s;    /**< [s] low-pass of the accelerations (their mean) */
+    float accel_mean_max_m_s2; /**< [m/s^2] |mean acceleration| beyond -> ACCEL_PLAUS */
+    float sensor_stuck_min_hz; /**< [Hz] |speed| from which a frozen reading is a fault */
+    float sensor_stuck_s;      /**< [s] the same probe/accel reading this long: frozen */
+    float sensor_range_s;      /**< [s] at the range end this long: saturated */
+    float centre_limit_m;      /**< [m] |per-revolution probe mean| beyond -> HOUSING */
     /* board timing */
     float overrun_limit;    /**< [periods] leaky-bucket level of missed periods -> OVERRUN */
     float overrun_leak_1_s; /**< [periods/s] leak rate of that bucket */
@@ -126,7 +139,7 @@ typedef struct {
     float probe_x_m;        /**< [m] probe displacement, X (0.03 m * alpha) */
     float probe_y_m;        /**< [m] probe displacement, Y */
     bool enc_new;           /**< encoder + probes sampled at the end of this period */
-    float accel_x_m_s2;     /**< [m/s^2] (telemetry only) */
+    float accel_x_m_s2;     /**< [m/s^2] upper housing acceleration X */
     float accel_y_m_s2;     /**< [m/s^2] */
     bool accel_new;
     float tc_degc[CTRL_N_CHAMBERS]; /**< [degC] thermocouples A, B */
@@ -175,6 +188,7 @@ typedef struct {
     pi_t speed_pi;
     motor_guard_t mguard;
     heater_guard_t hguard;
+    sensor_guard_t sguard;
     ctrl_outputs_t out;
     uint32_t causes;  /**< fault causes present in the last step */
     float speed_hz;   /**< [Hz] estimated speed */
@@ -226,9 +240,10 @@ void ctrl_sched_bad_frame(ctrl_t *c);
 /** The schedule's configuration derived from the calibration. */
 tsched_cfg_t ctrl_sched_cfg(const ctrl_calib_t *cal);
 
-/** The motor and heater guards' configurations derived from the calibration. */
+/** The motor, heater and sensor guards' configurations derived from the calibration. */
 motor_guard_cfg_t ctrl_motor_guard_cfg(const ctrl_calib_t *cal);
 heater_guard_cfg_t ctrl_heater_guard_cfg(const ctrl_calib_t *cal);
+sensor_guard_cfg_t ctrl_sensor_guard_cfg(const ctrl_calib_t *cal);
 
 /** Milliseconds since init (wraps after 49 days). */
 uint32_t ctrl_uptime_ms(const ctrl_t *c);

@@ -11,6 +11,9 @@ static void open_window(vibmon_t *v, uint32_t count, float a, float b)
 {
     v->a_max = v->a_min = a;
     v->b_max = v->b_min = b;
+    v->a_sum = a;
+    v->b_sum = b;
+    v->n = 1.0f;
     v->win_start = count;
     v->win_s = 0.0f;
     v->win_open = true;
@@ -33,6 +36,9 @@ void vibmon_update(vibmon_t *v, const vibmon_cfg_t *cfg, uint32_t count, float p
     v->a_min = a < v->a_min ? a : v->a_min;
     v->b_max = b > v->b_max ? b : v->b_max;
     v->b_min = b < v->b_min ? b : v->b_min;
+    v->a_sum += a;
+    v->b_sum += b;
+    v->n += 1.0f;
     v->win_s += dt_s;
     const int32_t moved = (int32_t)(count - v->win_start);
     const float turned = (float)(moved < 0 ? -moved : moved);
@@ -40,6 +46,8 @@ void vibmon_update(vibmon_t *v, const vibmon_cfg_t *cfg, uint32_t count, float p
     if (full_rev || v->win_s >= cfg->window_timeout_s) {
         v->amp_alpha_rad = 0.5f * (v->a_max - v->a_min);
         v->amp_beta_rad = 0.5f * (v->b_max - v->b_min);
+        v->mean_alpha_rad = v->a_sum / v->n;
+        v->mean_beta_rad = v->b_sum / v->n;
         if (full_rev) {
             ctrl_inc(&v->revs);
         }

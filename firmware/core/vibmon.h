@@ -4,9 +4,10 @@
  *
  * Over each shaft revolution (counted from the encoder: |count - count at window start| >=
  * counts_per_rev) it tracks max and min of alpha and beta; at the end of the revolution
- * amplitude = (max - min) / 2. When the shaft turns slower than one revolution per
- * window_timeout_s the window closes on the timeout instead, so the amplitude stays current at
- * standstill. Non-finite probe samples are skipped and counted.
+ * amplitude = (max - min) / 2, and the mean of the window's samples: the rotor's centre (where
+ * it sits at rest and about which it whirls; a broken housing spring shifts it). When the shaft
+ * turns slower than one revolution per window_timeout_s the window closes on the timeout instead,
+ * so the amplitude stays current at standstill. Non-finite probe samples are skipped and counted.
  */
 #ifndef VIBMON_H
 #define VIBMON_H
@@ -22,11 +23,15 @@ typedef struct {
 
 typedef struct {
     float a_max, a_min, b_max, b_min; /**< [rad] extremes in the open window */
+    float a_sum, b_sum;               /**< [rad] sums over the open window */
+    float n;                          /**< samples in the open window */
     uint32_t win_start;               /**< [counts] encoder count at window start */
     float win_s;                      /**< [s] window age */
     bool win_open;                    /**< the window has at least one sample */
     float amp_alpha_rad;              /**< [rad] last closed window */
     float amp_beta_rad;               /**< [rad] */
+    float mean_alpha_rad;             /**< [rad] mean of the last closed window */
+    float mean_beta_rad;              /**< [rad] */
     uint32_t revs;                    /**< windows closed by a full revolution (grows) */
     uint32_t nonfinite;               /**< probe samples skipped (grows) */
 } vibmon_t;

@@ -11,6 +11,7 @@
 #include "unity.h"
 
 #include "rig_node.h"
+#include "whirl.h"
 
 #define MAX_TX 64
 
@@ -82,11 +83,18 @@ static void plant_tick(fix_t *f)
     const float i_A = n->out.drive_enable
                           ? (v_V - n->ctrl.cal.motor_ke_V_s_rad * w_rad_s) / n->ctrl.cal.motor_R_ohm
                           : 0.0f;
-    const rig_accel_t ac = {.tick = f->tick, .motor_current_A = i_A};
+    const whirl_t wh = whirl(f->enc + f->enc_step); /* the rotor's sensors (whirl.h) */
+    const rig_accel_t ac = {.tick = f->tick,
+                            .accel_x_m_s2 = wh.accel_x_m_s2,
+                            .accel_y_m_s2 = wh.accel_y_m_s2,
+                            .motor_current_A = i_A};
     rig_pack_accel(&ac, &f->al_acc, b);
     TEST_ASSERT_EQUAL_INT64(0, rig_node_rx(&f->node, RIG_ID_PLANT_ACCEL, b, 8, now));
     f->enc += f->enc_step;
-    const rig_enc_probe_t ep = {.encoder_low = (uint16_t)(f->enc & 0xFFFu), .tick = f->tick};
+    const rig_enc_probe_t ep = {.encoder_low = (uint16_t)(f->enc & 0xFFFu),
+                                .tick = f->tick,
+                                .probe_x_m = wh.probe_x_m,
+                                .probe_y_m = wh.probe_y_m};
     rig_pack_enc_probe(&ep, &f->al_enc, b);
     TEST_ASSERT_EQUAL_INT64(RIG_NODE_TICK,
                             rig_node_rx(&f->node, RIG_ID_PLANT_ENC_PROBE, b, 8, now));

@@ -9,16 +9,18 @@
 #include "unity.h"
 
 #include "ctrl.h"
+#include "whirl.h"
 
 typedef struct {
     ctrl_t c;
     ctrl_inputs_t in;
     ctrl_outputs_t out;
-    double pos;    /* [counts] simulated shaft */
-    double hz;     /* [Hz] simulated shaft speed */
-    bool hz_fixed; /* hz set by the test; otherwise the shaft follows the speed reference */
-    float tc[2];   /* [degC] thermocouple base value; rig_step adds 0.01 degC flicker */
-    bool tc_still; /* no flicker (frozen sensor) */
+    double pos;      /* [counts] simulated shaft */
+    double hz;       /* [Hz] simulated shaft speed */
+    bool hz_fixed;   /* hz set by the test; otherwise the shaft follows the speed reference */
+    float tc[2];     /* [degC] thermocouple base value; rig_step adds 0.01 degC flicker */
+    bool tc_still;   /* no flicker (frozen sensor) */
+    bool own_probes; /* the test sets the probes; otherwise a sound rotor's (whirl.h) */
     int k;
 } rig_t;
 
@@ -29,7 +31,14 @@ static void rig_step(rig_t *r)
     }
     r->pos += r->hz * 2000.0 * 1e-3;
     r->in.encoder_count = (uint32_t)(int64_t)floor(r->pos);
-    r->in.enc_new = true;
+    r->in.enc_new = r->in.accel_new = true;
+    const whirl_t wh = whirl(r->in.encoder_count);
+    if (!r->own_probes) {
+        r->in.probe_x_m = wh.probe_x_m;
+        r->in.probe_y_m = wh.probe_y_m;
+    }
+    r->in.accel_x_m_s2 = wh.accel_x_m_s2;
+    r->in.accel_y_m_s2 = wh.accel_y_m_s2;
     r->in.tc_new = (r->k % 10) == 0;
     const float flicker = (!r->tc_still && (r->k / 10) % 2 != 0) ? 0.01f : 0.0f;
     r->in.tc_degc[0] = r->tc[0] + flicker;
@@ -221,18 +230,21 @@ static void test_vibration_limit(void)
     to_idle(&r);
     r.hz = 10.0;
     r.hz_fixed = true;
-    /* 2 deg tilt amplitude once per revolution: probe 0.03 m * 0.0349 rad */
+    r.own_probes = true;
+    /* 1.86 deg tilt amplitude once per revolution (over the 1.8 deg limit, within the probe
+     * range): probe 0.03 m * 0.0325 rad = 0.975 mm */
     for (int i = 0; i < 1000 && r.c.sup.state != CTRL_STATE_FAULT; ++i) {
         /* a triangle wave once per revolution (no libm trig: glibc's static cos() hits an
          * instruction qemu-ppc 7.2 does not emulate; the monitor only sees max and min) */
         const double ph = fmod(r.pos, 2000.0) / 2000.0;
         const double tri = 4.0 * fabs(ph - 0.5) - 1.0;
-        r.in.probe_x_m = (float)(0.03 * 0.0349 * tri);
-        r.in.probe_y_m = (float)(0.03 * 0.01 * -tri);
+        const double grow = i < 100 ? 0.01 * i : 1.0; /* a rotor's whirl grows, never jumps */
+        r.in.probe_x_m = (float)(0.03 * 0.0325 * grow * tri);
+        r.in.probe_y_m = (float)(0.03 * 0.01 * grow * -tri);
         rig_step(&r);
     }
     TEST_ASSERT_EQUAL_INT64(CTRL_F_VIBRATION, r.c.sup.faults);
-    TEST_ASSERT_FLOAT_WITHIN(0.001f, 0.0349f, r.c.vib.amp_alpha_rad);
+    TEST_ASSERT_FLOAT_WITHIN(0.0005f, 0.0325f, r.c.vib.amp_alpha_rad);
     TEST_ASSERT_FLOAT_WITHIN(0.001f, 0.01f, r.c.vib.amp_beta_rad);
     TEST_ASSERT_TRUE(r.c.vib.revs >= 1u);
 }
@@ -261,6 +273,7 @@ static void test_nan_inputs_held_out(void)
 
     /* NaN probes: skipped and counted, INPUT_INVALID after 20 in a row */
     to_idle(&r);
+    r.own_probes = true;
     r.in.probe_x_m = NAN;
     rig_steps(&r, 19);
     TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, r.c.sup.state);
@@ -325,6 +338,37 @@ static void test_calibration_checked(void)
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 24.0f, c.cal.max_target_hz);
 }
 
+/* ctrl_calib_check checks the calibration by a table of field rules: every calibration it
+ * accepts must also pass each module's own check of the configuration derived from it. Each
+ * 4-byte field in turn is set to 0, -1, NaN, +Inf, 1e-30 and 1e30 (integer fields get the bit
+ * patterns, which is harmless here). */
+static void test_calibration_check_covers_the_modules(void)
+{
+    static const float BAD[] = {0.0f, -1.0f, NAN, INFINITY, 1e-30f, 1e30f};
+    unsigned refused = 0u;
+    for (size_t off = 0; off + sizeof(float) <= sizeof(ctrl_calib_t); off += sizeof(float)) {
+        for (size_t b = 0; b < sizeof BAD / sizeof BAD[0]; ++b) {
+            ctrl_calib_t cal;
+            ctrl_calib_default(&cal);
+            memcpy((unsigned char *)&cal + off, &BAD[b], sizeof(float));
+            if (ctrl_calib_check(&cal) != 0) {
+                ++refused;
+                continue;
+            }
+            const motor_guard_cfg_t mg = ctrl_motor_guard_cfg(&cal);
+            const heater_guard_cfg_t hg = ctrl_heater_guard_cfg(&cal);
+            const sensor_guard_cfg_t sg = ctrl_sensor_guard_cfg(&cal);
+            const tsched_cfg_t sc = ctrl_sched_cfg(&cal);
+            TEST_ASSERT_EQUAL_INT_MESSAGE(0, motor_guard_cfg_check(&mg), "motor_guard");
+            TEST_ASSERT_EQUAL_INT_MESSAGE(0, heater_guard_cfg_check(&hg), "heater_guard");
+            TEST_ASSERT_EQUAL_INT_MESSAGE(0, sensor_guard_cfg_check(&sg), "sensor_guard");
+            TEST_ASSERT_EQUAL_INT_MESSAGE(0, chamber_cfg_check_fast(&cal.chamber), "chamber");
+            TEST_ASSERT_EQUAL_INT_MESSAGE(0, tsched_cfg_check(&sc), "tsched");
+        }
+    }
+    TEST_ASSERT_TRUE(refused > 200u); /* the table refuses most of them */
+}
+
 /* Uptime: the sum of the accepted dt in whole microseconds; ctrl_uptime_ms divides it by 1000
  * without a 64-bit library division (it runs every tick), exact over the whole 64-bit range
  * and modulo 2^32 ms. */
@@ -377,6 +421,7 @@ int main(void)
     RUN_TEST(test_nan_inputs_held_out);
     RUN_TEST(test_commands_validated);
     RUN_TEST(test_calibration_checked);
+    RUN_TEST(test_calibration_check_covers_the_modules);
     RUN_TEST(test_uptime_ms_exact_over_64_bits);
     return UNITY_END();
 }

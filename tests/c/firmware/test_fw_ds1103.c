@@ -12,6 +12,7 @@
 #include "unity.h"
 
 #include "ds_board.h"
+#include "whirl.h"
 
 #define HZ        100000000u /* cycle timer: 100 MHz */
 #define PERIOD    (HZ / 1000u)
@@ -147,6 +148,11 @@ static void period(uint32_t late)
     const float flicker = (ticks / 10u) % 2u ? 0.001f : 0.0f;
     hw.adc_V[DS_ADC_TC_A] = ADC_TC_25 + flicker;
     hw.adc_V[DS_ADC_TC_B] = ADC_TC_25 + flicker;
+    const whirl_t wh = whirl(hw.enc);                   /* the rotor's probes and accelerometers */
+    hw.adc_V[DS_ADC_PROBE_X] = wh.probe_x_m / 1.25e-4f; /* 8 V/mm */
+    hw.adc_V[DS_ADC_PROBE_Y] = wh.probe_y_m / 1.25e-4f;
+    hw.adc_V[DS_ADC_ACCEL_X] = wh.accel_x_m_s2 / 9.80665f; /* 1 g/V */
+    hw.adc_V[DS_ADC_ACCEL_Y] = wh.accel_y_m_s2 / 9.80665f;
     hw.cycles = 0x7FFF0000u + (ticks + 1u) * PERIOD + late;
     ++ticks;
     ds_board_tick(&board);
@@ -417,12 +423,19 @@ static void can_period(uint32_t late)
         put_rx(RIG_ID_PLANT_STATUS, b);
     }
     /* the current of the shaft's drag at the encoder's 2 Hz (the feed-forward's motor model:
-     * b w + Tc w / (w + 0.5) over kt), so a drive holding 2 Hz sees a consistent back-EMF */
-    const rig_accel_t ac = {.tick = plant_tick, .motor_current_A = 0.068f};
+     * b w + Tc w / (w + 0.5) over kt), so a drive holding 2 Hz sees a consistent back-EMF;
+     * the rotor's probes and accelerometers (whirl.h) */
+    const whirl_t wh = whirl(plant_tick * 4u);
+    const rig_accel_t ac = {.tick = plant_tick,
+                            .accel_x_m_s2 = wh.accel_x_m_s2,
+                            .accel_y_m_s2 = wh.accel_y_m_s2,
+                            .motor_current_A = 0.068f};
     rig_pack_accel(&ac, &al_acc, b);
     put_rx(RIG_ID_PLANT_ACCEL, b);
     const rig_enc_probe_t ep = {.encoder_low = (uint16_t)(plant_tick * 4u & RIG_ENC_WIRE_MASK),
-                                .tick = plant_tick};
+                                .tick = plant_tick,
+                                .probe_x_m = wh.probe_x_m,
+                                .probe_y_m = wh.probe_y_m};
     rig_pack_enc_probe(&ep, &al_enc, b);
     put_rx(RIG_ID_PLANT_ENC_PROBE, b);
     ++plant_tick;

@@ -11,6 +11,7 @@
 #include "unity.h"
 
 #include "rig_flat.h"
+#include "whirl.h"
 
 static union {
     uint64_t align;
@@ -59,6 +60,12 @@ static void rig_inputs(void)
     r.encoder += (uint32_t)(int32_t)whole;
     r.pos -= whole;
     r.flags[RIG_FLAT_FLAG_ENC_NEW] = 1u;
+    r.flags[RIG_FLAT_FLAG_ACCEL_NEW] = 1u;
+    const whirl_t wh = whirl(r.encoder); /* the rotor's probes and accelerometers */
+    r.sensors[RIG_FLAT_SENSOR_PROBE_X_M] = wh.probe_x_m;
+    r.sensors[RIG_FLAT_SENSOR_PROBE_Y_M] = wh.probe_y_m;
+    r.sensors[RIG_FLAT_SENSOR_ACCEL_X_M_S2] = wh.accel_x_m_s2;
+    r.sensors[RIG_FLAT_SENSOR_ACCEL_Y_M_S2] = wh.accel_y_m_s2;
     r.flags[RIG_FLAT_FLAG_TC_NEW] = r.k % 10u == 0u;
     const float flicker = (r.k / 10u) % 2u ? 0.01f : 0.0f;
     const float duty[2] = {r.out[RIG_FLAT_OUT_HEATER_A], r.out[RIG_FLAT_OUT_HEATER_B]};
@@ -181,7 +188,11 @@ static void test_same_results_as_ctrl_step(void)
         }
         step();
         in.encoder_count = r.encoder;
-        in.enc_new = true;
+        in.enc_new = in.accel_new = true;
+        in.probe_x_m = r.sensors[RIG_FLAT_SENSOR_PROBE_X_M];
+        in.probe_y_m = r.sensors[RIG_FLAT_SENSOR_PROBE_Y_M];
+        in.accel_x_m_s2 = r.sensors[RIG_FLAT_SENSOR_ACCEL_X_M_S2];
+        in.accel_y_m_s2 = r.sensors[RIG_FLAT_SENSOR_ACCEL_Y_M_S2];
         in.tc_new = r.flags[RIG_FLAT_FLAG_TC_NEW] != 0u;
         in.tc_degc[0] = r.sensors[RIG_FLAT_SENSOR_TC_A_DEGC];
         in.tc_degc[1] = r.sensors[RIG_FLAT_SENSOR_TC_B_DEGC];
@@ -323,6 +334,7 @@ static void test_nan_never_reaches_an_output(void)
     r.sensors[RIG_FLAT_SENSOR_TC_A_DEGC] = INFINITY;
     for (int i = 0; i < 50; ++i) {
         rig_inputs();
+        r.sensors[RIG_FLAT_SENSOR_PROBE_X_M] = NAN;
         r.sensors[RIG_FLAT_SENSOR_TC_A_DEGC] = INFINITY;
         rig_flat_step(state, r.encoder, r.sensors, r.flags, r.command, r.schedule, r.params,
                       r.params_u32, i % 2 ? NAN : 0.001f, r.out, r.status);

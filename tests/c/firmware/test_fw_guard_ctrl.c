@@ -11,6 +11,7 @@
 #include "unity.h"
 
 #include "ctrl.h"
+#include "whirl.h"
 
 #define TWO_PI 6.28318531f
 
@@ -50,7 +51,12 @@ static void plant_ms(rig_t *r)
     const uint32_t count = (uint32_t)(int64_t)floorf(r->theta_rad / TWO_PI * 2000.0f);
     r->in.encoder_count = r->enc_frozen ? r->enc_held : count;
     r->enc_held = r->enc_frozen ? r->enc_held : count;
-    r->in.enc_new = true;
+    r->in.enc_new = r->in.accel_new = true;
+    const whirl_t wh = whirl(count); /* the rotor's probes and accelerometers */
+    r->in.probe_x_m = wh.probe_x_m;
+    r->in.probe_y_m = wh.probe_y_m;
+    r->in.accel_x_m_s2 = wh.accel_x_m_s2;
+    r->in.accel_y_m_s2 = wh.accel_y_m_s2;
     r->in.motor_current_A = r->i_A;
     r->in.current_new = true;
     r->in.tc_new = (r->k % 10) == 0;

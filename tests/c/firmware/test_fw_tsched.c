@@ -12,6 +12,7 @@
 
 #include "ctrl.h"
 #include "tsched.h"
+#include "whirl.h"
 
 static const tsched_cfg_t CFG = {
     .speed_max_hz = 50.0f, .hyst_hz = 0.05f, .sp_min_degc = 20.0f, .sp_max_degc = 85.0f};
@@ -388,7 +389,12 @@ static void rig_step(rig_t *r)
 {
     r->pos += r->hz * 2000.0 * 1e-3;
     r->in.encoder_count = (uint32_t)(int64_t)floor(r->pos);
-    r->in.enc_new = true;
+    r->in.enc_new = r->in.accel_new = true;
+    const whirl_t wh = whirl(r->in.encoder_count); /* the rotor's probes and accelerometers */
+    r->in.probe_x_m = wh.probe_x_m;
+    r->in.probe_y_m = wh.probe_y_m;
+    r->in.accel_x_m_s2 = wh.accel_x_m_s2;
+    r->in.accel_y_m_s2 = wh.accel_y_m_s2;
     r->in.tc_new = (r->k % 10) == 0;
     const float flicker = ((r->k / 10) % 2 != 0) ? 0.01f : 0.0f;
     r->in.tc_degc[0] = r->in.tc_degc[1] = 25.0f + flicker;

@@ -15,12 +15,13 @@ DBC = ROOT / "firmware" / "rig.dbc"
 HEADER = ROOT / "build" / "gen" / "firmware" / "rig_enums.h"
 
 # The team's fixed allocation (bit -> name); the bits not listed are reserved.
-FAULT_BITS = {n: name for n, name in enumerate([
+FAULT_BITS = dict(enumerate([
     "ESTOP", "PLANT_HB_LOST", "SENSOR_STALE", "OVERSPEED", "OVERTEMP_A", "OVERTEMP_B",
     "TC_A", "TC_B", "VIBRATION", "CONTACT", "CAN_ERRORS", "INPUT_INVALID", "HOST_LOST",
     "CMD_RATE", "FOLLOWING", "SPEED_PLAUS", "OVERSPEED_EMF", "OVERCURRENT", "I2T",
     "HEATER_A", "HEATER_B", "HEATER_STUCK_A", "HEATER_STUCK_B", "CHAMBER_XCHECK", "OVERRUN",
-])} | {27: "LOAD_TORQUE", 28: "HOST_SESSION"}  # fmt: skip
+    "PROBE_PLAUS", "ACCEL_PLAUS",
+])) | {27: "LOAD_TORQUE", 28: "HOST_SESSION", 30: "HOUSING"}  # fmt: skip
 
 
 def test_fault_word_is_32_bits_with_every_allocated_name() -> None:
@@ -43,7 +44,8 @@ def test_generated_header_matches_the_dbc() -> None:
     for n, name in FAULT_BITS.items():
         assert f"#define CTRL_F_{name} (1u << {n})\n" in text
         assert f"    CTRL_F_BIT_{name} = {n},\n" in text
-    assert "#define CTRL_F_ALL 0x19FFFFFFu\n" in text
+    assert f"#define CTRL_F_ALL 0x{sum(1 << n for n in FAULT_BITS):08X}u
+" in text
     for value, label in dbc_enums.CtrlState.__members__.items():
         assert f"    CTRL_STATE_{value} = {int(label)},\n" in text
     assert "    CTRL_REQ_CLEAR_FAULTS = 4,\n" in text

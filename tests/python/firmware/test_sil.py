@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rig_host.dbc_enums import CtrlFBit
 
 ROOT = Path(__file__).resolve().parents[3]
 RIG_SIL = ROOT / "build" / "rig_sil"
@@ -175,8 +176,9 @@ def test_contact_fault_stops_the_rig_or_warns_when_masked(tmp_path: Path) -> Non
     assert np.all(d["motor_voltage_V"][i:] == 0.0)
     assert d["speed_hz"][-1] < d["speed_hz"][i]  # coasting down
     # the same run with CONTACT masked: a sticky warning, the ramp goes on to 15 Hz
+    all_but_contact = f"{sum(int(f) for f in CtrlFBit) & ~int(CtrlFBit.CONTACT):x}"
     w = run_sil(
-        tmp_path, "contact_masked", *args, "--fault-mask", "1fffdff", "--at", "0.5:run:15:0.5"
+        tmp_path, "contact_masked", *args, "--fault-mask", all_but_contact, "--at", "0.5:run:15:0.5"
     )
     assert np.all(w["state"] != 5)
     assert int(w["warnings"][-1]) == 1 << 9
