@@ -55,7 +55,7 @@
 enum {
     RIG_FLAT_SENSOR_PROBE_X_M,    /**< [m] probe displacement X */
     RIG_FLAT_SENSOR_PROBE_Y_M,    /**< [m] probe displacement Y */
-    RIG_FLAT_SENSOR_ACCEL_X_M_S2, /**< [m/s^2] housing acceleration X (telemetry only) */
+    RIG_FLAT_SENSOR_ACCEL_X_M_S2, /**< [m/s^2] housing acceleration X (plausibility checked) */
     RIG_FLAT_SENSOR_ACCEL_Y_M_S2, /**< [m/s^2] */
     RIG_FLAT_SENSOR_TC_A_DEGC,    /**< [degC] thermocouple chamber A */
     RIG_FLAT_SENSOR_TC_B_DEGC,    /**< [degC] thermocouple chamber B */

@@ -25,7 +25,7 @@
 typedef enum {
     DS_ADC_PROBE_X, /**< eddy-current probe X (rotor tilt alpha) */
     DS_ADC_PROBE_Y, /**< eddy-current probe Y (tilt beta) */
-    DS_ADC_ACCEL_X, /**< housing accelerometer X (telemetry only) */
+    DS_ADC_ACCEL_X, /**< housing accelerometer X (plausibility checked) */
     DS_ADC_ACCEL_Y, /**< housing accelerometer Y */
     DS_ADC_TC_A,    /**< thermocouple amplifier, chamber A */
     DS_ADC_TC_B,    /**< thermocouple amplifier, chamber B */
