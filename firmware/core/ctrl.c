@@ -99,6 +99,7 @@ void ctrl_calib_default(ctrl_calib_t *cal)
         .sensor_stuck_s = 0.05f,
         .sensor_range_s = 0.002f,
         .centre_limit_m = 0.1e-3f,
+        .centre_thermal_ratio = 1.33f,
         .overrun_limit = 10.0f,
         .overrun_leak_1_s = 10.0f,
     };
@@ -248,6 +249,7 @@ static const uint16_t CAL_RULES[] = {
     CAL(CAL_POS, sensor_stuck_s),
     CAL(CAL_POS, sensor_range_s),
     CAL(CAL_POS, centre_limit_m),
+    CAL(CAL_POS, centre_thermal_ratio),
     CAL(CAL_POS, overrun_limit),
     CAL(CAL_NONNEG, overrun_leak_1_s),
 };
@@ -500,10 +502,14 @@ static uint32_t fault_causes(ctrl_t *c, const ctrl_inputs_t *in, float dt_s)
     }
     f |= (c->sguard.causes & SENSOR_GUARD_C_PROBE) ? CTRL_F_PROBE_PLAUS : 0u;
     f |= (c->sguard.causes & SENSOR_GUARD_C_ACCEL) ? CTRL_F_ACCEL_PLAUS : 0u;
-    /* the rotor's centre: where the last revolution's probe readings lay on average */
-    const float centre_rad = k->centre_limit_m / k->vib.probe_height_m;
-    if (c->vib.mean_alpha_rad > centre_rad || c->vib.mean_alpha_rad < -centre_rad ||
-        c->vib.mean_beta_rad > centre_rad || c->vib.mean_beta_rad < -centre_rad) {
+    /* The rotor's centre (the last revolution's mean probe readings) follows the housing.
+     * Chamber A holds the +X and +Y springs, B the -X and -Y ones: a temperature difference
+     * between them (the SMA springs' force grows with temperature) moves the housing along
+     * the diagonal, which the probes see in the ratio centre_thermal_ratio (X / Y). A broken
+     * spring moves it along one axis: off that line. */
+    const float off_rad = c->vib.mean_alpha_rad - k->centre_thermal_ratio * c->vib.mean_beta_rad;
+    const float lim_rad = k->centre_limit_m / k->vib.probe_height_m;
+    if (off_rad > lim_rad || off_rad < -lim_rad) {
         f |= CTRL_F_HOUSING;
     }
     /* CAN errors: leaky bucket over the growth of the monotonic rx error total */

@@ -9,7 +9,8 @@
  *   1. speed estimator (speed_est.h) from the 32-bit encoder count
  *   2. vibration monitor (vibmon.h) from the probes
  *   2a. sensor guard (sensor_guard.h) on the probes and accelerometers: PROBE_PLAUS,
- *      ACCEL_PLAUS; the rotor's centre (vibmon's per-revolution mean) -> HOUSING
+ *      ACCEL_PLAUS; the rotor's centre (vibmon's per-revolution mean) off the thermal
+ *      diagonal -> HOUSING (see fault_causes in ctrl.c)
  *   2b. motor guard (motor_guard.h) on the current sample and the last output: back-EMF
  *      speed, SPEED_PLAUS, FOLLOWING, OVERSPEED_EMF, OVERCURRENT, I2T
  *   3. host commands and set-points (validated: non-finite or out-of-range values are refused
@@ -119,15 +120,17 @@ typedef struct {
     float heater_hold_s;    /**< [s] time beyond a heater limit before the cause */
     float heater_settle_s;  /**< [s] heater guard not judged after its model (re)starts */
     /* sensor plausibility (sensor_guard.h) and the rotor's centre */
-    float probe_range_m;       /**< [m] |probe| at or beyond: range end -> PROBE_PLAUS */
-    float probe_acc_max_m_s2;  /**< [m/s^2] probe second difference beyond -> PROBE_PLAUS */
-    float accel_range_m_s2;    /**< [m/s^2] |accel| at or beyond: range end -> ACCEL_PLAUS */
-    float accel_mean_tau_s;    /**< [s] low-pass of the accelerations (their mean) */
-    float accel_mean_max_m_s2; /**< [m/s^2] |mean acceleration| beyond -> ACCEL_PLAUS */
-    float sensor_stuck_min_hz; /**< [Hz] |speed| from which a frozen reading is a fault */
-    float sensor_stuck_s;      /**< [s] the same probe/accel reading this long: frozen */
-    float sensor_range_s;      /**< [s] at the range end this long: saturated */
-    float centre_limit_m;      /**< [m] |per-revolution probe mean| beyond -> HOUSING */
+    float probe_range_m;        /**< [m] |probe| at or beyond: range end -> PROBE_PLAUS */
+    float probe_acc_max_m_s2;   /**< [m/s^2] probe second difference beyond -> PROBE_PLAUS */
+    float accel_range_m_s2;     /**< [m/s^2] |accel| at or beyond: range end -> ACCEL_PLAUS */
+    float accel_mean_tau_s;     /**< [s] low-pass of the accelerations (their mean) */
+    float accel_mean_max_m_s2;  /**< [m/s^2] |mean acceleration| beyond -> ACCEL_PLAUS */
+    float sensor_stuck_min_hz;  /**< [Hz] |speed| from which a frozen reading is a fault */
+    float sensor_stuck_s;       /**< [s] the same probe/accel reading this long: frozen */
+    float sensor_range_s;       /**< [s] at the range end this long: saturated */
+    float centre_limit_m;       /**< [m] |centre X - ratio * centre Y| beyond -> HOUSING */
+    float centre_thermal_ratio; /**< [-] probe X / probe Y centre shift of a chamber
+                                     temperature difference (the thermal diagonal) */
     /* board timing */
     float overrun_limit;    /**< [periods] leaky-bucket level of missed periods -> OVERRUN */
     float overrun_leak_1_s; /**< [periods/s] leak rate of that bucket */

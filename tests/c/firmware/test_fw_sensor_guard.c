@@ -378,10 +378,34 @@ static void test_housing_shift_faults_until_back(void)
     rig_step(&g);
     TEST_ASSERT_EQUAL_INT64(CTRL_STATE_FAULT, g.c.sup.state); /* still off centre */
     g.r.centre_m[0] = 0.0f;
-    rig_steps(&g, 2100); /* a window closes after 2 s at rest */
+    rig_steps(&g, 4100); /* at rest a window closes every 2 s: the next whole one is clean */
     rig_request(&g, CTRL_REQ_CLEAR_FAULTS, 0.0f, 0.0f);
     rig_step(&g);
     TEST_ASSERT_EQUAL_INT64(CTRL_STATE_IDLE, g.c.sup.state);
+}
+
+/* Chamber A 40 K warmer than B moves the housing along the diagonal: the centre shifts by
+ * (0.12, 0.09) mm (the plant at 70/30 degC), no HOUSING; a broken Y spring (0.19 mm in Y
+ * alone) is HOUSING. */
+static void test_thermal_diagonal_is_no_housing_fault(void)
+{
+    static rig_t g;
+    rig_run_13hz(&g);
+    for (int k = 0; k < 20000; ++k) { /* 20 s: the springs warm with a 1.7 s lag */
+        const float f = k < 5000 ? (float)k / 5000.0f : 1.0f;
+        g.r.centre_m[0] = 0.12e-3f * f;
+        g.r.centre_m[1] = 0.12e-3f / 1.33f * f;
+        rig_step(&g);
+    }
+    TEST_ASSERT_EQUAL_UINT32(0u, g.c.sup.faults | g.c.sup.warnings);
+    TEST_ASSERT_EQUAL_INT64(CTRL_STATE_RUN, g.c.sup.state);
+    int caught = -1;
+    for (int k = 1; k <= 400 && caught < 0; ++k) {
+        g.r.centre_m[1] = 0.12e-3f / 1.33f - (k < 20 ? 0.0096e-3f * (float)k : 0.19e-3f);
+        rig_step(&g);
+        caught = (g.c.sup.faults & CTRL_F_HOUSING) != 0u ? k : -1;
+    }
+    TEST_ASSERT_TRUE(caught > 0 && caught <= 2 * 77 + 1);
 }
 
 /* A frozen probe and an accelerometer offset through ctrl_step: their bits, FAULT in the
@@ -441,6 +465,7 @@ int main(void)
     RUN_TEST(test_frozen_accel);
     RUN_TEST(test_gaps_and_nonfinite);
     RUN_TEST(test_housing_shift_faults_until_back);
+    RUN_TEST(test_thermal_diagonal_is_no_housing_fault);
     RUN_TEST(test_plausibility_bits_in_ctrl);
     return UNITY_END();
 }
