@@ -168,10 +168,11 @@ tsched_cfg_t ctrl_sched_cfg(const ctrl_calib_t *cal)
 }
 
 /* The calibration's range rules, one table entry per float field: its offset and its rule
- * (finite, finite and >= 0, finite and > 0). The guards' own checks (motor_guard_cfg_check,
- * heater_guard_cfg_check, sensor_guard_cfg_check) hold for every calibration this accepts
- * (test_fw_ctrl.c checks it field by field); a table costs 2 bytes a field where a
- * comparison chain costs 10-20 on the Cortex-M4F. */
+ * (finite, finite and >= 0, finite and > 0). The modules' own checks (motor_guard_cfg_check,
+ * heater_guard_cfg_check, sensor_guard_cfg_check, chamber_cfg_check_fast, tsched_cfg_check)
+ * hold for every calibration this accepts (test_fw_ctrl.c checks it field by field), so the
+ * image needs none of them; a table costs 2 bytes a field where a comparison chain costs
+ * 10-20 on the Cortex-M4F. */
 #define CAL_FINITE       0u
 #define CAL_NONNEG       1u
 #define CAL_POS          2u
@@ -193,6 +194,13 @@ static const uint16_t CAL_RULES[] = {
     CAL(CAL_POS, chamber.ref_rate_up),
     CAL(CAL_POS, chamber.ref_rate_dn),
     CAL(CAL_NONNEG, chamber.meas_lag_s),
+    CAL(CAL_POS, chamber.fast_tau_s),
+    CAL(CAL_POS, chamber.fast_headroom_up),
+    CAL(CAL_POS, chamber.fast_headroom_dn),
+    CAL(CAL_NONNEG, chamber.tref_min_degc),
+    CAL(CAL_FINITE, chamber.tref_max_degc),
+    CAL(CAL_POS, sched_speed_max_hz),
+    CAL(CAL_NONNEG, sched_hyst_hz),
     CAL(CAL_FINITE, chamber.tc_frozen_s),
     CAL(CAL_FINITE, speed_kp_V_Hz),
     CAL(CAL_FINITE, speed_ki_V_Hz_s),
@@ -265,16 +273,16 @@ int ctrl_calib_check(const ctrl_calib_t *c)
         }
     }
     const chamber_cfg_t *h = &c->chamber;
-    const tsched_cfg_t sc = ctrl_sched_cfg(c);
     const bool ok =
-        c->est.pole_rad_s < 300.0f && h->tref_min_degc < h->tref_max_degc &&
+        c->est.pole_rad_s < 300.0f && h->fast_headroom_up <= 1.0f && h->fast_headroom_dn <= 1.0f &&
+        c->sched_speed_max_hz <= 65.535f && c->sched_hyst_hz < 1.0f &&
+        h->tref_max_degc <= 655.35f && h->tref_min_degc < h->tref_max_degc &&
         h->tc_min_degc < h->tc_max_degc && h->tc_bad_limit > 0u &&
         c->max_target_hz < c->overspeed_hz && c->max_target_hz <= RIG_HOST_CMD_TARGET_SPEED_MAX &&
         c->max_target_hz < c->overspeed_emf_hz && c->max_ramp_hz_s <= RIG_HOST_CMD_RAMP_RATE_MAX &&
         c->v_max_V <= RIG_CTRL_MOTOR_MOTOR_VOLTAGE_MAX && c->nonfinite_limit > 0u &&
         c->host_timeout_us >= 2000u && c->host_timeout_us < 0x80000000u &&
-        c->host_cmd_burst >= 1.0f && c->current_limit_A < c->overcurrent_A &&
-        chamber_cfg_check_fast(h) == 0 && tsched_cfg_check(&sc) == 0;
+        c->host_cmd_burst >= 1.0f && c->current_limit_A < c->overcurrent_A;
     return ok ? 0 : -RIG_EINVAL;
 }
 

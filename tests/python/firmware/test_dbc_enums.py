@@ -44,8 +44,7 @@ def test_generated_header_matches_the_dbc() -> None:
     for n, name in FAULT_BITS.items():
         assert f"#define CTRL_F_{name} (1u << {n})\n" in text
         assert f"    CTRL_F_BIT_{name} = {n},\n" in text
-    assert f"#define CTRL_F_ALL 0x{sum(1 << n for n in FAULT_BITS):08X}u
-" in text
+    assert f"#define CTRL_F_ALL 0x{sum(1 << n for n in FAULT_BITS):08X}u\n" in text
     for value, label in dbc_enums.CtrlState.__members__.items():
         assert f"    CTRL_STATE_{value} = {int(label)},\n" in text
     assert "    CTRL_REQ_CLEAR_FAULTS = 4,\n" in text
