@@ -386,7 +386,7 @@ def read_csv(path: str | Path) -> RunData:
     return RunData(p, _canonicalise(_sanitise(p, raw, issues)), meta=meta, issues=issues)
 
 
-VALUE_LIMIT = 1e15  # |value| of any column of a run (not a utime): beyond it, not a measurement
+VALUE_LIMIT = 1e15  # |value| of any column of a run but a utime: beyond it, not a measurement
 MIN_SAMPLES = 2  # a time series needs two samples to have a rate, an envelope, a duration
 
 
@@ -398,7 +398,7 @@ def _sanitise(p: Path, cols: dict[str, np.ndarray], issues: list[str]) -> dict[s
     counts: list[str] = []
     for name, v in cols.items():
         a = np.asarray(v, dtype=float)
-        if name.startswith("utime"):
+        if "utime" in name.split("_"):  # utime, log_utime_us: µs since 1970, ~1.8e15 today
             out[name] = a
             continue
         bad = ~np.isfinite(a) | (np.abs(np.nan_to_num(a, nan=0.0)) > VALUE_LIMIT)
