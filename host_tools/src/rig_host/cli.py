@@ -302,6 +302,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         cli_args.out_dir(args.out),
         Path(args.csv_dir) if args.csv_dir else None,
         args.runner,
+        params=[Path(p) for p in args.params],
     )
     print(report.peak_table_text(rep["rows"]))
     for c in rep["checks"]:
@@ -614,7 +615,16 @@ def build_parser() -> argparse.ArgumentParser:
         "--runner",
         metavar="TEMPLATE",
         help="command per run; placeholders {key} {config} {temp_c} {scenario} "
-        "{scenario_rel} {out} {out_rel} {root}; must leave {out}.csv or {out}/run.lcmlog",
+        "{scenario_rel} {out} {out_rel} {root} {params}; must leave {out}.csv or "
+        "{out}/run.lcmlog",
+    )
+    d.add_argument(
+        "--params",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="plant configuration file on top of the builtin set its 'base =' line names "
+        "(repeatable; e.g. the rig's twin hil_plant/configs/sma_rig.cfg and steel_rig.cfg)",
     )
     d.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
     d.add_argument("--strict", action="store_true", help="exit 1 when a check fails")

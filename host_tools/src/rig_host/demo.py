@@ -12,8 +12,13 @@ Where the runs come from (`--source`):
         files in <out>/<key>/ (can.log, run.lcmlog, node logs), the VM's in <out>/rig/.
   csv   existing CSVs <dir>/<key>.csv (key = sma30, sma70, steel) from any runner.
   cmd   any command per run, `--runner TEMPLATE`; placeholders {key} {config} {temp_c}
-        {scenario} {scenario_rel} {out} {out_rel} {root}. It must leave {out}.csv or
-        {out}/run.lcmlog.
+        {scenario} {scenario_rel} {out} {out_rel} {root} {params}. It must leave {out}.csv
+        or {out}/run.lcmlog.
+
+The plant (`--params FILE`, repeatable): plant configuration files on top of the builtin
+sets, e.g. the rig's twin hil_plant/configs/{sma,steel}_rig.cfg (docs/TWIN.md). Each file's
+`base = steel|sma` line says which runs it is for; sim and sil pass it as `--params FILE`,
+hil gives it to the plant node as `--config FILE`, cmd as {params} (empty without one).
 """
 
 from __future__ import annotations
@@ -57,32 +62,69 @@ def _root() -> Path:
     return root
 
 
-def sim_argv(run: DemoRun, root: Path, out: Path) -> list[str]:
+def params_by_config(paths: list[Path]) -> dict[str, Path]:
+    """Plant configuration files by the builtin set their `base =` line names."""
+    out: dict[str, Path] = {}
+    for path in paths:
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise RigError(f"--params {path}: cannot read ({exc.strerror})") from None
+        bases = []
+        for raw in text.splitlines():
+            key, sep, value = raw.split("#", 1)[0].partition("=")
+            if sep and key.strip() == "base":
+                bases.append(value.strip())
+        if len(bases) != 1 or bases[0] not in ("sma", "steel"):
+            raise RigError(
+                f"--params {path}: needs one 'base = sma' or 'base = steel' line (which runs "
+                "it is for)"
+            )
+        if bases[0] in out:
+            raise RigError(f"--params: two files for {bases[0]}: {out[bases[0]]} and {path}")
+        out[bases[0]] = path.resolve()
+    return out
+
+
+def _params_args(run: DemoRun, params: dict[str, Path] | None) -> list[str]:
+    p = (params or {}).get(run.config)
+    return ["--params", str(p)] if p else []
+
+
+def sim_argv(
+    run: DemoRun, root: Path, out: Path, params: dict[str, Path] | None = None
+) -> list[str]:
     """build/hil_plant_sim: the paper's open-loop ramp (prescribed speed and air)."""
     return [
         str(root / "build" / "hil_plant_sim"),
         *("--config", run.config, "--temp-c", f"{run.temp_c:g}"),
+        *_params_args(run, params),
         *("--ramp-hz", "0:20:25", "--duration-s", "25", "--seed", "1"),
         *("--out", f"{out}.csv"),
     ]
 
 
-def sil_argv(run: DemoRun, root: Path, out: Path) -> list[str]:
+def sil_argv(
+    run: DemoRun, root: Path, out: Path, params: dict[str, Path] | None = None
+) -> list[str]:
     """build/rig_sil: the firmware's own ramp and chamber loops, closed loop."""
     t = f"{run.temp_c:g}"
     return [
         str(root / "build" / "rig_sil"),
         *("--config", run.config, "--temp-c", t),
+        *_params_args(run, params),
         *("--at", f"0.5:chambers:{t}:{t}", "--at", "1:run:20:0.8"),
         *("--duration-s", "27", "--rate-hz", "1000", "--seed", "1", "--out", f"{out}.csv"),
     ]
 
 
-def hil_spec(run: DemoRun, out: Path) -> SessionSpec:
+def hil_spec(run: DemoRun, out: Path, params: dict[str, Path] | None = None) -> SessionSpec:
     """One lockstep session over SocketCAN with the run's scenario file."""
+    p = (params or {}).get(run.config)
     return SessionSpec(
         out_dir=str(out),
         config=run.config,
+        params=str(p) if p else None,
         mode="lockstep",
         seed=1,
         temp_degc=run.temp_c,
@@ -91,7 +133,9 @@ def hil_spec(run: DemoRun, out: Path) -> SessionSpec:
     )
 
 
-def _template_argv(run: DemoRun, template: str, root: Path, out: Path) -> list[str]:
+def _template_argv(
+    run: DemoRun, template: str, root: Path, out: Path, params: dict[str, Path] | None = None
+) -> list[str]:
     """`--source cmd`: the user's command template for one run."""
     scenario = root / "scenarios" / f"demo_ramp_{run.key}.toml"
     try:
@@ -108,6 +152,7 @@ def _template_argv(run: DemoRun, template: str, root: Path, out: Path) -> list[s
             out=out,
             out_rel=out_rel,
             root=root,
+            params=(params or {}).get(run.config, ""),
         )
     except (KeyError, IndexError, ValueError) as exc:
         raise RigError(f"--runner template {template!r}: bad placeholder {exc}") from None
@@ -162,11 +207,11 @@ def produce(run: DemoRun, argv: list[str], out_base: Path, log: TextIO, source: 
     return _produced(run, out_base, source, argv)
 
 
-def produce_hil(out: Path, log: TextIO) -> dict[str, Path]:
+def produce_hil(out: Path, log: TextIO, params: dict[str, Path] | None = None) -> dict[str, Path]:
     """Every demo run as a HIL session, all in one rig environment (one VM boot)."""
     root = _root()
     out_abs = out if out.is_absolute() else root / out
-    specs = [hil_spec(r, out_abs / r.key) for r in DEMO_RUNS]
+    specs = [hil_spec(r, out_abs / r.key, params) for r in DEMO_RUNS]
     log.write(f"demo: {len(specs)} HIL sessions, files in {out_abs}/<run>/\n")
     log.flush()
     t0 = time.monotonic()
@@ -190,10 +235,14 @@ def run_demo(
     csv_dir: Path | None = None,
     runner: str | None = None,
     log: TextIO = sys.stderr,
+    params: list[Path] | None = None,
 ) -> dict[str, object]:
+    plant = params_by_config(params or [])
+    if plant and source == "csv":
+        raise RigError("--params: the runs of --source csv exist already (no plant to set)")
     out.mkdir(parents=True, exist_ok=True)
     results: list[tuple[analysis.RunAnalysis, logio.RunData | None]] = []
-    hil_paths = produce_hil(out, log) if source == "hil" else {}
+    hil_paths = produce_hil(out, log, plant) if source == "hil" else {}
     for r in progress.each(DEMO_RUNS, len(DEMO_RUNS), f"rig demo ({source})"):
         if source == "csv":
             if csv_dir is None:
@@ -207,12 +256,12 @@ def run_demo(
         elif source == "hil":
             path = hil_paths[r.key]
         elif source in ("sim", "sil"):
-            argv = (sim_argv if source == "sim" else sil_argv)(r, _root(), out / r.key)
+            argv = (sim_argv if source == "sim" else sil_argv)(r, _root(), out / r.key, plant)
             path = produce(r, argv, out / r.key, log, source)
         else:
             if not runner:
                 raise RigError("--source cmd needs --runner TEMPLATE")
-            argv = _template_argv(r, runner, _root(), out / r.key)
+            argv = _template_argv(r, runner, _root(), out / r.key, plant)
             path = produce(r, argv, out / r.key, log, source)
         data = logio.load_run(path)
         side = runmeta.read(path)
@@ -224,6 +273,13 @@ def run_demo(
         for issue in res.issues:
             log.write(f"demo: {issue}\n")
         results.append((res, data))
+    plant_note = (
+        " (plant: " + ", ".join(f"{c} {p.name}" for c, p in sorted(plant.items())) + ")"
+        if plant
+        else ""
+    )
     return report.write_comparison_report(
-        results, out, title="Demo: ramp-ups 0→20 Hz in 25 s — SMA 30 °C, SMA 70 °C, steel"
+        results,
+        out,
+        title="Demo: ramp-ups 0→20 Hz in 25 s — SMA 30 °C, SMA 70 °C, steel" + plant_note,
     )

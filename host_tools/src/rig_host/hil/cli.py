@@ -3,7 +3,7 @@
   rig hil exec [--backend B] [--run NAME] -- COMMAND [ARG...]
       COMMAND in the rig environment (vcan0/vcan1 up, LCM multicast on lo, 16 MiB socket
       buffers, the project root as working directory); its status is this command's status.
-  rig hil session [--config sma|steel] [--mode lockstep|realtime] [--temp-degc T]
+  rig hil session [--config sma|steel] [--params FILE] [--mode lockstep|realtime] [--temp-degc T]
                   [--scenario FILE | -- COMMAND [ARG...]] [--run NAME]
       One rig session (loggers, controller, plant node, bridge) running the scenario on the
       plant's clock, or COMMAND while the rig is up; logs in out/NAME/.
@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import shlex
 import sys
+from pathlib import Path
 from typing import Any
 
 from rig_host.hil import environment
@@ -58,6 +59,7 @@ def cmd_session(args: argparse.Namespace) -> int:
     spec = SessionSpec(
         out_dir=str(run_dir),
         config=args.config,
+        params=str(Path(args.params).resolve()) if args.params else None,
         mode=args.mode,
         seed=args.seed,
         temp_degc=args.temp_degc,
@@ -109,6 +111,12 @@ def add_parser(sub: Any) -> None:
     s = hs.add_parser("session", help="a rig session running a scenario or a command")
     common(s, 1800.0)
     s.add_argument("--config", default="sma", choices=("sma", "steel"))
+    s.add_argument(
+        "--params",
+        metavar="FILE",
+        help="plant configuration file the plant node runs (base = the --config set, plus "
+        "fields: e.g. the rig's twin hil_plant/configs/sma_rig.cfg)",
+    )
     s.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"))
     s.add_argument("--seed", type=int, default=1)
     s.add_argument(

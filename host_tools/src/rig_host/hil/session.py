@@ -102,6 +102,7 @@ class Rig:
         out_dir: Path,
         *,
         config: str = "sma",
+        params: str | None = None,
         mode: str = "lockstep",
         ctrl_mode: str | None = None,
         seed: int = 1,
@@ -173,7 +174,9 @@ class Rig:
                     "--channel",
                     channel,
                     "--config",
-                    config,
+                    # a plant configuration file (base = sma|steel plus fields, e.g. the
+                    # rig's twin) or the builtin set
+                    params or config,
                     "--mode",
                     mode,
                     "--seed",
@@ -627,6 +630,7 @@ class SessionSpec:
 
     out_dir: str  # run folder (absolute, or relative to the project)
     config: str = "sma"
+    params: str | None = None  # plant configuration file on top of `config` (the twin)
     mode: str = "lockstep"
     seed: int = 1
     temp_degc: float = 30.0
@@ -704,6 +708,7 @@ def run_session(spec: SessionSpec, log: TextIO = sys.stderr) -> int:
     rig = Rig(
         out,
         config=spec.config,
+        params=spec.params,
         mode=spec.mode,
         seed=spec.seed,
         temp_degc=spec.temp_degc,
