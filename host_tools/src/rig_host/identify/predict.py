@@ -28,8 +28,12 @@ MODE_SPLIT_HZ = 10.0  # modes 1-2 below, 3-4 above (Table 3)
 MODES = {1: ("alpha_deg", 0.0, MODE_SPLIT_HZ), 2: ("beta_deg", 0.0, MODE_SPLIT_HZ),
          3: ("beta_deg", MODE_SPLIT_HZ, 99.0), 4: ("alpha_deg", MODE_SPLIT_HZ, 99.0)}  # fmt: skip
 RELEASE_START_DEG = 1.45  # first-mode release amplitude: the first eq.-39 fit lands near 1 deg
+RELEASE_REACH_DEG = 1.0  # the rig's releases reach ~1 deg: the local fits must cover it
+RELEASE_MAX_START_DEG = 3.5  # a heavily damped decay is released higher, up to this
+RELEASE_TREND_MAX_DEG = 1.3  # the trend is fitted through the local fits up to this amplitude
 RELEASE_S = 8.0  # simulated decay [s]
 RELEASE_MIN_POINTS = 4
+RELEASE_OUTLIER_MAD = 4.0  # a local fit this many MADs off the trend is dropped (mode beats)
 
 
 @dataclass(frozen=True)
@@ -57,13 +61,24 @@ class ReleaseTrend:
     f_hz: np.ndarray  # undamped frequency [Hz]
 
     def at(self, amp_deg: float, what: str) -> float:
-        """Smoothed trend (least-squares quadratic in amplitude) at amp_deg."""
-        y = self.zeta if what == "zeta" else self.f_hz
-        if len(self.amp_deg) < RELEASE_MIN_POINTS:
+        """Smoothed trend at amp_deg: least-squares quadratic in amplitude through the local
+        fits up to RELEASE_TREND_MAX_DEG, once refitted without the fits more than
+        RELEASE_OUTLIER_MAD median absolute deviations off it (a local fit across a beat
+        with another mode reads a wrong half period)."""
+        keep = self.amp_deg <= RELEASE_TREND_MAX_DEG
+        x, y = self.amp_deg[keep], (self.zeta if what == "zeta" else self.f_hz)[keep]
+        if len(x) < RELEASE_MIN_POINTS:
             return math.nan
-        deg = 2 if len(self.amp_deg) >= 6 else 1
-        c = np.polyfit(self.amp_deg, y, deg)
-        lo, hi = float(np.min(self.amp_deg)), float(np.max(self.amp_deg))
+        deg = 2 if len(x) >= 6 else 1
+        c = np.polyfit(x, y, deg)
+        r = y - np.polyval(c, x)
+        mad = float(np.median(np.abs(r - np.median(r))))
+        good = np.abs(r) <= RELEASE_OUTLIER_MAD * 1.4826 * mad if mad > 0 else np.ones_like(x, bool)
+        if RELEASE_MIN_POINTS <= int(good.sum()) < len(x):
+            x, y = x[good], y[good]
+            deg = 2 if len(x) >= 6 else 1
+            c = np.polyfit(x, y, deg)
+        lo, hi = float(np.min(x)), float(np.max(x))
         a = min(max(amp_deg, lo), hi)  # no extrapolation beyond the measured range
         return float(np.polyval(c, a))
 
@@ -183,7 +198,6 @@ def hb_peaks(req: CaseRequest, modulus: object | None) -> tuple[dict, dict[str, 
 
 def release_trend(req: CaseRequest, cfg: Path, modulus: object | None) -> ReleaseTrend:
     """Release in the first mode's shape at standstill; eq.-39 fits of the free decay."""
-    from rig_host import analysis
     from rig_host.rig_params import sma_lateral_transverse_stiffness_n_m
 
     if req.config == "steel":
@@ -192,9 +206,22 @@ def release_trend(req: CaseRequest, cfg: Path, modulus: object | None) -> Releas
         fs0, ks, _ = modulus.lookup(req.temp_c, np.array([2e-3]), np.array([10.0]))  # type: ignore[attr-defined]
         spring = float(2.0 * ks[0] + sma_lateral_transverse_stiffness_n_m(float(fs0[0])))
     shape = mode1_shape(req.plant, spring)
-    x_mm = RELEASE_START_DEG * DEG * shape[2] * 1e3
+    start = RELEASE_START_DEG
+    while True:
+        trend = _release_once(req, cfg, start, start * DEG * shape[2] * 1e3)
+        first = float(np.max(trend.amp_deg)) if len(trend.amp_deg) else 0.0
+        # a heavily damped decay is below 1 deg by its first local fit (three extrema): release
+        # it higher, so the trend covers the amplitudes the rig's releases reach
+        if first >= RELEASE_REACH_DEG or start >= RELEASE_MAX_START_DEG or first <= 0.0:
+            return trend
+        start = min(RELEASE_MAX_START_DEG, start * 1.15 * RELEASE_REACH_DEG / first)
+
+
+def _release_once(req: CaseRequest, cfg: Path, alpha_deg: float, x_mm: float) -> ReleaseTrend:
+    from rig_host import analysis
+
     cmd = [req.tools.sim, "--config", req.config, "--params", str(cfg),
-           "--temp-c", f"{req.temp_c:g}", "--release-alpha-deg", f"{RELEASE_START_DEG:g}",
+           "--temp-c", f"{req.temp_c:g}", "--release-alpha-deg", f"{alpha_deg:.4f}",
            "--release-housing-mm", f"{x_mm:.5f}:0", "--duration-s", f"{RELEASE_S:g}",
            "--rate-hz", "1000", "--out", "-"]  # fmt: skip
     proc = subprocess.run(cmd, capture_output=True, text=True)
