@@ -4,10 +4,11 @@ the rig measured (hil_plant/configs/experiment), judged with the goal of docs/TW
 from time-domain releases):
 
 * steel meets the goal at every target;
+* every other target is within the goal except the ones docs/TWIN.md names as missed, with
+  the reason ("What the reduced SMA law cannot express"): KNOWN_MISSES here, the same list;
+  a target that leaves the goal fails the test;
 * over all targets the twin is at least twice as close to the rig as the paper's model (the
-  builtin sets) in the fit's cost and meets the goal at more targets than the model.
-
-docs/TWIN.md lists which SMA targets the twin misses and why."""
+  builtin sets) in the fit's cost and meets the goal at more targets than the model."""
 
 from __future__ import annotations
 
@@ -28,8 +29,24 @@ SIM = ROOT / "build" / "hil_plant_sim"
 MODULUS = ROOT / "build" / "hil_plant_sma_modulus"
 
 
-def _misses(preds: dict, targets: list) -> list[str]:
-    out = []
+# docs/TWIN.md, "The committed twin": the targets the SMA twin misses (and why)
+KNOWN_MISSES = frozenset(
+    {
+        "sma 30 degC mode 1",
+        "sma 30 degC mode 2",
+        "sma 30 degC mode 3",
+        "sma 30 degC mode 4",
+        "sma 30 degC release zeta at 1 deg",
+        "sma 30 degC release f drop 0.1->1 deg",
+        "sma 70 degC mode 2",
+        "sma 70 degC mode 3",
+        "sma 70 degC mode 4",
+    }
+)
+
+
+def _misses(preds: dict, targets: list) -> dict[str, str]:
+    out = {}
     for t in targets:
         if not t.fitted:
             continue
@@ -38,11 +55,9 @@ def _misses(preds: dict, targets: list) -> list[str]:
             da = (v[0] / t.amp_deg - 1.0) * 100.0
             df = v[1] - t.f_hz
             if not (abs(da) <= t.amp_tol_pct and abs(df) <= t.f_tol_hz):
-                out.append(
-                    f"{t.label()}: {v[0]:.3f} deg @ {v[1]:.2f} Hz ({da:+.1f} %, {df:+.2f} Hz)"
-                )
+                out[t.label()] = f"{v[0]:.3f} deg @ {v[1]:.2f} Hz ({da:+.1f} %, {df:+.2f} Hz)"
         elif not abs(v[0] - t.value) <= t.tolerance or not math.isfinite(v[0]):
-            out.append(f"{t.label()}: {v[0]:.3g} vs {t.value:g} +- {t.tolerance:g}")
+            out[t.label()] = f"{v[0]:.3g} vs {t.value:g} +- {t.tolerance:g}"
     return out
 
 
@@ -77,7 +92,13 @@ def test_committed_twin_against_the_rig() -> None:
         print(t.label(), "twin", predicted(t, preds[(t.config, t.temp_c)]),
               "paper", predicted(t, paper_preds[(t.config, t.temp_c)]))  # fmt: skip
     steel = [t for t in targets if t.config == "steel"]
-    assert not _misses(preds, steel), "the steel twin misses: " + "; ".join(_misses(preds, steel))
+    missed = _misses(preds, steel)
+    assert not missed, f"the steel twin misses: {missed}"
+    missed = _misses(preds, targets)
+    for label, what in missed.items():
+        print(f"outside the goal: {label}: {what}")
+    new = {k: v for k, v in missed.items() if k not in KNOWN_MISSES}
+    assert not new, f"outside the goal and not in docs/TWIN.md: {new}"
     twin_cost, paper_cost = _cost(preds, targets), _cost(paper_preds, targets)
     print(f"cost: twin {twin_cost:.3g}, paper model {paper_cost:.3g}")
     assert twin_cost < 0.5 * paper_cost
