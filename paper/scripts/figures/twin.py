@@ -55,7 +55,7 @@ class TwinAgainstExperiment(Figure):
     def _release_args(self, config: str, temp: float, cfg: Path | None) -> list[str]:
         """A first-mode release (housing displaced by the linear mode's x/alpha ratio)."""
         from rig_host.identify.model import base_params, mode1_shape, parse_config
-        from rig_host.identify.predict import RELEASE_S, RELEASE_START_DEG
+        from rig_host.identify.predict import RELEASE_S, RELEASE_START_DEG, release_from_reach
         from rig_host.rig_params import sma_lateral_transverse_stiffness_n_m
 
         plant = base_params(config, self.setup.root / "build" / "hil_plant_sim")
@@ -70,10 +70,15 @@ class TwinAgainstExperiment(Figure):
             kb = np.interp(temp, nodes, [plant[f"sma_kb_{n}_N_m"] for n in ("lo", "mid", "hi")])
             f0 = np.interp(temp, nodes, [plant[f"sma_F0_{n}_N"] for n in ("lo", "mid", "hi")])
             spring = 2.0 * float(kb) + sma_lateral_transverse_stiffness_n_m(float(f0))
-        x_mm = RELEASE_START_DEG * math.pi / 180.0 * mode1_shape(plant, spring)[2] * 1e3
+        per_deg = math.pi / 180.0 * mode1_shape(plant, spring)[2] * 1e3
+        if self.setup.profile.quick:
+            start = RELEASE_START_DEG
+        else:  # from where `rig identify` releases it: its local fits reach 1 deg
+            sim = str(self.setup.root / "build" / "hil_plant_sim")
+            start = release_from_reach(sim, config, temp, cfg, per_deg)[0]
         dur = 3.0 if self.setup.profile.quick else RELEASE_S
         args = ["--config", config, "--temp-c", f"{temp:g}", "--release-alpha-deg",
-                f"{RELEASE_START_DEG:g}", "--release-housing-mm", f"{x_mm:.5f}:0",
+                f"{start:.4f}", "--release-housing-mm", f"{start * per_deg:.5f}:0",
                 "--duration-s", f"{dur:g}", "--rate-hz", "1000"]  # fmt: skip
         return [*args, "--params", str(cfg)] if cfg is not None else args
 

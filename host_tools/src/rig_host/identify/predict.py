@@ -206,22 +206,33 @@ def release_trend(req: CaseRequest, cfg: Path, modulus: object | None) -> Releas
         fs0, ks, _ = modulus.lookup(req.temp_c, np.array([2e-3]), np.array([10.0]))  # type: ignore[attr-defined]
         spring = float(2.0 * ks[0] + sma_lateral_transverse_stiffness_n_m(float(fs0[0])))
     shape = mode1_shape(req.plant, spring)
+    return release_from_reach(req.tools.sim, req.config, req.temp_c, cfg, shape[2] * DEG * 1e3)[1]
+
+
+def release_from_reach(
+    sim: str, config: str, temp_c: float, cfg: Path | None, x_mm_per_deg: float
+) -> tuple[float, ReleaseTrend]:
+    """(start amplitude [deg], trend) of a first-mode release whose local fits reach
+    RELEASE_REACH_DEG: from RELEASE_START_DEG, and, when a heavily damped decay is below it
+    by its first local fit (three extrema), again from higher up (x1.15 of what it lacked, at
+    most RELEASE_MAX_START_DEG). `x_mm_per_deg` is the housing's displacement per degree of
+    tilt in the mode's shape; cfg None runs the builtin set."""
     start = RELEASE_START_DEG
     while True:
-        trend = _release_once(req, cfg, start, start * DEG * shape[2] * 1e3)
+        trend = _release_once(sim, config, temp_c, cfg, start, start * x_mm_per_deg)
         first = float(np.max(trend.amp_deg)) if len(trend.amp_deg) else 0.0
-        # a heavily damped decay is below 1 deg by its first local fit (three extrema): release
-        # it higher, so the trend covers the amplitudes the rig's releases reach
         if first >= RELEASE_REACH_DEG or start >= RELEASE_MAX_START_DEG or first <= 0.0:
-            return trend
+            return start, trend
         start = min(RELEASE_MAX_START_DEG, start * 1.15 * RELEASE_REACH_DEG / first)
 
 
-def _release_once(req: CaseRequest, cfg: Path, alpha_deg: float, x_mm: float) -> ReleaseTrend:
+def _release_once(
+    sim: str, config: str, temp_c: float, cfg: Path | None, alpha_deg: float, x_mm: float
+) -> ReleaseTrend:
     from rig_host import analysis
 
-    cmd = [req.tools.sim, "--config", req.config, "--params", str(cfg),
-           "--temp-c", f"{req.temp_c:g}", "--release-alpha-deg", f"{alpha_deg:.4f}",
+    cmd = [sim, "--config", config, *(("--params", str(cfg)) if cfg is not None else ()),
+           "--temp-c", f"{temp_c:g}", "--release-alpha-deg", f"{alpha_deg:.4f}",
            "--release-housing-mm", f"{x_mm:.5f}:0", "--duration-s", f"{RELEASE_S:g}",
            "--rate-hz", "1000", "--out", "-"]  # fmt: skip
     proc = subprocess.run(cmd, capture_output=True, text=True)
