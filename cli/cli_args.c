@@ -219,6 +219,20 @@ int cli_output_close(const char *prog, const char *opt, const char *path, FILE *
     return 0;
 }
 
+int cli_renamed_error(const char *prog, const char *old_name, const cli_renamed_t *renamed,
+                      size_t n)
+{
+    for (size_t i = 0; i < n; ++i) {
+        if (strcmp(renamed[i].old_name, old_name) == 0) {
+            fprintf(stderr, "%s: --%s is now --%s (see %s --help)\n", prog, old_name,
+                    renamed[i].new_name, prog);
+            return RIG_EXIT_USAGE;
+        }
+    }
+    fprintf(stderr, "%s: '--%s': unknown option (see %s --help)\n", prog, old_name, prog);
+    return RIG_EXIT_USAGE;
+}
+
 int cli_getopt_error(const char *prog, int opt, char *const *argv, int next_index)
 {
     const char *arg = next_index > 0 ? argv[next_index - 1] : "?";

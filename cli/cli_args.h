@@ -65,6 +65,21 @@ int cli_parse_double(const char *text, double min, double max, double *out);
  * naming the argument ("unknown option" / "missing value"). Returns RIG_EXIT_USAGE. */
 int cli_getopt_error(const char *prog, int opt, char *const *argv, int next_index);
 
+/** An option that has a new name (README.md "Flag names"): it is refused, never taken as an
+ * alias. A program lists each old name in its getopt_long table with val CLI_OPT_RENAMED and
+ * optional_argument (so "--old=V" and "--old V" both reach the refusal), and the pairs in a
+ * table of its own. */
+typedef struct {
+    const char *old_name; /**< without the dashes, e.g. "temp-c" */
+    const char *new_name; /**< e.g. "temp-degc" */
+} cli_renamed_t;
+#define CLI_OPT_RENAMED 0x7fff
+
+/** After getopt_long returned CLI_OPT_RENAMED for the option named old_name: one line
+ * "prog: --temp-c is now --temp-degc (see prog --help)". Returns RIG_EXIT_USAGE. */
+int cli_renamed_error(const char *prog, const char *old_name, const cli_renamed_t *renamed,
+                      size_t n);
+
 /** Open an output: "-" is stdout. On failure a message naming opt and path, -errno. */
 int cli_output_open(const char *prog, const char *opt, const char *path, FILE **f);
 

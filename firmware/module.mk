@@ -113,10 +113,10 @@ $(B)/rig_sil: $(B)/firmware/sil/rig_sil.o $(B)/firmware/sil/sched_csv.o $(B)/lib
 BINS += $(B)/rig_sil
 
 # ---- rig_ctrl: the Linux/SocketCAN board ----
-$(B)/firmware/boards/linux/%.o: INCLUDES += $(POSIX_RT_INCLUDES)
+$(B)/firmware/boards/linux/%.o: INCLUDES += $(POSIX_RT_INCLUDES) $(CLI_ARGS_INCLUDES)
 $(B)/firmware/boards/linux/rig_ctrl.o: | $(FW_GEN_H)
 $(B)/rig_ctrl: $(B)/firmware/boards/linux/rig_ctrl.o $(B)/libfirmware_core.a \
-    $(B)/libfirmware_protocol.a $(B)/libposix_rt.a
+    $(B)/libfirmware_protocol.a $(B)/libposix_rt.a $(CLI_ARGS_LIB)
 	$(link_c)
 BINS += $(B)/rig_ctrl
 firmware: $(B)/rig_ctrl $(B)/rig_sil

@@ -32,7 +32,7 @@ static const char USAGE[] =
     "  --config steel|sma       builtin plant parameters (default sma)\n"
     "  --params FILE            plant config file on top\n"
     "  --set FIELD=VALUE        override one plant parameter (repeatable)\n"
-    "  --temp-c T               initial temperature of air, springs, magnets, -20..120 degC\n"
+    "  --temp-degc T            initial temperature of air, springs, magnets, -20..120 degC\n"
     "                           (default 25)\n"
     "  --seed N                 plant noise seed, 0..2^64-1 (default 1)\n"
     "  --ambient-drift A:P      ambient = T_amb + A sin(2 pi t / P) (|A| <= 20 K,\n"
@@ -48,9 +48,9 @@ static const char USAGE[] =
     "controller\n"
     "  --fault-mask HEX         faults that stop the rig, 0..0xffffffff (default: all; others\n"
     "                           = warnings)\n"
-    "  --chamber-rate-up R      calibration: fastest rise of the chamber reference [K/s]\n"
+    "  --chamber-rate-up-k-s R  calibration: fastest rise of the chamber reference [K/s]\n"
     "                           (default 2; for experiments, e.g. with schedules)\n"
-    "  --chamber-fast-tau S     calibration: time constant of the fast reference shaping\n"
+    "  --chamber-fast-tau-s S   calibration: time constant of the fast reference shaping\n"
     "                           of scheduled chambers [s] (default 1)\n"
     "  --chamber-fast-headroom U:D  calibration: fractions 0.000001..1 of the spare heater power\n"
     "                           (up) and of free cooling (down) it may use (default 0.8:1)\n"
@@ -269,7 +269,7 @@ static const struct option LONG_OPTS[] = {
     {"config", required_argument, NULL, OPT_CONFIG},
     {"params", required_argument, NULL, OPT_PARAMS},
     {"set", required_argument, NULL, OPT_SET},
-    {"temp-c", required_argument, NULL, OPT_TEMP},
+    {"temp-degc", required_argument, NULL, OPT_TEMP},
     {"seed", required_argument, NULL, OPT_SEED},
     {"ambient-drift", required_argument, NULL, OPT_DRIFT},
     {"fault-mask", required_argument, NULL, OPT_FAULT_MASK},
@@ -278,14 +278,23 @@ static const struct option LONG_OPTS[] = {
     {"rate-hz", required_argument, NULL, OPT_RATE},
     {"out", required_argument, NULL, OPT_OUT},
     {"result", required_argument, NULL, OPT_RESULT},
-    {"chamber-rate-up", required_argument, NULL, OPT_RATE_UP},
-    {"chamber-fast-tau", required_argument, NULL, OPT_FAST_TAU},
+    {"chamber-rate-up-k-s", required_argument, NULL, OPT_RATE_UP},
+    {"chamber-fast-tau-s", required_argument, NULL, OPT_FAST_TAU},
     {"chamber-fast-headroom", required_argument, NULL, OPT_FAST_HEADROOM},
     {"schedule", required_argument, NULL, OPT_SCHEDULE},
     {"steady-schedule", required_argument, NULL, OPT_STEADY},
     {"fault", required_argument, NULL, OPT_FAULT},
     {"help", no_argument, NULL, 'h'},
+    {"temp-c", optional_argument, NULL, CLI_OPT_RENAMED},
+    {"chamber-rate-up", optional_argument, NULL, CLI_OPT_RENAMED},
+    {"chamber-fast-tau", optional_argument, NULL, CLI_OPT_RENAMED},
     {NULL, 0, NULL, 0},
+};
+
+static const cli_renamed_t RENAMED[] = {
+    {"temp-c", "temp-degc"},
+    {"chamber-rate-up", "chamber-rate-up-k-s"},
+    {"chamber-fast-tau", "chamber-fast-tau-s"},
 };
 
 static int parse_option(int opt, const char *v, args_t *a)
@@ -313,7 +322,7 @@ static int parse_option(int opt, const char *v, args_t *a)
         a->sets[a->n_sets++] = v;
         break;
     case OPT_TEMP:
-        rc = cli_double(PROG, "--temp-c", v, TEMP_MIN_DEGC, TEMP_MAX_DEGC, "degC", &a->temp_c);
+        rc = cli_double(PROG, "--temp-degc", v, TEMP_MIN_DEGC, TEMP_MAX_DEGC, "degC", &a->temp_c);
         break;
     case OPT_SEED:
         rc = cli_u64(PROG, "--seed", v, 0, UINT64_MAX, &u);
@@ -359,10 +368,10 @@ static int parse_option(int opt, const char *v, args_t *a)
         a->result = v;
         break;
     case OPT_RATE_UP:
-        rc = cli_double(PROG, "--chamber-rate-up", v, 1e-3, 100.0, "K/s", &a->rate_up);
+        rc = cli_double(PROG, "--chamber-rate-up-k-s", v, 1e-3, 100.0, "K/s", &a->rate_up);
         break;
     case OPT_FAST_TAU:
-        rc = cli_double(PROG, "--chamber-fast-tau", v, 1e-3, 100.0, "s", &a->fast_tau);
+        rc = cli_double(PROG, "--chamber-fast-tau-s", v, 1e-3, 100.0, "s", &a->fast_tau);
         break;
     case OPT_FAST_HEADROOM:
         rc = cli_tuple(PROG, "--chamber-fast-headroom", v, ':', 2, HEADROOM, d2);
@@ -405,7 +414,12 @@ static int parse_args(int argc, char **argv, args_t *a)
     opterr = 0;
     optind = 1;
     int opt;
-    while ((opt = getopt_long(argc, argv, ":h", LONG_OPTS, NULL)) != -1) {
+    int index = -1;
+    while ((opt = getopt_long(argc, argv, ":h", LONG_OPTS, &index)) != -1) {
+        if (opt == CLI_OPT_RENAMED) {
+            return cli_renamed_error(PROG, LONG_OPTS[index].name, RENAMED,
+                                     sizeof RENAMED / sizeof RENAMED[0]);
+        }
         if (opt == 'h') {
             fputs(USAGE, stdout);
             fputs(USAGE_OUTPUT, stdout);

@@ -172,7 +172,7 @@ def main() -> int:
 
     with tempfile.TemporaryDirectory() as tmp:
         csv = str(Path(tmp) / "ramp.csv")
-        cmd = [str(sim), "--config", "sma", "--temp-c", "30", "--ramp-hz", "0:20:25"]
+        cmd = [str(sim), "--config", "sma", "--temp-degc", "30", "--ramp-hz", "0:20:25"]
         cmd += ["--duration-s", "25", "--out", csv]
         rss, wall, how = peak_rss_kib(cmd)
         size = Path(csv).stat().st_size

@@ -10,10 +10,10 @@
  * socket (and, for information, of the other sockets bound to the LCM port) from
  * /proc/net/udp, so a loss anywhere on the path is visible.
  *
- *   hil_lcm_logger [--lcm-url URL] [--channel REGEX] [--stats FILE] LOGFILE
+ *   hil_lcm_logger [--lcm-url URL] [--lcm-channel REGEX] [--stats FILE] LOGFILE
  *
- * (--channel is an LCM channel regular expression, as lcm-logger's; the rig's CAN programs
- * use -c/--channel for the SocketCAN interface.)
+ * (--lcm-channel is an LCM channel regular expression, lcm-logger's --channel; in every
+ * program of the rig -c/--channel is the CAN channel, so this logger refuses --channel.)
  *
  * Stops on SIGINT/SIGTERM after writing what is queued. Exit status (README.md) 0, 2 on bad
  * arguments or setup, 3 on a write error or lost messages.
@@ -28,6 +28,8 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+
+#include "cli_args.h"
 #include <unistd.h>
 
 #include "stop_signal.h"
@@ -155,17 +157,23 @@ int main(int argc, char **argv)
     const char *stats_path = NULL;
     static const struct option long_options[] = {
         {"lcm-url", required_argument, NULL, 'u'},
-        {"channel", required_argument, NULL, 'r'},
+        {"lcm-channel", required_argument, NULL, 'r'},
         {"stats", required_argument, NULL, 's'},
         {"help", no_argument, NULL, 'h'},
+        {"channel", optional_argument, NULL, CLI_OPT_RENAMED},
         {NULL, 0, NULL, 0},
     };
+    static const cli_renamed_t renamed[] = {{"channel", "lcm-channel"}};
     opterr = 0; /* our own one-line messages */
     int opt;
-    while ((opt = getopt_long(argc, argv, ":h", long_options, NULL)) != -1) {
+    int index = -1;
+    while ((opt = getopt_long(argc, argv, ":h", long_options, &index)) != -1) {
         switch (opt) {
+        case CLI_OPT_RENAMED:
+            return cli_renamed_error("hil_lcm_logger", long_options[index].name, renamed,
+                                     sizeof renamed / sizeof renamed[0]);
         case 'h':
-            printf("usage: hil_lcm_logger [--lcm-url URL] [--channel REGEX] [--stats FILE] "
+            printf("usage: hil_lcm_logger [--lcm-url URL] [--lcm-channel REGEX] [--stats FILE] "
                    "LOGFILE\n");
             return 0;
         case 'u':

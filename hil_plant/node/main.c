@@ -36,6 +36,7 @@
 #include <time.h>
 
 #include "can_linux.h"
+#include "cli_args.h"
 #include "hil_plant/plant.h"
 #include "lcm_types/rig_host_command_t.h"
 #include "lcm_types/rig_plant_fault_t.h"
@@ -53,6 +54,7 @@
 typedef struct {
     const char *channel;
     const char *config;
+    const char *params_path; /* plant config file on top of config, or NULL */
     hil_node_mode_t mode;
     double duration_s;
     uint64_t seed;
@@ -78,37 +80,39 @@ static uint32_t now_us32(void)
 
 static void usage(FILE *f)
 {
-    fprintf(f, "usage: hil_plant -c IFACE --config steel|sma|FILE --mode realtime|lockstep\n"
-               "         [--duration-s S] [--seed N] [--temp-degc T] [--lockstep-timeout-ms MS]\n"
-               "         [--lost-after N] [--lost-after-ms MS] [--lcm-url URL | --no-lcm]\n"
-               "         [--truth-every N]\n"
-               "         [--stats FILE] [--no-rt] [--wait-controller-s S]\n"
-               "  --duration-s S          simulated seconds to run, 0 = until SIGINT/SIGTERM (0)\n"
-               "  --temp-degc T           initial air/spring/magnet temperature [degC] (30)\n"
-               "  --lockstep-timeout-ms   wait for the controller's frame per tick (100)\n"
-               "  --lost-after N          misses in a row before the safe state (lockstep 3,\n"
-               "                          real time 20 = 20 ms)\n"
-               "  --lost-after-ms MS      also safe state at a miss MS after the last accepted\n"
-               "                          command (0 = off) (0)\n"
-               "  --truth-every N         publish PLANT_TRUTH every N ticks (1)\n"
-               "  --wait-controller-s S   lockstep: resend tick 0 until the controller answers,\n"
-               "                          give up after S s (0 = wait forever) (30)\n");
+    fprintf(f,
+            "usage: hil_plant -c IFACE --config steel|sma [--params FILE]\n"
+            "         --mode realtime|lockstep\n"
+            "         [--duration-s S] [--seed N] [--temp-degc T] [--lockstep-timeout-ms MS]\n"
+            "         [--lost-after N] [--lost-after-ms MS] [--lcm-url URL | --no-lcm]\n"
+            "         [--truth-every N]\n"
+            "         [--stats FILE] [--no-rt] [--wait-controller-s S]\n"
+            "  --config steel|sma      builtin plant parameters\n"
+            "  --params FILE           plant config file on top (format: hil_plant/README.md)\n"
+            "  --duration-s S          simulated seconds to run, 0..1e7, 0 = until\n"
+            "                          SIGINT/SIGTERM (0)\n"
+            "  --seed N                plant noise seed, 0..2^64-1 (1)\n"
+            "  --temp-degc T           initial air/spring/magnet temperature, -20..120 degC (30)\n"
+            "  --lockstep-timeout-ms   wait for the controller's frame per tick, 0.001..60000\n"
+            "                          (100)\n"
+            "  --lost-after N          misses in a row before the safe state, 1..1000000\n"
+            "                          (lockstep 3, real time 20 = 20 ms)\n"
+            "  --lost-after-ms MS      also safe state at a miss MS after the last accepted\n"
+            "                          command, 0..1000000 (0 = off) (0)\n"
+            "  --truth-every N         publish PLANT_TRUTH every N ticks, 1..1000000 (1)\n"
+            "  --wait-controller-s S   lockstep: resend tick 0 until the controller answers,\n"
+            "                          give up after S s, 0..86400 (0 = wait forever) (30)\n");
 }
 
-static int parse_double(const char *s, double *out)
-{
-    char *end = NULL;
-    errno = 0;
-    double v = strtod(s, &end);
-    if (errno != 0 || end == s || *end != '\0' || !isfinite(v)) {
-        return -1;
-    }
-    *out = v;
-    return 0;
-}
+#define PROG           "hil_plant"
+#define DURATION_MAX_S 1e7   /* [s] --duration-s, as rig_ctrl and rig bridge/log */
+#define TEMP_MIN_DEGC  -20.0 /* [degC] --temp-degc, as hil_plant_sim and rig_sil */
+#define TEMP_MAX_DEGC  120.0
+#define COUNT_MAX      1000000L
 
 enum {
     OPT_CONFIG = 256,
+    OPT_PARAMS,
     OPT_MODE,
     OPT_DURATION_S,
     OPT_SEED,
@@ -127,6 +131,7 @@ enum {
 static const struct option LONG_OPTIONS[] = {
     {"channel", required_argument, NULL, 'c'},
     {"config", required_argument, NULL, OPT_CONFIG},
+    {"params", required_argument, NULL, OPT_PARAMS},
     {"mode", required_argument, NULL, OPT_MODE},
     {"duration-s", required_argument, NULL, OPT_DURATION_S},
     {"seed", required_argument, NULL, OPT_SEED},
@@ -144,57 +149,32 @@ static const struct option LONG_OPTIONS[] = {
     {NULL, 0, NULL, 0},
 };
 
-/* One number option in its range; 0 or -1 after a message. */
-static int parse_number_option(int opt, const char *name, const char *v, options_t *o)
+/* One number option in its range; 0 or a negative errno after a message. */
+static int parse_number_option(int opt, const char *v, options_t *o)
 {
-    double d = 0.0;
-    if (parse_double(v, &d) != 0) {
-        fprintf(stderr, "hil_plant: --%s: '%s' is not a number\n", name, v);
-        return -1;
-    }
-    bool ok = true;
     switch (opt) {
     case OPT_DURATION_S:
-        ok = d >= 0.0;
-        o->duration_s = d;
-        break;
+        return cli_double(PROG, "--duration-s", v, 0.0, DURATION_MAX_S, "s", &o->duration_s);
     case OPT_SEED:
-        ok = d >= 0.0;
-        o->seed = (uint64_t)d;
-        break;
+        return cli_u64(PROG, "--seed", v, 0, UINT64_MAX, &o->seed);
     case OPT_TEMP_DEGC:
-        ok = d > -50.0 && d < 200.0;
-        o->temp_degc = d;
-        break;
+        return cli_double(PROG, "--temp-degc", v, TEMP_MIN_DEGC, TEMP_MAX_DEGC, "degC",
+                          &o->temp_degc);
     case OPT_LOCKSTEP_TIMEOUT_MS:
-        ok = d > 0.0 && d <= 60000.0;
-        o->lockstep_timeout_ms = d;
-        break;
+        return cli_double(PROG, "--lockstep-timeout-ms", v, 1e-3, 60000.0, "ms",
+                          &o->lockstep_timeout_ms);
     case OPT_LOST_AFTER:
-        ok = d >= 1.0 && d <= 1e6;
-        o->lost_after = (long)d;
-        break;
+        return cli_long(PROG, "--lost-after", v, 1, COUNT_MAX, &o->lost_after);
     case OPT_LOST_AFTER_MS:
-        ok = d >= 0.0 && d <= 1e6;
-        o->lost_after_ms = d;
-        break;
+        return cli_double(PROG, "--lost-after-ms", v, 0.0, 1e6, "ms", &o->lost_after_ms);
     case OPT_TRUTH_EVERY:
-        ok = d >= 1.0 && d <= 1e6;
-        o->truth_every = (long)d;
-        break;
+        return cli_long(PROG, "--truth-every", v, 1, COUNT_MAX, &o->truth_every);
     case OPT_WAIT_CONTROLLER_S:
-        ok = d >= 0.0;
-        o->wait_controller_s = d;
-        break;
+        return cli_double(PROG, "--wait-controller-s", v, 0.0, 86400.0, "s", &o->wait_controller_s);
     default:
-        ok = false;
-        break;
+        fprintf(stderr, PROG ": unknown option (see " PROG " --help)\n");
+        return -EINVAL;
     }
-    if (!ok) {
-        fprintf(stderr, "hil_plant: value out of range: --%s %s\n", name, v);
-        return -1;
-    }
-    return 0;
 }
 
 static int parse_args(int argc, char **argv, options_t *o)
@@ -220,14 +200,23 @@ static int parse_args(int argc, char **argv, options_t *o)
             exit(0);
         case '?':
         case ':':
-            fprintf(stderr, "hil_plant: %s: %s\n", argv[optind - 1],
-                    opt == ':' ? "needs a value" : "unknown option");
+            (void)cli_getopt_error(PROG, opt, argv, optind);
             return -1;
         case 'c':
             o->channel = v;
             break;
         case OPT_CONFIG:
+            if (strcmp(v, "steel") != 0 && strcmp(v, "sma") != 0) {
+                fprintf(stderr,
+                        PROG ": --config must be steel or sma, not '%s' (a config file goes to "
+                             "--params FILE)\n",
+                        v);
+                return -1;
+            }
             o->config = v;
+            break;
+        case OPT_PARAMS:
+            o->params_path = v;
             break;
         case OPT_MODE:
             have_mode = true;
@@ -253,7 +242,7 @@ static int parse_args(int argc, char **argv, options_t *o)
             o->rt = false;
             break;
         default:
-            if (parse_number_option(opt, LONG_OPTIONS[index].name, v, o) != 0) {
+            if (parse_number_option(opt, v, o) != 0) {
                 return -1;
             }
             break;
@@ -274,24 +263,20 @@ static int parse_args(int argc, char **argv, options_t *o)
     return 0;
 }
 
-static int load_params(const char *config, plant_params_t *p)
+static int load_params(const char *config, const char *params_path, plant_params_t *p)
 {
     char err[256] = "";
-    int rc = plant_params_builtin(p, config);
-    if (rc == PLANT_ENOENT) {
-        if (plant_params_builtin(p, "sma") != 0) {
-            fprintf(stderr, "hil_plant: no builtin config\n");
-            return -1;
-        }
-        rc = plant_params_load_file(p, config, err, sizeof err);
-        if (rc != 0) {
-            fprintf(stderr, "hil_plant: --config %s: not steel|sma, and as a file: %s\n", config,
-                    err);
-            return -1;
-        }
+    if (plant_params_builtin(p, config) != 0) {
+        fprintf(stderr, PROG ": --config %s: no such builtin config\n", config);
+        return -1;
+    }
+    if (params_path != NULL && plant_params_load_file(p, params_path, err, sizeof err) != 0) {
+        fprintf(stderr, PROG ": --params %s: %s\n", params_path, err);
+        return -1;
     }
     if (plant_params_validate(p, err, sizeof err) != 0) {
-        fprintf(stderr, "hil_plant: config %s invalid: %s\n", config, err);
+        fprintf(stderr, PROG ": --config %s%s%s: %s\n", config, params_path ? " --params " : "",
+                params_path ? params_path : "", err);
         return -1;
     }
     return 0;
@@ -744,11 +729,10 @@ int main(int argc, char **argv)
 {
     static run_t r;
     if (parse_args(argc, argv, &r.opt) != 0) {
-        usage(stderr);
-        return 2;
+        return RIG_EXIT_USAGE;
     }
     plant_params_t params;
-    if (load_params(r.opt.config, &params) != 0) {
+    if (load_params(r.opt.config, r.opt.params_path, &params) != 0) {
         return 2;
     }
     plant_init(&g_plant, &params, r.opt.temp_degc, r.opt.seed);

@@ -22,6 +22,7 @@ $(HIL_NODE_OBJ_DIR)/%.o: EXTRA_CFLAGS += $(HIL_NODE_WARN)
 $(HIL_NODE_OBJ_DIR)/%.o: INCLUDES += $(FW_PROTOCOL_INCLUDES)
 $(HIL_NODE_OBJ_DIR)/main.o $(HIL_NODE_OBJ_DIR)/lcm_logger.o: INCLUDES += $(POSIX_RT_INCLUDES)
 $(HIL_NODE_OBJ_DIR)/main.o $(HIL_NODE_OBJ_DIR)/lcm_logger.o: INCLUDES += $(LCM_CFLAGS)
+$(HIL_NODE_OBJ_DIR)/main.o $(HIL_NODE_OBJ_DIR)/lcm_logger.o: INCLUDES += $(CLI_ARGS_INCLUDES)
 $(HIL_NODE_LIB_OBJ) $(HIL_NODE_OBJ_DIR)/main.o: | $(B)/gen/firmware/rigcan.h
 $(HIL_NODE_OBJ_DIR)/main.o $(HIL_NODE_OBJ_DIR)/lcm_logger.o: | $(B)/gen/lcm/.stamp
 
@@ -29,14 +30,14 @@ $(B)/libhil_node.a: $(HIL_NODE_LIB_OBJ)
 	$(archive)
 
 $(B)/hil_plant: $(HIL_NODE_BIN_OBJ) $(B)/libhil_node.a $(B)/libhil_plant.a \
-    $(B)/libfirmware_protocol.a $(B)/liblcm_types.a $(B)/libposix_rt.a
+    $(B)/libfirmware_protocol.a $(B)/liblcm_types.a $(B)/libposix_rt.a $(CLI_ARGS_LIB)
 	@# a build made before the node moved to hil_plant/node/ has folders here and in hil_node/
 	@if [ -d $@ ]; then rm -rf $@ $(B)/hil_node $(B)/tests/hil_node $(B)/tests/c/hil_node; fi
 	$(link_c)
 $(B)/hil_plant: EXTRA_LDFLAGS += $(LCM_LDFLAGS)
 LDLIBS_hil_plant := -llcm
 
-$(B)/hil_lcm_logger: $(HIL_NODE_OBJ_DIR)/lcm_logger.o $(B)/libposix_rt.a
+$(B)/hil_lcm_logger: $(HIL_NODE_OBJ_DIR)/lcm_logger.o $(B)/libposix_rt.a $(CLI_ARGS_LIB)
 	$(link_c)
 $(B)/hil_lcm_logger: EXTRA_LDFLAGS += $(LCM_LDFLAGS)
 LDLIBS_hil_lcm_logger := -llcm

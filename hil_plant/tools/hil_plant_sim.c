@@ -23,9 +23,9 @@ static const char USAGE[] =
     "  --config steel|sma       builtin parameter set (default steel)\n"
     "  --params FILE            apply a config file on top (format: hil_plant/README.md)\n"
     "  --set FIELD=VALUE        override one parameter (repeatable; after --params)\n"
-    "  --temp-c T               both chambers held at T degC, -20..120; springs and magnets\n"
+    "  --temp-degc T            both chambers held at T degC, -20..120; springs and magnets\n"
     "                           start in equilibrium with it (default 25)\n"
-    "  --temp-switch-c T2:AT    at time AT s (0..--duration-s) the air steps to T2 degC\n"
+    "  --temp-switch-degc T2:AT at time AT s (0..--duration-s) the air steps to T2 degC\n"
     "  --seed N                 noise seed, 0..2^64-1 (default 1)\n"
     "  --fault SPEC             inject a fault (repeatable, at most 16): KIND[,key=value..],\n"
     "                           e.g. probe_stuck,axis=x,start_s=2 or\n"
@@ -166,8 +166,8 @@ static const struct option LONG_OPTS[] = {
     {"params", required_argument, NULL, OPT_PARAMS},
     {"fault", required_argument, NULL, OPT_FAULT},
     {"set", required_argument, NULL, OPT_SET},
-    {"temp-c", required_argument, NULL, OPT_TEMP},
-    {"temp-switch-c", required_argument, NULL, OPT_TEMP_SWITCH},
+    {"temp-degc", required_argument, NULL, OPT_TEMP},
+    {"temp-switch-degc", required_argument, NULL, OPT_TEMP_SWITCH},
     {"seed", required_argument, NULL, OPT_SEED},
     {"speed-hz", required_argument, NULL, OPT_SPEED},
     {"ramp-hz", required_argument, NULL, OPT_RAMP},
@@ -186,7 +186,14 @@ static const struct option LONG_OPTS[] = {
     {"rate-hz", required_argument, NULL, OPT_RATE},
     {"out", required_argument, NULL, OPT_OUT},
     {"help", no_argument, NULL, OPT_HELP},
+    {"temp-c", optional_argument, NULL, CLI_OPT_RENAMED},
+    {"temp-switch-c", optional_argument, NULL, CLI_OPT_RENAMED},
     {NULL, 0, NULL, 0},
+};
+
+static const cli_renamed_t RENAMED[] = {
+    {"temp-c", "temp-degc"},
+    {"temp-switch-c", "temp-switch-degc"},
 };
 
 /* Parse one --sweep-hz segment list into a->seg. */
@@ -283,11 +290,11 @@ static int parse_option(int opt, const char *v, args_t *a)
         a->sets[a->n_sets++] = v;
         break;
     case OPT_TEMP:
-        rc = cli_double(PROG, "--temp-c", v, TEMP_MIN_DEGC, TEMP_MAX_DEGC, "degC", &a->temp_c);
+        rc = cli_double(PROG, "--temp-degc", v, TEMP_MIN_DEGC, TEMP_MAX_DEGC, "degC", &a->temp_c);
         break;
     case OPT_TEMP_SWITCH: {
         double t2[2] = {0.0, 0.0};
-        rc = cli_tuple(PROG, "--temp-switch-c", v, ':', 2, SWITCH, t2);
+        rc = cli_tuple(PROG, "--temp-switch-degc", v, ':', 2, SWITCH, t2);
         a->switch_temp_c = t2[0];
         a->switch_at_s = t2[1];
         a->has_switch = true;
@@ -390,7 +397,12 @@ static int parse_args(int argc, char **argv, args_t *a)
     opterr = 0;
     optind = 1;
     int opt;
-    while ((opt = getopt_long(argc, argv, ":h", LONG_OPTS, NULL)) != -1) {
+    int index = -1;
+    while ((opt = getopt_long(argc, argv, ":h", LONG_OPTS, &index)) != -1) {
+        if (opt == CLI_OPT_RENAMED) {
+            return cli_renamed_error(PROG, LONG_OPTS[index].name, RENAMED,
+                                     sizeof RENAMED / sizeof RENAMED[0]);
+        }
         if (opt == 'h' || opt == OPT_HELP) {
             fputs(USAGE, stdout);
             exit(RIG_EXIT_OK);
@@ -421,7 +433,7 @@ static int parse_args(int argc, char **argv, args_t *a)
         return fail("--measure-s must not exceed --dwell-s%s%s", "", "");
     }
     if (a->has_switch && a->sc != SC_SWEEP && a->switch_at_s > a->duration_s) {
-        return fail("--temp-switch-c: AT is after --duration-s%s%s", "", "");
+        return fail("--temp-switch-degc: AT is after --duration-s%s%s", "", "");
     }
     return 0;
 }

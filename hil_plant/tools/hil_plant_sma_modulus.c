@@ -14,7 +14,7 @@
 #include <string.h>
 
 static const char USAGE[] =
-    "usage: hil_plant_sma_modulus [--temps-c LIST] [--amps-mm LIST] [--freqs-hz LIST]\n"
+    "usage: hil_plant_sma_modulus [--temps-degc LIST] [--amps-mm LIST] [--freqs-hz LIST]\n"
     "                             [--cycles N] [--params FILE] [--set FIELD=VALUE]\n"
     "                             [--out PATH] [--loops-out PATH]\n"
     "\n"
@@ -47,7 +47,7 @@ static const char PROG[] = "hil_plant_sma_modulus";
 enum { OPT_TEMPS = 256, OPT_AMPS, OPT_FREQS, OPT_CYCLES, OPT_PARAMS, OPT_SET, OPT_OUT, OPT_LOOPS };
 
 static const struct option LONG_OPTS[] = {
-    {"temps-c", required_argument, NULL, OPT_TEMPS},
+    {"temps-degc", required_argument, NULL, OPT_TEMPS},
     {"amps-mm", required_argument, NULL, OPT_AMPS},
     {"freqs-hz", required_argument, NULL, OPT_FREQS},
     {"cycles", required_argument, NULL, OPT_CYCLES},
@@ -56,8 +56,11 @@ static const struct option LONG_OPTS[] = {
     {"out", required_argument, NULL, OPT_OUT},
     {"loops-out", required_argument, NULL, OPT_LOOPS},
     {"help", no_argument, NULL, 'h'},
+    {"temps-c", optional_argument, NULL, CLI_OPT_RENAMED},
     {NULL, 0, NULL, 0},
 };
+
+static const cli_renamed_t RENAMED[] = {{"temps-c", "temps-degc"}};
 
 static int set_field(plant_params_t *p, const char *v)
 {
@@ -97,13 +100,17 @@ int main(int argc, char **argv)
     char err[256];
     opterr = 0;
     int opt, rc = 0;
-    while ((opt = getopt_long(argc, argv, ":h", LONG_OPTS, NULL)) != -1) {
+    int index = -1;
+    while ((opt = getopt_long(argc, argv, ":h", LONG_OPTS, &index)) != -1) {
         switch (opt) {
+        case CLI_OPT_RENAMED:
+            return cli_renamed_error(PROG, LONG_OPTS[index].name, RENAMED,
+                                     sizeof RENAMED / sizeof RENAMED[0]);
         case 'h':
             fputs(USAGE, stdout);
             return RIG_EXIT_OK;
         case OPT_TEMPS:
-            rc = cli_list(PROG, "--temps-c", optarg, ',', TEMP_MIN_DEGC, TEMP_MAX_DEGC, "degC",
+            rc = cli_list(PROG, "--temps-degc", optarg, ',', TEMP_MIN_DEGC, TEMP_MAX_DEGC, "degC",
                           temps, MAXN, &nt);
             break;
         case OPT_AMPS:

@@ -73,7 +73,7 @@ class Sweep:
 def make_modulus_table(tool: Path, out_csv: Path) -> tuple[ModulusTable, list[str]]:
     cmd = [
         str(tool),
-        "--temps-c",
+        "--temps-degc",
         TABLE_TEMPS_C,
         "--amps-mm",
         TABLE_AMPS_MM,
@@ -126,7 +126,7 @@ def td_sweep_command(
     cmd = [
         str(sim),
         "--config", case.config,
-        "--temp-c", f"{case.temp_c:g}",
+        "--temp-degc", f"{case.temp_c:g}",
         "--sweep-hz", spec,
         "--dwell-s", f"{dwell_s:g}",
         "--measure-s", f"{measure_s:g}",

@@ -27,6 +27,7 @@
 #include "rt_setup.h"
 #include "stop_signal.h"
 
+#include "cli_args.h"
 #include "rig_errno.h"
 
 /* The portable code's errno numbers (rig_errno.h) are Linux's: checked where both are seen. */
@@ -45,19 +46,21 @@ static const char USAGE[] =
     "  --lockstep           one control step per plant tick (PLANT_ENC_PROBE frame) instead\n"
     "                       of the 1 kHz real-time clock\n"
     "  --lockstep-watchdog-ms T  lockstep: after T ms of wall time without a plant tick,\n"
-    "                       advance the clock by T so the stale checks fire (default 1000)\n"
-    "  --duration-s S       stop after S seconds of wall time (default: run until SIGINT/TERM)\n"
-    "  --fault-mask HEX     faults that stop the rig (default: all; others warn)\n"
-    "  --rcvbuf BYTES       socket receive buffer to ask for (default 16777216)\n"
-    "  --sensor-timeout-ms T  stale timeout of the 1 kHz sensor frames (default 5); the\n"
+    "                       advance the clock by T so the stale checks fire (10..600000,\n"
+    "                       default 1000)\n"
+    "  --duration-s S       stop after S seconds of wall time, 0.001..1e7 (default: run until\n"
+    "                       SIGINT/SIGTERM)\n"
+    "  --fault-mask HEX     faults that stop the rig, 0..ffffffff (default: all; others warn)\n"
+    "  --rcvbuf BYTES       socket receive buffer to ask for, 0..1e9 (default 16777216)\n"
+    "  --sensor-timeout-ms T  stale timeout of the 1 kHz sensor frames, 2..10000 (default 5); the\n"
     "                       thermocouple and heartbeat timeouts scale with it (x10, x20)\n"
     "  --host-timeout-ms T  no HOST_HEARTBEAT for T ms (wall time): the host is lost\n"
     "                       (default 300; 20..10000)\n"
     "  --no-rt              do not try SCHED_FIFO / mlockall\n"
-    "  --rt-prio N          SCHED_FIFO priority (default 80)\n"
-    "  --baseline-s S       first measure the bare 1 kHz timer loop for S s (reference for\n"
-    "                       the jitter figures)\n"
-    "  --status-s S         print a status line every S s (default 0 = off)\n"
+    "  --rt-prio N          SCHED_FIFO priority, 1..99 (default 80)\n"
+    "  --baseline-s S       first measure the bare 1 kHz timer loop for S s, 0..600 (reference\n"
+    "                       for the jitter figures)\n"
+    "  --status-s S         print a status line every S s, 0..3600 (default 0 = off)\n"
     "  -h, --help\n"
     "Exit status (README.md): 0 after a signal or --duration-s, 2 bad arguments, 3 CAN\n"
     "interface unusable or a CAN failure while running.\n";
@@ -98,19 +101,17 @@ typedef struct {
     uint32_t sensor_timeout_us; /* [us] stale timeout of the 1 kHz sensor frames */
 } board_t;
 
+#define PROG           "rig_ctrl"
+#define DURATION_MAX_S 1e7 /* [s] --duration-s, as rig bridge/log (README.md "Flag names") */
+
 static int bad_arg(const char *what, const char *v)
 {
-    fprintf(stderr, "rig_ctrl: %s%s%s%s\n(see rig_ctrl --help)\n", what, v ? ": '" : "", v ? v : "",
-            v ? "'" : "");
-    return 2;
-}
-
-static bool parse_num(const char *s, double *v)
-{
-    char *end = NULL;
-    errno = 0;
-    *v = strtod(s, &end);
-    return s[0] != '\0' && *end == '\0' && errno == 0 && isfinite(*v);
+    if (v != NULL) {
+        fprintf(stderr, PROG ": %s: '%s' (see " PROG " --help)\n", what, v);
+    } else {
+        fprintf(stderr, PROG ": %s (see " PROG " --help)\n", what);
+    }
+    return RIG_EXIT_USAGE;
 }
 
 enum {
@@ -147,77 +148,58 @@ static const struct option LONG_OPTIONS[] = {
 /* One option's value; 0 or the exit status 2 after a message. */
 static int parse_option(int opt, const char *v, args_t *a)
 {
-    double d;
+    long n = 0;
+    int rc = 0;
     switch (opt) {
     case 'c':
         a->channel = v;
-        return 0;
+        break;
     case OPT_LOCKSTEP:
         a->lockstep = true;
-        return 0;
+        break;
     case OPT_NO_RT:
         a->rt = false;
-        return 0;
+        break;
     case OPT_DURATION_S:
-        if (!parse_num(v, &d) || d <= 0.0) {
-            return bad_arg("--duration-s needs a positive number", v);
-        }
-        a->duration_s = d;
-        return 0;
+        rc = cli_double(PROG, "--duration-s", v, 1e-3, DURATION_MAX_S, "s", &a->duration_s);
+        break;
     case OPT_FAULT_MASK: {
         char *end = NULL;
         errno = 0;
         a->fault_mask = strtoul(v, &end, 16);
-        if (v[0] == '\0' || *end != '\0' || errno != 0 || a->fault_mask > 0xFFFFFFFFuL) {
-            return bad_arg("--fault-mask needs a hex number <= ffffffff", v);
+        if (v[0] == '\0' || v[0] == '-' || *end != '\0' || errno != 0 ||
+            a->fault_mask > 0xFFFFFFFFuL) {
+            return bad_arg("--fault-mask needs a hex number 0..ffffffff", v);
         }
-        return 0;
+        break;
     }
     case OPT_RCVBUF:
-        if (!parse_num(v, &d) || d < 0.0 || d > 1.0e9) {
-            return bad_arg("--rcvbuf needs a byte count", v);
-        }
-        a->rcvbuf = (long)d;
-        return 0;
+        rc = cli_long(PROG, "--rcvbuf", v, 0, 1000000000L, &a->rcvbuf);
+        break;
     case OPT_RT_PRIO:
-        if (!parse_num(v, &d) || d < 1.0 || d > 99.0) {
-            return bad_arg("--rt-prio needs 1..99", v);
-        }
-        a->rt_prio = (int)d;
-        return 0;
+        rc = cli_long(PROG, "--rt-prio", v, 1, 99, &n);
+        a->rt_prio = (int)n;
+        break;
     case OPT_BASELINE_S:
-        if (!parse_num(v, &d) || d < 0.0 || d > 600.0) {
-            return bad_arg("--baseline-s needs 0..600", v);
-        }
-        a->baseline_s = d;
-        return 0;
+        rc = cli_double(PROG, "--baseline-s", v, 0.0, 600.0, "s", &a->baseline_s);
+        break;
     case OPT_SENSOR_TIMEOUT_MS:
-        if (!parse_num(v, &d) || d < 2.0 || d > 10000.0) {
-            return bad_arg("--sensor-timeout-ms needs 2..10000", v);
-        }
-        a->sensor_timeout_ms = d;
-        return 0;
+        rc = cli_double(PROG, "--sensor-timeout-ms", v, 2.0, 10000.0, "ms", &a->sensor_timeout_ms);
+        break;
     case OPT_LOCKSTEP_WATCHDOG_MS:
-        if (!parse_num(v, &d) || d < 10.0 || d > 600000.0) {
-            return bad_arg("--lockstep-watchdog-ms needs 10..600000", v);
-        }
-        a->lockstep_watchdog_ms = d;
-        return 0;
+        rc = cli_double(PROG, "--lockstep-watchdog-ms", v, 10.0, 600000.0, "ms",
+                        &a->lockstep_watchdog_ms);
+        break;
     case OPT_HOST_TIMEOUT_MS:
-        if (!parse_num(v, &d) || d < 20.0 || d > 10000.0) {
-            return bad_arg("--host-timeout-ms needs 20..10000", v);
-        }
-        a->host_timeout_ms = d;
-        return 0;
+        rc = cli_double(PROG, "--host-timeout-ms", v, 20.0, 10000.0, "ms", &a->host_timeout_ms);
+        break;
     case OPT_STATUS_S:
-        if (!parse_num(v, &d) || d < 0.0) {
-            return bad_arg("--status-s needs a number >= 0", v);
-        }
-        a->status_s = d;
-        return 0;
+        rc = cli_double(PROG, "--status-s", v, 0.0, 3600.0, "s", &a->status_s);
+        break;
     default:
         return bad_arg("unknown option", NULL);
     }
+    return rc == 0 ? 0 : RIG_EXIT_USAGE;
 }
 
 static int parse_args(int argc, char **argv, args_t *a)
@@ -232,13 +214,10 @@ static int parse_args(int argc, char **argv, args_t *a)
     while ((opt = getopt_long(argc, argv, ":c:h", LONG_OPTIONS, NULL)) != -1) {
         if (opt == 'h') {
             fputs(USAGE, stdout);
-            exit(0);
+            exit(RIG_EXIT_OK);
         }
-        if (opt == '?') {
-            return bad_arg("unknown option", argv[optind - 1]);
-        }
-        if (opt == ':') {
-            return bad_arg("option needs a value", argv[optind - 1]);
+        if (opt == '?' || opt == ':') {
+            return cli_getopt_error(PROG, opt, argv, optind);
         }
         const int rc = parse_option(opt, optarg, a);
         if (rc != 0) {

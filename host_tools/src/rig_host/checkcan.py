@@ -23,7 +23,7 @@ P + tol < g < 2P - tol, and round(g/P) - 1 missing frames beyond that.
 
 Bus load: each frame's exact length on the wire (its stuff bits computed from its own bits
 and CRC-15) at `--bitrate`, summed over windows of the log clock; a window above
-`--max-load` (the DBC budget: 50 %) is a finding.
+`--max-load-pct` (the DBC budget: 50 %) is a finding.
 """
 
 from __future__ import annotations
@@ -235,11 +235,11 @@ def check(
     p = Path(path)
     if clock not in ("auto", "plant", "log"):
         raise RigError(f"--clock {clock}: not one of auto, plant, log")
-    for name, v in (("--cycle-tol", cycle_tol), ("--max-load", max_load_pct)):
+    for name, v in (("--cycle-tol", cycle_tol), ("--max-load-pct", max_load_pct)):
         if not (math.isfinite(v) and v >= 0):
             raise RigError(f"{name} must be a finite number >= 0, not {v}")
     if not (math.isfinite(load_window_s) and load_window_s > 0):
-        raise RigError(f"--load-window must be a positive number of seconds, not {load_window_s}")
+        raise RigError(f"--load-window-s must be a positive number of seconds, not {load_window_s}")
     db = protocol.load_dbc(dbc_path)
     if bitrate is None:
         bitrate = dbc_bitrate(db)

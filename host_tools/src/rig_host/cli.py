@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from rig_host import cli_args
-from rig_host.cli_args import OneLineParser, integer, number
+from rig_host.cli_args import OneLineParser, integer, number, renamed
 from rig_host.errors import (
     EXIT_CHECKS_FAILED,
     EXIT_INPUT_PROBLEMS,
@@ -30,7 +30,7 @@ from rig_host.errors import (
 )
 
 DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=16777216"
-DURATION_MAX_S = 1e7  # [s] --duration of bridge and log (about 4 months)
+DURATION_MAX_S = 1e7  # [s] --duration-s of bridge and log (about 4 months)
 TEMP_RANGE_DEGC = (-20.0, 120.0)  # [degC] --temp-degc, and temp_c in a run's metadata
 
 
@@ -99,7 +99,7 @@ def cmd_bridge(args: argparse.Namespace) -> int:
             raise RigError(f"--can-log {can_log_path}: {exc}") from None
     bridge = Bridge(bus, lc, db, bus_factory=factory, can_log=can_log, generic=args.generic)
     stop = _StopFlag(sigint=True)
-    deadline = time.monotonic() + args.duration if args.duration is not None else None
+    deadline = time.monotonic() + args.duration_s if args.duration_s is not None else None
 
     def should_stop() -> bool:
         return stop() or (deadline is not None and time.monotonic() >= deadline)
@@ -110,7 +110,7 @@ def cmd_bridge(args: argparse.Namespace) -> int:
         file=sys.stderr,
     )
     try:
-        stats = bridge.run(should_stop, stats_period_s=args.stats_period)
+        stats = bridge.run(should_stop, stats_period_s=args.stats_period_s)
     finally:
         stop.restore()
         if can_log is not None:
@@ -176,7 +176,7 @@ def cmd_log(args: argparse.Namespace) -> int:
     bus = canbus.bus_spec(args)
     rec = Recorder(cli_args.out_dir(args.out), url, lc, bus, args.logger)
     stop = _StopFlag(sigint=True)
-    deadline = time.monotonic() + args.duration if args.duration is not None else None
+    deadline = time.monotonic() + args.duration_s if args.duration_s is not None else None
     rec.start()
     try:
         while not stop() and (deadline is None or time.monotonic() < deadline):
@@ -374,8 +374,8 @@ def cmd_check_can(args: argparse.Namespace) -> int:
         clock=args.clock,
         cycle_tol=args.cycle_tol,
         bitrate=args.bitrate,
-        max_load_pct=args.max_load,
-        load_window_s=args.load_window,
+        max_load_pct=args.max_load_pct,
+        load_window_s=args.load_window_s,
     )
     names = {m.frame_id: m.name for m in protocol.load_dbc(args.dbc).messages}
     print(checkcan.frame_table(rep, names, every=args.all))
@@ -465,18 +465,20 @@ def build_parser() -> argparse.ArgumentParser:
         "frames outside the filter are not counted either",
     )
     b.add_argument(
-        "--duration",
+        "--duration-s",
         type=number(1e-3, DURATION_MAX_S, "s"),
         metavar="S",
         help="stop after S seconds (default: until SIGINT/SIGTERM)",
     )
     b.add_argument(
-        "--stats-period",
+        "--stats-period-s",
         type=number(0.01, 3600.0, "s"),
         default=1.0,
         metavar="S",
         help="BRIDGE_STATS period (default 1 s)",
     )
+    renamed(b, "--duration", "--duration-s")
+    renamed(b, "--stats-period", "--stats-period-s")
     b.set_defaults(func=cmd_bridge)
 
     r = sub.add_parser(
@@ -535,11 +537,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="LCM logging backend",
     )
     g.add_argument(
-        "--duration",
+        "--duration-s",
         type=number(1e-3, DURATION_MAX_S, "s"),
         metavar="S",
         help="stop after S seconds (default: until SIGINT/SIGTERM)",
     )
+    renamed(g, "--duration", "--duration-s")
     g.set_defaults(func=cmd_log)
 
     a = sub.add_parser(
@@ -702,14 +705,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="bus bitrate for the load (default: the DBC's Baudrate, else 1000000)",
     )
     c.add_argument(
-        "--max-load",
+        "--max-load-pct",
         type=float,
         default=50.0,
         metavar="PCT",
         help="bus-load limit per window [%%] (default 50, the DBC's budget)",
     )
     c.add_argument(
-        "--load-window",
+        "--load-window-s",
         type=float,
         default=0.1,
         metavar="S",
@@ -717,6 +720,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     c.add_argument("--all", action="store_true", help="list every frame, not only flagged ones")
     c.add_argument("--json", metavar="PATH", help="also write the findings as JSON")
+    renamed(c, "--max-load", "--max-load-pct")
+    renamed(c, "--load-window", "--load-window-s")
     c.set_defaults(func=cmd_check_can)
 
     from rig_host.identify.cli import add_parser as add_identify

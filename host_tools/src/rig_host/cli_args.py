@@ -80,3 +80,22 @@ def out_file(path: str | Path, opt: str) -> Path:
     if not os.access(parent, os.W_OK | os.X_OK):
         raise RigError(f"{opt} {p}: folder {parent} not writable")
     return p
+
+
+def renamed(parser: argparse.ArgumentParser, old: str, new: str) -> None:
+    """Refuse the option `old`, whose name is now `new` (README.md "Flag names"): one line
+    naming the new flag and exit 2, never a silent alias. Registered under its exact name, so
+    argparse does not take it as an abbreviation of the new one (`--duration` of
+    `--duration-s`)."""
+
+    class Refuse(argparse.Action):
+        def __call__(
+            self,
+            p: argparse.ArgumentParser,
+            namespace: argparse.Namespace,
+            values: object,
+            option_string: str | None = None,
+        ) -> None:
+            p.error(f"{old} is now {new}")
+
+    parser.add_argument(old, nargs="?", action=Refuse, help=argparse.SUPPRESS)

@@ -97,7 +97,7 @@ def sim_argv(
     """build/hil_plant_sim: the paper's open-loop ramp (prescribed speed and air)."""
     return [
         str(root / "build" / "hil_plant_sim"),
-        *("--config", run.config, "--temp-c", f"{run.temp_c:g}"),
+        *("--config", run.config, "--temp-degc", f"{run.temp_c:g}"),
         *_params_args(run, params),
         *("--ramp-hz", "0:20:25", "--duration-s", "25", "--seed", "1"),
         *("--out", f"{out}.csv"),
@@ -111,7 +111,7 @@ def sil_argv(
     t = f"{run.temp_c:g}"
     return [
         str(root / "build" / "rig_sil"),
-        *("--config", run.config, "--temp-c", t),
+        *("--config", run.config, "--temp-degc", t),
         *_params_args(run, params),
         *("--at", f"0.5:chambers:{t}:{t}", "--at", "1:run:20:0.8"),
         *("--duration-s", "27", "--rate-hz", "1000", "--seed", "1", "--out", f"{out}.csv"),

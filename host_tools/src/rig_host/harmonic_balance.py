@@ -67,7 +67,7 @@ HILL_UNSTABLE_1_S = 1e-6  # a Hill exponent with real part above this is growing
 # the CLI measures with it when no table is given.
 MODULUS_TOOL = "build/hil_plant_sma_modulus"
 MODULUS_GRID = (
-    ("--temps-c", "25,30,35,40,45,50,55,60,65,70,75"),
+    ("--temps-degc", "25,30,35,40,45,50,55,60,65,70,75"),
     ("--amps-mm", "0.05,0.1,0.2,0.35,0.5,0.75,1,1.25,1.5,1.75,2,2.5,3,4,5"),
     ("--freqs-hz", "5,10,15"),
 )

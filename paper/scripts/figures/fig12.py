@@ -106,7 +106,7 @@ class Fig12Temperature(Figure):
                     [
                         "--config",
                         "sma",
-                        "--temp-c",
+                        "--temp-degc",
                         f"{c.from_degc:g}",
                         "--at",
                         f"0.5:chambers:{c.from_degc:g}:{c.from_degc:g}",

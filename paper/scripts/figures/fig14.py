@@ -70,9 +70,9 @@ class Fig14Switch(Figure):
             sets = [a for kv in v.plant_set for a in ("--set", kv)]
             for t0, t1 in ((30.0, 30.0), (70.0, 70.0), (30.0, 70.0)):
                 name = f"fig14_{v.key}_{t0:g}_{t1:g}"
-                start = ["--config", "sma", "--temp-c", f"{t0:g}", "--rate-hz", "500", *sets]
+                start = ["--config", "sma", "--temp-degc", f"{t0:g}", "--rate-hz", "500", *sets]
                 if v.tool == "sim":  # air stepped at the switch, speed prescribed
-                    timing = ["--temp-switch-c", f"{t1:g}:{sw:g}", "--ramp-hz", f"0:20:{d:g}"]
+                    timing = ["--temp-switch-degc", f"{t1:g}:{sw:g}", "--ramp-hz", f"0:20:{d:g}"]
                     out.append(Run(name, "sim", [*start, *timing, "--duration-s", f"{d:g}"], d))
                 else:  # the firmware's speed ramp and chamber loops, set-point stepped
                     timing = [
@@ -94,7 +94,7 @@ class Fig14Switch(Figure):
             "peaks 1–2, before 3–4) gives the lower envelope of the two constant-temperature "
             "runs.",
             "Three ways. (1) As the paper's simulation: offline plant (hil_plant_sim "
-            "--temp-switch-c), the chamber air stepped at the switch, the springs lagging "
+            "--temp-switch-degc), the chamber air stepped at the switch, the springs lagging "
             "1.7 s, the magnets at the air temperature (their 30 s lag is our assumption, "
             "not the paper's: mag_tau_s = "
             f"{FIG14_MAG_TAU_QUASI_STATIC_S:g} s here). Judged: per mode, the switched run's "

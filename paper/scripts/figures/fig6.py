@@ -50,7 +50,7 @@ class Fig6Release(Figure):
                 [
                     "--config",
                     c,
-                    "--temp-c",
+                    "--temp-degc",
                     f"{t:g}",
                     "--release-alpha-deg",
                     f"{p.release_amp_deg:g}",

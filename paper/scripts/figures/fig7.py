@@ -56,7 +56,7 @@ class Fig7Ramps(Figure):
                     [
                         "--config",
                         c,
-                        "--temp-c",
+                        "--temp-degc",
                         f"{t:g}",
                         "--ramp-hz",
                         f"0:20:{p.ramp_s:g}",

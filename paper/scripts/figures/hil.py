@@ -49,7 +49,7 @@ class HilRamp(Figure):
                 [
                     "--config",
                     "sma",
-                    "--temp-c",
+                    "--temp-degc",
                     "30",
                     "--at",
                     "0:chambers:30:30",

@@ -133,7 +133,7 @@ class Schedule(Figure):
                     Run(
                         f"sched{d:g}_const{T:g}",
                         "sil",
-                        ["--temp-c", f"{T:g}", "--at", f"0.5:chambers:{T:g}:{T:g}", *base],
+                        ["--temp-degc", f"{T:g}", "--at", f"0.5:chambers:{T:g}:{T:g}", *base],
                         d + 2,
                     )
                 )
@@ -143,7 +143,7 @@ class Schedule(Figure):
             t0 = float(t[0].setpoint_degc[0])  # the plan assumes the chambers start there
             events = self.table_args(d) if self.native else schedule_events(t[0], self.T_RAMP, rate)
             out.append(
-                Run(f"sched{d:g}_planned", "sil", ["--temp-c", f"{t0:g}", *events, *base], d + 2)
+                Run(f"sched{d:g}_planned", "sil", ["--temp-degc", f"{t0:g}", *events, *base], d + 2)
             )
         # constant speeds: 30/50/70 °C, and the planner's steady choice
         t = self.tables(p.sched_ramps_s[0])
@@ -184,7 +184,7 @@ class Schedule(Figure):
             [
                 "--config",
                 "sma",
-                "--temp-c",
+                "--temp-degc",
                 f"{temp:g}",
                 *extra,
                 "--at",

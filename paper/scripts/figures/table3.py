@@ -64,7 +64,7 @@ class Table3Sweeps(Figure):
                         [
                             "--config",
                             config,
-                            "--temp-c",
+                            "--temp-degc",
                             f"{temp:g}",
                             "--sweep-hz",
                             spec,

@@ -77,7 +77,7 @@ class TwinAgainstExperiment(Figure):
             sim = str(self.setup.root / "build" / "hil_plant_sim")
             start = release_from_reach(sim, config, temp, cfg, per_deg)[0]
         dur = 3.0 if self.setup.profile.quick else RELEASE_S
-        args = ["--config", config, "--temp-c", f"{temp:g}", "--release-alpha-deg",
+        args = ["--config", config, "--temp-degc", f"{temp:g}", "--release-alpha-deg",
                 f"{start:.4f}", "--release-housing-mm", f"{start * per_deg:.5f}:0",
                 "--duration-s", f"{dur:g}", "--rate-hz", "1000"]  # fmt: skip
         return [*args, "--params", str(cfg)] if cfg is not None else args
@@ -91,7 +91,7 @@ class TwinAgainstExperiment(Figure):
             if cfg is None:
                 continue
             for d, spec in (("up", up), ("down", _down(up))):
-                args = ["--config", config, "--params", str(cfg), "--temp-c", f"{temp:g}",
+                args = ["--config", config, "--params", str(cfg), "--temp-degc", f"{temp:g}",
                         "--sweep-hz", spec, "--dwell-s", f"{p.sweep_dwell_s:g}",
                         "--measure-s", f"{p.sweep_measure_s:g}", "--settle-s", "2"]  # fmt: skip
                 out.append(Run(f"twin_{_name(config, temp)}_{d}", "sim", args, 0.0, {}))

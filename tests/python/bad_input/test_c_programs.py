@@ -43,13 +43,13 @@ SIM_BAD = [
     (["--sweep-hz", "0:20:0.001,0:20:0.001"], "--sweep-hz"),
     (["--speed-hz", "nan"], "--speed-hz"),
     (["--speed-hz", "inf"], "--speed-hz"),
-    (["--speed-hz", "1", "--temp-c", "1e999"], "--temp-c"),
-    (["--speed-hz", "1", "--temp-c", "nan"], "--temp-c"),
+    (["--speed-hz", "1", "--temp-degc", "1e999"], "--temp-degc"),
+    (["--speed-hz", "1", "--temp-degc", "nan"], "--temp-degc"),
     (["--speed-hz", "1", "--seed", ""], "--seed"),
     (["--speed-hz", "1", "--seed", "-1"], "--seed"),
     (["--speed-hz", "1", "--rate-hz", "3"], "--rate-hz"),
-    (["--speed-hz", "1", "--temp-switch-c", "30:2garbage"], "--temp-switch-c"),
-    (["--speed-hz", "1", "--duration-s", "1", "--temp-switch-c", "30:5"], "--temp-switch-c"),
+    (["--speed-hz", "1", "--temp-switch-degc", "30:2garbage"], "--temp-switch-degc"),
+    (["--speed-hz", "1", "--duration-s", "1", "--temp-switch-degc", "30:5"], "--temp-switch-degc"),
     (["--ramp-hz", "0:10:0"], "--ramp-hz"),
     (["--ramp-hz", "0:10"], "--ramp-hz"),
     (["--release-alpha-deg", "90"], "--release-alpha-deg"),
@@ -69,8 +69,8 @@ def test_hil_plant_sim_refuses(args: list[str], names: str) -> None:
 
 
 MODULUS_BAD = [
-    (["--temps-c", "30", "--amps-mm", "1e300", "--freqs-hz", "10"], "--amps-mm"),
-    (["--temps-c", "nan"], "--temps-c"),
+    (["--temps-degc", "30", "--amps-mm", "1e300", "--freqs-hz", "10"], "--amps-mm"),
+    (["--temps-degc", "nan"], "--temps-degc"),
     (["--freqs-hz", "0"], "--freqs-hz"),
     (["--freqs-hz", ",".join(["5"] * 40)], "--freqs-hz"),
     (["--cycles", "1"], "--cycles"),
@@ -97,7 +97,7 @@ SIL_BAD = [
     (["--at", "1:warp"], "--at"),
     (["--ambient-drift", "1:2garbage"], "--ambient-drift"),
     (["--seed", ""], "--seed"),
-    (["--temp-c", "inf"], "--temp-c"),
+    (["--temp-degc", "inf"], "--temp-degc"),
     (["--duration-s", "1e12"], "--duration-s"),
     (["--fault-mask", "zz"], "--fault-mask"),
     (["--config", "wood"], "--config"),
@@ -118,7 +118,7 @@ def test_rig_sil_refuses(args: list[str], names: str) -> None:
     [
         ("hil_plant_sim", ["--speed-hz", "1", "--duration-s", "0.05"]),
         ("hil_plant_sim", ["--dump-params"]),
-        ("hil_plant_sma_modulus", ["--temps-c", "30", "--amps-mm", "1", "--freqs-hz", "10"]),
+        ("hil_plant_sma_modulus", ["--temps-degc", "30", "--amps-mm", "1", "--freqs-hz", "10"]),
         ("rig_sil", ["--duration-s", "0.05"]),
     ],
 )
@@ -138,7 +138,7 @@ def test_a_write_that_fails_is_an_error(prog: str, args: list[str]) -> None:
 
 
 def test_modulus_loops_out_write_error() -> None:
-    proc = run("hil_plant_sma_modulus", "--temps-c", "30", "--amps-mm", "1", "--freqs-hz", "10",
+    proc = run("hil_plant_sma_modulus", "--temps-degc", "30", "--amps-mm", "1", "--freqs-hz", "10",
                "--loops-out", "/dev/full")  # fmt: skip
     assert proc.returncode == EXIT_RUNTIME
     assert "--loops-out /dev/full" in proc.stderr

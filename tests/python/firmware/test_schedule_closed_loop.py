@@ -77,7 +77,7 @@ def envelopes(d: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndar
 
 
 def start_at(level: float) -> list[str]:
-    return ["--temp-c", f"{level:g}", "--at", f"0.01:chambers:{level:g}:{level:g}"]
+    return ["--temp-degc", f"{level:g}", "--at", f"0.01:chambers:{level:g}:{level:g}"]
 
 
 def write_tables(tmp: Path, plan: Plan, tag: str) -> list[str]:

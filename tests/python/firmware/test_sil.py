@@ -150,7 +150,7 @@ def test_bad_arguments_are_refused(tmp_path: Path) -> None:
         ["--rate-hz", "7"],
         ["--bogus", "1"],
         ["--config", "x"],
-        ["--chamber-rate-up", "0"],
+        ["--chamber-rate-up-k-s", "0"],
         ["--at", "1:schedule-on:3"],
     ):
         proc = subprocess.run(

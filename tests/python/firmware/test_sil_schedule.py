@@ -220,7 +220,7 @@ def test_scheduled_chamber_steps_meet_the_acceptance_figures(tmp_path: Path) -> 
     29.7 degC."""
     table = write_csv(tmp_path / "step.csv", validate_schedule([0.0, 2.0], [30.0, 70.0]))
     out = tmp_path / "steps.csv"
-    proc = run(out, "--config", "sma", "--temp-c", "30", "--duration-s", "300",
+    proc = run(out, "--config", "sma", "--temp-degc", "30", "--duration-s", "300",
                "--rate-hz", "100", "--ambient-drift", "0.5:100", "--schedule", str(table),
                "--at", "1:run:3:2", "--at", "150:speed:1:2")  # fmt: skip
     assert proc.returncode == 0, proc.stderr

@@ -161,9 +161,9 @@ def test_plan_from_harmonic_balance_responses():
 
 def test_cli(tmp_path):
     rc = sp.main(
-        ["--ramp-hz", "0:20:50", "--temps-c", "30,70", "--fallback-bands", "--out",
+        ["--ramp-hz", "0:20:50", "--temps-degc", "30,70", "--fallback-bands", "--out",
          str(tmp_path), "--max-segments", "2", "--grid-hz", "0.5", "--check-speeds-hz", "7.0,12.9",
-         "--sil", "none", "--magnet-temps-c", ""]
+         "--sil", "none", "--magnet-temps-degc", ""]
     )  # fmt: skip
     assert rc == 0
     doc = json.loads((tmp_path / "schedule.json").read_text())

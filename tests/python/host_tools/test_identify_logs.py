@@ -64,7 +64,7 @@ def _sweep_events(speeds: list[float], temp_c: float | None) -> tuple[list[str],
 
 def _sil_sweep(config: str, temp_c: float, speeds: list[float], cfg: bytes) -> CommandTask:
     events, duration = _sweep_events(speeds, None if config == "steel" else temp_c)
-    argv = (str(RIG_SIL), "--config", config, "--params", "@p.cfg@", "--temp-c", f"{temp_c:g}",
+    argv = (str(RIG_SIL), "--config", config, "--params", "@p.cfg@", "--temp-degc", f"{temp_c:g}",
             "--duration-s", f"{duration:g}", "--rate-hz", "500", "--out", "@log.csv@",
             "--result", "@result.json@", *events)  # fmt: skip
     return CommandTask(argv, {"p.cfg": cfg}, ("log.csv", "result.json"), f"{config} {temp_c:g}")
@@ -74,7 +74,7 @@ def _release(cfg: bytes) -> CommandTask:
     base = base_params("steel", SIM)
     shape = mode1_shape(base, rig_params_of(base).steel_lateral_stiffness_n_m())  # type: ignore[attr-defined]
     x_mm = RELEASE_ALPHA_DEG * DEG * shape[2] * 1e3
-    argv = (str(SIM), "--config", "steel", "--params", "@p.cfg@", "--temp-c", "25",
+    argv = (str(SIM), "--config", "steel", "--params", "@p.cfg@", "--temp-degc", "25",
             "--release-alpha-deg", f"{RELEASE_ALPHA_DEG:g}", "--release-housing-mm",
             f"{x_mm:.5f}:0", "--duration-s", "8", "--rate-hz", "1000",
             "--out", "@log.csv@")  # fmt: skip

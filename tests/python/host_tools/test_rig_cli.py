@@ -252,9 +252,9 @@ def test_bridge_command_runs_and_reports_counters(capsys):
                 "rig-cli-test",
                 "--lcm-url",
                 "memq://",
-                "--duration",
+                "--duration-s",
                 "0.2",
-                "--stats-period",
+                "--stats-period-s",
                 "0.05",
             ]
         )
@@ -297,7 +297,7 @@ def test_bridge_bad_dbc_and_bad_interface(tmp_path: Path, capsys):
         main(["bridge", "-i", "nosuchbus", "-c", "0", "--lcm-url", "memq://"])
     assert exc.value.code == 2 and "socketcan" in capsys.readouterr().err
     # no bus given at all
-    assert main(["bridge", "--lcm-url", "memq://", "--duration", "0.1"]) == 2
+    assert main(["bridge", "--lcm-url", "memq://", "--duration-s", "0.1"]) == 2
     assert "-c/--channel" in capsys.readouterr().err
 
 

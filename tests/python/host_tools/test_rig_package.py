@@ -147,7 +147,7 @@ def test_installed_rig_bridge_runs_without_a_dbc_option(installed, tmp_path):
             "pkgtest",
             "--lcm-url",
             "memq://",
-            "--duration",
+            "--duration-s",
             "0.3",
             "--nice",
             "0",

@@ -72,7 +72,7 @@ def test_command_task_sends_inputs_and_returns_outputs(engine: Engine) -> None:
 def test_command_task_runs_a_c_runner_without_shared_files(engine: Engine) -> None:
     if not MODULUS_TOOL.exists():
         pytest.fail(f"{MODULUS_TOOL} not built")
-    argv = (str(MODULUS_TOOL), "--temps-c", "30", "--amps-mm", "1", "--freqs-hz", "10",
+    argv = (str(MODULUS_TOOL), "--temps-degc", "30", "--amps-mm", "1", "--freqs-hz", "10",
             "--out", "@m.csv@")  # fmt: skip
     res = engine.run_commands([CommandTask(argv, outputs=("m.csv",))], label="modulus")[0]
     assert res.returncode == 0, res.stderr

@@ -44,7 +44,7 @@ def run_many(jobs: list[list[str]]) -> list[np.ndarray]:
 
 
 def jacobian(config: str, temp_c: float, extra: list[str] | None = None) -> np.ndarray:
-    proc = run(["--config", config, "--temp-c", str(temp_c), "--linearise", *(extra or [])])
+    proc = run(["--config", config, "--temp-degc", str(temp_c), "--linearise", *(extra or [])])
     assert proc.returncode == 0, proc.stderr
     return np.loadtxt(io.StringIO(proc.stdout), delimiter=",", skiprows=1)
 

@@ -15,7 +15,7 @@ def test_help_documents_every_option():
     proc = run(["--help"])
     assert proc.returncode == 0
     for opt in (
-        "--config", "--params", "--set", "--temp-c", "--temp-switch-c", "--seed",
+        "--config", "--params", "--set", "--temp-degc", "--temp-switch-degc", "--seed",
         "--speed-hz", "--ramp-hz", "--release-alpha-deg", "--release-beta-deg",
         "--sweep-hz", "--dwell-s", "--measure-s", "--linearise", "--dump-params",
         "--duration-s", "--rate-hz", "--out",
@@ -48,7 +48,7 @@ def test_bad_arguments_fail_clearly(tmp_path: Path):
 
 
 def test_csv_columns_have_units_and_config_file_applies(tmp_path: Path):
-    d = csv(["--config", "sma", "--temp-c", "50", "--speed-hz", "7", "--duration-s", "0.5"])
+    d = csv(["--config", "sma", "--temp-degc", "50", "--speed-hz", "7", "--duration-s", "0.5"])
     names = d.dtype.names
     assert names[:6] == ("t_s", "speed_hz", "alpha_rad", "beta_rad", "x_m", "y_m")
     for n in names:
@@ -61,7 +61,7 @@ def test_csv_columns_have_units_and_config_file_applies(tmp_path: Path):
     # the same run from a dumped config file gives the same bits
     cfg = tmp_path / "sma.cfg"
     cfg.write_text(run(["--config", "sma", "--dump-params"]).stdout)
-    e = csv(["--params", str(cfg), "--temp-c", "50", "--speed-hz", "7", "--duration-s", "0.5"])
+    e = csv(["--params", str(cfg), "--temp-degc", "50", "--speed-hz", "7", "--duration-s", "0.5"])
     assert np.array_equal(d["alpha_rad"], e["alpha_rad"])
 
 
@@ -78,8 +78,8 @@ def test_seed_and_rate(tmp_path: Path):
 def test_ramp_and_temperature_switch():
     d = csv(
         [
-            *("--config", "sma", "--temp-c", "30", "--ramp-hz", "0:10:2"),
-            *("--temp-switch-c", "70:1.0", "--duration-s", "3", "--rate-hz", "100"),
+            *("--config", "sma", "--temp-degc", "30", "--ramp-hz", "0:10:2"),
+            *("--temp-switch-degc", "70:1.0", "--duration-s", "3", "--rate-hz", "100"),
         ]
     )
     t = d["t_s"]
@@ -97,7 +97,7 @@ def test_modulus_tool_writes_table_and_loops(tmp_path: Path):
     table, loops = tmp_path / "t.csv", tmp_path / "l.csv"
     proc = subprocess.run(
         [
-            *(str(MODULUS), "--temps-c", "30,70", "--amps-mm", "1", "--freqs-hz", "10"),
+            *(str(MODULUS), "--temps-degc", "30,70", "--amps-mm", "1", "--freqs-hz", "10"),
             *("--out", str(table), "--loops-out", str(loops)),
         ],
         capture_output=True,

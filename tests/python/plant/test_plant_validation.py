@@ -68,12 +68,12 @@ def sweeps() -> dict[tuple[str, float, str], np.ndarray]:
     jobs: dict[tuple[str, float, str], list[str]] = {}
     steel_grid = "6.5:7.2:0.02,7.25:7.45:0.05,7.5:8.1:0.02"
     jobs[("steel", 25.0, "12")] = [
-        *("--config", "steel", "--temp-c", "25", "--sweep-hz", steel_grid),
+        *("--config", "steel", "--temp-degc", "25", "--sweep-hz", steel_grid),
         *("--dwell-s", "8", "--measure-s", "3"),
     ]
     jobs[("steel", 25.0, "up")] = ["--config", "steel", *SWEEP_34_UP]
     for t in (30.0, 50.0, 70.0):
-        base = ["--config", "sma", "--temp-c", str(t)]
+        base = ["--config", "sma", "--temp-degc", str(t)]
         jobs[("sma", t, "12")] = base + SWEEP_12
         jobs[("sma", t, "up")] = base + SWEEP_34_UP
         jobs[("sma", t, "down")] = base + SWEEP_34_DOWN
@@ -167,7 +167,7 @@ def _release_zeta(config: str, temp_c: float, amp_deg: float) -> tuple[float, fl
     """First-mode frequency and damping from the first 3 s of a release in alpha."""
     d = csv(
         [
-            *("--config", config, "--temp-c", str(temp_c)),
+            *("--config", config, "--temp-degc", str(temp_c)),
             *("--release-alpha-deg", str(amp_deg), "--duration-s", "3", "--rate-hz", "100"),
         ]
     )

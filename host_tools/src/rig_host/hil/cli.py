@@ -21,7 +21,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from rig_host.cli_args import integer, number, renamed
 from rig_host.hil import environment
+from rig_host.scenario import RIG_TEMP_RANGE_DEGC as TEMP_RANGE_DEGC
 
 
 def _command(rest: list[str]) -> list[str]:
@@ -35,7 +37,11 @@ def cmd_exec(args: argparse.Namespace) -> int:
     root = environment.project_root()
     run_dir = environment.new_run_dir(args.run)
     res = environment.run(
-        command, run_dir=run_dir, backend=args.backend, timeout_s=args.timeout, echo=not args.quiet
+        command,
+        run_dir=run_dir,
+        backend=args.backend,
+        timeout_s=args.timeout_s,
+        echo=not args.quiet,
     )
     boot = f", boot {res.boot_s:.1f} s" if res.boot_s is not None else ""
     print(
@@ -72,7 +78,7 @@ def cmd_session(args: argparse.Namespace) -> int:
         [spec],
         run_dir=run_dir / "rig",
         backend=args.backend,
-        timeout_s=args.timeout,
+        timeout_s=args.timeout_s,
         echo=not args.quiet,
     ) or [3]
     print(f"rig hil: session exit {status}; files in {run_dir}/", file=sys.stderr)
@@ -99,9 +105,14 @@ def add_parser(sub: Any) -> None:
         p.add_argument("--backend", default="auto", choices=("auto", "vm", "host"))
         p.add_argument("--run", default=None, help="run name: files go to out/<run>/")
         p.add_argument(
-            "--timeout", type=float, default=timeout_s, metavar="S", help="wall-time limit [s]"
+            "--timeout-s",
+            type=number(1.0, 86400.0, "s"),
+            default=timeout_s,
+            metavar="S",
+            help="wall-time limit [s]",
         )
         p.add_argument("--quiet", action="store_true", help="do not echo the console")
+        renamed(p, "--timeout", "--timeout-s")
 
     e = hs.add_parser("exec", help="a command in the rig environment")
     common(e, 1800.0)
@@ -118,15 +129,18 @@ def add_parser(sub: Any) -> None:
         "fields: e.g. the rig's twin hil_plant/configs/sma_rig.cfg)",
     )
     s.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"))
-    s.add_argument("--seed", type=int, default=1)
+    s.add_argument("--seed", type=integer(0, 2**64 - 1), default=1)
     s.add_argument(
-        "--temp-degc", type=float, default=30.0, help="initial chamber temperature [degC]"
+        "--temp-degc",
+        type=number(*TEMP_RANGE_DEGC, "degC"),
+        default=30.0,
+        help="initial chamber temperature [degC]",
     )
     s.add_argument("-c", "--channel", default="vcan0", help="SocketCAN interface (vcan0)")
     s.add_argument("--scenario", default=None, help="scenario file (TOML), on the plant's clock")
     s.add_argument(
         "--bridge-max-rate-hz",
-        type=float,
+        type=number(1e-3, 1e5, "Hz"),
         default=None,
         metavar="HZ",
         help="the bridge receives only frames sent at this rate or slower",
@@ -135,7 +149,11 @@ def add_parser(sub: Any) -> None:
     s.set_defaults(func=cmd_session)
 
     b = hs.add_parser("bench", help="real-time latency and lockstep throughput (make bench-hil)")
-    b.add_argument("--rt-s", type=float, default=20.0, help="real-time run [s]")
-    b.add_argument("--baseline-s", type=float, default=5.0, help="bare timer loop [s]")
-    b.add_argument("--lockstep-s", type=float, default=20.0, help="simulated lockstep [s]")
+    b.add_argument("--rt-s", type=number(0.1, 3600.0, "s"), default=20.0, help="real-time run [s]")
+    b.add_argument(
+        "--baseline-s", type=number(0.1, 3600.0, "s"), default=5.0, help="bare timer loop [s]"
+    )
+    b.add_argument(
+        "--lockstep-s", type=number(0.1, 3600.0, "s"), default=20.0, help="simulated lockstep [s]"
+    )
     b.set_defaults(func=cmd_bench)

@@ -111,7 +111,7 @@ def _modulus_table(req: CaseRequest, cfg: Path, scratch: Path) -> object:
     from rig_host.sma_modulus import ModulusTable
 
     out = scratch / "modulus.csv"
-    cmd = [req.tools.modulus, "--params", str(cfg), "--temps-c", f"{req.temp_c:g}",
+    cmd = [req.tools.modulus, "--params", str(cfg), "--temps-degc", f"{req.temp_c:g}",
            "--amps-mm", MODULUS_AMPS_MM, "--freqs-hz", MODULUS_FREQ_HZ,
            "--out", str(out)]  # fmt: skip
     proc = subprocess.run(cmd, capture_output=True, text=True)
@@ -232,7 +232,7 @@ def _release_once(
     from rig_host import analysis
 
     cmd = [sim, "--config", config, *(("--params", str(cfg)) if cfg is not None else ()),
-           "--temp-c", f"{temp_c:g}", "--release-alpha-deg", f"{alpha_deg:.4f}",
+           "--temp-degc", f"{temp_c:g}", "--release-alpha-deg", f"{alpha_deg:.4f}",
            "--release-housing-mm", f"{x_mm:.5f}:0", "--duration-s", f"{RELEASE_S:g}",
            "--rate-hz", "1000", "--out", "-"]  # fmt: skip
     proc = subprocess.run(cmd, capture_output=True, text=True)
@@ -251,7 +251,7 @@ def ramp_run(req: CaseRequest, cfg: Path, ramp: tuple[float, float, float]) -> d
     """A ramp-up in the time-domain plant (prescribed speed, as the paper's simulations)."""
     f0, f1, dur = ramp
     cmd = [req.tools.sim, "--config", req.config, "--params", str(cfg),
-           "--temp-c", f"{req.temp_c:g}", "--ramp-hz", f"{f0:g}:{f1:g}:{dur:g}",
+           "--temp-degc", f"{req.temp_c:g}", "--ramp-hz", f"{f0:g}:{f1:g}:{dur:g}",
            "--duration-s", f"{dur + 0.5:g}", "--rate-hz", "1000", "--out", "-"]  # fmt: skip
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:

@@ -41,7 +41,7 @@ Modules: `table` (the table format and the firmware's rules), `thermal` (Thermal
 `cli`.
 
 CLI:  python -m rig_host.schedule_planner --ramp-hz 0:20:25 --out DIR
-      [--temps-c 30,40,50,60,70] [--magnet-temps-c 30,50,70] [--modulus-table CSV |
+      [--temps-degc 30,40,50,60,70] [--magnet-temps-degc 30,50,70] [--modulus-table CSV |
       --fallback-bands] [--sil auto|none|PATH] [--sil-budget N]
       [--scheduler tcp://HOST:PORT] [--workers N]
       [--check-speeds-hz F,F,...]

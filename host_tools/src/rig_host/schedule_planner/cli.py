@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rig_host.cli_args import renamed
 from rig_host.schedule_planner.plan import (
     Plan,
     constant_speed_regret,
@@ -63,9 +64,9 @@ def main(argv: list[str] | None = None) -> int:
         "thermal lags; check and refine it in closed loop with rig_sil.",
     )
     ap.add_argument("--ramp-hz", default="0:20:25", help="F0:F1:SECONDS of the design ramp")
-    ap.add_argument("--temps-c", default="30,40,50,60,70", help="candidate levels [degC]")
+    ap.add_argument("--temps-degc", default="30,40,50,60,70", help="candidate levels [degC]")
     ap.add_argument(
-        "--magnet-temps-c", default="30,50,70",
+        "--magnet-temps-degc", default="30,50,70",
         help="magnet temperatures of the HB grid ('' = magnets at the spring temperature)",
     )  # fmt: skip
     ap.add_argument("--out", required=True)
@@ -80,6 +81,8 @@ def main(argv: list[str] | None = None) -> int:
     )  # fmt: skip
     ap.add_argument("--sil-budget", type=int, default=60, help="rig_sil runs for the refinement")
     add_engine_arguments(ap)
+    renamed(ap, "--temps-c", "--temps-degc")
+    renamed(ap, "--magnet-temps-c", "--magnet-temps-degc")
     args = ap.parse_args(argv)
     from rig_host.harmonic_balance import find_modulus_table
     from rig_host.sma_modulus import ModulusTable, ModulusTableError
@@ -88,10 +91,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         f0, f1, dur = (float(v) for v in args.ramp_hz.split(":"))
         ramp = Ramp(f0, f1, dur)
-        temps = [float(v) for v in args.temps_c.split(",") if v]
-        mags = [float(v) for v in args.magnet_temps_c.split(",") if v]
+        temps = [float(v) for v in args.temps_degc.split(",") if v]
+        mags = [float(v) for v in args.magnet_temps_degc.split(",") if v]
         if not temps:
-            raise ScheduleError("--temps-c is empty")
+            raise ScheduleError("--temps-degc is empty")
         if not 0.01 <= args.grid_hz <= 2.0 or not 1 <= args.max_segments <= MAX_ENTRIES:
             raise ScheduleError("need 0.01 <= --grid-hz <= 2 and 1 <= --max-segments <= 16")
         if not 0 <= args.sil_budget <= 1000:

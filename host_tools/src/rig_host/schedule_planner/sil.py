@@ -172,7 +172,7 @@ class SilRunner:
     @staticmethod
     def _start(level: float) -> list[str]:
         # the rig at rest in equilibrium at `level`; the chambers hold it from the start
-        return ["--temp-c", f"{level:g}", "--at", f"0.01:chambers:{level:g}:{level:g}"]
+        return ["--temp-degc", f"{level:g}", "--at", f"0.01:chambers:{level:g}:{level:g}"]
 
     def _tables(self, table: Schedule, steady: Schedule | None) -> list[str]:
         args = ["--schedule", self.table_input(table)]
