@@ -131,6 +131,117 @@ _Static_assert(N_DESC == PLANT_N_PARAMS, "every plant_params_t field needs a PAR
 _Static_assert(sizeof(plant_params_t) == PLANT_N_PARAMS * sizeof(double),
                "plant_params_t must hold doubles only");
 
+/* The physical range of every field, closed [min, max] in the field's unit (hil_plant/README.md
+ * "Parameter ranges" lists the same; a test compares them). plant_params_validate refuses a
+ * value outside it with the field's name; the sign and consistency checks below come on top. */
+typedef struct {
+    const char *name;
+    double min, max;
+} param_range_t;
+static const param_range_t RANGES[] = {
+    {"g_m_s2", 0.0, 100.0},
+    {"mr_kg", 0.0, 1e3},
+    {"m1_kg", 0.0, 1e3},
+    {"m2_kg", 0.0, 1e3},
+    {"It_kg_m2", 0.0, 100.0},
+    {"Ip_kg_m2", 0.0, 100.0},
+    {"kc_N_m_rad", 0.0, 1e6},
+    {"lg_m", 0.0, 10.0},
+    {"l1_m", 0.0, 10.0},
+    {"l2_m", 0.0, 10.0},
+    {"fz1_N", -1e4, 1e4},
+    {"fz2_N", -1e4, 1e4},
+    {"kb1_N_m", 0.0, 1e9},
+    {"kb2_N_m", 0.0, 1e9},
+    {"k1_N_m", -1e9, 1e9},
+    {"k2_N_m", -1e9, 1e9},
+    {"kappa1_N_m3", 0.0, 1e13},
+    {"kappa2_N_m3", 0.0, 1e13},
+    {"cm_1_s", 0.0, 1e3},
+    {"ck_s", 0.0, 1.0},
+    {"ck_Kst_N_m", 0.0, 1e9},
+    {"u_imb_kg_m2", -1.0, 1.0},
+    {"phi_u_rad", -100.0, 100.0},
+    {"e1_m", 0.0, 0.1},
+    {"phi1_rad", -100.0, 100.0},
+    {"e2_m", 0.0, 0.1},
+    {"phi2_rad", -100.0, 100.0},
+    {"mag_remanence_coef_1_K", 0.0, 0.1},
+    {"mag_ref_degc", -50.0, 200.0},
+    {"mag_tau_s", 0.0, 1e5},
+    {"spring_model", 0.0, 2.0},
+    {"spring_hp_m", 0.0, 1.0},
+    {"spring_h0_m", 0.0, 1.0},
+    {"spring_r_m", 0.0, 0.1},
+    {"spring_wire_c_m", 0.0, 0.1},
+    {"steel_Kt_N_m", 0.0, 1e7},
+    {"steel_Ft0_N", 0.0, 1e4},
+    {"spring_Ksolid_N_m", 0.0, 1e10},
+    {"linear_K_N_m", 0.0, 1e9},
+    {"sma_lambda_m", 0.0, 1.0},
+    {"sma_u0_m", 0.0, 1.0},
+    {"sma_T_lo_degc", -50.0, 200.0},
+    {"sma_T_mid_degc", -50.0, 200.0},
+    {"sma_T_hi_degc", -50.0, 200.0},
+    {"sma_F0_lo_N", -1e4, 1e4},
+    {"sma_F0_mid_N", -1e4, 1e4},
+    {"sma_F0_hi_N", -1e4, 1e4},
+    {"sma_kb_lo_N_m", -1e7, 1e7},
+    {"sma_kb_mid_N_m", -1e7, 1e7},
+    {"sma_kb_hi_N_m", -1e7, 1e7},
+    {"sma_kh_lo_N_m", 0.0, 1e7},
+    {"sma_kh_mid_N_m", 0.0, 1e7},
+    {"sma_kh_hi_N_m", 0.0, 1e7},
+    {"sma_zs_lo_N", 0.0, 1e4},
+    {"sma_zs_mid_N", 0.0, 1e4},
+    {"sma_zs_hi_N", 0.0, 1e4},
+    {"sma_bw_n", 0.0, 100.0},
+    {"sma_bw_beta", 0.0, 1.0},
+    {"sma_zs2_lo_N", 0.0, 1e4},
+    {"sma_zs2_mid_N", 0.0, 1e4},
+    {"sma_zs2_hi_N", 0.0, 1e4},
+    {"sma_uy2_m", 0.0, 1.0},
+    {"sma_bw2_n", 0.0, 100.0},
+    {"spring_rho_kg_m3", 0.0, 1e5},
+    {"spring_cp_J_kgK", 0.0, 1e5},
+    {"spring_h_W_m2K", 0.0, 1e6},
+    {"motor_R_ohm", 0.0, 1e4},
+    {"motor_L_H", 0.0, 10.0},
+    {"motor_kt_N_m_A", 0.0, 100.0},
+    {"motor_ke_V_s_rad", 0.0, 100.0},
+    {"motor_J_extra_kg_m2", 0.0, 100.0},
+    {"motor_b_N_m_s", 0.0, 1e3},
+    {"motor_Tc_N_m", 0.0, 1e3},
+    {"motor_Tc_omega_rad_s", 0.0, 1e4},
+    {"motor_supply_V", 0.0, 1e4},
+    {"motor_ilim_A", 0.0, 1e4},
+    {"motor_ilim_tau_s", 0.0, 100.0},
+    {"chamber_tau_s", 0.0, 1e5},
+    {"chamber_G_W_K", 0.0, 1e5},
+    {"heater_max_W", 0.0, 1e6},
+    {"heater_delay_s", 0.0, 10.0},
+    {"ambient_degc", -50.0, 200.0},
+    {"tc_tau_s", 0.0, 1e3},
+    {"tc_noise_degc", 0.0, 100.0},
+    {"tc_resolution_degc", 0.0, 100.0},
+    {"encoder_counts_rev", 0.0, 1e9},
+    {"probe_height_m", -10.0, 10.0},
+    {"probe_sens_V_m", 0.0, 1e9},
+    {"probe_range_m", 0.0, 1.0},
+    {"probe_noise_m", 0.0, 1.0},
+    {"accel_range_m_s2", 0.0, 1e6},
+    {"accel_noise_m_s2", 0.0, 1e4},
+    {"current_noise_A", 0.0, 1e3},
+    {"contact_clearance_m", 0.0, 1.0},
+    {"contact_k_N_m", 0.0, 1e12},
+    {"contact_c_N_s_m", 0.0, 1e9},
+    {"contact_mu", 0.0, 10.0},
+    {"contact_v_eps_m_s", 0.0, 100.0},
+    {"shaft_radius_m", 0.0, 1.0},
+    {"physics_dt_s", 1e-5, 1e-3},
+};
+_Static_assert(sizeof RANGES / sizeof RANGES[0] == PLANT_N_PARAMS, "every field needs a range");
+
 const char *plant_param_name(size_t i)
 {
     return i < N_DESC ? PARAMS[i].name : NULL;
@@ -585,6 +696,18 @@ int plant_params_validate(const plant_params_t *p, char *err, size_t err_size)
         (void)plant_params_get(p, NONNEG[i], &v);
         if (!(v >= 0.0)) {
             fmt(err, err_size, "%s: must be >= 0 (is %g)", NONNEG[i], v);
+            return PLANT_EINVAL;
+        }
+    }
+    for (size_t i = 0; i < N_DESC; i++) {
+        const double v = *field_ptr((plant_params_t *)p, i);
+        if (strcmp(RANGES[i].name, PARAMS[i].name) != 0) {
+            fmt(err, err_size, "%s: the range table is out of order (params.c)", PARAMS[i].name);
+            return PLANT_EINVAL;
+        }
+        if (!(v >= RANGES[i].min && v <= RANGES[i].max)) {
+            fmt(err, err_size, "%s: %g is outside [%g, %g] %s", PARAMS[i].name, v, RANGES[i].min,
+                RANGES[i].max, PARAMS[i].unit);
             return PLANT_EINVAL;
         }
     }

@@ -103,6 +103,8 @@ static void test_config_file(void)
     expect_error("base = brass\n", PLANT_ENOENT, ":1: base: unknown configuration");
     expect_error("physics_dt_s = 3e-4\n", PLANT_EINVAL, ":1: physics_dt_s");
     expect_error("mr_kg = 1\nm2_kg = -1\n", PLANT_EINVAL, ":2: m2_kg: must be > 0");
+    expect_error("mr_kg = 1e300\n", PLANT_EINVAL, ":1: mr_kg: 1e+300 is outside [0, 1000] kg");
+    expect_error("base = sma\nsma_bw_n = 101\n", PLANT_EINVAL, ":2: sma_bw_n: 101 is outside");
     TEST_ASSERT_EQUAL_INT64(PLANT_EIO,
                             plant_params_load_file(&P, "/nonexistent/x.cfg", err, sizeof err));
     TEST_ASSERT_NOT_NULL(strstr(err, "/nonexistent/x.cfg"));

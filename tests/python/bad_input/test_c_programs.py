@@ -113,6 +113,54 @@ def test_rig_sil_refuses(args: list[str], names: str) -> None:
     one_line_error(proc, "rig_sil", names)
 
 
+# The programs on the bus check every argument before they open the CAN channel (vcan9 need
+# not exist: a refusal comes first).
+CTRL_BAD = [
+    (["--duration-s", "1e300"], "--duration-s"),
+    (["--duration-s", "1e12"], "--duration-s"),
+    (["--duration-s", "nan"], "--duration-s"),
+    (["--duration-s", "0"], "--duration-s"),
+    (["--status-s", "1e300"], "--status-s"),
+    (["--rt-prio", "100"], "--rt-prio"),
+    (["--rt-prio", "50.5"], "--rt-prio"),
+    (["--rcvbuf", "-1"], "--rcvbuf"),
+    (["--sensor-timeout-ms", "1"], "--sensor-timeout-ms"),
+    (["--host-timeout-ms", "inf"], "--host-timeout-ms"),
+    (["--fault-mask", "-1"], "--fault-mask"),
+    (["--bogus"], "--bogus"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("args", "names"), CTRL_BAD)
+def test_rig_ctrl_refuses(args: list[str], names: str) -> None:
+    proc = run("rig_ctrl", "-c", "vcan9", *args)
+    assert proc.returncode == EXIT_USAGE, proc.stderr
+    one_line_error(proc, "rig_ctrl", names)
+
+
+PLANT_BAD = [
+    (["--duration-s", "1e300"], "--duration-s"),
+    (["--duration-s", "-1"], "--duration-s"),
+    (["--seed", "1e3"], "--seed"),
+    (["--seed", "-1"], "--seed"),
+    (["--seed", "18446744073709551616"], "--seed"),  # 2^64: read as a double it passed
+    (["--temp-degc", "150"], "--temp-degc"),
+    (["--lockstep-timeout-ms", "0"], "--lockstep-timeout-ms"),
+    (["--lost-after", "2.5"], "--lost-after"),
+    (["--truth-every", "0"], "--truth-every"),
+    (["--wait-controller-s", "1e300"], "--wait-controller-s"),
+    (["--config", "wood"], "--config"),
+    (["--params", "/nope.cfg"], "--params"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("args", "names"), PLANT_BAD)
+def test_plant_node_refuses(args: list[str], names: str) -> None:
+    proc = run("hil_plant", "-c", "vcan9", "--config", "sma", "--mode", "lockstep", *args)
+    assert proc.returncode == EXIT_USAGE, proc.stderr
+    one_line_error(proc, "hil_plant", names)
+
+
 @pytest.mark.parametrize(
     ("prog", "args"),
     [
