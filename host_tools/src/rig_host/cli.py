@@ -318,6 +318,19 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return EXIT_CHECKS_FAILED if args.strict and rep["failed"] else 0
 
 
+def _check_doc(doc: Path, begin: str, end: str) -> None:
+    """--doc: a document that can be read and written and has the generated block."""
+    try:
+        text = doc.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        why = getattr(exc, "strerror", None) or str(exc)
+        raise RigError(f"--doc {doc}: cannot read: {why}") from None
+    if begin not in text or end not in text:
+        raise RigError(f"--doc {doc}: no generated block ({begin} ... {end})")
+    if not os.access(doc, os.W_OK):
+        raise RigError(f"--doc {doc}: not writable")
+
+
 def cmd_faults(args: argparse.Namespace) -> int:
     from rig_host import faults
 
@@ -325,15 +338,17 @@ def cmd_faults(args: argparse.Namespace) -> int:
         for r in faults.ROWS:
             print(f"{r.id:28s} {r.fault or ' '.join(r.events)}")
         return 0
+    # outputs before the minute of runs: a folder or document that cannot be written is exit 2
+    out = cli_args.out_dir(args.out, "--out")
+    if args.doc:
+        _check_doc(Path(args.doc), faults.BEGIN, faults.END)
     t0 = time.monotonic()
     when = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     from rig_host.tasks import Engine, EngineOptions
 
     with Engine(EngineOptions.from_args(args)) as engine:
-        results = faults.run_matrix(
-            Path(args.build), Path(args.out), only=args.only or (), engine=engine
-        )
-    jpath, hpath = faults.write_outputs(Path(args.out), results, when)
+        results = faults.run_matrix(Path(args.build), out, only=args.only or (), engine=engine)
+    jpath, hpath = faults.write_outputs(out, results, when)
     if args.doc:
         faults.write_doc(Path(args.doc), results, when)
     for r in results:
@@ -354,8 +369,13 @@ def cmd_faults(args: argparse.Namespace) -> int:
 def cmd_export(args: argparse.Namespace) -> int:
     from rig_host import export
 
-    run = export.read_run(args.run, args.dbc)
     out = Path(args.out) if args.out else export.default_output(args.run, args.to)
+    run = export.read_run(args.run, args.dbc)
+    # the output is checked before anything is written (exit 2); a write that fails later is 3
+    if args.to in ("mf4", "mcap"):
+        cli_args.out_file(out, "--out")
+    else:
+        cli_args.out_dir(out, "--out")
     files = export.export(run, args.to, out)
     n = sum(len(s) for s in run.series)
     print(

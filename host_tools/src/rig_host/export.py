@@ -107,6 +107,9 @@ def is_lcm_log(path: Path) -> bool:
     return head == logio.LCM_SYNC.to_bytes(4, "big")
 
 
+CAN_TIME_MAX_S = 1e10  # [s] latest CAN log time stamp taken (Unix time, year 2286)
+
+
 def read_can_frames(path: Path, issues: list[str] | None = None) -> Iterator[Any]:
     """Every frame of a CAN log (candump .log, .asc, .blf, .trc) through python-can.
 
@@ -122,10 +125,20 @@ def read_can_frames(path: Path, issues: list[str] | None = None) -> Iterator[Any
     except (ValueError, OSError) as exc:
         raise RigError(f"{path}: cannot read as a CAN log: {exc}") from None
     n = 0
+    bad_time = 0
     try:
         for frame in reader:
+            t = float(frame.timestamp)
+            if not (math.isfinite(t) and 0.0 <= t <= CAN_TIME_MAX_S):
+                bad_time += 1
+                continue
             n += 1
             yield frame
+        if bad_time and issues is not None:
+            issues.append(
+                f"{path}: {bad_time} frame(s) with a time stamp outside 0..{CAN_TIME_MAX_S:g} s "
+                "(or not finite) skipped"
+            )
     except (ValueError, IndexError, TypeError) as exc:
         if n == 0:
             raise RigError(f"{path}: not a CAN log python-can can parse ({exc})") from None
@@ -475,11 +488,14 @@ def write_mf4(run: Run, path: Path) -> list[Path]:
             mdf.append(sigs, acq_name=s.name, comment=s.comment)
     path.parent.mkdir(parents=True, exist_ok=True)
     try:
-        mdf.save(path, overwrite=True)
+        saved = mdf.save(path, overwrite=True)
     except OSError as exc:
         raise RigError(f"{path}: cannot write: {exc}", exit_code=3) from None
     finally:
         mdf.close()
+    # asammdf logs a failed write (a full disk, /dev/full) instead of raising: check the file
+    if Path(saved) != path or not path.is_file() or path.stat().st_size == 0:
+        raise RigError(f"{path}: write failed (nothing or not all of it was written)", exit_code=3)
     return [path]
 
 
@@ -521,44 +537,48 @@ def write_mcap(run: Run, path: Path) -> list[Path]:
         f = path.open("wb")
     except OSError as exc:
         raise RigError(f"{path}: cannot write: {exc.strerror}", exit_code=3) from None
-    with f:
-        writer = Writer(f)
-        writer.start(profile="", library="rig_host")
-        ids = []
-        for s in run.series:
-            schema_id = writer.register_schema(
-                name=s.type_name, encoding="jsonschema", data=json.dumps(mcap_schema(s)).encode()
-            )
-            ids.append(
-                writer.register_channel(
-                    topic=f"/{s.name}",
-                    message_encoding="json",
-                    schema_id=schema_id,
-                    metadata={"units": json.dumps(s.units)},
-                )
-            )
-        # Messages in log-time order across channels, as a recorder would have written them.
-        order = sorted(
-            (
-                (round(float(t) * 1e9), k, i)
-                for k, s in enumerate(run.series)
-                for i, t in enumerate(s.t_s)
-            )
-        )
-        base_ns = run.start_time_us * 1000
-        for t_ns, k, i in order:
-            writer.add_message(
-                channel_id=ids[k],
-                log_time=base_ns + t_ns,
-                publish_time=base_ns + t_ns,
-                sequence=i,
-                data=json.dumps(mcap_message(run.series[k], i)).encode(),
-            )
-        writer.add_metadata(
-            "run", {"source": str(run.source), "start_time_us": str(run.start_time_us)}
-        )
-        writer.finish()
+    try:
+        with f:
+            _mcap_write(run, Writer(f))
+    except OSError as exc:
+        raise RigError(f"{path}: write failed: {exc.strerror or exc}", exit_code=3) from None
     return [path]
+
+
+def _mcap_write(run: Run, writer: Any) -> None:
+    writer.start(profile="", library="rig_host")
+    ids = []
+    for s in run.series:
+        schema_id = writer.register_schema(
+            name=s.type_name, encoding="jsonschema", data=json.dumps(mcap_schema(s)).encode()
+        )
+        ids.append(
+            writer.register_channel(
+                topic=f"/{s.name}",
+                message_encoding="json",
+                schema_id=schema_id,
+                metadata={"units": json.dumps(s.units)},
+            )
+        )
+    # Messages in log-time order across channels, as a recorder would have written them.
+    order = sorted(
+        (
+            (round(float(t) * 1e9), k, i)
+            for k, s in enumerate(run.series)
+            for i, t in enumerate(s.t_s)
+        )
+    )
+    base_ns = run.start_time_us * 1000
+    for t_ns, k, i in order:
+        writer.add_message(
+            channel_id=ids[k],
+            log_time=base_ns + t_ns,
+            publish_time=base_ns + t_ns,
+            sequence=i,
+            data=json.dumps(mcap_message(run.series[k], i)).encode(),
+        )
+    writer.add_metadata("run", {"source": str(run.source), "start_time_us": str(run.start_time_us)})
+    writer.finish()
 
 
 WRITERS: dict[str, Callable[[Run, Path], list[Path]]] = {

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from rig_host import cli_args
 from rig_host.identify.model import PARAMETERS, REPO_ROOT, FitSpace, IdentifyError, base_params
 from rig_host.identify.targets import PeakTarget, ReleaseTarget, read_peaks, read_release
 from rig_host.tasks import Engine, EngineOptions, add_engine_arguments
@@ -108,12 +109,14 @@ def cmd_identify(args: argparse.Namespace) -> int:
         return 0
     if not 1 <= args.max_evaluations <= 500:
         raise IdentifyError("--max-evaluations must be 1..500")
+    # outputs first: a fit of minutes must not end in a folder that cannot be written
+    out = cli_args.out_dir(args.out, "--out")
+    cfg_dir = cli_args.out_dir(args.config_dir, "--config-dir") if args.config_dir else out
     targets: list[PeakTarget | ReleaseTarget] = []
     for path in args.peaks:
         targets += read_peaks(path)
     for path in args.release:
         targets += read_release(path)
-    out = Path(args.out)
     if args.logs:
         from rig_host.identify.logs import targets_from_manifest
 
@@ -133,7 +136,6 @@ def cmd_identify(args: argparse.Namespace) -> int:
     space = FitSpace(names, base, fixed={k: v for k, v in given.items() if k not in names})
     start = space.start(given)
     tools = Tools(str(Path(args.sim).resolve()), str(Path(args.modulus_tool).resolve()))
-    out.mkdir(parents=True, exist_ok=True)
 
     def log(msg: str) -> None:
         print(msg, file=sys.stderr, flush=True)
@@ -154,8 +156,6 @@ def cmd_identify(args: argparse.Namespace) -> int:
         f"fitted: {', '.join(names) or '(none)'}",
         "on top of the builtin set named by `base` (the paper's model).",
     ]
-    cfg_dir = Path(args.config_dir) if args.config_dir else out
-    cfg_dir.mkdir(parents=True, exist_ok=True)
     written = []
     for config, text in res.config_files(header).items():
         path = cfg_dir / f"{config}_rig.cfg"

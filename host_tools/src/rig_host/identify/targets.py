@@ -27,10 +27,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from rig_host.identify.model import IdentifyError
+from rig_host.scenario import RIG_TEMP_RANGE_DEGC
 
 AMP_TOL_PCT = 10.0  # the twin's goal per peak amplitude [%]
 F_TOL_HZ = 0.15  # the twin's goal per peak frequency [Hz]
 QUANTITIES = ("zeta_pct", "f_hz", "f_drop_hz")
+TEMP_RANGE_DEGC = RIG_TEMP_RANGE_DEGC  # [degC] what the runners take (--temp-degc)
 
 
 @dataclass(frozen=True)
@@ -115,6 +117,25 @@ def _num(path: Path, n: int, row: dict[str, str], key: str, default: float | Non
     return v
 
 
+def _ranged(
+    path: Path,
+    n: int,
+    row: dict[str, str],
+    key: str,
+    lo: float,
+    hi: float,
+    default: float | None = None,
+    *,
+    lo_open: bool = False,
+) -> float:
+    """A number of the row in [lo, hi] ((lo, hi] with lo_open), else one error naming it."""
+    v = _num(path, n, row, key, default)
+    if not (lo < v if lo_open else lo <= v) or not v <= hi:
+        where = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]"
+        raise IdentifyError(f"{path}:{n}: {key}: {v:g} is outside {where}")
+    return v
+
+
 def _config(path: Path, n: int, row: dict[str, str]) -> str:
     c = row["config"]
     if c not in ("steel", "sma"):
@@ -126,20 +147,21 @@ def read_peaks(path: str | Path) -> list[PeakTarget]:
     p = Path(path)
     out = []
     for n, row in _rows(p, ("config", "temp_degc", "mode", "amp_deg", "f_hz")):
-        mode = int(_num(p, n, row, "mode"))
-        if mode not in (1, 2, 3, 4):
-            raise IdentifyError(f"{p}:{n}: mode must be 1..4, not {mode}")
+        mode_v = _num(p, n, row, "mode")
+        if mode_v not in (1, 2, 3, 4):
+            raise IdentifyError(f"{p}:{n}: mode must be 1..4, not {row['mode']!r}")
+        mode = int(mode_v)
         sweep = row.get("sweep", "") or "max"
         if sweep not in ("max", "up", "down"):
             raise IdentifyError(f"{p}:{n}: sweep must be max, up or down, not {sweep!r}")
-        amp, f = _num(p, n, row, "amp_deg"), _num(p, n, row, "f_hz")
-        temp = _num(p, n, row, "temp_degc")
-        if not (0 < amp < 10 and 1 < f < 50 and -20 <= temp <= 150):
-            raise IdentifyError(f"{p}:{n}: amp_deg/f_hz/temp_degc out of range")
+        amp = _ranged(p, n, row, "amp_deg", 0.0, 10.0, lo_open=True)
+        f = _ranged(p, n, row, "f_hz", 1.0, 50.0)
+        temp = _ranged(p, n, row, "temp_degc", *TEMP_RANGE_DEGC)
+        amp_tol = _ranged(p, n, row, "amp_tol_pct", 0.0, 100.0, AMP_TOL_PCT, lo_open=True)
+        f_tol = _ranged(p, n, row, "f_tol_hz", 0.0, 10.0, F_TOL_HZ, lo_open=True)
         out.append(
             PeakTarget(
-                _config(p, n, row), temp, mode, amp, f, sweep,
-                _num(p, n, row, "amp_tol_pct", AMP_TOL_PCT), _num(p, n, row, "f_tol_hz", F_TOL_HZ),
+                _config(p, n, row), temp, mode, amp, f, sweep, amp_tol, f_tol,
                 row.get("source", ""),
             )
         )  # fmt: skip
@@ -159,10 +181,12 @@ def read_release(path: str | Path) -> list[ReleaseTarget]:
         tol = _num(p, n, row, "tolerance")
         if not tol > 0:
             raise IdentifyError(f"{p}:{n}: tolerance must be > 0")
+        temp = _ranged(p, n, row, "temp_degc", *TEMP_RANGE_DEGC)
+        amp = _ranged(p, n, row, "amp_deg", 0.0, 10.0, lo_open=True)
         out.append(
             ReleaseTarget(
-                _config(p, n, row), _num(p, n, row, "temp_degc"), q, _num(p, n, row, "amp_deg"),
-                _num(p, n, row, "value"), tol, ref, row.get("source", ""),
+                _config(p, n, row), temp, q, amp, _num(p, n, row, "value"), tol, ref,
+                row.get("source", ""),
             )
         )  # fmt: skip
     return out
