@@ -233,6 +233,39 @@ int cli_renamed_error(const char *prog, const char *old_name, const cli_renamed_
     return RIG_EXIT_USAGE;
 }
 
+int cli_parse_options(const cli_options_t *o, int argc, char **argv, void *user)
+{
+    opterr = 0; /* our own one-line messages */
+    optind = 1;
+    int opt;
+    int index = -1;
+    while ((opt = getopt_long(argc, argv, o->optstring, o->longopts, &index)) != -1) {
+        if (opt == 'h') {
+            for (const char *const *u = o->usage; *u != NULL; ++u) {
+                fputs(*u, stdout);
+            }
+            exit(RIG_EXIT_OK);
+        }
+        if (opt == '?' || opt == ':') {
+            return cli_getopt_error(o->prog, opt, argv, optind);
+        }
+        if (opt == CLI_OPT_RENAMED) {
+            return cli_renamed_error(o->prog, o->longopts[index].name, o->renamed, o->n_renamed);
+        }
+        const int rc = o->parse(opt, optarg, user);
+        if (rc != 0) {
+            return rc < 0 ? RIG_EXIT_USAGE : rc;
+        }
+        index = -1;
+    }
+    if (!o->positional && optind < argc) {
+        fprintf(stderr, "%s: '%s': unexpected argument (see %s --help)\n", o->prog, argv[optind],
+                o->prog);
+        return RIG_EXIT_USAGE;
+    }
+    return 0;
+}
+
 int cli_getopt_error(const char *prog, int opt, char *const *argv, int next_index)
 {
     const char *arg = next_index > 0 ? argv[next_index - 1] : "?";

@@ -20,6 +20,8 @@
 #ifndef CLI_ARGS_H
 #define CLI_ARGS_H
 
+#include <getopt.h>
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -79,6 +81,26 @@ typedef struct {
  * "prog: --temp-c is now --temp-degc (see prog --help)". Returns RIG_EXIT_USAGE. */
 int cli_renamed_error(const char *prog, const char *old_name, const cli_renamed_t *renamed,
                       size_t n);
+
+/** A program's command line, for cli_parse_options. */
+typedef struct {
+    const char *prog;              /**< for messages */
+    const char *optstring;         /**< getopt_long's, starting with ':' (e.g. ":c:h") */
+    const struct option *longopts; /**< "help" maps to 'h'; old names to CLI_OPT_RENAMED */
+    const char *const *usage;      /**< texts printed by -h/--help, NULL-terminated */
+    const cli_renamed_t *renamed;  /**< the old names of longopts, may be NULL */
+    size_t n_renamed;
+    /** One option: 0, a negative errno after a message, or an exit status after a message. */
+    int (*parse)(int opt, const char *value, void *user);
+    bool positional; /**< leave the arguments after the options to the caller */
+} cli_options_t;
+
+/** getopt_long over argv with the one error style: -h/--help prints the usage and exits 0;
+ * an unknown option, a missing value, an old name (cli_renamed_error), an option parse()
+ * refuses and, unless o->positional, an argument after the options are one line and give
+ * RIG_EXIT_USAGE. Returns 0 (optind is then the first positional argument) or the exit status
+ * (RIG_EXIT_USAGE, or parse()'s own positive status). */
+int cli_parse_options(const cli_options_t *o, int argc, char **argv, void *user);
 
 /** Open an output: "-" is stdout. On failure a message naming opt and path, -errno. */
 int cli_output_open(const char *prog, const char *opt, const char *path, FILE **f);

@@ -297,8 +297,9 @@ static const cli_renamed_t RENAMED[] = {
     {"chamber-fast-tau", "chamber-fast-tau-s"},
 };
 
-static int parse_option(int opt, const char *v, args_t *a)
+static int parse_option(int opt, const char *v, void *user)
 {
+    args_t *a = user;
     static const cli_field_t DRIFT[2] = {{"A", -DRIFT_MAX_K, DRIFT_MAX_K, "K"},
                                          {"P", 1e-3, DURATION_MAX_S, "s"}};
     static const cli_field_t HEADROOM[2] = {{"U", 1e-6, 1.0, ""}, {"D", 1e-6, 1.0, ""}};
@@ -411,30 +412,17 @@ static int parse_args(int argc, char **argv, args_t *a)
                   .duration_s = 10.0,
                   .rate_hz = 100.0,
                   .out = "-"};
-    opterr = 0;
-    optind = 1;
-    int opt;
-    int index = -1;
-    while ((opt = getopt_long(argc, argv, ":h", LONG_OPTS, &index)) != -1) {
-        if (opt == CLI_OPT_RENAMED) {
-            return cli_renamed_error(PROG, LONG_OPTS[index].name, RENAMED,
-                                     sizeof RENAMED / sizeof RENAMED[0]);
-        }
-        if (opt == 'h') {
-            fputs(USAGE, stdout);
-            fputs(USAGE_OUTPUT, stdout);
-            exit(RIG_EXIT_OK);
-        }
-        if (opt == '?' || opt == ':') {
-            return cli_getopt_error(PROG, opt, argv, optind);
-        }
-        const int rc = parse_option(opt, optarg, a);
-        if (rc != 0) {
-            return rc;
-        }
-    }
-    if (optind < argc) {
-        return bad("unexpected argument", argv[optind]);
+    static const char *const usage[] = {USAGE, USAGE_OUTPUT, NULL};
+    static const cli_options_t options = {.prog = PROG,
+                                          .optstring = ":h",
+                                          .longopts = LONG_OPTS,
+                                          .usage = usage,
+                                          .renamed = RENAMED,
+                                          .n_renamed = sizeof RENAMED / sizeof RENAMED[0],
+                                          .parse = parse_option};
+    const int rc = cli_parse_options(&options, argc, argv, a);
+    if (rc != 0) {
+        return rc;
     }
     for (int i = 0; i < a->n_ev; ++i) {
         if (a->ev[i].tick > lround(a->duration_s * 1000.0)) {

@@ -150,11 +150,33 @@ static int64_t mono_ms(void)
     return (int64_t)ts.tv_sec * 1000 + ts.tv_nsec / 1000000;
 }
 
+typedef struct {
+    const char *url;
+    const char *regex;
+    const char *stats_path;
+} args_t;
+
+static int parse_option(int opt, const char *v, void *user)
+{
+    args_t *a = user;
+    switch (opt) {
+    case 'u':
+        a->url = v;
+        break;
+    case 'r':
+        a->regex = v;
+        break;
+    case 's':
+        a->stats_path = v;
+        break;
+    default:
+        return RIG_EXIT_USAGE;
+    }
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
-    const char *url = getenv("LCM_DEFAULT_URL");
-    const char *regex = ".*";
-    const char *stats_path = NULL;
     static const struct option long_options[] = {
         {"lcm-url", required_argument, NULL, 'u'},
         {"lcm-channel", required_argument, NULL, 'r'},
@@ -164,33 +186,25 @@ int main(int argc, char **argv)
         {NULL, 0, NULL, 0},
     };
     static const cli_renamed_t renamed[] = {{"channel", "lcm-channel"}};
-    opterr = 0; /* our own one-line messages */
-    int opt;
-    int index = -1;
-    while ((opt = getopt_long(argc, argv, ":h", long_options, &index)) != -1) {
-        switch (opt) {
-        case CLI_OPT_RENAMED:
-            return cli_renamed_error("hil_lcm_logger", long_options[index].name, renamed,
-                                     sizeof renamed / sizeof renamed[0]);
-        case 'h':
-            printf("usage: hil_lcm_logger [--lcm-url URL] [--lcm-channel REGEX] [--stats FILE] "
-                   "LOGFILE\n");
-            return 0;
-        case 'u':
-            url = optarg;
-            break;
-        case 'r':
-            regex = optarg;
-            break;
-        case 's':
-            stats_path = optarg;
-            break;
-        default:
-            fprintf(stderr, "hil_lcm_logger: %s: %s (--help)\n", argv[optind - 1],
-                    opt == ':' ? "needs a value" : "unknown option");
-            return 2;
-        }
+    static const char *const usage[] = {
+        "usage: hil_lcm_logger [--lcm-url URL] [--lcm-channel REGEX] [--stats FILE] LOGFILE\n",
+        NULL};
+    static const cli_options_t options = {.prog = "hil_lcm_logger",
+                                          .optstring = ":h",
+                                          .longopts = long_options,
+                                          .usage = usage,
+                                          .renamed = renamed,
+                                          .n_renamed = 1,
+                                          .parse = parse_option,
+                                          .positional = true};
+    args_t a = {.url = getenv("LCM_DEFAULT_URL"), .regex = ".*"};
+    const int parsed = cli_parse_options(&options, argc, argv, &a);
+    if (parsed != 0) {
+        return parsed;
     }
+    const char *url = a.url;
+    const char *regex = a.regex;
+    const char *stats_path = a.stats_path;
     if (optind != argc - 1) {
         fprintf(stderr, "hil_lcm_logger: give exactly one LOGFILE (--help)\n");
         return 2;

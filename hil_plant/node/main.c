@@ -56,6 +56,7 @@ typedef struct {
     const char *config;
     const char *params_path; /* plant config file on top of config, or NULL */
     hil_node_mode_t mode;
+    bool have_mode; /* --mode was given (it is required) */
     double duration_s;
     uint64_t seed;
     double temp_degc;
@@ -78,31 +79,28 @@ static uint32_t now_us32(void)
     return (uint32_t)((uint64_t)(rt_mono_ns() / 1000) & 0xFFFFFFFFu);
 }
 
-static void usage(FILE *f)
-{
-    fprintf(f,
-            "usage: hil_plant -c IFACE --config steel|sma [--params FILE]\n"
-            "         --mode realtime|lockstep\n"
-            "         [--duration-s S] [--seed N] [--temp-degc T] [--lockstep-timeout-ms MS]\n"
-            "         [--lost-after N] [--lost-after-ms MS] [--lcm-url URL | --no-lcm]\n"
-            "         [--truth-every N]\n"
-            "         [--stats FILE] [--no-rt] [--wait-controller-s S]\n"
-            "  --config steel|sma      builtin plant parameters\n"
-            "  --params FILE           plant config file on top (format: hil_plant/README.md)\n"
-            "  --duration-s S          simulated seconds to run, 0..1e7, 0 = until\n"
-            "                          SIGINT/SIGTERM (0)\n"
-            "  --seed N                plant noise seed, 0..2^64-1 (1)\n"
-            "  --temp-degc T           initial air/spring/magnet temperature, -20..120 degC (30)\n"
-            "  --lockstep-timeout-ms   wait for the controller's frame per tick, 0.001..60000\n"
-            "                          (100)\n"
-            "  --lost-after N          misses in a row before the safe state, 1..1000000\n"
-            "                          (lockstep 3, real time 20 = 20 ms)\n"
-            "  --lost-after-ms MS      also safe state at a miss MS after the last accepted\n"
-            "                          command, 0..1000000 (0 = off) (0)\n"
-            "  --truth-every N         publish PLANT_TRUTH every N ticks, 1..1000000 (1)\n"
-            "  --wait-controller-s S   lockstep: resend tick 0 until the controller answers,\n"
-            "                          give up after S s, 0..86400 (0 = wait forever) (30)\n");
-}
+static const char USAGE[] =
+    "usage: hil_plant -c IFACE --config steel|sma [--params FILE]\n"
+    "         --mode realtime|lockstep\n"
+    "         [--duration-s S] [--seed N] [--temp-degc T] [--lockstep-timeout-ms MS]\n"
+    "         [--lost-after N] [--lost-after-ms MS] [--lcm-url URL | --no-lcm]\n"
+    "         [--truth-every N]\n"
+    "         [--stats FILE] [--no-rt] [--wait-controller-s S]\n"
+    "  --config steel|sma      builtin plant parameters\n"
+    "  --params FILE           plant config file on top (format: hil_plant/README.md)\n"
+    "  --duration-s S          simulated seconds to run, 0..1e7, 0 = until\n"
+    "                          SIGINT/SIGTERM (0)\n"
+    "  --seed N                plant noise seed, 0..2^64-1 (1)\n"
+    "  --temp-degc T           initial air/spring/magnet temperature, -20..120 degC (30)\n"
+    "  --lockstep-timeout-ms   wait for the controller's frame per tick, 0.001..60000\n"
+    "                          (100)\n"
+    "  --lost-after N          misses in a row before the safe state, 1..1000000\n"
+    "                          (lockstep 3, real time 20 = 20 ms)\n"
+    "  --lost-after-ms MS      also safe state at a miss MS after the last accepted\n"
+    "                          command, 0..1000000 (0 = off) (0)\n"
+    "  --truth-every N         publish PLANT_TRUTH every N ticks, 1..1000000 (1)\n"
+    "  --wait-controller-s S   lockstep: resend tick 0 until the controller answers,\n"
+    "                          give up after S s, 0..86400 (0 = wait forever) (30)\n";
 
 #define PROG           "hil_plant"
 #define DURATION_MAX_S 1e7   /* [s] --duration-s, as rig_ctrl and rig bridge/log */
@@ -177,6 +175,56 @@ static int parse_number_option(int opt, const char *v, options_t *o)
     }
 }
 
+/* One option; 0, or RIG_EXIT_USAGE or a negative errno after a message. */
+static int parse_option(int opt, const char *v, void *user)
+{
+    options_t *o = user;
+    switch (opt) {
+    case 'c':
+        o->channel = v;
+        break;
+    case OPT_CONFIG:
+        if (strcmp(v, "steel") != 0 && strcmp(v, "sma") != 0) {
+            fprintf(stderr,
+                    PROG ": --config must be steel or sma, not '%s' (a config file goes to "
+                         "--params FILE)\n",
+                    v);
+            return RIG_EXIT_USAGE;
+        }
+        o->config = v;
+        break;
+    case OPT_PARAMS:
+        o->params_path = v;
+        break;
+    case OPT_MODE:
+        o->have_mode = true;
+        if (strcmp(v, "realtime") == 0) {
+            o->mode = HIL_NODE_REALTIME;
+        } else if (strcmp(v, "lockstep") == 0) {
+            o->mode = HIL_NODE_LOCKSTEP;
+        } else {
+            fprintf(stderr, "hil_plant: --mode must be realtime or lockstep, not '%s'\n", v);
+            return RIG_EXIT_USAGE;
+        }
+        break;
+    case OPT_LCM_URL:
+        o->lcm_url = v;
+        break;
+    case OPT_NO_LCM:
+        o->no_lcm = true;
+        break;
+    case OPT_STATS:
+        o->stats_path = v;
+        break;
+    case OPT_NO_RT:
+        o->rt = false;
+        break;
+    default:
+        return parse_number_option(opt, v, o);
+    }
+    return 0;
+}
+
 static int parse_args(int argc, char **argv, options_t *o)
 {
     memset(o, 0, sizeof *o);
@@ -188,72 +236,16 @@ static int parse_args(int argc, char **argv, options_t *o)
     o->truth_every = 1;
     o->rt = true;
     o->wait_controller_s = 30.0;
-    bool have_mode = false;
-    opterr = 0; /* our own one-line messages */
-    int opt;
-    int index = -1;
-    while ((opt = getopt_long(argc, argv, ":c:h", LONG_OPTIONS, &index)) != -1) {
-        const char *v = optarg;
-        switch (opt) {
-        case 'h':
-            usage(stdout);
-            exit(0);
-        case '?':
-        case ':':
-            (void)cli_getopt_error(PROG, opt, argv, optind);
-            return -1;
-        case 'c':
-            o->channel = v;
-            break;
-        case OPT_CONFIG:
-            if (strcmp(v, "steel") != 0 && strcmp(v, "sma") != 0) {
-                fprintf(stderr,
-                        PROG ": --config must be steel or sma, not '%s' (a config file goes to "
-                             "--params FILE)\n",
-                        v);
-                return -1;
-            }
-            o->config = v;
-            break;
-        case OPT_PARAMS:
-            o->params_path = v;
-            break;
-        case OPT_MODE:
-            have_mode = true;
-            if (strcmp(v, "realtime") == 0) {
-                o->mode = HIL_NODE_REALTIME;
-            } else if (strcmp(v, "lockstep") == 0) {
-                o->mode = HIL_NODE_LOCKSTEP;
-            } else {
-                fprintf(stderr, "hil_plant: --mode must be realtime or lockstep, not '%s'\n", v);
-                return -1;
-            }
-            break;
-        case OPT_LCM_URL:
-            o->lcm_url = v;
-            break;
-        case OPT_NO_LCM:
-            o->no_lcm = true;
-            break;
-        case OPT_STATS:
-            o->stats_path = v;
-            break;
-        case OPT_NO_RT:
-            o->rt = false;
-            break;
-        default:
-            if (parse_number_option(opt, v, o) != 0) {
-                return -1;
-            }
-            break;
-        }
-        index = -1;
-    }
-    if (optind < argc) {
-        fprintf(stderr, "hil_plant: unexpected argument '%s'\n", argv[optind]);
+    static const char *const usage[] = {USAGE, NULL};
+    static const cli_options_t options = {.prog = PROG,
+                                          .optstring = ":c:h",
+                                          .longopts = LONG_OPTIONS,
+                                          .usage = usage,
+                                          .parse = parse_option};
+    if (cli_parse_options(&options, argc, argv, o) != 0) {
         return -1;
     }
-    if (o->channel == NULL || o->config == NULL || !have_mode) {
+    if (o->channel == NULL || o->config == NULL || !o->have_mode) {
         fprintf(stderr, "hil_plant: -c/--channel, --config and --mode are required\n");
         return -1;
     }

@@ -158,7 +158,6 @@ enum {
     OPT_DURATION,
     OPT_RATE,
     OPT_OUT,
-    OPT_HELP
 };
 
 static const struct option LONG_OPTS[] = {
@@ -185,7 +184,7 @@ static const struct option LONG_OPTS[] = {
     {"duration-s", required_argument, NULL, OPT_DURATION},
     {"rate-hz", required_argument, NULL, OPT_RATE},
     {"out", required_argument, NULL, OPT_OUT},
-    {"help", no_argument, NULL, OPT_HELP},
+    {"help", no_argument, NULL, 'h'},
     {"temp-c", optional_argument, NULL, CLI_OPT_RENAMED},
     {"temp-switch-c", optional_argument, NULL, CLI_OPT_RENAMED},
     {NULL, 0, NULL, 0},
@@ -242,8 +241,9 @@ static int set_scenario(args_t *a, scenario_t sc, const char *opt)
     return 0;
 }
 
-static int parse_option(int opt, const char *v, args_t *a)
+static int parse_option(int opt, const char *v, void *user)
 {
+    args_t *a = user;
     static const cli_field_t SWITCH[2] = {{"T2", TEMP_MIN_DEGC, TEMP_MAX_DEGC, "degC"},
                                           {"AT", 0.0, DURATION_MAX_S, "s"}};
     static const cli_field_t RAMP[3] = {{"F0", -SPEED_MAX_HZ, SPEED_MAX_HZ, "Hz"},
@@ -394,29 +394,17 @@ static int parse_args(int argc, char **argv, args_t *a)
     a->duration_s = 10.0;
     a->rate_hz = 1000.0;
     a->out = "-";
-    opterr = 0;
-    optind = 1;
-    int opt;
-    int index = -1;
-    while ((opt = getopt_long(argc, argv, ":h", LONG_OPTS, &index)) != -1) {
-        if (opt == CLI_OPT_RENAMED) {
-            return cli_renamed_error(PROG, LONG_OPTS[index].name, RENAMED,
-                                     sizeof RENAMED / sizeof RENAMED[0]);
-        }
-        if (opt == 'h' || opt == OPT_HELP) {
-            fputs(USAGE, stdout);
-            exit(RIG_EXIT_OK);
-        }
-        if (opt == '?' || opt == ':') {
-            return cli_getopt_error(PROG, opt, argv, optind);
-        }
-        const int rc = parse_option(opt, optarg, a);
-        if (rc != 0) {
-            return rc;
-        }
-    }
-    if (optind < argc) {
-        return fail("unexpected argument '%s'%s", argv[optind], "");
+    static const char *const usage[] = {USAGE, NULL};
+    static const cli_options_t options = {.prog = PROG,
+                                          .optstring = ":h",
+                                          .longopts = LONG_OPTS,
+                                          .usage = usage,
+                                          .renamed = RENAMED,
+                                          .n_renamed = sizeof RENAMED / sizeof RENAMED[0],
+                                          .parse = parse_option};
+    const int rc = cli_parse_options(&options, argc, argv, a);
+    if (rc != 0) {
+        return rc;
     }
     if (a->linearise) {
         if (a->sc != SC_NONE && a->sc != SC_SPEED) {

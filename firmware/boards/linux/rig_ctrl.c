@@ -146,8 +146,9 @@ static const struct option LONG_OPTIONS[] = {
 };
 
 /* One option's value; 0 or the exit status 2 after a message. */
-static int parse_option(int opt, const char *v, args_t *a)
+static int parse_option(int opt, const char *v, void *user)
 {
+    args_t *a = user;
     long n = 0;
     int rc = 0;
     switch (opt) {
@@ -209,23 +210,15 @@ static int parse_args(int argc, char **argv, args_t *a)
                   .rt = true,
                   .rt_prio = 80,
                   .lockstep_watchdog_ms = 1000.0};
-    opterr = 0; /* our own one-line messages */
-    int opt;
-    while ((opt = getopt_long(argc, argv, ":c:h", LONG_OPTIONS, NULL)) != -1) {
-        if (opt == 'h') {
-            fputs(USAGE, stdout);
-            exit(RIG_EXIT_OK);
-        }
-        if (opt == '?' || opt == ':') {
-            return cli_getopt_error(PROG, opt, argv, optind);
-        }
-        const int rc = parse_option(opt, optarg, a);
-        if (rc != 0) {
-            return rc;
-        }
-    }
-    if (optind < argc) {
-        return bad_arg("unexpected argument", argv[optind]);
+    static const char *const usage[] = {USAGE, NULL};
+    static const cli_options_t options = {.prog = PROG,
+                                          .optstring = ":c:h",
+                                          .longopts = LONG_OPTIONS,
+                                          .usage = usage,
+                                          .parse = parse_option};
+    const int rc = cli_parse_options(&options, argc, argv, a);
+    if (rc != 0) {
+        return rc;
     }
     if (a->channel == NULL) {
         return bad_arg("-c/--channel IFACE is required", NULL);
