@@ -207,27 +207,27 @@ int main(int argc, char **argv)
     const char *stats_path = a.stats_path;
     if (optind != argc - 1) {
         fprintf(stderr, "hil_lcm_logger: give exactly one LOGFILE (--help)\n");
-        return 2;
+        return RIG_EXIT_USAGE;
     }
     const char *path = argv[optind];
     static logger_t lg;
     lg.log = lcm_eventlog_create(path, "w");
     if (lg.log == NULL) {
         fprintf(stderr, "hil_lcm_logger: cannot create %s: %s\n", path, strerror(errno));
-        return 2;
+        return RIG_EXIT_USAGE;
     }
     lcm_t *lcm = lcm_create(url);
     if (lcm == NULL) {
         fprintf(stderr, "hil_lcm_logger: cannot create LCM for %s\n", url ? url : "default");
         lcm_eventlog_destroy(lg.log);
-        return 2;
+        return RIG_EXIT_USAGE;
     }
     lg.sub = lcm_subscribe(lcm, regex, on_message, &lg);
     if (lg.sub == NULL || lcm_subscription_set_queue_capacity(lg.sub, HIL_LOG_QUEUE) != 0) {
         fprintf(stderr, "hil_lcm_logger: cannot subscribe to '%s'\n", regex);
         lcm_destroy(lcm);
         lcm_eventlog_destroy(lg.log);
-        return 2;
+        return RIG_EXIT_USAGE;
     }
     stop_signal_install();
     const unsigned port = url_port(url);
@@ -271,5 +271,7 @@ int main(int argc, char **argv)
         }
     }
     /* 3 = RIG_EXIT_RUNTIME (cli/cli_args.h) */
-    return (lg.write_errors > 0 || own_drops != 0 || lg.max_backlog >= HIL_LOG_QUEUE) ? 3 : 0;
+    return (lg.write_errors > 0 || own_drops != 0 || lg.max_backlog >= HIL_LOG_QUEUE)
+               ? RIG_EXIT_RUNTIME
+               : RIG_EXIT_OK;
 }

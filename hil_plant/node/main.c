@@ -725,19 +725,19 @@ int main(int argc, char **argv)
     }
     plant_params_t params;
     if (load_params(r.opt.config, r.opt.params_path, &params) != 0) {
-        return 2;
+        return RIG_EXIT_USAGE;
     }
     plant_init(&g_plant, &params, r.opt.temp_degc, r.opt.seed);
     if (plant_last_error(&g_plant)[0] != '\0') {
         fprintf(stderr, "hil_plant: plant init: %s\n", plant_last_error(&g_plant));
-        return 2;
+        return RIG_EXIT_USAGE;
     }
     hil_node_cfg_t cfg = {.mode = r.opt.mode,
                           .lost_after_misses = (uint32_t)r.opt.lost_after,
                           .lost_after_us = (uint32_t)(r.opt.lost_after_ms * 1000.0)};
     if (hil_node_init(&r.node, &cfg) != 0) {
         fprintf(stderr, "hil_plant: bad node configuration\n");
-        return 2;
+        return RIG_EXIT_USAGE;
     }
     /* exact 11-bit IDs; no error frames (the node has no use for bus states) */
     static const can_linux_filter_t filters[] = {{RIGCAN_CTRL_MOTOR_FRAME_ID, 0x7FFu},
@@ -748,7 +748,7 @@ int main(int argc, char **argv)
     if (rc != 0) {
         fprintf(stderr, "hil_plant: cannot open CAN interface '%s': %s\n", r.opt.channel,
                 strerror(-rc));
-        return 2;
+        return RIG_EXIT_USAGE;
     }
     if (r.can.rcvbuf_bytes < RCVBUF) {
         fprintf(stderr,
@@ -762,7 +762,7 @@ int main(int argc, char **argv)
             fprintf(stderr, "hil_plant: cannot create LCM (%s); --no-lcm to run without\n",
                     r.opt.lcm_url != NULL ? r.opt.lcm_url : "default URL");
             can_linux_close(&r.can);
-            return 2;
+            return RIG_EXIT_USAGE;
         }
         rig_host_command_t_subscription_t *sub =
             rig_host_command_t_subscribe(r.lcm, "HOST_CMD", on_host_cmd, &r);
@@ -770,7 +770,7 @@ int main(int argc, char **argv)
             fprintf(stderr, "hil_plant: cannot subscribe to HOST_CMD on LCM\n");
             lcm_destroy(r.lcm);
             can_linux_close(&r.can);
-            return 2;
+            return RIG_EXIT_USAGE;
         }
         rig_plant_fault_t_subscription_t *fsub =
             rig_plant_fault_t_subscribe(r.lcm, "PLANT_FAULT_CMD", on_fault_cmd, &r);
@@ -778,7 +778,7 @@ int main(int argc, char **argv)
             fprintf(stderr, "hil_plant: cannot subscribe to PLANT_FAULT_CMD on LCM\n");
             lcm_destroy(r.lcm);
             can_linux_close(&r.can);
-            return 2;
+            return RIG_EXIT_USAGE;
         }
     }
     stop_signal_install();
@@ -802,7 +802,7 @@ int main(int argc, char **argv)
     int64_t t_from = r.opt.mode == HIL_NODE_LOCKSTEP && r.first_answer_ns != 0 ? r.first_answer_ns
                                                                                : r.t_start_ns;
     double wall_s = (double)(rt_mono_ns() - t_from) * 1e-9;
-    r.exit_code = rc == 0 ? 0 : 3; /* RIG_EXIT_RUNTIME (cli/cli_args.h) */
+    r.exit_code = rc == 0 ? RIG_EXIT_OK : RIG_EXIT_RUNTIME;
     write_stats(&r, wall_s);
     if (r.lcm != NULL) {
         lcm_destroy(r.lcm);

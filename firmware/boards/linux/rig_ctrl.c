@@ -467,7 +467,7 @@ static int open_bus(board_t *b, const args_t *a)
                                   (int)a->rcvbuf, CAN_LINUX_ERROR_FRAMES);
     if (rc != 0) {
         fprintf(stderr, "rig_ctrl: %s: %s (%s)\n", a->channel, open_hint(rc), strerror(-rc));
-        return 3;
+        return RIG_EXIT_RUNTIME;
     }
     fprintf(stderr, "rig_ctrl: %s open, receive buffer %d bytes (asked %ld)%s\n", a->channel,
             b->can.rcvbuf_bytes, a->rcvbuf,
@@ -509,7 +509,7 @@ static int shut_down(board_t *b, const args_t *a, uint64_t steps)
     can_linux_close(&b->can);
     if (b->fatal != 0) {
         fprintf(stderr, "rig_ctrl: %s: CAN failure: %s\n", a->channel, strerror(-b->fatal));
-        return 3; /* RIG_EXIT_RUNTIME (cli/cli_args.h) */
+        return RIG_EXIT_RUNTIME;
     }
     return 0;
 }
@@ -535,7 +535,7 @@ int main(int argc, char **argv)
     const rig_node_io_t io = {.tx = tx_hook, .user = &b};
     if (rig_node_init(&b.node, &cal, &io, a.lockstep) != 0) {
         fprintf(stderr, "rig_ctrl: controller init failed\n");
-        return 3;
+        return RIG_EXIT_RUNTIME;
     }
     b.sensor_timeout_us = RIG_NODE_SENSOR_TMO_US;
     if (a.sensor_timeout_ms > 0.0) {

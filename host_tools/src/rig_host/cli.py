@@ -434,6 +434,26 @@ def _version() -> str:
     return f"{ver('rig-host')} ({Path(rig_host.__file__).parent}; {tools})"
 
 
+def _add_run_conditions(p: argparse.ArgumentParser, whose: str, default: str) -> None:
+    """--config, --temp-degc, --kind of `rig analyze` and `rig report`: what the runs are when
+    their metadata does not say (or to override it)."""
+    p.add_argument(
+        "--config",
+        choices=("steel", "sma"),
+        help=f"{whose} spring configuration (default: {default})",
+    )
+    p.add_argument(
+        "--temp-degc",
+        type=number(*TEMP_RANGE_DEGC, "degC"),
+        help=f"{whose} SMA chamber temperature [degC] (default: {default})",
+    )
+    p.add_argument(
+        "--kind",
+        choices=("ramp", "sweep", "release", "constant"),
+        help=f"what the runs are (default: {default}, else from the speed profile)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     from rig_host import canbus
 
@@ -575,21 +595,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     a.add_argument("logs", nargs="+", metavar="LOG", help="run.lcmlog, run folder or .csv")
     a.add_argument("--out", help="output folder (default out/analysis/<label>)")
-    a.add_argument(
-        "--config",
-        choices=("steel", "sma"),
-        help="spring configuration (default: the run's metadata, meta.json / X.csv.meta.json)",
-    )
-    a.add_argument(
-        "--temp-degc",
-        type=number(*TEMP_RANGE_DEGC, "degC"),
-        help="SMA chamber temperature of the run [degC]",
-    )
-    a.add_argument(
-        "--kind",
-        choices=("ramp", "sweep", "release", "constant"),
-        help="what the run is (default: its metadata, else from the speed profile)",
-    )
+    _add_run_conditions(a, "the run's", "its metadata, meta.json / X.csv.meta.json")
     a.set_defaults(func=cmd_analyze)
 
     rp = sub.add_parser(
@@ -600,21 +606,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rp.add_argument("runs", nargs="+", metavar="RUN", help="run.lcmlog, run folder or .csv")
     rp.add_argument("--out", default="out/report", help="output folder (default out/report)")
-    rp.add_argument(
-        "--config",
-        choices=("steel", "sma"),
-        help="configuration for all runs (default: each run's metadata)",
-    )
-    rp.add_argument(
-        "--temp-degc",
-        type=number(*TEMP_RANGE_DEGC, "degC"),
-        help="SMA temperature for all runs [degC]",
-    )
-    rp.add_argument(
-        "--kind",
-        choices=("ramp", "sweep", "release", "constant"),
-        help="what the runs are (default: each run's metadata, else its speed profile)",
-    )
+    _add_run_conditions(rp, "all runs'", "each run's metadata")
     rp.add_argument("--strict", action="store_true", help="exit 1 when a check fails")
     rp.set_defaults(func=cmd_report)
 
