@@ -748,7 +748,7 @@ int main(int argc, char **argv)
     if (rc != 0) {
         fprintf(stderr, "hil_plant: cannot open CAN interface '%s': %s\n", r.opt.channel,
                 strerror(-rc));
-        return RIG_EXIT_USAGE;
+        return RIG_EXIT_RUNTIME; /* README.md: the CAN interface is unusable */
     }
     if (r.can.rcvbuf_bytes < RCVBUF) {
         fprintf(stderr,

@@ -18,7 +18,7 @@ Where the runs come from (`--source`):
 The plant (`--params FILE`, repeatable): plant configuration files on top of the builtin
 sets, e.g. the rig's twin hil_plant/configs/{sma,steel}_rig.cfg (docs/TWIN.md). Each file's
 `base = steel|sma` line says which runs it is for; sim and sil pass it as `--params FILE`,
-hil gives it to the plant node as `--config FILE`, cmd as {params} (empty without one).
+hil gives it to the plant node as `--params FILE` too, cmd as {params} (empty without one).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """`rig demo --params`: the demo's runs take plant configuration files (the rig's twin) on top
 of the builtin sets, each file for the runs its `base =` line names; the runners get it as
-`--params FILE` (sim, sil), `--config FILE` (the HIL plant node), {params} (cmd)."""
+`--params FILE` (sim, sil), `--params FILE` of the HIL session (the plant node), {params} (cmd)."""
 
 from __future__ import annotations
 

@@ -174,9 +174,10 @@ class Rig:
                     "--channel",
                     channel,
                     "--config",
-                    # a plant configuration file (base = sma|steel plus fields, e.g. the
-                    # rig's twin) or the builtin set
-                    params or config,
+                    config,
+                    # a plant configuration file on top (base = sma|steel plus fields, e.g.
+                    # the rig's twin)
+                    *(("--params", params) if params else ()),
                     "--mode",
                     mode,
                     "--seed",
