@@ -5,7 +5,6 @@ traceback, and the output checks come before the work (a fit or the FMEA runs ta
 
 from __future__ import annotations
 
-import subprocess
 import sys
 from pathlib import Path
 
@@ -13,30 +12,12 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[3]
 sys.path.insert(0, str(ROOT / "tests" / "python" / "host_tools"))
+from test_host_tools import one_error_line as one_error  # noqa: E402
+from test_host_tools import rig  # noqa: E402
 from test_rig_export import make_run  # noqa: E402
 
 EXIT_USAGE, EXIT_RUNTIME = 2, 3
 PEAKS_HEADER = "config,temp_degc,mode,amp_deg,f_hz,sweep,amp_tol_pct,f_tol_hz,source"
-
-
-def rig(*args: str, timeout: float = 120) -> tuple[int, str]:
-    proc = subprocess.run(
-        [sys.executable, "-m", "rig_host.cli", *args],
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=timeout,
-        cwd=ROOT,
-    )
-    assert "Traceback" not in proc.stderr, proc.stderr
-    return proc.returncode, proc.stderr
-
-
-def one_error(err: str, *names: str) -> None:
-    lines = [ln for ln in err.splitlines() if "error" in ln]
-    assert len(lines) == 1, err
-    for n in names:
-        assert n in lines[0], lines[0]
 
 
 @pytest.fixture(scope="module")

@@ -24,14 +24,16 @@ ROOT = Path(__file__).resolve().parents[3]
 SIM = ROOT / "build" / "hil_plant_sim"
 
 
-def rig(*args: str) -> tuple[int, str]:
-    """`rig ARGS` in a subprocess (exit code and stderr: no traceback may appear there)."""
+def rig(*args: str, timeout: float = 120) -> tuple[int, str]:
+    """`rig ARGS` in a subprocess from the project root (exit code and stderr: no traceback may
+    appear there)."""
     proc = subprocess.run(
         [sys.executable, "-m", "rig_host.cli", *args],
         capture_output=True,
         text=True,
         check=False,
-        timeout=120,
+        timeout=timeout,
+        cwd=ROOT,
     )
     assert "Traceback" not in proc.stderr, proc.stderr
     return proc.returncode, proc.stderr
