@@ -54,7 +54,7 @@ asan:
 	@$(MAKE) --no-print-directory B=build/asan SAN=1 all
 
 ## test: every tier (unit, SIL, HIL), ending in one summary line "N passed, N failed"
-## test-unit: C unit tests (+ sanitizers), format, ruff, Python unit tests (under a minute)
+## test-unit: C unit tests (+ sanitizers), format, ruff, Python unit tests (minutes; no VM, no closed-loop runs)
 ## test-sil: closed-loop SIL and plant runs, the paper pipeline, emulated PowerPC/Cortex-M4F
 ## test-hil: everything over real SocketCAN (boots the VM where the kernel has no CAN)
 TEST_RUNNER = $(PYTHON) tests/run_tests.py --build $(B) --asan-build $(B)/asan \
