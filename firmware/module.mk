@@ -283,7 +283,7 @@ bench-firmware: $(B)/firmware/bench/bench_fw $(M4_DIR)/bench/bench_fw.elf \
 $(B)/tests/c/firmware/fw_vectors.o: | $(FW_GEN_H)
 $(B)/tests/firmware/fw_vectors: $(B)/tests/c/firmware/fw_vectors.o $(B)/libfirmware_protocol.a
 	$(link_c)
-TEST_EXTRA_TARGETS += $(B)/tests/firmware/fw_vectors $(B)/rig_sil
+TEST_EXTRA_TARGETS += $(B)/tests/firmware/fw_vectors $(B)/rig_sil $(B)/firmware/bench/bench_fw
 firmware: $(B)/tests/firmware/fw_vectors
 
 .PHONY: faults

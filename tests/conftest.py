@@ -1,6 +1,6 @@
 """Test tiers: every pytest test is unit, `sil` or `hil`, decided here by its path (one place).
 
-  make test-unit   -m "not sil and not hil": fast tests of single parts (under a minute)
+  make test-unit   -m "not sil and not hil": fast tests of single parts (minutes)
   make test-sil    -m sil: closed-loop SIL runs, long plant runs, the paper's pipeline
   make test-hil    -m hil: real SocketCAN (the VM where the kernel has no CAN)
 

@@ -2,12 +2,16 @@
  * bench_fw: the workload of one 1 kHz controller tick, for `make bench-firmware`
  * (callgrind counts the instructions; this program only runs the work).
  *
- * A synthetic plant (shaft at 10 Hz, noisy probes, thermocouples near 30/70 degC) feeds the
- * controller node the frames of each tick in lockstep: every tick PLANT_ACCEL +
- * PLANT_ENC_PROBE, every 10th PLANT_THERMO, every 10th PLANT_STATUS; the node validates,
- * decodes, steps the core (RUN, both chambers on) and packs its frames. The plant's frames
- * are generated outside the measured functions: node_ticks() (the controller's full tick:
- * rx + step + tx) and core_steps() (ctrl_step only).
+ * A synthetic plant feeds the controller node the frames of each tick in lockstep: every tick
+ * PLANT_ACCEL + PLANT_ENC_PROBE, every 10th PLANT_THERMO and PLANT_STATUS, every 100th the
+ * host's HOST_HEARTBEAT. Its shaft is the controller's own drive model (motor_* calibration:
+ * armature current from the last voltage and the back-EMF, Coulomb and viscous drag), so the
+ * speed follows the controller's ramp to 10 Hz and the motor guard's checks agree with the
+ * encoder; probes and accelerometers show the once-per-revolution whirl of a sound rotor
+ * (tests/c/firmware/whirl.h); thermocouples sit near 30/70 degC. The node validates, decodes,
+ * steps the core (RUN, both chambers on, the set-point schedule on) and packs its frames. The
+ * plant's frames are generated outside the measured functions: node_ticks() (the controller's
+ * full tick: rx + step + tx) and core_steps() (ctrl_step only).
  *
  * The same program runs on x86-64 under callgrind (which counts inside those two functions)
  * and on the emulated Cortex-M4F (boards/mps2_an386/bench_counter.c defines the hooks below
@@ -18,6 +22,7 @@
 #include <stdlib.h>
 
 #include "rig_node.h"
+#include "../../tests/c/firmware/whirl.h"
 
 static uint32_t sink;
 
@@ -28,12 +33,71 @@ static int tx_hook(void *user, uint32_t id, const uint8_t *data, uint8_t dlc)
     return 0;
 }
 
+#define DELAY_MAX_TICKS 1000u /* [ms] longest heater -> air transport delay modelled */
+static const float START_DEGC[CTRL_N_CHAMBERS] = {30.0f, 70.0f};
+
 typedef struct {
-    uint8_t al_enc, al_acc, al_th, al_st;
+    uint8_t al_enc, al_acc, al_th, al_st, al_hb;
     uint16_t tick;
-    double pos;
+    float w_rad_s; /* [rad/s] shaft speed */
+    float i_A;     /* [A] armature current of the last tick */
+    double pos;    /* [counts] shaft angle (2000 counts/rev) */
     uint32_t rng;
+    const rig_node_t *node; /* the controller: its last output drives the shaft and heaters */
+    float air_degc[CTRL_N_CHAMBERS];                 /* [degC] chamber air */
+    float tc_degc[CTRL_N_CHAMBERS];                  /* [degC] thermocouple (lags the air) */
+    float power_W[CTRL_N_CHAMBERS][DELAY_MAX_TICKS]; /* heater power on its way to the air */
+    unsigned delay_at, delay_ticks;                  /* [ms] the calibration's heater_delay_s */
 } plant_t;
+
+#define COUNTS_PER_RAD (2000.0f / 6.28318531f)
+
+/* the chambers in steady state at START_DEGC: the heaters cover the losses */
+static void plant_chambers_init(plant_t *p)
+{
+    const chamber_cfg_t *c = &p->node->ctrl.cal.chamber;
+    const float delay_ms = 1000.0f * p->node->ctrl.cal.heater_delay_s + 0.5f;
+    p->delay_ticks = delay_ms < 1.0f                     ? 1u
+                     : delay_ms > (float)DELAY_MAX_TICKS ? DELAY_MAX_TICKS
+                                                         : (unsigned)delay_ms;
+    for (unsigned ch = 0; ch < CTRL_N_CHAMBERS; ++ch) {
+        p->air_degc[ch] = p->tc_degc[ch] = START_DEGC[ch];
+        for (unsigned i = 0; i < p->delay_ticks; ++i) {
+            p->power_W[ch][i] = c->model_G_W_K * (START_DEGC[ch] - c->ambient_degc);
+        }
+    }
+}
+
+/* one 1 ms tick of the chambers: the controller's model (heat capacity, loss to ambient,
+ * transport delay, thermocouple lag), driven by the heater power it applies */
+static void plant_chambers_step(plant_t *p)
+{
+    const ctrl_calib_t *k = &p->node->ctrl.cal;
+    const ctrl_outputs_t *o = &p->node->out;
+    for (unsigned ch = 0; ch < CTRL_N_CHAMBERS; ++ch) {
+        const float late_W = p->power_W[ch][p->delay_at];
+        p->power_W[ch][p->delay_at] =
+            o->heater_enable[ch] ? o->heater_duty[ch] * k->chamber.heater_max_W : 0.0f;
+        const float loss_W = k->chamber.model_G_W_K * (p->air_degc[ch] - k->chamber.ambient_degc);
+        p->air_degc[ch] += 0.001f * (late_W - loss_W) / k->chamber.model_C_J_K;
+        p->tc_degc[ch] += 0.001f * (p->air_degc[ch] - p->tc_degc[ch]) / k->heater_tc_lag_s;
+    }
+    p->delay_at = (p->delay_at + 1u) % p->delay_ticks;
+}
+
+/* one 1 ms tick of the shaft under the controller's last output (explicit Euler) */
+static void plant_shaft_step(plant_t *p)
+{
+    const ctrl_calib_t *k = &p->node->ctrl.cal;
+    const ctrl_outputs_t *o = &p->node->out;
+    const float w = p->w_rad_s;
+    p->i_A =
+        o->drive_enable ? (o->motor_voltage_V - k->motor_ke_V_s_rad * w) / k->motor_R_ohm : 0.0f;
+    const float aw = w < 0.0f ? -w : w;
+    const float drag_N_m = k->motor_b_N_m_s * w + k->motor_Tc_N_m * w / (aw + k->motor_w0_rad_s);
+    p->w_rad_s = w + 0.001f * (k->motor_kt_N_m_A * p->i_A - drag_N_m) / k->motor_J_kg_m2;
+    p->pos += (double)(p->w_rad_s * 0.001f * COUNTS_PER_RAD);
+}
 
 static float noise(plant_t *p)
 {
@@ -46,40 +110,47 @@ typedef struct {
     uint8_t data[8];
 } frame_t;
 
-#define MAX_TICKS 50000
-static frame_t frames[4 * MAX_TICKS];
+#define MAX_FRAMES_PER_TICK 5
+static frame_t frames[MAX_FRAMES_PER_TICK];
 
-/* the plant's frames of `ticks` ticks (not measured: the plant is another node) */
-static size_t plant_frames(plant_t *p, int ticks)
+/* the plant's frames of one tick into frames[] (not measured: the plant is another node) */
+static size_t plant_tick_frames(plant_t *p)
 {
     size_t n = 0;
-    for (int i = 0; i < ticks; ++i) {
-        p->pos += 20.0;
-        if (p->tick % 10 == 0) {
-            const rig_thermo_t th = {.tick = p->tick,
-                                     .temp_a_degc = 30.0f + 0.03f * noise(p),
-                                     .temp_b_degc = 70.0f + 0.03f * noise(p)};
-            frames[n].id = RIG_ID_PLANT_THERMO;
-            rig_pack_thermo(&th, &p->al_th, frames[n++].data);
-        }
-        if (p->tick % 10 == 5) {
-            const rig_plant_status_t st = {.tick = p->tick};
-            frames[n].id = RIG_ID_PLANT_STATUS;
-            rig_pack_plant_status(&st, &p->al_st, frames[n++].data);
-        }
-        const rig_accel_t ac = {
-            .tick = p->tick, .accel_x_m_s2 = noise(p), .accel_y_m_s2 = noise(p)};
-        frames[n].id = RIG_ID_PLANT_ACCEL;
-        rig_pack_accel(&ac, &p->al_acc, frames[n++].data);
-        const uint32_t count = (uint32_t)(uint64_t)p->pos;
-        const rig_enc_probe_t ep = {.encoder_low = (uint16_t)(count & RIG_ENC_WIRE_MASK),
-                                    .tick = p->tick,
-                                    .probe_x_m = 1e-4f * noise(p),
-                                    .probe_y_m = 1e-4f * noise(p)};
-        frames[n].id = RIG_ID_PLANT_ENC_PROBE;
-        rig_pack_enc_probe(&ep, &p->al_enc, frames[n++].data);
-        ++p->tick;
+    plant_shaft_step(p);
+    plant_chambers_step(p);
+    const whirl_t wh = whirl((uint32_t)(int64_t)p->pos);
+    if (p->tick % 100 == 50) {
+        const rig_host_heartbeat_t hb = {.session = 0xBE4Cu};
+        frames[n].id = RIG_ID_HOST_HEARTBEAT;
+        rig_pack_host_heartbeat(&hb, &p->al_hb, frames[n++].data);
     }
+    if (p->tick % 10 == 0) {
+        const rig_thermo_t th = {.tick = p->tick,
+                                 .temp_a_degc = p->tc_degc[0] + 0.01f * noise(p),
+                                 .temp_b_degc = p->tc_degc[1] + 0.01f * noise(p)};
+        frames[n].id = RIG_ID_PLANT_THERMO;
+        rig_pack_thermo(&th, &p->al_th, frames[n++].data);
+    }
+    if (p->tick % 10 == 5) {
+        const rig_plant_status_t st = {.tick = p->tick};
+        frames[n].id = RIG_ID_PLANT_STATUS;
+        rig_pack_plant_status(&st, &p->al_st, frames[n++].data);
+    }
+    const rig_accel_t ac = {.tick = p->tick,
+                            .accel_x_m_s2 = wh.accel_x_m_s2 + 0.05f * noise(p),
+                            .accel_y_m_s2 = wh.accel_y_m_s2 + 0.05f * noise(p),
+                            .motor_current_A = p->i_A};
+    frames[n].id = RIG_ID_PLANT_ACCEL;
+    rig_pack_accel(&ac, &p->al_acc, frames[n++].data);
+    const uint32_t count = (uint32_t)(int64_t)p->pos;
+    const rig_enc_probe_t ep = {.encoder_low = (uint16_t)(count & RIG_ENC_WIRE_MASK),
+                                .tick = p->tick,
+                                .probe_x_m = wh.probe_x_m + 1e-6f * noise(p),
+                                .probe_y_m = wh.probe_y_m + 1e-6f * noise(p)};
+    frames[n].id = RIG_ID_PLANT_ENC_PROBE;
+    rig_pack_enc_probe(&ep, &p->al_enc, frames[n++].data);
+    ++p->tick;
     return n;
 }
 
@@ -125,15 +196,14 @@ void core_steps(ctrl_t *c, ctrl_inputs_t *in, int steps)
     }
 }
 
+/* tick by tick: the plant's next frames follow the controller's last output */
 static void run_ticks(plant_t *p, rig_node_t *n, int ticks)
 {
-    while (ticks > 0) {
-        const int chunk = ticks > MAX_TICKS ? MAX_TICKS : ticks;
-        const size_t n_frames = plant_frames(p, chunk);
+    for (int t = 0; t < ticks; ++t) {
+        const size_t n_frames = plant_tick_frames(p);
         bench_begin(BENCH_NODE);
         node_ticks(n, n_frames);
         bench_end(BENCH_NODE);
-        ticks -= chunk;
     }
 }
 
@@ -141,9 +211,10 @@ int main(int argc, char **argv)
 {
     const int ticks = argc > 1 ? atoi(argv[1]) : 10000;
     static rig_node_t node;
-    static plant_t plant = {.rng = 12345u};
+    static plant_t plant = {.rng = 12345u, .node = &node};
     const rig_node_io_t io = {.tx = tx_hook, .user = NULL};
     (void)rig_node_init(&node, NULL, &io, true);
+    plant_chambers_init(&plant);
     run_ticks(&plant, &node, 300); /* boot */
     uint8_t b[8];
     uint8_t al = 0;
@@ -203,6 +274,7 @@ int main(int argc, char **argv)
     core_steps(&c2, &in, ticks);
     bench_end(BENCH_CORE);
     bench_report();
-    printf("ticks %d state %u sink %u\n", ticks, (unsigned)node.ctrl.sup.state, (unsigned)sink);
+    printf("ticks %d state %u faults 0x%x sink %u\n", ticks, (unsigned)node.ctrl.sup.state,
+           (unsigned)node.ctrl.sup.faults, (unsigned)sink);
     return 0;
 }

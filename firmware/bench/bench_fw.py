@@ -45,10 +45,14 @@ BEGIN = "<!-- bench-firmware:begin (written by make bench-firmware) -->"
 END = "<!-- bench-firmware:end -->"
 
 
+class BenchError(Exception):
+    """A measurement that could not be taken (the bench program failed)."""
+
+
 def callgrind(binary: Path, func: str, ticks: int) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "callgrind.out"
-        subprocess.run(
+        proc = subprocess.run(
             [
                 "valgrind",
                 "--tool=callgrind",
@@ -57,13 +61,16 @@ def callgrind(binary: Path, func: str, ticks: int) -> int:
                 str(binary),
                 str(ticks),
             ],
-            check=True,
             capture_output=True,
+            text=True,
         )
+        if proc.returncode != 0:
+            last = (proc.stderr.strip().splitlines() or ["(no message)"])[-1]
+            raise BenchError(f"{binary} {ticks} under callgrind failed: {last}")
         text = out.read_text()
     m = re.search(r"^(?:summary|totals):\s+(\d+)", text, re.MULTILINE)
     if m is None:
-        raise RuntimeError("no totals in the callgrind output")
+        raise BenchError("no totals in the callgrind output")
     return int(m.group(1))
 
 
@@ -77,12 +84,14 @@ def m4f_run(elf: Path, ticks: int) -> tuple[Fraction, Fraction]:
     )
     m = M4F_LINE.search(proc.stdout)
     if proc.returncode != 0 or m is None:
-        raise RuntimeError(f"{elf}: exit {proc.returncode}: {(proc.stdout + proc.stderr)[-500:]}")
-    per_count = Fraction(int(m.group(3)), int(m.group(4)))
-    if per_count.denominator != 1:
-        raise RuntimeError(
-            f"{elf}: {float(per_count):.3f} instructions per timer count (no -icount?)"
-        )
+        last = ((proc.stdout + proc.stderr).strip().splitlines() or ["(no output)"])[-1]
+        raise BenchError(f"{elf}: exit {proc.returncode}: {last}")
+    # whole under -icount; the timer reads at each end of the calibration loop fall at any
+    # phase of a count, so the ratio is within one count of it (1 in 50000)
+    measured = Fraction(int(m.group(3)), int(m.group(4)))
+    per_count = Fraction(round(measured))
+    if per_count == 0 or abs(measured / per_count - 1) > Fraction(1, 10000):
+        raise BenchError(f"{elf}: {float(measured):.3f} instructions per timer count (no -icount?)")
     return int(m.group(1)) * per_count, int(m.group(2)) * per_count
 
 
@@ -185,4 +194,8 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except BenchError as e:
+        print(f"bench-firmware: {e}", file=sys.stderr)
+        sys.exit(3)
