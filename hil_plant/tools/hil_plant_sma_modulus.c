@@ -7,7 +7,7 @@
 
 #include <errno.h>
 #include <float.h>
-#include <getopt.h>
+#include <getopt.h> /* struct option */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -88,68 +88,82 @@ static bool modulus_finite(const plant_sma_modulus_t *m)
            isfinite(m->energy_J);
 }
 
-int main(int argc, char **argv)
+/* The command line's values (defaults: USAGE). */
+typedef struct {
+    double temps[MAXN], amps[MAXN], freqs[MAXN];
+    size_t nt, na, nf;
+    long cycles;
+    const char *out, *loops;
+    plant_params_t *p;
+} args_t;
+
+static int parse_option(int opt, const char *v, void *user)
 {
-    double temps[MAXN] = {30, 50, 70}, amps[MAXN] = {0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0};
-    double freqs[MAXN] = {5, 10, 15};
-    size_t nt = 3, na = 7, nf = 3;
-    long cycles = 6;
-    const char *out = "-", *loops = NULL;
-    static plant_params_t p;
-    (void)plant_params_builtin(&p, "sma");
+    args_t *a = user;
     char err[256];
-    opterr = 0;
-    int opt, rc = 0;
-    int index = -1;
-    while ((opt = getopt_long(argc, argv, ":h", LONG_OPTS, &index)) != -1) {
-        switch (opt) {
-        case CLI_OPT_RENAMED:
-            return cli_renamed_error(PROG, LONG_OPTS[index].name, RENAMED,
-                                     sizeof RENAMED / sizeof RENAMED[0]);
-        case 'h':
-            fputs(USAGE, stdout);
-            return RIG_EXIT_OK;
-        case OPT_TEMPS:
-            rc = cli_list(PROG, "--temps-degc", optarg, ',', TEMP_MIN_DEGC, TEMP_MAX_DEGC, "degC",
-                          temps, MAXN, &nt);
-            break;
-        case OPT_AMPS:
-            rc = cli_list(PROG, "--amps-mm", optarg, ',', AMP_MIN_MM, AMP_MAX_MM, "mm", amps, MAXN,
-                          &na);
-            break;
-        case OPT_FREQS:
-            rc = cli_list(PROG, "--freqs-hz", optarg, ',', FREQ_MIN_HZ, FREQ_MAX_HZ, "Hz", freqs,
-                          MAXN, &nf);
-            break;
-        case OPT_CYCLES:
-            rc = cli_long(PROG, "--cycles", optarg, 2, 1000, &cycles);
-            break;
-        case OPT_PARAMS:
-            if (plant_params_load_file(&p, optarg, err, sizeof err) != PLANT_OK) {
-                fprintf(stderr, "%s: %s\n", PROG, err);
-                return RIG_EXIT_USAGE;
-            }
-            break;
-        case OPT_SET:
-            rc = set_field(&p, optarg);
-            break;
-        case OPT_OUT:
-            out = optarg;
-            break;
-        case OPT_LOOPS:
-            loops = optarg;
-            break;
-        default:
-            return cli_getopt_error(PROG, opt, argv, optind);
-        }
-        if (rc != 0) {
+    switch (opt) {
+    case OPT_TEMPS:
+        return cli_list(PROG, "--temps-degc", v, ',', TEMP_MIN_DEGC, TEMP_MAX_DEGC, "degC",
+                        a->temps, MAXN, &a->nt);
+    case OPT_AMPS:
+        return cli_list(PROG, "--amps-mm", v, ',', AMP_MIN_MM, AMP_MAX_MM, "mm", a->amps, MAXN,
+                        &a->na);
+    case OPT_FREQS:
+        return cli_list(PROG, "--freqs-hz", v, ',', FREQ_MIN_HZ, FREQ_MAX_HZ, "Hz", a->freqs, MAXN,
+                        &a->nf);
+    case OPT_CYCLES:
+        return cli_long(PROG, "--cycles", v, 2, 1000, &a->cycles);
+    case OPT_PARAMS:
+        if (plant_params_load_file(a->p, v, err, sizeof err) != PLANT_OK) {
+            fprintf(stderr, "%s: %s\n", PROG, err);
             return RIG_EXIT_USAGE;
         }
-    }
-    if (optind < argc) {
-        fprintf(stderr, "%s: unexpected argument '%s' (see %s --help)\n", PROG, argv[optind], PROG);
+        return 0;
+    case OPT_SET:
+        return set_field(a->p, v);
+    case OPT_OUT:
+        a->out = v;
+        return 0;
+    case OPT_LOOPS:
+        a->loops = v;
+        return 0;
+    default: /* every option of LONG_OPTS is handled above */
+        fprintf(stderr, "%s: internal error: option %d has no parser\n", PROG, opt);
         return RIG_EXIT_USAGE;
     }
+}
+
+int main(int argc, char **argv)
+{
+    static plant_params_t p;
+    (void)plant_params_builtin(&p, "sma");
+    static args_t a = {.temps = {30, 50, 70},
+                       .amps = {0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0},
+                       .freqs = {5, 10, 15},
+                       .nt = 3,
+                       .na = 7,
+                       .nf = 3,
+                       .cycles = 6,
+                       .out = "-",
+                       .loops = NULL,
+                       .p = &p};
+    static const char *const usage[] = {USAGE, NULL};
+    static const cli_options_t options = {.prog = PROG,
+                                          .optstring = ":h",
+                                          .longopts = LONG_OPTS,
+                                          .usage = usage,
+                                          .renamed = RENAMED,
+                                          .n_renamed = sizeof RENAMED / sizeof RENAMED[0],
+                                          .parse = parse_option};
+    int rc = cli_parse_options(&options, argc, argv, &a);
+    if (rc != 0) {
+        return rc;
+    }
+    char err[256];
+    const double *temps = a.temps, *amps = a.amps, *freqs = a.freqs;
+    const size_t nt = a.nt, na = a.na, nf = a.nf;
+    const long cycles = a.cycles;
+    const char *out = a.out, *loops = a.loops;
     if (plant_params_validate(&p, err, sizeof err) != PLANT_OK) {
         fprintf(stderr, "%s: parameters: %s\n", PROG, err);
         return RIG_EXIT_USAGE;
