@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import os
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -180,3 +181,27 @@ def pytest_collection_modifyitems(session: pytest.Session, config: Any, items: l
 def run_dir(request: pytest.FixtureRequest) -> Iterator[Path]:
     """out/<session>/<test name>/ for this test's logs."""
     yield hil_drivers.out_dir_for(request.node.name)
+
+
+@pytest.fixture(autouse=True)
+def hosts_closed(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+    """A test that fails inside its rig never reaches its host.close(): that Host would go on
+    sending HOST_HEARTBEAT with its own session on vcan0 into every later test, a second live
+    host for each of them (HOST_SESSION, counter errors on the heartbeat channel). Every Host
+    the test's own thread opened is closed when the test ends, however it ended (the chamber
+    step's Host lives in its own thread across tests and closes itself)."""
+    from rig_host.hil import session
+
+    opened: list[session.Host] = []
+    init = session.Host.__init__
+    test_thread = threading.current_thread()
+
+    def tracked_init(self: session.Host, *args: Any, **kwargs: Any) -> None:
+        init(self, *args, **kwargs)
+        if threading.current_thread() is test_thread:
+            opened.append(self)
+
+    monkeypatch.setattr(session.Host, "__init__", tracked_init)
+    yield
+    for host in opened:
+        host.close()

@@ -37,8 +37,23 @@ REACTION_LIMIT_S = 0.050
 TELEM_PERIOD_S = 0.020  # CTRL_TELEM_SPEED cycle (firmware/rig.dbc)
 LOST_ARGS = ("--lockstep-timeout-ms", "5", "--lost-after", "1000", "--lost-after-ms", "25")
 FAULT = 5
-ALL_BUT_OVERRUN = sum(int(f) for f in CtrlFBit) & ~int(CtrlFBit.OVERRUN)
-FAULT_MASK_ARGS = ("--fault-mask", f"{ALL_BUT_OVERRUN:x}")
+# Warnings, not faults, in these runs (reported in the state frame, not acted on): the
+# controller steps on its wall clock while the plant advances 1 ms per CTRL_MOTOR frame it
+# receives, so whenever the TCG guest is late the controller's dt is not the spacing of the
+# samples it gets. OVERRUN counts those late periods; the checks that differentiate samples over
+# dt (back-EMF against encoder speed, load torque from dw/dt, probe and accelerometer
+# plausibility) then judge a rig that does not exist (CI: SPEED_PLAUS, PROBE_PLAUS and
+# ACCEL_PLAUS in every one of 5 starts). The lockstep FMEA tests (test_fmea_hil.py) and the SIL
+# matrix prove those checks; these tests prove the reactions to a node that dies.
+TIMING_BOUND = (
+    CtrlFBit.OVERRUN,
+    CtrlFBit.SPEED_PLAUS,
+    CtrlFBit.LOAD_TORQUE,
+    CtrlFBit.PROBE_PLAUS,
+    CtrlFBit.ACCEL_PLAUS,
+)
+FAULT_MASK = sum(int(f) for f in CtrlFBit) & ~sum(int(f) for f in TIMING_BOUND)
+FAULT_MASK_ARGS = ("--fault-mask", f"{FAULT_MASK:x}")
 
 
 def arm(host: Host, target_hz: float, tries: int = 10, hold_s: float = 0.5) -> int:
