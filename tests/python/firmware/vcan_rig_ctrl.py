@@ -90,8 +90,23 @@ def plant_tick(s: Sender, tick: int, motor: Motor) -> None:
         s.send("PLANT_THERMO", Tick=t16, TempA=25.0 + 0.01 * (tick // 10 % 2), TempB=25.0)
     if t16 % 10 == 5:
         s.send("PLANT_STATUS", Tick=t16)
-    s.send("PLANT_ACCEL", Tick=t16 & 0xFF, MotorCurrent=round(motor.i_a, 3))
-    s.send("PLANT_ENC_PROBE", Tick=t16, EncoderCount=math.floor(motor.theta_counts) & 0xFFF)
+    # a sound rotor's once-per-revolution whirl: 50 um at the probes, 2 m/s^2 at the housing
+    # (a turning rotor whose readings never change is a sensor fault, PROBE_/ACCEL_PLAUS)
+    angle = 2 * math.pi * (motor.theta_counts % 2000.0) / 2000.0
+    s.send(
+        "PLANT_ACCEL",
+        Tick=t16 & 0xFF,
+        AccelX=round(-2.0 * math.cos(angle), 4),
+        AccelY=round(-2.0 * math.sin(angle), 4),
+        MotorCurrent=round(motor.i_a, 3),
+    )
+    s.send(
+        "PLANT_ENC_PROBE",
+        Tick=t16,
+        EncoderCount=math.floor(motor.theta_counts) & 0xFFF,
+        ProbeX=round(50.0 * math.cos(angle), 1),
+        ProbeY=round(50.0 * math.sin(angle), 1),
+    )
 
 
 def wait_motor(bus: can.BusABC, tick: int, seen: dict[str, dict], timeout: float = 2.0) -> bool:
