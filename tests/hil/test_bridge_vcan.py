@@ -80,6 +80,11 @@ def test_bridge_counts_match_the_can_log_on_vcan(run_dir: Path) -> None:
     assert not log.issues, log.issues
     lcm_counts = log.channels()
     host_cmd_id = db.get_message_by_name("HOST_CMD").frame_id
+    # the bridge's own frames (the command, its 10 Hz HOST_HEARTBEAT) are on the bus, not
+    # bridged back
+    heartbeat_id = db.get_message_by_name("HOST_HEARTBEAT").frame_id
+    own_ids = (host_cmd_id, heartbeat_id)
+    heartbeats = can_counts.get(heartbeat_id, 0)
 
     sent = {
         "PLANT_ENC_PROBE": TICKS,
@@ -90,18 +95,24 @@ def test_bridge_counts_match_the_can_log_on_vcan(run_dir: Path) -> None:
     for name, n in sent.items():
         assert can_counts.get(db.get_message_by_name(name).frame_id) == n, name
     for msg in db.messages:
-        if msg.frame_id == host_cmd_id:
+        if msg.frame_id in own_ids:
             continue
         want = can_counts.get(msg.frame_id, 0) - (1 if msg.name == "PLANT_ACCEL" else 0)
         assert lcm_counts.get(f"CAN.{msg.name}", 0) == want, msg.name
     assert can_counts.get(host_cmd_id) == 1, "the LCM command did not reach the bus"
     assert lcm_counts.get("HOST_CMD") == 1
 
-    received = sum(can_counts.values()) - 1  # all but the bridge's own HOST_CMD frame
+    # the heartbeat at the DBC's period over the bridge's run (> 2 s): one per 100 ms of the
+    # span between the first and the last, within one
+    period_s = db.get_message_by_name("HOST_HEARTBEAT").cycle_time / 1000.0
+    beat_t = [f.t_s for f in protocol_check.read_candump(rig.can_log) if f.can_id == heartbeat_id]
+    assert heartbeats >= 20 and len(beat_t) == heartbeats, heartbeats
+    assert abs((beat_t[-1] - beat_t[0]) / period_s + 1 - heartbeats) <= 1, beat_t
+    received = sum(can_counts.values()) - 1 - heartbeats  # all but the bridge's own frames
     assert stats["can_rx_frames"] == received, stats
-    assert stats["can_tx_frames"] == 1 and stats["lcm_commands"] == 1, stats
+    assert stats["can_tx_frames"] == 1 + heartbeats and stats["lcm_commands"] == 1, stats
     assert (stats["crc_errors"], stats["unknown_frames"]) == (1, 1), stats
-    bus_frames = [f for f in protocol_check.read_candump(rig.can_log) if f.can_id != host_cmd_id]
+    bus_frames = [f for f in protocol_check.read_candump(rig.can_log) if f.can_id not in own_ids]
     bus_repeated, bus_skipped = protocol_check.alive_errors(bus_frames)
     print(
         f"alive counters: bridge {stats['counter_errors']} repeated, {stats['counter_skips']} "
