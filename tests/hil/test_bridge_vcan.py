@@ -12,6 +12,7 @@ out of order, to every receiver alike), never against an idle host's zero.
 
 from __future__ import annotations
 
+import itertools
 import json
 import time
 from pathlib import Path
@@ -102,12 +103,13 @@ def test_bridge_counts_match_the_can_log_on_vcan(run_dir: Path) -> None:
     assert can_counts.get(host_cmd_id) == 1, "the LCM command did not reach the bus"
     assert lcm_counts.get("HOST_CMD") == 1
 
-    # the heartbeat at the DBC's period over the bridge's run (> 2 s): one per 100 ms of the
-    # span between the first and the last, within one
+    # the heartbeat at the DBC's period over the bridge's run (> 2 s): the typical interval
+    # is the period (a stall in the guest delays one beat, not the schedule after it)
     period_s = db.get_message_by_name("HOST_HEARTBEAT").cycle_time / 1000.0
     beat_t = [f.t_s for f in protocol_check.read_candump(rig.can_log) if f.can_id == heartbeat_id]
     assert heartbeats >= 20 and len(beat_t) == heartbeats, heartbeats
-    assert abs((beat_t[-1] - beat_t[0]) / period_s + 1 - heartbeats) <= 1, beat_t
+    gaps_s = sorted(b - a for a, b in itertools.pairwise(beat_t))
+    assert abs(gaps_s[len(gaps_s) // 2] / period_s - 1) <= 0.05, gaps_s
     received = sum(can_counts.values()) - 1 - heartbeats  # all but the bridge's own frames
     assert stats["can_rx_frames"] == received, stats
     assert stats["can_tx_frames"] == 1 + heartbeats and stats["lcm_commands"] == 1, stats
