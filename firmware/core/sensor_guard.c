@@ -47,9 +47,11 @@ static bool channel(sensor_guard_ch_t *h, const sensor_guard_cfg_t *cfg, float v
         h->mean += ctrl_clampf(dt_s / tau, 0.0f, 1.0f) * (v - h->mean);
         bad = bad || absf(h->mean) > cfg->accel_mean_max_m_s2;
     }
-    /* times are sums of dt: half a sample of slack against their rounding */
+    /* times are sums of dt: half a sample of slack against their rounding, for a condition
+     * that holds (a first sample after a gap longer than twice range_s is no range end) */
     const float slack = 0.5f * dt_s;
-    bad = bad || h->stuck_t_s + slack >= cfg->stuck_s || h->range_t_s + slack >= cfg->range_s;
+    bad = bad || (h->stuck_t_s > 0.0f && h->stuck_t_s + slack >= cfg->stuck_s) ||
+          (h->range_t_s > 0.0f && h->range_t_s + slack >= cfg->range_s);
     h->prev = h->last;
     h->last = v;
     h->dt_last_s = dt_s;

@@ -291,6 +291,28 @@ static void test_gaps_and_nonfinite(void)
     TEST_ASSERT_EQUAL_UINT32(SENSOR_GUARD_C_PROBE, sensor_guard_step(&g, &c, &none, 0.001f));
 }
 
+/* A sample after a long gap (the first after steps without frames, e.g. a lockstep board's
+ * watchdog steps before the plant starts, or a burst of lost frames) is judged on its value:
+ * half of a 5 ms gap is more than the 2 ms range-end time, but nothing is at the range end. */
+static void test_long_gap_is_no_range_end(void)
+{
+    const sensor_guard_cfg_t c = cfg();
+    sensor_guard_t g;
+    sensor_guard_init(&g);
+    const sensor_guard_in_t none = {.speed_hz = 0.0f};
+    for (int k = 0; k < 5; ++k) {
+        TEST_ASSERT_EQUAL_UINT32(0u, sensor_guard_step(&g, &c, &none, 0.001f));
+    }
+    rotor_t r = {.hz = 0.0f};
+    rotor_ms(&r);
+    TEST_ASSERT_EQUAL_UINT32(0u, guard_ms(&g, &c, &r));
+    for (int k = 0; k < 10; ++k) {
+        TEST_ASSERT_EQUAL_UINT32(0u, sensor_guard_step(&g, &c, &none, 0.001f));
+    }
+    rotor_ms(&r);
+    TEST_ASSERT_EQUAL_UINT32(0u, guard_ms(&g, &c, &r));
+}
+
 /* ---- in ctrl_step: the fault bits, FAULT, sticky, CLEAR refused while the cause lasts */
 
 typedef struct {
@@ -457,6 +479,7 @@ int main(void)
 {
     UNITY_BEGIN();
     RUN_TEST(test_cfg_check);
+    RUN_TEST(test_long_gap_is_no_range_end);
     RUN_TEST(test_sound_sensors_at_rest_and_on_a_ramp);
     RUN_TEST(test_frozen_probe_at_speed_not_at_rest);
     RUN_TEST(test_probe_offset_is_a_jump);
