@@ -105,6 +105,7 @@ def cmd_bridge(args: argparse.Namespace) -> int:
         return stop() or (deadline is not None and time.monotonic() >= deadline)
 
     rcvbuf = getattr(bus, "rcvbuf_bytes", None)
+    # after the bus is bound: rig_host.hil.session waits for this line (BRIDGE_READY_LINE)
     print(
         f"rig bridge: {spec} <-> {url}" + (f" (rcvbuf {rcvbuf} B)" if rcvbuf else ""),
         file=sys.stderr,

@@ -44,7 +44,7 @@ from typing import Any, TextIO
 import can
 from cantools.database.can import Database
 
-from rig_host import protocol
+from rig_host import dbc_enums, protocol
 from rig_host.errors import RigError
 from rig_host.hil import environment
 from rig_host.socketcan_adapter import RigSocketcanBus
@@ -55,6 +55,7 @@ LOCKSTEP_TIMEOUT_MS = 5000
 LOGGER_RT_PRIO = 90
 FIRST_PLANT_TIME_S = 30.0  # the plant starts after the scenario listens: allow for its start
 BRIDGE_READY_S = 120.0  # the bridge's Python start-up in a TCG guest on a busy host
+BRIDGE_READY_LINE = b"rig bridge: "  # printed by `rig bridge` once its CAN bus is bound
 
 
 def lcm_url_for(channel: str) -> str:
@@ -83,6 +84,17 @@ class Node:
     returncode: int | None = None
     killed_by_test: bool = False
     history: list[dict[str, Any]] = field(default_factory=list)
+
+
+def _log_has(log: Path, offset: int, line_start: bytes) -> bool:
+    """Whether a line of `log` after byte `offset` starts with `line_start`."""
+    try:
+        with log.open("rb") as f:
+            f.seek(offset)
+            text = f.read()
+    except OSError:
+        return False
+    return any(line.startswith(line_start) for line in text.splitlines())
 
 
 def _socket_count(pid: int) -> int:
@@ -270,9 +282,15 @@ class Rig:
         return node
 
     def _wait_socket(self, node: Node, timeout_s: float = 20.0) -> None:
-        """Wait until the process has opened its socket(s), so no early frame is missed."""
+        """Wait until the process has opened its socket(s), so no early frame is missed.
+
+        The bridge opens LCM (two sockets: its self-test sends and receives) before the CAN
+        bus, so a socket count says nothing of its bus: it is ready when it has printed its
+        ``rig bridge: BUS <-> URL`` line, which follows the bound CAN socket."""
         assert node.proc is not None
-        want = 2 if node.name == "bridge" else 1
+        log_from = node.log.stat().st_size if node.log.exists() else 0
+        if node.name == "bridge":
+            timeout_s = BRIDGE_READY_S
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             if node.proc.poll() is not None:
@@ -281,10 +299,17 @@ class Rig:
                     + node.log.read_text(errors="replace")[-2000:],
                     exit_code=3,
                 )
-            if _socket_count(node.proc.pid) >= want:
+            if node.name == "bridge":
+                if _log_has(node.log, log_from, BRIDGE_READY_LINE):
+                    return
+            elif _socket_count(node.proc.pid) >= 1:
                 time.sleep(0.2)  # socket() to bind() and the receive loop
                 return
             time.sleep(0.05)
+        if node.name == "bridge":
+            raise RigError(
+                f"the bridge did not open its CAN bus within {timeout_s:.0f} s; see {node.log}", 3
+            )
         if node.name in ("can", "lcm"):
             raise RigError(f"{node.name} did not open its socket within {timeout_s} s", 3)
 
@@ -581,7 +606,10 @@ class Host:
             if self.state in want:
                 return self.states[self.state]
         now = self.states.get(self.state, "none") if self.state is not None else "none"
-        raise TimeoutError(f"controller not in {sorted(wanted)} after {timeout_s} s (is {now})")
+        faults = " ".join(dbc_enums.fault_names(self.faults)) or "none"
+        raise TimeoutError(
+            f"controller not in {sorted(wanted)} after {timeout_s} s (is {now}, faults {faults})"
+        )
 
     def encode(self, name: str, **signals: float) -> tuple[int, bytes]:
         """A frame of this node's E2E sequence (the next alive counter of its ID)."""
