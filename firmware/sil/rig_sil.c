@@ -778,17 +778,9 @@ static int setup_plant(const args_t *a, plant_params_t *p)
         return RIG_EXIT_USAGE;
     }
     for (int i = 0; i < a->n_sets; ++i) {
-        char field[96];
-        const char *eq = strchr(a->sets[i], '=');
-        const size_t len = (size_t)(eq - a->sets[i]);
-        double v;
-        if (len == 0 || len >= sizeof field || cli_parse_double(eq + 1, -1e300, 1e300, &v) != 0) {
-            return bad("--set needs FIELD=VALUE", a->sets[i]);
-        }
-        memcpy(field, a->sets[i], len);
-        field[len] = '\0';
-        if (plant_params_set(p, field, v) != PLANT_OK) {
-            return bad("--set: unknown plant parameter or bad value", a->sets[i]);
+        if (plant_params_set_text(p, a->sets[i], err, sizeof err) != PLANT_OK) {
+            fprintf(stderr, "rig_sil: --set %s\n", err);
+            return RIG_EXIT_USAGE;
         }
     }
     if (plant_params_validate(p, err, sizeof err) != PLANT_OK) {

@@ -460,6 +460,54 @@ static void fmt(char *err, size_t size, const char *f, ...)
     va_end(ap);
 }
 
+/* A field's value: the whole of text a C floating-point literal (PLANT_EPARSE otherwise, also
+ * on overflow), finite (PLANT_EINVAL: "inf", "nan"). */
+static int parse_value(const char *text, double *value)
+{
+    char *end;
+    errno = 0;
+    const double v = strtod(text, &end);
+    if (end == text || *end != '\0' || errno == ERANGE) {
+        return PLANT_EPARSE;
+    }
+    if (!isfinite(v)) {
+        return PLANT_EINVAL;
+    }
+    *value = v;
+    return PLANT_OK;
+}
+
+int plant_params_set_text(plant_params_t *p, const char *assignment, char *err, size_t err_size)
+{
+    const char *eq = assignment != NULL ? strchr(assignment, '=') : NULL;
+    char field[64];
+    const size_t len = eq != NULL ? (size_t)(eq - assignment) : 0u;
+    if (eq == NULL || len == 0u) {
+        fmt(err, err_size, "'%s': not FIELD=NUMBER", assignment != NULL ? assignment : "");
+        return PLANT_EPARSE;
+    }
+    if (len >= sizeof field) {
+        fmt(err, err_size, "'%s': unknown field", assignment);
+        return PLANT_ENOENT;
+    }
+    memcpy(field, assignment, len);
+    field[len] = '\0';
+    size_t idx;
+    if (find(field, &idx) == NULL) {
+        fmt(err, err_size, "'%s': unknown field '%s'", assignment, field);
+        return PLANT_ENOENT;
+    }
+    double v;
+    const int rc = parse_value(eq + 1, &v);
+    if (rc != PLANT_OK) {
+        fmt(err, err_size, "'%s': %s", assignment,
+            rc == PLANT_EPARSE ? "not a number" : "value must be finite");
+        return rc;
+    }
+    *field_ptr(p, idx) = v;
+    return PLANT_OK;
+}
+
 static char *trim(char *s)
 {
     while (*s == ' ' || *s == '\t') {
@@ -551,17 +599,14 @@ int plant_params_load_stream(plant_params_t *p, FILE *f, const char *path, char 
             rc = PLANT_EPARSE;
             break;
         }
-        char *end;
-        errno = 0;
-        const double v = strtod(val, &end);
-        if (end == val || *end != '\0' || errno == ERANGE) {
+        double v;
+        rc = parse_value(val, &v);
+        if (rc == PLANT_EPARSE) {
             fmt(err, err_size, "%s:%d: %s: not a number: '%s'", path, lineno, key, val);
-            rc = PLANT_EPARSE;
             break;
         }
-        if (!isfinite(v)) {
+        if (rc != PLANT_OK) {
             fmt(err, err_size, "%s:%d: %s: value must be finite", path, lineno, key);
-            rc = PLANT_EINVAL;
             break;
         }
         *field_ptr(p, idx) = v;

@@ -129,11 +129,6 @@ static int fail(const char *fmt, const char *a, const char *b)
     return RIG_EXIT_USAGE;
 }
 
-static bool parse_double(const char *s, double *v)
-{
-    return cli_parse_double(s, -DBL_MAX, DBL_MAX, v) == 0;
-}
-
 enum {
     OPT_CONFIG = 256,
     OPT_PARAMS,
@@ -435,17 +430,8 @@ static int setup_params(const args_t *a, plant_params_t *p)
         return RIG_EXIT_USAGE;
     }
     for (int i = 0; i < a->n_sets; i++) {
-        char field[96];
-        const char *eq = strchr(a->sets[i], '=');
-        double v;
-        if (eq == NULL || (size_t)(eq - a->sets[i]) >= sizeof field || !parse_double(eq + 1, &v)) {
-            fprintf(stderr, "hil_plant_sim: --set '%s': expected FIELD=NUMBER\n", a->sets[i]);
-            return RIG_EXIT_USAGE;
-        }
-        memcpy(field, a->sets[i], (size_t)(eq - a->sets[i]));
-        field[eq - a->sets[i]] = '\0';
-        if (plant_params_set(p, field, v) != PLANT_OK) {
-            fprintf(stderr, "hil_plant_sim: --set: unknown field '%s'\n", field);
+        if (plant_params_set_text(p, a->sets[i], err, sizeof err) != PLANT_OK) {
+            fprintf(stderr, "hil_plant_sim: --set %s\n", err);
             return RIG_EXIT_USAGE;
         }
     }

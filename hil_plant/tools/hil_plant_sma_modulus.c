@@ -64,18 +64,9 @@ static const cli_renamed_t RENAMED[] = {{"temps-c", "temps-degc"}};
 
 static int set_field(plant_params_t *p, const char *v)
 {
-    char field[96];
-    const char *eq = strchr(v, '=');
-    double d = 0.0;
-    if (eq == NULL || eq == v || (size_t)(eq - v) >= sizeof field ||
-        cli_parse_double(eq + 1, -DBL_MAX, DBL_MAX, &d) != 0) {
-        fprintf(stderr, "%s: --set: '%s' is not FIELD=NUMBER\n", PROG, v);
-        return RIG_EXIT_USAGE;
-    }
-    memcpy(field, v, (size_t)(eq - v));
-    field[eq - v] = '\0';
-    if (plant_params_set(p, field, d) != PLANT_OK) {
-        fprintf(stderr, "%s: --set: '%s': unknown field '%s'\n", PROG, v, field);
+    char err[PLANT_ERR_MSG_SIZE];
+    if (plant_params_set_text(p, v, err, sizeof err) != PLANT_OK) {
+        fprintf(stderr, "%s: --set %s\n", PROG, err);
         return RIG_EXIT_USAGE;
     }
     return 0;

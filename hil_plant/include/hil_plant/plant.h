@@ -205,6 +205,12 @@ int plant_params_builtin(plant_params_t *p, const char *name);
  * PLANT_ENOENT (unknown field) or PLANT_EINVAL (non-finite value). */
 int plant_params_set(plant_params_t *p, const char *field, double value);
 
+/* Set one field from the text "FIELD=NUMBER" (a program's --set), NUMBER a C floating-point
+ * literal. Returns 0, PLANT_EPARSE (not FIELD=NUMBER), PLANT_ENOENT (unknown field) or
+ * PLANT_EINVAL (non-finite value), with "'text': why" in err (err_size bytes, may be NULL/0).
+ * The range of the value is plant_params_validate's to judge, once all are set. */
+int plant_params_set_text(plant_params_t *p, const char *assignment, char *err, size_t err_size);
+
 /* Read one field by name into *value. Returns 0 or PLANT_ENOENT. */
 int plant_params_get(const plant_params_t *p, const char *field, double *value);
 

@@ -110,6 +110,35 @@ static void test_config_file(void)
     TEST_ASSERT_NOT_NULL(strstr(err, "/nonexistent/x.cfg"));
 }
 
+static void expect_set_error(const char *text, int code, const char *needle)
+{
+    char err[PLANT_ERR_MSG_SIZE] = "";
+    const plant_params_t before = P;
+    TEST_ASSERT_EQUAL_INT64(code, plant_params_set_text(&P, text, err, sizeof err));
+    TEST_ASSERT_NOT_NULL(strstr(err, needle));
+    TEST_ASSERT_EQUAL_MEMORY(&before, &P, sizeof P); /* a refused --set changes nothing */
+}
+
+static void test_set_text(void)
+{
+    char err[PLANT_ERR_MSG_SIZE] = "";
+    TEST_ASSERT_EQUAL_INT64(0, plant_params_builtin(&P, "sma"));
+    TEST_ASSERT_EQUAL_INT64(0, plant_params_set_text(&P, "kappa1_N_m3=-2.5e3", err, sizeof err));
+    TEST_ASSERT_TRUE(P.kappa1_N_m3 == -2.5e3);
+    expect_set_error("kappa1_N_m3", PLANT_EPARSE, "'kappa1_N_m3': not FIELD=NUMBER");
+    expect_set_error("=1", PLANT_EPARSE, "not FIELD=NUMBER");
+    expect_set_error("no_such=1", PLANT_ENOENT, "unknown field 'no_such'");
+    expect_set_error("kappa1_N_m3=1x", PLANT_EPARSE, "not a number");
+    expect_set_error("kappa1_N_m3=", PLANT_EPARSE, "not a number");
+    expect_set_error("kappa1_N_m3=1e999", PLANT_EPARSE, "not a number");
+    expect_set_error("kappa1_N_m3=nan", PLANT_EINVAL, "value must be finite");
+    expect_set_error("kappa1_N_m3=-inf", PLANT_EINVAL, "value must be finite");
+    char long_name[100];
+    memset(long_name, 'a', sizeof long_name - 3);
+    memcpy(long_name + sizeof long_name - 3, "=1", 3);
+    expect_set_error(long_name, PLANT_ENOENT, "unknown field");
+}
+
 static void test_validate(void)
 {
     char err[256];
@@ -142,6 +171,7 @@ int main(void)
     RUN_TEST(test_builtins);
     RUN_TEST(test_name_table);
     RUN_TEST(test_config_file);
+    RUN_TEST(test_set_text);
     RUN_TEST(test_validate);
     return UNITY_END();
 }
