@@ -97,7 +97,10 @@ typedef struct {
     uint32_t plant_rx_us;       /* [us] controller clock of the step that took a plant frame */
     bool plant_heard;           /* a plant frame was taken since the start */
     uint32_t prev_step_us;      /* [us] controller clock of the previous step */
+    uint32_t prev_rx_us;        /* [us] plant_rx_us as it stood at the previous step */
+    bool prev_heard;            /* plant_heard as it stood at the previous step */
     bool in_fault;              /* the supervisor was in FAULT after the previous step */
+    uint32_t clears_refused;    /* the supervisor's clear_refused after the previous step */
     uint32_t sensor_timeout_us; /* [us] stale timeout of the 1 kHz sensor frames */
 } board_t;
 
@@ -255,20 +258,33 @@ static int tx_hook(void *user, uint32_t id, const uint8_t *data, uint8_t dlc)
 /* After each step: on the step that enters FAULT, one line with what the firmware decided in
  * its own clock and steps (how long the plant had been silent at this step and at the one
  * before, against the sensor timeout), so a test can tell that decision from the delays the
- * machine added before the step ran. */
+ * machine added before the step ran; on a step that refused CLEAR_FAULTS, one line with the
+ * causes that were present. */
 static void note_fault(board_t *b, uint32_t now_us, uint64_t steps)
 {
-    const bool fault = b->node.ctrl.sup.state == CTRL_STATE_FAULT;
+    const supervisor_t *sup = &b->node.ctrl.sup;
+    const bool fault = sup->state == CTRL_STATE_FAULT;
     if (fault && !b->in_fault) {
         fprintf(stderr,
                 "rig_ctrl: FAULT 0x%04x at step %llu: plant silent %u us at this step, %u us at "
                 "the step before (sensor timeout %u us)\n",
-                (unsigned)b->node.ctrl.sup.faults, (unsigned long long)steps,
+                (unsigned)sup->faults, (unsigned long long)steps,
                 b->plant_heard ? now_us - b->plant_rx_us : 0u,
-                b->plant_heard ? b->prev_step_us - b->plant_rx_us : 0u, b->sensor_timeout_us);
+                b->prev_heard ? b->prev_step_us - b->prev_rx_us : 0u, b->sensor_timeout_us);
+    }
+    if (sup->clear_refused != b->clears_refused) {
+        const uint32_t mask = b->node.ctrl.cal.fault_mask | CTRL_F_ESTOP; /* as the supervisor */
+        fprintf(stderr,
+                "rig_ctrl: CLEAR_FAULTS refused at step %llu: causes 0x%08x present (fault mask "
+                "0x%08x); plant silent %u us\n",
+                (unsigned long long)steps, (unsigned)(b->node.ctrl.causes & mask), (unsigned)mask,
+                b->plant_heard ? now_us - b->plant_rx_us : 0u);
+        b->clears_refused = sup->clear_refused;
     }
     b->in_fault = fault;
     b->prev_step_us = now_us;
+    b->prev_rx_us = b->plant_rx_us;
+    b->prev_heard = b->plant_heard;
 }
 
 /* Drain the socket into the node; in lockstep, step on each closing frame. */

@@ -196,6 +196,22 @@ def ctrl_fault_events(log: Path) -> list[dict[str, int]]:
     ]
 
 
+_CLEAR_REFUSED = re.compile(
+    r"rig_ctrl: CLEAR_FAULTS refused at step (\d+): causes 0x([0-9a-f]+) present \(fault mask "
+    r"0x([0-9a-f]+)\); plant silent (\d+) us"
+)
+
+
+def ctrl_refused_clears(log: Path) -> list[dict[str, int]]:
+    """Every CLEAR_FAULTS that rig_ctrl refused: step, causes (the masked causes present at
+    that step, which refused it), mask, silent_us (plant silence at that step)."""
+    keys = ("step", "causes", "mask", "silent_us")
+    return [
+        {k: int(v, 16) if k in ("causes", "mask") else int(v) for k, v in zip(keys, m, strict=True)}
+        for m in _CLEAR_REFUSED.findall(log.read_text(errors="replace"))
+    ]
+
+
 def ctrl_histograms(log: Path) -> dict[str, dict[str, int | bool]]:
     out: dict[str, dict[str, int | bool]] = {}
     for name, n, p50, p99, mx, plus in _HIST.findall(log.read_text(errors="replace")):
