@@ -63,13 +63,6 @@ def onsets(log: Path) -> list[Any]:
     return [m for m in msgs if m.action in (F.ACTION_ONSET, F.ACTION_REJECTED)]
 
 
-def wait_plant_s(host: Host, plant_s: float, wall_limit_s: float) -> None:
-    """Poll until the plant's time (thermocouple frames' Tick) passes plant_s."""
-    deadline = time.monotonic() + wall_limit_s
-    while host.sim_s < plant_s and time.monotonic() < deadline:
-        host.poll(0.1)
-
-
 @dataclass
 class Verdict:
     figures: dict[str, Any]
@@ -197,7 +190,7 @@ def test_encoder_stuck_during_ramp(run_dir: Path) -> None:
         host.wait_speed(10.0, 0.25, timeout_s=180)
         t0 = host.sim_s
         inject("encoder_stuck")
-        wait_plant_s(host, t0 + 1.5, wall_limit_s=120)
+        host.wait_plant_s(t0 + 1.5, wall_limit_s=120)
         host.command("STOP")
         host.poll(1.0)
     host.close()
@@ -213,10 +206,10 @@ def chamber_case(run_dir: Path, row_id: str, spec: str, watch_s: float) -> None:
     host = Host(thermo=True)
     with Rig(run_dir, config="sma", mode="lockstep", temp_degc=60.0, with_bridge=False) as rig:
         spurious = arm(host, 60.0, 0.0, 0.0)
-        wait_plant_s(host, host.sim_s + 3.0, wall_limit_s=120)
+        host.wait_plant_s(host.sim_s + 3.0, wall_limit_s=120)
         t0 = host.sim_s
         inject(spec)
-        wait_plant_s(host, t0 + watch_s, wall_limit_s=400)
+        host.wait_plant_s(t0 + watch_s, wall_limit_s=400)
     host.close()
     conclude(run_dir, row, judge(rig, row, 60.0), 1.0, spurious)
 
@@ -242,7 +235,7 @@ def test_host_lost(run_dir: Path) -> None:
         host.wait_speed(12.0, 0.25, timeout_s=180)
         host.silence()  # the host dies: no heartbeat, no command from now on
         t0 = host.sim_s  # the plant time of its last thermocouple frame before the silence
-        wait_plant_s(host, t0 + 3.0, wall_limit_s=200)
+        host.wait_plant_s(t0 + 3.0, wall_limit_s=200)
     host.close()
     v = judge(rig, row, None, onset_tick=round(t0 * 1e3))
     conclude(run_dir, row, v, min(faults.OVERSPEED_TRIP_HZ, 12.0 + 1.0), spurious)

@@ -28,32 +28,51 @@ import signal
 import time
 from pathlib import Path
 
+import can
 import numpy as np
+from rig_host import dbc_enums
 from rig_host.dbc_enums import CtrlFBit
 from rig_host.hil import analysis as ha
-from rig_host.hil.session import Host, Rig
+from rig_host.hil.session import Host, Rig, frame_id
 
 REACTION_LIMIT_S = 0.050
 TELEM_PERIOD_S = 0.020  # CTRL_TELEM_SPEED cycle (firmware/rig.dbc)
 LOST_ARGS = ("--lockstep-timeout-ms", "5", "--lost-after", "1000", "--lost-after-ms", "25")
 FAULT = 5
-# Warnings, not faults, in these runs (reported in the state frame, not acted on): the
-# controller steps on its wall clock while the plant advances 1 ms per CTRL_MOTOR frame it
-# receives, so whenever the TCG guest is late the controller's dt is not the spacing of the
-# samples it gets. OVERRUN counts those late periods; the checks that differentiate samples over
-# dt (back-EMF against encoder speed, load torque from dw/dt, probe and accelerometer
-# plausibility) then judge a rig that does not exist (CI: SPEED_PLAUS, PROBE_PLAUS and
-# ACCEL_PLAUS in every one of 5 starts). The lockstep FMEA tests (test_fmea_hil.py) and the SIL
-# matrix prove those checks; these tests prove the reactions to a node that dies.
+# Warnings, not faults, in the kill-plant run (reported in the state frame and the figures,
+# not acted on): there the controller steps on its wall clock while the plant advances 1 ms per
+# CTRL_MOTOR frame it receives, so whenever the TCG guest is late the two clocks part. OVERRUN
+# counts those late periods; every check that integrates or differentiates over the
+# controller's dt then judges a rig that does not exist: back-EMF against encoder speed, load
+# torque from dw/dt, probe and accelerometer plausibility (CI: SPEED_PLAUS, PROBE_PLAUS and
+# ACCEL_PLAUS in every one of 5 starts), the encoder speed of a burst of queued frames
+# (OVERSPEED at 5 Hz), the ramp the rotor cannot follow in plant time (FOLLOWING), the motor's
+# current and I2T integrals, and the heater models that heat in controller time a chamber that
+# heats in plant time (HEATER_STUCK_A refused a clear at host load 2.7). A real rig has one
+# clock; the lockstep FMEA tests (test_fmea_hil.py) and the SIL matrix prove those checks, this
+# test proves the reaction to a plant that dies: SENSOR_STALE and PLANT_HB_LOST stay faults, as
+# do the e-stop, host, bus, input, temperature, thermocouple, vibration and contact checks.
 TIMING_BOUND = (
     CtrlFBit.OVERRUN,
     CtrlFBit.SPEED_PLAUS,
     CtrlFBit.LOAD_TORQUE,
     CtrlFBit.PROBE_PLAUS,
     CtrlFBit.ACCEL_PLAUS,
+    CtrlFBit.OVERSPEED,
+    CtrlFBit.OVERSPEED_EMF,
+    CtrlFBit.FOLLOWING,
+    CtrlFBit.OVERCURRENT,
+    CtrlFBit.I2T,
+    CtrlFBit.HEATER_A,
+    CtrlFBit.HEATER_B,
+    CtrlFBit.HEATER_STUCK_A,
+    CtrlFBit.HEATER_STUCK_B,
+    CtrlFBit.CHAMBER_XCHECK,
 )
 FAULT_MASK = sum(int(f) for f in CtrlFBit) & ~sum(int(f) for f in TIMING_BOUND)
 FAULT_MASK_ARGS = ("--fault-mask", f"{FAULT_MASK:x}")
+# What a refused clear may meet once the plant is back: a sensor frame that came late.
+DEADLINE_CAUSES = {CtrlFBit.SENSOR_STALE.name, CtrlFBit.PLANT_HB_LOST.name}
 
 
 def arm(host: Host, target_hz: float, tries: int = 10, hold_s: float = 0.5) -> int:
@@ -80,6 +99,43 @@ def arm(host: Host, target_hz: float, tries: int = 10, hold_s: float = 0.5) -> i
         f"faults, last 0x{host.faults:04x}): the real-time loop misses its deadlines on this "
         f"machine now (host load {os.getloadavg()[0]:.1f})"
     )
+
+
+def wait_plant_frame(timeout_s: float, channel: str = "vcan0") -> float:
+    """Block until the plant sends its next PLANT_THERMO frame (a restarted node in a TCG guest
+    on a busy host takes a second or more to send its first); return the wall time waited.
+    A bus of its own, open only while waiting: a Host that followed the plant's frames all
+    along (thermo=True) costs the guest's Python so much CPU that the lockstep pair slows
+    to a tenth of real time (sim/wall 0.1 against 0.96) and the controller misses periods."""
+    t0 = time.monotonic()
+    thermo_id = frame_id("PLANT_THERMO")
+    bus = can.Bus(
+        interface="socketcan",
+        channel=channel,
+        can_filters=[{"can_id": thermo_id, "can_mask": 0x7FF, "extended": False}],
+    )
+    try:
+        while time.monotonic() - t0 < timeout_s:
+            if bus.recv(0.1) is not None:
+                return time.monotonic() - t0
+    finally:
+        bus.shutdown()
+    raise AssertionError(f"the restarted plant sent no PLANT_THERMO within {timeout_s} s")
+
+
+def clear_faults(host: Host, tries: int = 5, wait_s: float = 2.0) -> int:
+    """CLEAR_FAULTS until the controller is IDLE; return how many clears did not bring it
+    there within wait_s (refused ones are logged by rig_ctrl with the causes present, which
+    the caller judges)."""
+    for refused in range(tries):
+        host.command("CLEAR_FAULTS")
+        try:
+            host.wait_state({"IDLE"}, timeout_s=wait_s)
+        except TimeoutError:
+            continue
+        return refused
+    host.wait_state({"IDLE"}, timeout_s=0.1)  # raises, naming the faults
+    return tries
 
 
 def motor_frames(can: ha.CanLog) -> dict[str, np.ndarray]:
@@ -121,11 +177,11 @@ def test_kill_plant_faults_controller_with_zero_commands_within_50ms(run_dir: Pa
         # restart the plant: the controller must stay in FAULT and command nothing
         t_restart = time.time()
         rig.start_node("plant")
+        plant_restart_s = wait_plant_frame(timeout_s=30)
         host.poll(2.0)
         still_fault = host.state
         t_clear = time.time()
-        host.command("CLEAR_FAULTS")
-        host.wait_state({"IDLE"}, timeout_s=10)
+        clears_not_taken = clear_faults(host)
         host.command("RUN", 5.0, 5.0)
         host.wait_state({"RUN"}, timeout_s=10)
         host.poll(1.5)
@@ -158,6 +214,10 @@ def test_kill_plant_faults_controller_with_zero_commands_within_50ms(run_dir: Pa
     decided = near[0]
     steps_to_report = int(np.count_nonzero((m["t"] > first_zero) & (m["t"] < first_fault)))
     lateness = hist["control loop wake-up lateness"]
+    refusals = [
+        {**r, "causes": dbc_enums.fault_names(r["causes"])}
+        for r in ha.ctrl_refused_clears(rig.nodes["ctrl"].log)
+    ]
     vm_delay_ms = 2 * lateness["max"] * 1e-3  # before the step that took the last frame, and
     # before the step that decided
     wall_bound_ms = REACTION_LIMIT_S * 1e3 + vm_delay_ms
@@ -170,6 +230,11 @@ def test_kill_plant_faults_controller_with_zero_commands_within_50ms(run_dir: Pa
         "motor_frames_between_restart_and_clear": int(np.count_nonzero(restarted)),
         "nonzero_commands_before_clear": int(np.count_nonzero(restarted & ~zero)),
         "max_volts_after_clear": float(m["volts"][after_clear].max()),
+        "warnings_at_exit": dbc_enums.fault_names(summary["warnings"]),
+        "overruns": summary["overruns"],
+        "restarted_plant_first_frame_s": plant_restart_s,
+        "clears_not_taken_after_restart": clears_not_taken,
+        "refused_clears_logged": refusals,
         "firmware_decision": decided,
         "steps_from_zero_command_to_fault_report": steps_to_report,
         "bare_timer_loop_lateness_us": hist.get("bare timer loop lateness"),
@@ -201,6 +266,9 @@ def test_kill_plant_faults_controller_with_zero_commands_within_50ms(run_dir: Pa
     assert figures["motor_frames_between_restart_and_clear"] > 100
     assert figures["nonzero_commands_before_clear"] == 0, figures
     assert figures["max_volts_after_clear"] > 0.5, "RUN after the clear must drive the motor"
+    # A clear is refused only while a cause is present; with the plant back, the only causes
+    # a clear may meet are the deadlines a TCG guest misses (a late sensor frame).
+    assert all(set(r["causes"]) <= DEADLINE_CAUSES for r in refusals), figures
 
 
 def test_kill_controller_puts_plant_in_safe_state_within_50ms(run_dir: Path) -> None:

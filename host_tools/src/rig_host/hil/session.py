@@ -596,6 +596,16 @@ class Host:
                 return self.speed_hz
         raise TimeoutError(f"speed {self.speed_hz:.3f} Hz, not {target_hz} Hz, after {timeout_s} s")
 
+    def wait_plant_s(self, plant_s: float, wall_limit_s: float) -> bool:
+        """Poll until the plant's time (``thermo=True``: its thermocouple frames' Tick) passes
+        ``plant_s``; False if ``wall_limit_s`` ran out first."""
+        deadline = time.monotonic() + wall_limit_s
+        while self.sim_s < plant_s:
+            if time.monotonic() >= deadline:
+                return False
+            self.poll(0.05)
+        return True
+
     def wait_state(self, wanted: set[str], timeout_s: float) -> str:
         """Block until the controller reports one of ``wanted`` (names); return it."""
         codes = {v: k for k, v in self.states.items()}
