@@ -86,6 +86,10 @@ static const param_desc_t PARAMS[] = {
     P(sma_zs2_hi_N, "N", "wide hysteretic element strength, high node"),
     P(sma_uy2_m, "m", "wide hysteretic element yield deflection"),
     P(sma_bw2_n, "-", "wide hysteretic element Bouc-Wen exponent"),
+    P(sma_ksoft_lo_N_m, "N/m", "lossless softening stiffness at u0, low node"),
+    P(sma_ksoft_mid_N_m, "N/m", "lossless softening stiffness at u0, middle node"),
+    P(sma_ksoft_hi_N_m, "N/m", "lossless softening stiffness at u0, high node"),
+    P(sma_usoft_m, "m", "lossless softening width (force saturates at ksoft usoft)"),
     P(spring_rho_kg_m3, "kg/m^3", "wire density (eq. 4)"),
     P(spring_cp_J_kgK, "J/(kg K)", "wire specific heat (eq. 4)"),
     P(spring_h_W_m2K, "W/(m^2 K)", "convection coefficient h^ (eq. 4), gives tau ~ 1.7 s"),
@@ -202,6 +206,10 @@ static const param_range_t RANGES[] = {
     {"sma_zs2_hi_N", 0.0, 1e4},
     {"sma_uy2_m", 0.0, 1.0},
     {"sma_bw2_n", 0.0, 100.0},
+    {"sma_ksoft_lo_N_m", 0.0, 1e5},
+    {"sma_ksoft_mid_N_m", 0.0, 1e5},
+    {"sma_ksoft_hi_N_m", 0.0, 1e5},
+    {"sma_usoft_m", 0.0, 1.0},
     {"spring_rho_kg_m3", 0.0, 1e5},
     {"spring_cp_J_kgK", 0.0, 1e5},
     {"spring_h_W_m2K", 0.0, 1e6},
@@ -373,6 +381,10 @@ static void set_common(plant_params_t *p)
     p->sma_zs2_hi_N = 0.0;
     p->sma_uy2_m = 3e-3;
     p->sma_bw2_n = 2.0;
+    p->sma_ksoft_lo_N_m = 0.0; /* the paper's law has no lossless softening */
+    p->sma_ksoft_mid_N_m = 0.0;
+    p->sma_ksoft_hi_N_m = 0.0;
+    p->sma_usoft_m = 1e-3;
     /* DC motor + H-bridge [assumption] */
     p->motor_R_ohm = 2.0;
     p->motor_L_H = 1.0e-3;
@@ -667,6 +679,7 @@ static const char *const POSITIVE[] = {
     "sma_bw_n",
     "sma_uy2_m",
     "sma_bw2_n",
+    "sma_usoft_m",
     "motor_R_ohm",
     "motor_L_H",
     "motor_supply_V",

@@ -198,7 +198,7 @@ static inline double v2_max(v2 a)
 
 /* SMA coefficients of both lanes (sp_sma_coef, lane by lane) */
 typedef struct {
-    v2 kh, zs, zs2, kinf, D;
+    v2 kh, zs, zs2, kinf, D, ksoft;
 } sma_v2_t;
 
 static inline void sma_coef_v2(const sp_sma_k_t *k, v2 T, sma_v2_t *c)
@@ -211,6 +211,7 @@ static inline void sma_coef_v2(const sp_sma_k_t *k, v2 T, sma_v2_t *c)
     c->zs2 = (v2){c0.zs2_N, c1.zs2_N};
     c->kinf = (v2){c0.kinf_N_m, c1.kinf_N_m};
     c->D = (v2){c0.D_N, c1.D_N};
+    c->ksoft = (v2){c0.ksoft_N_m, c1.ksoft_N_m};
 }
 
 /* r^n of both lanes: sp_bw_pow, with the exponents of the built-in SMA law (0.5, 2) in
@@ -241,7 +242,12 @@ static inline v2 sma_v2(const sp_sma_k_t *k, const sma_v2_t *c, v2 u, v2 E, v2 z
 {
     const v2 N_lin = (c->kinf + c->D * k->inv_lam) * u;
     const v2 N_exp = c->kinf * u + c->D * (1.0 - E);
-    const v2 N = v2_select(u < 0.0, N_lin, N_exp) + z + c->zs2 * y;
+    v2 Nb = v2_select(u < 0.0, N_lin, N_exp);
+    if (k->soft) { /* sp_sma_soft */
+        const v2 d = u - k->u0, r = d * k->inv_usoft;
+        Nb += c->ksoft * d / v2_sqrt(1.0 + r * r);
+    }
+    const v2 N = Nb + z + c->zs2 * y;
     const v2 rn = bw_pow_v2(k->bw_mode, k->bw_n, v2_abs(z) / c->zs);
     *zdot = c->kh * ud * (1.0 - rn * bw_fac_v2(k, z * ud));
     const v2 rn2 = bw_pow_v2(k->bw2_mode, k->bw2_n, v2_abs(y));

@@ -68,7 +68,7 @@ double plant_spring_lateral_stiffness(const plant_params_t *p, double T_degc)
         plant_sma_coef(p, T_degc, &c);
         F0 = plant_sma_backbone(p, &c, u);
         K = c.kinf_N_m + c.D_N / p->sma_lambda_m * exp(-u / p->sma_lambda_m) + c.kh_N_m +
-            c.zs2_N / p->sma_uy2_m;
+            c.zs2_N / p->sma_uy2_m + c.ksoft_N_m;
     } else {
         F0 = plant_steel_tension(p, u);
         K = p->steel_Kt_N_m;

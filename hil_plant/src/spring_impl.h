@@ -112,13 +112,13 @@ static inline void sp_sma_k(const plant_params_t *p, sp_sma_k_t *k)
     k->T_node[0] = p->sma_T_lo_degc;
     k->T_node[1] = p->sma_T_mid_degc;
     k->T_node[2] = p->sma_T_hi_degc;
-    const double lo[5] = {p->sma_F0_lo_N, p->sma_kb_lo_N_m, p->sma_kh_lo_N_m, p->sma_zs_lo_N,
-                          p->sma_zs2_lo_N};
-    const double mid[5] = {p->sma_F0_mid_N, p->sma_kb_mid_N_m, p->sma_kh_mid_N_m, p->sma_zs_mid_N,
-                           p->sma_zs2_mid_N};
-    const double hi[5] = {p->sma_F0_hi_N, p->sma_kb_hi_N_m, p->sma_kh_hi_N_m, p->sma_zs_hi_N,
-                          p->sma_zs2_hi_N};
-    for (int j = 0; j < 5; j++) {
+    const double lo[6] = {p->sma_F0_lo_N, p->sma_kb_lo_N_m, p->sma_kh_lo_N_m,
+                          p->sma_zs_lo_N, p->sma_zs2_lo_N,  p->sma_ksoft_lo_N_m};
+    const double mid[6] = {p->sma_F0_mid_N, p->sma_kb_mid_N_m, p->sma_kh_mid_N_m,
+                           p->sma_zs_mid_N, p->sma_zs2_mid_N,  p->sma_ksoft_mid_N_m};
+    const double hi[6] = {p->sma_F0_hi_N, p->sma_kb_hi_N_m, p->sma_kh_hi_N_m,
+                          p->sma_zs_hi_N, p->sma_zs2_hi_N,  p->sma_ksoft_hi_N_m};
+    for (int j = 0; j < 6; j++) {
         k->node[0][j] = lo[j];
         k->slope[0][j] = mid[j] - lo[j];
         k->node[1][j] = mid[j];
@@ -130,6 +130,9 @@ static inline void sp_sma_k(const plant_params_t *p, sp_sma_k_t *k)
     k->bw2_mode = sp_bw_mode(p->sma_bw2_n);
     k->bw2_n = p->sma_bw2_n;
     k->inv_uy2 = 1.0 / p->sma_uy2_m;
+    k->inv_usoft = 1.0 / p->sma_usoft_m;
+    k->soft =
+        p->sma_ksoft_lo_N_m != 0.0 || p->sma_ksoft_mid_N_m != 0.0 || p->sma_ksoft_hi_N_m != 0.0;
     for (int j = 0; j < 3; j++) {
         const double sg = (double)(j - 1); /* sgn(z u') */
         k->bw_fac[j] = p->sma_bw_beta * sg + 1.0 - p->sma_bw_beta;
@@ -161,6 +164,7 @@ static inline void sp_sma_coef(const sp_sma_k_t *k, double T, plant_sma_coef_t *
     c->kh_N_m = n[2] + d[2] * w;
     c->zs_N = n[3] + d[3] * w;
     c->zs2_N = n[4] + d[4] * w;
+    c->ksoft_N_m = n[5] + d[5] * w;
     c->D_N = (c->F0_N - c->kb_N_m * k->u0) * k->inv_den;
     c->kinf_N_m = c->kb_N_m - c->D_N * k->E_lam;
 }
@@ -171,14 +175,24 @@ static inline double sp_sma_backbone_arg(const sp_sma_k_t *k, double u_m)
     return -u_m * k->inv_lam;
 }
 
+/* Lossless softening about u0: ksoft d / sqrt(1 + (d / usoft)^2), d = u - u0. Stiffness
+ * ksoft at u0, nearly constant while |d| << usoft and falling as (1 + (d / usoft)^2)^(-3/2)
+ * beyond, the force bounded by ksoft usoft: a spring that is stiffer in small motions than in
+ * large ones without dissipating (a conservative force of u alone), which the Bouc-Wen
+ * elements cannot give (they soften only by yielding). */
+static inline double sp_sma_soft(const sp_sma_k_t *k, const plant_sma_coef_t *c, double u_m)
+{
+    const double r = (u_m - k->u0) * k->inv_usoft;
+    return c->ksoft_N_m * (u_m - k->u0) / sqrt(1.0 + r * r);
+}
+
 /* Backbone Nb(u) given E = exp(sp_sma_backbone_arg(u)) (unused for u < 0) */
 static inline double sp_sma_backbone_e(const sp_sma_k_t *k, const plant_sma_coef_t *c, double u_m,
                                        double E)
 {
-    if (u_m < 0.0) {
-        return (c->kinf_N_m + c->D_N * k->inv_lam) * u_m;
-    }
-    return c->kinf_N_m * u_m + c->D_N * (1.0 - E);
+    const double Nb = (u_m < 0.0) ? (c->kinf_N_m + c->D_N * k->inv_lam) * u_m
+                                  : c->kinf_N_m * u_m + c->D_N * (1.0 - E);
+    return k->soft ? Nb + sp_sma_soft(k, c, u_m) : Nb;
 }
 
 static inline double sp_sma_backbone(const sp_sma_k_t *k, const plant_sma_coef_t *c, double u_m)

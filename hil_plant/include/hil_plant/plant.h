@@ -122,33 +122,37 @@ typedef struct {
      *    zs2(T), dy/du = [1 - |y|^n2 (beta sgn(y du) + 1 - beta)] / uy2.
      *    The (T) values interpolate linearly between three temperature nodes and are held
      *    constant outside [T_lo, T_hi]. -- */
-    double sma_lambda_m;     /* backbone knee length lambda [m] */
-    double sma_u0_m;         /* deflection where F0 and kb are given (= hp - h0) [m] */
-    double sma_T_lo_degc;    /* low temperature node [degC] */
-    double sma_T_mid_degc;   /* middle temperature node [degC] */
-    double sma_T_hi_degc;    /* high temperature node [degC] */
-    double sma_F0_lo_N;      /* backbone force at u0, low node [N] */
-    double sma_F0_mid_N;     /* backbone force at u0, middle node [N] */
-    double sma_F0_hi_N;      /* backbone force at u0, high node [N] */
-    double sma_kb_lo_N_m;    /* backbone slope at u0, low node [N/m] */
-    double sma_kb_mid_N_m;   /* backbone slope at u0, middle node [N/m] */
-    double sma_kb_hi_N_m;    /* backbone slope at u0, high node [N/m] */
-    double sma_kh_lo_N_m;    /* hysteretic initial stiffness, low node [N/m] */
-    double sma_kh_mid_N_m;   /* hysteretic initial stiffness, middle node [N/m] */
-    double sma_kh_hi_N_m;    /* hysteretic initial stiffness, high node [N/m] */
-    double sma_zs_lo_N;      /* hysteretic saturation force, low node [N] */
-    double sma_zs_mid_N;     /* hysteretic saturation force, middle node [N] */
-    double sma_zs_hi_N;      /* hysteretic saturation force, high node [N] */
-    double sma_bw_n;         /* Bouc-Wen exponent n [-] */
-    double sma_bw_beta;      /* Bouc-Wen beta / (beta + gamma), in [0, 1] (both elements) [-] */
-    double sma_zs2_lo_N;     /* wide hysteretic element strength zs2, low node [N] */
-    double sma_zs2_mid_N;    /* wide hysteretic element strength zs2, middle node [N] */
-    double sma_zs2_hi_N;     /* wide hysteretic element strength zs2, high node [N] */
-    double sma_uy2_m;        /* wide element yield deflection uy2 (zs2 / initial stiffness) [m] */
-    double sma_bw2_n;        /* wide element Bouc-Wen exponent n2 [-] */
-    double spring_rho_kg_m3; /* wire density (eq. 4) [kg/m^3] */
-    double spring_cp_J_kgK;  /* wire specific heat (eq. 4) [J/(kg K)] */
-    double spring_h_W_m2K;   /* convection coefficient h^ (eq. 4), gives tau ~ 1.7 s [W/(m^2 K)] */
+    double sma_lambda_m;      /* backbone knee length lambda [m] */
+    double sma_u0_m;          /* deflection where F0 and kb are given (= hp - h0) [m] */
+    double sma_T_lo_degc;     /* low temperature node [degC] */
+    double sma_T_mid_degc;    /* middle temperature node [degC] */
+    double sma_T_hi_degc;     /* high temperature node [degC] */
+    double sma_F0_lo_N;       /* backbone force at u0, low node [N] */
+    double sma_F0_mid_N;      /* backbone force at u0, middle node [N] */
+    double sma_F0_hi_N;       /* backbone force at u0, high node [N] */
+    double sma_kb_lo_N_m;     /* backbone slope at u0, low node [N/m] */
+    double sma_kb_mid_N_m;    /* backbone slope at u0, middle node [N/m] */
+    double sma_kb_hi_N_m;     /* backbone slope at u0, high node [N/m] */
+    double sma_kh_lo_N_m;     /* hysteretic initial stiffness, low node [N/m] */
+    double sma_kh_mid_N_m;    /* hysteretic initial stiffness, middle node [N/m] */
+    double sma_kh_hi_N_m;     /* hysteretic initial stiffness, high node [N/m] */
+    double sma_zs_lo_N;       /* hysteretic saturation force, low node [N] */
+    double sma_zs_mid_N;      /* hysteretic saturation force, middle node [N] */
+    double sma_zs_hi_N;       /* hysteretic saturation force, high node [N] */
+    double sma_bw_n;          /* Bouc-Wen exponent n [-] */
+    double sma_bw_beta;       /* Bouc-Wen beta / (beta + gamma), in [0, 1] (both elements) [-] */
+    double sma_zs2_lo_N;      /* wide hysteretic element strength zs2, low node [N] */
+    double sma_zs2_mid_N;     /* wide hysteretic element strength zs2, middle node [N] */
+    double sma_zs2_hi_N;      /* wide hysteretic element strength zs2, high node [N] */
+    double sma_uy2_m;         /* wide element yield deflection uy2 (zs2 / initial stiffness) [m] */
+    double sma_bw2_n;         /* wide element Bouc-Wen exponent n2 [-] */
+    double sma_ksoft_lo_N_m;  /* lossless softening stiffness at u0, low node [N/m] */
+    double sma_ksoft_mid_N_m; /* lossless softening stiffness at u0, middle node [N/m] */
+    double sma_ksoft_hi_N_m;  /* lossless softening stiffness at u0, high node [N/m] */
+    double sma_usoft_m;       /* lossless softening width: its force saturates at ksoft usoft [m] */
+    double spring_rho_kg_m3;  /* wire density (eq. 4) [kg/m^3] */
+    double spring_cp_J_kgK;   /* wire specific heat (eq. 4) [J/(kg K)] */
+    double spring_h_W_m2K;    /* convection coefficient h^ (eq. 4), gives tau ~ 1.7 s [W/(m^2 K)] */
 
     /* -- DC motor + H-bridge, average model [A] -- */
     double motor_R_ohm;          /* armature resistance [ohm] */
@@ -321,8 +325,8 @@ typedef struct {
     double inv_den;     /* 1 / ((1 - E) - u0 E / lambda) [-] */
     double inv_dT[2];   /* 1 / (T_mid - T_lo), 1 / (T_hi - T_mid) [1/K] */
     double T_node[3];   /* T_lo, T_mid, T_hi [degC] */
-    double node[2][5];  /* F0, kb, kh, zs, zs2 at T_lo and T_mid [N, N/m, N/m, N, N] */
-    double slope[2][5]; /* their differences to the next node (T_mid, T_hi) */
+    double node[2][6];  /* F0, kb, kh, zs, zs2, ksoft at T_lo and T_mid [N, N/m, N/m, N, N, N/m] */
+    double slope[2][6]; /* their differences to the next node (T_mid, T_hi) */
     double u0;          /* sma_u0_m [m] */
     double bw_n;        /* Bouc-Wen n [-] */
     double bw_fac[3];   /* beta sgn + 1 - beta for sgn(z u') = -1, 0, 1 [-] */
@@ -330,6 +334,8 @@ typedef struct {
     double inv_uy2;     /* 1 / sma_uy2_m [1/m] */
     double bw2_n;       /* wide element n2 [-] */
     int bw2_mode;       /* as bw_mode, for n2 */
+    double inv_usoft;   /* 1 / sma_usoft_m [1/m] */
+    bool soft;          /* a lossless softening stiffness is set at some node */
 } plant_sma_const_t;
 
 /* One injected fault and its run-time state (private). */

@@ -45,18 +45,21 @@ double plant_steel_tension(const plant_params_t *p, double u_m);
 
 /* Temperature-scheduled SMA coefficients (see plant_params_t). */
 typedef struct {
-    double F0_N;     /* backbone force at u0 [N] */
-    double kb_N_m;   /* backbone slope at u0 [N/m] */
-    double kh_N_m;   /* hysteretic initial stiffness [N/m] */
-    double zs_N;     /* hysteretic saturation force [N] */
-    double zs2_N;    /* wide hysteretic element strength [N] (its force is zs2 y) */
-    double kinf_N_m; /* backbone Nb = kinf u + D (1 - exp(-u / lambda)) [N/m] */
-    double D_N;      /* [N] */
+    double F0_N;      /* backbone force at u0 [N] */
+    double kb_N_m;    /* backbone slope at u0 [N/m] */
+    double kh_N_m;    /* hysteretic initial stiffness [N/m] */
+    double zs_N;      /* hysteretic saturation force [N] */
+    double zs2_N;     /* wide hysteretic element strength [N] (its force is zs2 y) */
+    double ksoft_N_m; /* lossless softening stiffness at u0 [N/m] */
+    double kinf_N_m;  /* backbone Nb = kinf u + D (1 - exp(-u / lambda)) [N/m] */
+    double D_N;       /* [N] */
 } plant_sma_coef_t;
 
 void plant_sma_coef(const plant_params_t *p, double T_degc, plant_sma_coef_t *c);
 
-/* SMA backbone tension Nb(u) [N]; total tension is Nb + z + zs2 y. */
+/* SMA backbone tension Nb(u) [N], the law's lossless part: kinf u + D (1 - exp(-u / lambda))
+ * plus the softening ksoft d / sqrt(1 + (d / usoft)^2), d = u - u0; total tension is
+ * Nb + z + zs2 y. */
 double plant_sma_backbone(const plant_params_t *p, const plant_sma_coef_t *c, double u_m);
 
 /* Rate of the hysteretic force dz/dt [N/s] for deflection rate ud [m/s]. */

@@ -172,12 +172,18 @@ static void test_increments_match_libm(void)
     TEST_ASSERT_TRUE(fast < 1e-12);
 }
 
-/* the plant's spring forces (vectorised in plant.c) are those of the spring module */
+/* the plant's spring forces (vectorised in plant.c) are those of the spring module (the SMA
+ * law also with its lossless softening set) */
 static void test_spring_forces_match_spring_module(void)
 {
-    const char *configs[] = {"steel", "sma"};
-    for (int n = 0; n < 2; n++) {
+    const char *configs[] = {"steel", "sma", "sma"};
+    for (int n = 0; n < 3; n++) {
         TEST_ASSERT_EQUAL_INT64(0, plant_params_builtin(&P, configs[n]));
+        if (n == 2) {
+            P.sma_ksoft_lo_N_m = 900.0;
+            P.sma_ksoft_mid_N_m = 300.0;
+            P.sma_usoft_m = 0.7e-3;
+        }
         plant_init(&PL, &P, 40.0, 1);
         const double q[4] = {0.002, -0.001, 1.7e-3, -0.9e-3};
         /* both hysteretic states away from zero, different per spring */

@@ -243,6 +243,75 @@ static void test_sma_trends(void)
         PLANT_EINVAL, plant_sma_complex_modulus(&P, 30.0, 1e-3, 10.0, 1, &a, NULL, NULL, 0, NULL));
 }
 
+/* First-harmonic stiffness of the lossless softening alone, ksoft d / sqrt(1 + (d/usoft)^2), at
+ * amplitude A: (1 / (pi A)) * integral over a cycle of F(A sin t) sin t dt, by the midpoint
+ * rule (independent of the plant's own sampling). */
+static double soft_first_harmonic(double ksoft, double usoft, double A)
+{
+    const int n = 20000;
+    double sum = 0.0;
+    for (int i = 0; i < n; i++) {
+        const double t = 2.0 * PLANT_PI * (i + 0.5) / n;
+        const double d = A * sin(t);
+        sum += ksoft * d / sqrt(1.0 + (d / usoft) * (d / usoft)) * sin(t);
+    }
+    return sum * (2.0 * PLANT_PI / n) / (PLANT_PI * A);
+}
+
+/* The lossless softening term: stiffer in small motions, no loss, interpolated in T like the
+ * other law coefficients, absent by default. */
+static void test_sma_lossless_softening(void)
+{
+    TEST_ASSERT_EQUAL_INT64(0, plant_params_builtin(&P, "sma"));
+    TEST_ASSERT_TRUE(P.sma_ksoft_lo_N_m == 0.0 && P.sma_ksoft_mid_N_m == 0.0 &&
+                     P.sma_ksoft_hi_N_m == 0.0);
+    const plant_params_t base = P;
+    const double ksoft[3] = {1000.0, 400.0, 0.0}, usoft = 0.8e-3, T[3] = {30.0, 50.0, 70.0};
+    P.sma_ksoft_lo_N_m = ksoft[0];
+    P.sma_ksoft_mid_N_m = ksoft[1];
+    P.sma_ksoft_hi_N_m = ksoft[2];
+    P.sma_usoft_m = usoft;
+    char err[PLANT_ERR_MSG_SIZE];
+    TEST_ASSERT_EQUAL_INT64(0, plant_params_validate(&P, err, sizeof err));
+    const double amps_m[3] = {0.02e-3, 0.95e-3, 2e-3};
+    for (int it = 0; it < 3; it++) {
+        for (int ia = 0; ia < 3; ia++) {
+            plant_sma_modulus_t m0, m1;
+            TEST_ASSERT_EQUAL_INT64(0, plant_sma_complex_modulus(&base, T[it], amps_m[ia], 10.0, 4,
+                                                                 &m0, NULL, NULL, 0, NULL));
+            TEST_ASSERT_EQUAL_INT64(0, plant_sma_complex_modulus(&P, T[it], amps_m[ia], 10.0, 4,
+                                                                 &m1, NULL, NULL, 0, NULL));
+            const double want = soft_first_harmonic(ksoft[it], usoft, amps_m[ia]);
+            printf("T %.0f A %.2f mm: ks %.1f -> %.1f N/m (soft %.1f), kl %.3f -> %.3f N/m\n",
+                   T[it], amps_m[ia] * 1e3, m0.ks_N_m, m1.ks_N_m, want, m0.kl_N_m, m1.kl_N_m);
+            /* the storage stiffness grows by the term's first harmonic; the loss not at all */
+            TEST_ASSERT_DOUBLE_WITHIN(0.002 * ksoft[0], want, m1.ks_N_m - m0.ks_N_m);
+            TEST_ASSERT_DOUBLE_WITHIN(1e-6 * m0.ks_N_m + 1e-9, m0.kl_N_m, m1.kl_N_m);
+            TEST_ASSERT_DOUBLE_WITHIN(1e-9 + 1e-6 * fabs(m0.energy_J), m0.energy_J, m1.energy_J);
+            if (ksoft[it] == 0.0) {
+                TEST_ASSERT_TRUE(m1.ks_N_m == m0.ks_N_m && m1.Fs0_N == m0.Fs0_N);
+            }
+        }
+        /* small motions see the whole ksoft, large ones a fraction of it */
+        TEST_ASSERT_DOUBLE_WITHIN(0.03 * ksoft[it] + 1e-9, ksoft[it],
+                                  soft_first_harmonic(ksoft[it], usoft, amps_m[0]));
+        TEST_ASSERT_TRUE(soft_first_harmonic(ksoft[it], usoft, amps_m[2]) <= 0.5 * ksoft[it]);
+        /* eq. 18: the lateral stiffness of the four springs takes 2 ksoft at the equilibrium */
+        TEST_ASSERT_DOUBLE_WITHIN(1e-6,
+                                  plant_spring_lateral_stiffness(&base, T[it]) + 2.0 * ksoft[it],
+                                  plant_spring_lateral_stiffness(&P, T[it]));
+    }
+    /* the pre-tension is unchanged: the term is zero at u0 */
+    plant_sma_coef_t c;
+    plant_sma_coef(&P, 30.0, &c);
+    plant_sma_coef_t c0;
+    plant_sma_coef(&base, 30.0, &c0);
+    TEST_ASSERT_TRUE(plant_sma_backbone(&P, &c, P.sma_u0_m) ==
+                     plant_sma_backbone(&base, &c0, P.sma_u0_m));
+    P.sma_usoft_m = 0.0;
+    TEST_ASSERT_EQUAL_INT64(PLANT_EINVAL, plant_params_validate(&P, err, sizeof err));
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -254,5 +323,6 @@ int main(void)
     RUN_TEST(test_sma_wide_element);
     RUN_TEST(test_sma_complex_modulus_bands);
     RUN_TEST(test_sma_trends);
+    RUN_TEST(test_sma_lossless_softening);
     return UNITY_END();
 }

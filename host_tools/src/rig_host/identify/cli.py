@@ -22,6 +22,8 @@ GROUPS = {
     "sma": [f"sma_{law}_{node}_{u}" for law, u in
             (("F0", "N"), ("kb", "N_m"), ("kh", "N_m"), ("zs", "N"), ("zs2", "N"))
             for node in ("lo", "hi")] + ["sma_uy2_m", "sma_bw2_n", "mag_remanence_coef_1_K"],
+    # the law's lossless softening (hil_plant/README.md), which the paper's law lacks
+    "sma-soft": ["sma_ksoft_lo_N_m", "sma_ksoft_hi_N_m", "sma_usoft_m"],
 }  # fmt: skip
 GROUPS["all"] = GROUPS["steel"] + GROUPS["sma"]
 
@@ -34,7 +36,7 @@ def parse_fit(text: str) -> list[str]:
         group = GROUPS.get(item.lstrip("@")) if item.startswith("@") else None
         new = group if group is not None else [item]
         if item.startswith("@") and group is None:
-            raise IdentifyError(f"--fit: unknown group {item!r} (@steel, @sma, @all)")
+            raise IdentifyError(f"--fit: unknown group {item!r} (@steel, @sma, @sma-soft, @all)")
         names += [n for n in new if n not in names]
     unknown = [n for n in names if n not in PARAMETERS]
     if unknown:
@@ -82,7 +84,7 @@ def add_parser(sub: Any) -> None:
     )  # fmt: skip
     i.add_argument(
         "--fit", default="@all",
-        help="parameters to fit: names and groups @steel, @sma, @all (default @all)",
+        help="parameters to fit: names and groups @steel, @sma, @sma-soft, @all (default @all)",
     )  # fmt: skip
     i.add_argument(
         "--start", action="append", default=[],

@@ -38,8 +38,8 @@ from rig_host.errors import RigError
 REPO_ROOT = Path(__file__).resolve().parents[4]
 DEG = math.pi / 180.0
 SMA_NODES = ("lo", "hi")  # fitted temperature nodes; "mid" follows the linear law
-SMA_LAW = ("F0", "kb", "kh", "zs", "zs2")  # per-node fields sma_<name>_<node>_<unit>
-SMA_UNITS = {"F0": "N", "kb": "N_m", "kh": "N_m", "zs": "N", "zs2": "N"}
+SMA_LAW = ("F0", "kb", "kh", "zs", "zs2", "ksoft")  # per-node fields sma_<name>_<node>_<unit>
+SMA_UNITS = {"F0": "N", "kb": "N_m", "kh": "N_m", "zs": "N", "zs2": "N", "ksoft": "N_m"}
 MAGNET_FIELDS = ("k1_N_m", "k2_N_m", "kappa1_N_m3", "kappa2_N_m3")
 
 
@@ -116,6 +116,14 @@ PARAMETERS: dict[str, Parameter] = {
                   "springs soften and their loss grows", ("sma",)),
         Parameter("sma_bw2_n", 1.0, 6.0, "-",
                   "wide element's Bouc-Wen exponent: how sharply it yields", ("sma",)),
+        _sma("ksoft", "lo", 0.0, 2000.0,
+             "lossless softening stiffness at u0, 30 degC: stiffness in small motions that "
+             "large ones lose without loss (up to the rig's ~1.1 N/mm between 0.2 and 2 mm)"),
+        _sma("ksoft", "hi", 0.0, 2000.0, "lossless softening stiffness at u0, 70 degC"),
+        Parameter("sma_usoft_m", 0.1e-3, 3e-3, "m",
+                  "lossless softening width (one for all temperatures): the deflection over "
+                  "which the small-motion stiffness fades (the rig's between 0.2 and 2 mm)",
+                  ("sma",)),
     )
 }  # fmt: skip
 
