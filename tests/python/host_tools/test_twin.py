@@ -36,8 +36,6 @@ KNOWN_MISSES = frozenset(
         "sma 30 degC mode 2",
         "sma 30 degC mode 3",
         "sma 30 degC mode 4",
-        "sma 30 degC release zeta at 1 deg",
-        "sma 30 degC release f drop 0.1->1 deg",
         "sma 70 degC mode 2",
         "sma 70 degC mode 3",
         "sma 70 degC mode 4",
