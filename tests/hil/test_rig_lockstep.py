@@ -21,6 +21,7 @@ from hil_drivers import out_dir_for
 from rig_host import checkcan
 from rig_host.hil import analysis as ha
 from rig_host.hil.session import Host, Rig
+from rig_host.identify.logs import targets_from_manifest
 
 RAMP_HZ_S = 0.8  # 0 -> 20 Hz in 25 s
 # what `rig check-can` calls each kind of bad traffic the third node injects
@@ -107,6 +108,27 @@ def test_lockstep_ramp_up_tracks_speed_and_shows_four_resonance_peaks(
     assert figures["mode4_alpha_hz"] - figures["mode1_alpha_hz"] > 4.0
     assert figures["mode3_beta_hz"] - figures["mode2_beta_hz"] > 4.0
     assert figures["mode2_beta_hz"] > figures["mode1_alpha_hz"]
+    # The run's own logs as measurements (rig identify --logs, docs/TWIN.md): the candump log
+    # captured on vcan (probes and encoder in PLANT_ENC_PROBE frames, timed by their Tick) gives
+    # the ramp peaks that the plant's truth in the LCM log gives. Modes 1, 3 and 4 dominate
+    # their windows; mode 2's beta window (below 10 Hz) also holds mode 3's rising flank, so
+    # its largest maximum is reported, not judged.
+    ramp = f'kind = "ramp"\nconfig = "sma"\ntemp_degc = 30\nramp_hz = "0:20:{20 / RAMP_HZ_S:g}"\n'
+    manifest = run_dir / "identify_runs.toml"
+    manifest.write_text(
+        f'[[run]]\nlog = "{rig.can_log.name}"\nformat = "candump"\n{ramp}\n'
+        f'[[run]]\nlog = "{rig.lcm_log.name}"\nformat = "lcm"\n{ramp}'
+    )
+    got = targets_from_manifest(manifest)
+    from_can = {t.mode: (t.amp_deg, t.f_hz) for t in got if "candump" in t.source}
+    from_lcm = {t.mode: (t.amp_deg, t.f_hz) for t in got if "lcm" in t.source}
+    peaks = {"candump": from_can, "lcm": from_lcm}
+    (run_dir / "identify_peaks.json").write_text(json.dumps(peaks, indent=1))
+    print(json.dumps(peaks, indent=1))
+    for m in (1, 3, 4):
+        assert m in from_can and m in from_lcm, (m, peaks)
+        assert from_can[m][0] == pytest.approx(from_lcm[m][0], rel=0.02), (m, peaks)
+        assert from_can[m][1] == pytest.approx(from_lcm[m][1], abs=0.05), (m, peaks)
 
 
 def test_bad_traffic_from_a_third_node_is_rejected_and_counted(

@@ -209,7 +209,7 @@ def _write_candump(csv_path: Path, log: Path) -> None:
     turns = np.concatenate(([0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(t))))
     lines = []
     for k, (tk, rev, px, py) in enumerate(zip(t, turns, d[:, 2], d[:, 3], strict=True)):
-        sig = {"EncoderCount": round(rev * 2000) % 4096, "Tick": k % 65536,
+        sig = {"EncoderCount": round(rev * 2000) % 4096, "Tick": round(tk * 1e3) % 65536,
                "ProbeX": float(np.clip(px * 1e6, -1024, 1023.5)),
                "ProbeY": float(np.clip(py * 1e6, -1024, 1023.5))}  # fmt: skip
         can_id, data = protocol.encode(db, "PLANT_ENC_PROBE", sig, k % 16)

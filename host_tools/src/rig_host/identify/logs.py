@@ -30,7 +30,8 @@ Paths are relative to the manifest.  Extraction (all rig_host.analysis):
   ratio and frequency at the chosen amplitudes (quadratic trend through the fits).
 
 A candump log carries the plant's PLANT_ENC_PROBE frames (encoder, probe x/y [um] at 1 kHz):
-alpha/beta = probe / probe height (0.03 m), the shaft angle from the 12-bit encoder count.
+alpha/beta = probe / probe height (0.03 m), the shaft angle from the 12-bit encoder count,
+the time from the frames' Tick (the plant's sample clock), not from the capture's stamps.
 """
 
 from __future__ import annotations
@@ -50,6 +51,7 @@ from rig_host.identify.targets import AMP_TOL_PCT, F_TOL_HZ, PeakTarget, Release
 PROBE_HEIGHT_M = 0.03  # probes above the pivot (hil_plant/README.md, sensors) [m]
 ENCODER_COUNTS_REV = 2000  # quadrature counts per revolution [-]
 ENCODER_WIRE_COUNTS = 4096  # the frame's 12-bit counter wraps here [-]
+TICK_WRAP = 65536  # the frame's 16-bit millisecond Tick wraps here [ms]
 
 
 @dataclass(frozen=True)
@@ -95,13 +97,25 @@ def read_candump_run(path: Path, dbc: Path | None) -> Any:
             bad += 1
             continue
         sig = msg.decode(data, decode_choices=False)
-        t.append(float(frame.timestamp))
+        t.append(float(sig["Tick"]))
         enc.append(int(sig["EncoderCount"]))
         px.append(float(sig["ProbeX"]))
         py.append(float(sig["ProbeY"]))
     if len(t) < 10:
         raise IdentifyError(f"{path}: {len(t)} PLANT_ENC_PROBE frames (need a run's worth)")
-    tt = np.array(t) - t[0]
+    # The plant's own sample time, the frames' 16-bit millisecond Tick unwrapped, not the
+    # capture's time stamps: in a lockstep HIL run the plant advances slower than the wall
+    # clock (the candump stamps would stretch every frequency by sim/wall); on a real-time
+    # rig the two agree. A repeated tick (a frame sent twice) is dropped.
+    ticks = np.unwrap(np.array(t), period=TICK_WRAP)
+    keep = np.concatenate(([True], np.diff(ticks) > 0))
+    if not np.all(keep):
+        issues.append(
+            f"{path}: {int(np.count_nonzero(~keep))} PLANT_ENC_PROBE frames with a "
+            "repeated or earlier Tick skipped"
+        )
+    tt = (ticks[keep] - ticks[0]) * 1e-3
+    enc, px, py = [np.array(v)[keep] for v in (enc, px, py)]
     counts = np.unwrap(np.array(enc, dtype=float), period=ENCODER_WIRE_COUNTS)
     theta = counts * (2 * math.pi / ENCODER_COUNTS_REV)
     dt = np.gradient(tt)
