@@ -286,6 +286,24 @@ int ctrl_calib_check(const ctrl_calib_t *c)
     return ok ? 0 : -RIG_EINVAL;
 }
 
+static void derive_cfgs(ctrl_t *c)
+{
+    c->mguard_cfg = ctrl_motor_guard_cfg(&c->cal);
+    c->hguard_cfg = ctrl_heater_guard_cfg(&c->cal);
+    c->sguard_cfg = ctrl_sensor_guard_cfg(&c->cal);
+    c->sched_cfg = ctrl_sched_cfg(&c->cal);
+}
+
+int ctrl_set_calib(ctrl_t *c, const ctrl_calib_t *cal)
+{
+    if (cal == NULL || ctrl_calib_check(cal) != 0) {
+        return -RIG_EINVAL;
+    }
+    c->cal = *cal;
+    derive_cfgs(c);
+    return 0;
+}
+
 int ctrl_init(ctrl_t *c, const ctrl_calib_t *cal)
 {
     *c = (ctrl_t){0};
@@ -296,6 +314,7 @@ int ctrl_init(ctrl_t *c, const ctrl_calib_t *cal)
         ctrl_calib_default(&c->cal);
         rc = -RIG_EINVAL;
     }
+    derive_cfgs(c);
     supervisor_init(&c->sup);
     speed_est_reset(&c->est);
     vibmon_init(&c->vib);
@@ -381,10 +400,8 @@ int ctrl_sched_op(ctrl_t *c, uint8_t op, uint8_t table, uint8_t count, uint16_t 
                   bool follow_a, bool follow_b)
 {
     switch (op) {
-    case TSCHED_OP_COMMIT: {
-        const tsched_cfg_t sc = ctrl_sched_cfg(&c->cal);
-        return tsched_commit(&c->sched, &sc, table, count, checksum);
-    }
+    case TSCHED_OP_COMMIT:
+        return tsched_commit(&c->sched, &c->sched_cfg, table, count, checksum);
     case TSCHED_OP_ON:
         return tsched_on(&c->sched, follow_a, follow_b);
     case TSCHED_OP_OFF:
@@ -411,10 +428,9 @@ void ctrl_sched_bad_frame(ctrl_t *c)
  * a zero reference (the next motion is a ramp-up) -> ramp table; otherwise steady. */
 static void apply_schedule(ctrl_t *c)
 {
-    const tsched_cfg_t sc = ctrl_sched_cfg(&c->cal);
     const bool at_rest = c->ramp.out == 0.0f && c->ramp.acc == 0.0f;
     const bool ramp_phase = c->ramp.acc > 0.0f || at_rest;
-    const bool on = tsched_step(&c->sched, &sc, c->speed_hz, ramp_phase);
+    const bool on = tsched_step(&c->sched, &c->sched_cfg, c->speed_hz, ramp_phase);
     for (int i = 0; i < CTRL_N_CHAMBERS; ++i) {
         /* a scheduled chamber moves by the fast rule (the planner plans around its real
          * speed); a host set-point, or scheduling off, gives the normal shaping back */
@@ -568,15 +584,13 @@ void ctrl_step(ctrl_t *c, const ctrl_inputs_t *in, float dt_s, ctrl_outputs_t *o
         c->vib_dt_s = 0.0f;
     }
     /* 2a: sensor plausibility */
-    const sensor_guard_cfg_t sgc = ctrl_sensor_guard_cfg(k);
     const sensor_guard_in_t sgi = {.probe_m = {in->probe_x_m, in->probe_y_m},
                                    .probe_new = in->enc_new,
                                    .accel_m_s2 = {in->accel_x_m_s2, in->accel_y_m_s2},
                                    .accel_new = in->accel_new,
                                    .speed_hz = c->speed_hz};
-    (void)sensor_guard_step(&c->sguard, &sgc, &sgi, dt_s);
+    (void)sensor_guard_step(&c->sguard, &c->sguard_cfg, &sgi, dt_s);
     /* 2b: motor guard, on the period the last output drove */
-    const motor_guard_cfg_t mgc = ctrl_motor_guard_cfg(k);
     const motor_guard_in_t mgi = {.current_A = in->motor_current_A,
                                   .current_new = in->current_new,
                                   .v_prev_V = c->out.motor_voltage_V,
@@ -584,7 +598,7 @@ void ctrl_step(ctrl_t *c, const ctrl_inputs_t *in, float dt_s, ctrl_outputs_t *o
                                   .speed_hz = c->speed_hz,
                                   .ref_hz = c->ramp.out,
                                   .limited = c->speed_pi.saturated};
-    (void)motor_guard_step(&c->mguard, &mgc, &mgi, dt_s);
+    (void)motor_guard_step(&c->mguard, &c->mguard_cfg, &mgi, dt_s);
 
     /* 3: commands */
     uint8_t req = take_command(c, in);
@@ -599,7 +613,6 @@ void ctrl_step(ctrl_t *c, const ctrl_inputs_t *in, float dt_s, ctrl_outputs_t *o
     c->tc_dt_s += dt_s;
     if (in->tc_new) {
         /* 4a: heater guard, on the power applied since the last sample */
-        const heater_guard_cfg_t hgc = ctrl_heater_guard_cfg(k);
         heater_guard_in_t hgi;
         for (int i = 0; i < CTRL_N_CHAMBERS; ++i) {
             hgi.meas_degc[i] = in->tc_degc[i];
@@ -607,7 +620,7 @@ void ctrl_step(ctrl_t *c, const ctrl_inputs_t *in, float dt_s, ctrl_outputs_t *o
             hgi.power_W[i] =
                 c->out.heater_enable[i] ? c->out.heater_duty[i] * k->chamber.heater_max_W : 0.0f;
         }
-        (void)heater_guard_step(&c->hguard, &hgc, &hgi, c->tc_dt_s);
+        (void)heater_guard_step(&c->hguard, &c->hguard_cfg, &hgi, c->tc_dt_s);
         const uint8_t st = c->sup.state;
         const bool heat = st == CTRL_STATE_IDLE || st == CTRL_STATE_RUN || st == CTRL_STATE_HOLD;
         for (int i = 0; i < CTRL_N_CHAMBERS; ++i) {
@@ -652,7 +665,7 @@ void ctrl_step(ctrl_t *c, const ctrl_inputs_t *in, float dt_s, ctrl_outputs_t *o
         const float ff = motor_ff(k, c->ramp.out, c->ramp.acc);
         /* the firmware current limit: a voltage window around the back-EMF estimate */
         float v_lo, v_hi;
-        motor_guard_v_window(&c->mguard, &mgc, c->speed_hz, &v_lo, &v_hi);
+        motor_guard_v_window(&c->mguard, &c->mguard_cfg, c->speed_hz, &v_lo, &v_hi);
         const pi_cfg_t pc = {.kp = k->speed_kp_V_Hz,
                              .ki = k->speed_ki_V_Hz_s,
                              .out_min = ctrl_clampf(v_lo, -k->v_max_V, k->v_max_V),

@@ -182,6 +182,11 @@ typedef struct {
 
 typedef struct {
     ctrl_calib_t cal;
+    /* derived from cal when it is set (ctrl_init, ctrl_set_calib), not rebuilt every step */
+    motor_guard_cfg_t mguard_cfg;
+    heater_guard_cfg_t hguard_cfg;
+    sensor_guard_cfg_t sguard_cfg;
+    tsched_cfg_t sched_cfg;
     supervisor_t sup;
     speed_est_t est;
     vibmon_t vib;
@@ -223,6 +228,10 @@ int ctrl_calib_check(const ctrl_calib_t *cal);
 /** Initialise with a copy of *cal (checked: returns -RIG_EINVAL and leaves *c in BOOT with the
  * default calibration if it fails). */
 int ctrl_init(ctrl_t *c, const ctrl_calib_t *cal);
+
+/** Replace the calibration between two steps (checked: returns -RIG_EINVAL and keeps the one
+ * in use if it fails); the guards' and the schedule's configurations follow it. */
+int ctrl_set_calib(ctrl_t *c, const ctrl_calib_t *cal);
 
 /** One control period. See the file comment. */
 void ctrl_step(ctrl_t *c, const ctrl_inputs_t *in, float dt_s, ctrl_outputs_t *out);

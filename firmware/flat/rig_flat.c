@@ -267,10 +267,8 @@ static void calibration(flat_t *f, const float *params, const uint32_t *params_u
     }
     ctrl_calib_t cal = f->ctrl.cal; /* fields without an index stay */
     from_arrays(&cal, f->params, f->params_u32);
-    f->param_ok = ctrl_calib_check(&cal) == 0;
-    if (f->param_ok) {
-        f->ctrl.cal = cal;
-    } else {
+    f->param_ok = ctrl_set_calib(&f->ctrl, &cal) == 0;
+    if (!f->param_ok) {
         ctrl_inc(&f->param_rejected);
     }
 }

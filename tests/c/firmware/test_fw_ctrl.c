@@ -369,6 +369,38 @@ static void test_calibration_check_covers_the_modules(void)
     TEST_ASSERT_TRUE(refused > 200u); /* the table refuses most of them */
 }
 
+/* The guards' and the schedule's configurations are derived once, when the calibration is
+ * set, and follow a replaced calibration; a refused one changes nothing. */
+static void test_set_calib_derives_the_guard_configurations(void)
+{
+    ctrl_calib_t cal;
+    ctrl_calib_default(&cal);
+    static ctrl_t c;
+    TEST_ASSERT_EQUAL_INT64(0, ctrl_init(&c, &cal));
+    const motor_guard_cfg_t mg0 = ctrl_motor_guard_cfg(&cal);
+    TEST_ASSERT_EQUAL_MEMORY(&mg0, &c.mguard_cfg, sizeof mg0);
+    cal.speed_plaus_hz = 0.7f;
+    cal.sensor_stuck_s = 0.08f;
+    cal.heater_fail_K = 4.5f;
+    cal.sched_hyst_hz = 0.3f;
+    TEST_ASSERT_EQUAL_INT64(0, ctrl_set_calib(&c, &cal));
+    const motor_guard_cfg_t mg = ctrl_motor_guard_cfg(&cal);
+    const heater_guard_cfg_t hg = ctrl_heater_guard_cfg(&cal);
+    const sensor_guard_cfg_t sg = ctrl_sensor_guard_cfg(&cal);
+    const tsched_cfg_t sc = ctrl_sched_cfg(&cal);
+    TEST_ASSERT_EQUAL_MEMORY(&mg, &c.mguard_cfg, sizeof mg);
+    TEST_ASSERT_EQUAL_MEMORY(&hg, &c.hguard_cfg, sizeof hg);
+    TEST_ASSERT_EQUAL_MEMORY(&sg, &c.sguard_cfg, sizeof sg);
+    TEST_ASSERT_EQUAL_MEMORY(&sc, &c.sched_cfg, sizeof sc);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.7f, c.mguard_cfg.plaus_hz);
+    ctrl_calib_t bad = cal;
+    bad.speed_plaus_hz = NAN;
+    TEST_ASSERT_EQUAL_INT64(-RIG_EINVAL, ctrl_set_calib(&c, &bad));
+    TEST_ASSERT_EQUAL_INT64(-RIG_EINVAL, ctrl_set_calib(&c, NULL));
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.7f, c.cal.speed_plaus_hz);
+    TEST_ASSERT_EQUAL_MEMORY(&mg, &c.mguard_cfg, sizeof mg);
+}
+
 /* Uptime: the sum of the accepted dt in whole microseconds; ctrl_uptime_ms divides it by 1000
  * without a 64-bit library division (it runs every tick), exact over the whole 64-bit range
  * and modulo 2^32 ms. */
@@ -422,6 +454,7 @@ int main(void)
     RUN_TEST(test_commands_validated);
     RUN_TEST(test_calibration_checked);
     RUN_TEST(test_calibration_check_covers_the_modules);
+    RUN_TEST(test_set_calib_derives_the_guard_configurations);
     RUN_TEST(test_uptime_ms_exact_over_64_bits);
     return UNITY_END();
 }
