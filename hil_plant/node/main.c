@@ -329,6 +329,8 @@ typedef struct {
     uint64_t tx_errors;       /* frames that could not be sent */
     int exit_code;
     bool was_lost;
+    int64_t miss_late_us; /* how late the wake-up that found the last miss came (lockstep: the
+                             timed-out wait; real time: the period) [us] */
     int64_t t_start_ns;
     int64_t first_answer_ns;
     uint64_t releases;         /* CMD_RELEASE applied */
@@ -529,10 +531,18 @@ static void report_lost_change(run_t *r)
 {
     if (r->node.lost != r->was_lost) {
         int64_t w = rt_wall_us();
-        fprintf(stderr, "hil_plant: %s at tick %u (wall %lld.%06lld)%s\n",
-                r->node.lost ? "controller lost" : "controller back", r->node.tick,
-                (long long)(w / 1000000), (long long)(w % 1000000),
-                r->node.lost ? ": safe state, motor 0 V, heaters off" : "");
+        if (r->node.lost) {
+            /* what the node decided in its own clock, and what the machine added to it */
+            fprintf(stderr,
+                    "hil_plant: controller lost at tick %u (wall %lld.%06lld): safe state, "
+                    "motor 0 V, heaters off; %u us after the last accepted command, the wait "
+                    "that found the miss woke %lld us late\n",
+                    r->node.tick, (long long)(w / 1000000), (long long)(w % 1000000),
+                    (unsigned)(now_us32() - r->node.last_motor_us), (long long)r->miss_late_us);
+        } else {
+            fprintf(stderr, "hil_plant: controller back at tick %u (wall %lld.%06lld)\n",
+                    r->node.tick, (long long)(w / 1000000), (long long)(w % 1000000));
+        }
         r->was_lost = r->node.lost;
     }
 }
@@ -583,6 +593,7 @@ static int loop_realtime(run_t *r)
         }
         int64_t wake = rt_mono_ns();
         rt_hist_add(&g_lat, (wake - next) / 1000);
+        r->miss_late_us = (wake - next) / 1000; /* the period's wake-up decides a miss here */
         int rc = drain_rx(r);
         if (rc < 0) {
             fprintf(stderr, "hil_plant: CAN receive failed: %s\n", strerror(-rc));
@@ -623,6 +634,7 @@ static int loop_lockstep(run_t *r)
             }
             int64_t now = rt_mono_ns();
             if (now >= deadline) {
+                r->miss_late_us = (now - deadline) / 1000;
                 break;
             }
             rc = can_linux_wait(&r->can, (deadline - now) / 1000);

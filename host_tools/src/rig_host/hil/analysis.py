@@ -196,6 +196,24 @@ def ctrl_fault_events(log: Path) -> list[dict[str, int]]:
     ]
 
 
+_PLANT_LOST = re.compile(
+    r"hil_plant: controller lost at tick (\d+) \(wall (\d+\.\d+)\): safe state, motor 0 V, "
+    r"heaters off; (\d+) us after the last accepted command, the wait that found the miss "
+    r"woke (-?\d+) us late"
+)
+
+
+def plant_lost_events(log: Path) -> list[dict[str, float]]:
+    """Every time the plant node declared the controller lost, in its own terms: tick, wall_s
+    (the wall clock when it applied the safe state), since_us (since the last accepted
+    command, its clock), late_us (how late the wake-up that found the miss came)."""
+    keys = ("tick", "wall_s", "since_us", "late_us")
+    return [
+        {k: float(v) if k == "wall_s" else int(v) for k, v in zip(keys, m, strict=True)}
+        for m in _PLANT_LOST.findall(log.read_text(errors="replace"))
+    ]
+
+
 _CLEAR_REFUSED = re.compile(
     r"rig_ctrl: CLEAR_FAULTS refused at step (\d+): causes 0x([0-9a-f]+) present \(fault mask "
     r"0x([0-9a-f]+)\); plant silent (\d+) us"
