@@ -17,8 +17,9 @@
   logs its decision: its own clock since the last accepted command (never below 25 ms), the
   wall time it applied the safe state, and how late the wake-up that found the miss came;
   the wall bound is 50 ms plus that lateness (CI at host load 1.8 once took 51.4 ms to the
-  truth's publication), and PLANT_TRUTH must show the safe state from the next tick on. (Counting misses alone is no bound in time here: killing the real-time
-  controller held the plant's vCPU for ~14 ms, and each 5-10 ms timeout wakes up late.)
+  truth's publication), and PLANT_TRUTH must show the safe state from the next tick on.
+  (Counting misses alone is no bound in time here: killing the real-time controller held
+  the plant's vCPU for ~14 ms, and each 5-10 ms timeout wakes up late.)
 - after a restart of the killed node nothing moves until a clear command.
 """
 
