@@ -66,7 +66,8 @@ int can_linux_open(can_linux_t *c, const char *ifname, const can_linux_filter_t 
         goto fail;
     }
     const int one = 1;
-    if (setsockopt(fd, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one) < 0) {
+    if (setsockopt(fd, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one) < 0 ||
+        setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one) < 0) {
         rc = -errno;
         goto fail;
     }
@@ -119,7 +120,7 @@ int can_linux_send(can_linux_t *c, uint32_t id, const uint8_t *data, uint8_t dlc
 int can_linux_recv(can_linux_t *c, can_linux_frame_t *f)
 {
     struct can_frame fr;
-    char ctrl[CMSG_SPACE(sizeof(uint32_t))];
+    char ctrl[CMSG_SPACE(sizeof(uint32_t)) + CMSG_SPACE(sizeof(struct timespec))];
     struct iovec iov = {.iov_base = &fr, .iov_len = sizeof fr};
     struct msghdr msg;
     memset(&msg, 0, sizeof msg);
@@ -131,17 +132,23 @@ int can_linux_recv(can_linux_t *c, can_linux_frame_t *f)
     if (n < 0) {
         return (errno == EAGAIN || errno == EWOULDBLOCK) ? 0 : -errno;
     }
+    int64_t rx_wall_ns = 0;
     for (struct cmsghdr *cm = CMSG_FIRSTHDR(&msg); cm != NULL; cm = CMSG_NXTHDR(&msg, cm)) {
         if (cm->cmsg_level == SOL_SOCKET && cm->cmsg_type == SO_RXQ_OVFL) {
             uint32_t drops;
             memcpy(&drops, CMSG_DATA(cm), sizeof drops);
             c->rxq_drops = drops;
+        } else if (cm->cmsg_level == SOL_SOCKET && cm->cmsg_type == SCM_TIMESTAMPNS) {
+            struct timespec ts;
+            memcpy(&ts, CMSG_DATA(cm), sizeof ts);
+            rx_wall_ns = (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
         }
     }
     if (n != (ssize_t)sizeof fr) {
         return -EIO;
     }
     memset(f, 0, sizeof *f);
+    f->rx_wall_ns = rx_wall_ns;
     f->error = (fr.can_id & CAN_ERR_FLAG) != 0u;
     if (f->error) {
         f->err_bits = fr.can_id & CAN_ERR_MASK;

@@ -26,9 +26,11 @@ typedef struct {
     uint32_t id; /**< ID with CAN_LINUX_EFF / CAN_LINUX_RTR flags */
     uint8_t dlc; /**< 0..8 */
     uint8_t data[8];
-    bool error;        /**< an error frame (controller/bus state), not data */
-    bool bus_off;      /**< error frame says bus-off */
-    uint32_t err_bits; /**< error class bits (linux/can/error.h CAN_ERR_*) */
+    bool error;         /**< an error frame (controller/bus state), not data */
+    bool bus_off;       /**< error frame says bus-off */
+    uint32_t err_bits;  /**< error class bits (linux/can/error.h CAN_ERR_*) */
+    int64_t rx_wall_ns; /**< [ns] CLOCK_REALTIME when the kernel queued the frame for this
+                             socket (SO_TIMESTAMPNS, as candump's stamps); 0 = not given */
 } can_linux_frame_t;
 
 typedef struct {
@@ -41,7 +43,8 @@ typedef struct {
  * Open a raw CAN socket on ifname with the given kernel filters (at most 16; none = receive
  * nothing) and an SO_RCVBUF of rcvbuf_bytes (SO_RCVBUFFORCE first, then SO_RCVBUF capped by
  * rmem_max; 0 = the kernel's default), enable SO_RXQ_OVFL, with CAN_LINUX_ERROR_FRAMES in
- * flags also error frames (bus-off, controller problems), make it non-blocking.
+ * flags also error frames (bus-off, controller problems), enable SO_TIMESTAMPNS (each
+ * frame's kernel receive time), make it non-blocking.
  * c->rcvbuf_bytes is what the kernel granted: compare it with what was asked.
  * @retval 0 ok  @retval -EINVAL bad name or too many filters  @retval -EAFNOSUPPORT kernel
  * without SocketCAN  @retval -ENODEV no such interface  @retval -ENETDOWN interface down

@@ -329,8 +329,12 @@ typedef struct {
     uint64_t tx_errors;       /* frames that could not be sent */
     int exit_code;
     bool was_lost;
-    int64_t miss_late_us; /* how late the wake-up that found the last miss came (lockstep: the
-                             timed-out wait; real time: the period) [us] */
+    int64_t miss_late_us;    /* how late the wake-up that found the last miss came (lockstep: the
+                                timed-out wait; real time: the period) [us] */
+    int64_t motor_wait_us;   /* how long the last accepted command waited in the socket before
+                                the node read it (kernel receive stamp to read) [us]; -1 unknown */
+    uint32_t since_motor_us; /* at this tick's close: since the last accepted command [us] */
+    uint32_t since_motor_prev_us; /* the same at the previous tick's close [us] */
     int64_t t_start_ns;
     int64_t first_answer_ns;
     uint64_t releases;         /* CMD_RELEASE applied */
@@ -476,7 +480,11 @@ static int drain_rx(run_t *r)
         if (got < 0) {
             return got;
         }
+        const uint64_t accepted = r->node.cnt.accepted_motor;
         (void)hil_node_on_frame(&r->node, f.id & 0x7FFu, f.data, f.dlc, now_us32());
+        if (r->node.cnt.accepted_motor != accepted) {
+            r->motor_wait_us = f.rx_wall_ns > 0 ? rt_wall_us() - f.rx_wall_ns / 1000 : -1;
+        }
     }
     return 0;
 }
@@ -532,13 +540,17 @@ static void report_lost_change(run_t *r)
     if (r->node.lost != r->was_lost) {
         int64_t w = rt_wall_us();
         if (r->node.lost) {
-            /* what the node decided in its own clock, and what the machine added to it */
+            /* what the node decided in its own clock (at this tick's close and the one
+             * before), and what the machine added to it: the late wake-up that found the miss
+             * and the time the last command waited unread */
             fprintf(stderr,
                     "hil_plant: controller lost at tick %u (wall %lld.%06lld): safe state, "
-                    "motor 0 V, heaters off; %u us after the last accepted command, the wait "
-                    "that found the miss woke %lld us late\n",
+                    "motor 0 V, heaters off; %u us after the last accepted command (%u us at "
+                    "the tick before), the wait that found the miss woke %lld us late, the "
+                    "last command waited %lld us unread\n",
                     r->node.tick, (long long)(w / 1000000), (long long)(w % 1000000),
-                    (unsigned)(now_us32() - r->node.last_motor_us), (long long)r->miss_late_us);
+                    (unsigned)r->since_motor_us, (unsigned)r->since_motor_prev_us,
+                    (long long)r->miss_late_us, (long long)r->motor_wait_us);
         } else {
             fprintf(stderr, "hil_plant: controller back at tick %u (wall %lld.%06lld)\n",
                     r->node.tick, (long long)(w / 1000000), (long long)(w % 1000000));
@@ -551,7 +563,10 @@ static void report_lost_change(run_t *r)
 static int advance(run_t *r)
 {
     poll_lcm(r);
-    (void)hil_node_end_tick(&r->node, now_us32(), &r->u);
+    const uint32_t now_us = now_us32();
+    r->since_motor_prev_us = r->since_motor_us;
+    r->since_motor_us = now_us - r->node.last_motor_us;
+    (void)hil_node_end_tick(&r->node, now_us, &r->u);
     plant_set_heater_power(&g_plant, PLANT_CHAMBER_A, r->node.heater_power[0]);
     plant_set_heater_power(&g_plant, PLANT_CHAMBER_B, r->node.heater_power[1]);
     report_lost_change(r);

@@ -251,7 +251,7 @@ def test_kill_plant_faults_controller_with_zero_commands_within_50ms(run_dir: Pa
     print(json.dumps(figures, indent=1))
     # What the firmware decided, in its own clock: not stale at the step before, stale at
     # this one -- the first step after the timeout, however late the machine ran it.
-    assert decided["before_us"] <= decided["timeout_us"] < decided["silent_us"], decided
+    assert decided["before_us"] <= decided["timeout_us"] < decided["age_us"], decided
     assert decided["faults"] & 0b110, "PLANT_HB_LOST or SENSOR_STALE expected"
     # The core enters FAULT and zeroes its outputs in the same step, so the first zero
     # CTRL_MOTOR is the moment of the fault; the state itself is on the bus only with the
@@ -335,7 +335,9 @@ def test_kill_controller_puts_plant_in_safe_state_within_50ms(run_dir: Path) -> 
     figures = {
         "ctrl_last_motor_frame_to_plant_decision_ms": (decided["wall_s"] - t_last) * 1e3,
         "plant_decision_after_last_command_us": decided["since_us"],
+        "plant_since_last_command_at_tick_before_us": decided["before_us"],
         "plant_deciding_wakeup_late_us": decided["late_us"],
+        "plant_last_command_unread_us": decided["unread_us"],
         "ctrl_last_motor_frame_to_plant_safe_truth_ms": (t_safe - t_last) * 1e3,
         "kill_to_ctrl_last_frame_ms": (t_kill - t_last) * 1e3,
         "plant_lost_events": stats["lost_events"],
@@ -349,12 +351,17 @@ def test_kill_controller_puts_plant_in_safe_state_within_50ms(run_dir: Path) -> 
     }
     (run_dir / "figures.json").write_text(json.dumps(figures, indent=1))
     print(json.dumps(figures, indent=1))
-    # The plant decides on its own clock, never before its limit (--lost-after-ms 25), and
-    # applies the safe state in the tick it names (the truth shows it from there on).
-    assert decided["since_us"] >= LOST_AFTER_MS * 1000, figures
+    # The plant decides on its own clock at the first tick past its limit (--lost-after-ms
+    # 25): not lost at the tick before, lost at this one; it applies the safe state in the tick
+    # it names (the truth shows it from there on).
+    assert decided["before_us"] < LOST_AFTER_MS * 1000 <= decided["since_us"], figures
     assert safe[np.flatnonzero(after_decision)[0]], figures
-    # Wall time: the bound plus what the machine delayed the deciding wake-up in this run.
-    wall_bound_ms = REACTION_LIMIT_S * 1e3 + max(0, decided["late_us"]) * 1e-3
+    # Wall time: the bound plus what the machine added in this run, measured apart from the
+    # plant's decision: how late the deciding wake-up came, and how long the last command sat
+    # in the plant's socket (kernel receive stamp, the one candump's log carries, to the read).
+    assert decided["unread_us"] >= 0, figures
+    machine_ms = (max(0, decided["late_us"]) + decided["unread_us"]) * 1e-3
+    wall_bound_ms = REACTION_LIMIT_S * 1e3 + machine_ms
     assert figures["ctrl_last_motor_frame_to_plant_decision_ms"] <= wall_bound_ms, figures
     assert stats["lost_events"] >= 1
     assert figures["max_volts_between_restart_and_clear"] == 0.0, figures

@@ -93,15 +93,11 @@ typedef struct {
     uint32_t tx_errors;
     uint32_t error_frames;
     bool bus_off;
-    int fatal;                  /* -errno of a CAN failure that ends the run */
-    uint32_t plant_rx_us;       /* [us] controller clock of the step that took a plant frame */
-    bool plant_heard;           /* a plant frame was taken since the start */
-    uint32_t prev_step_us;      /* [us] controller clock of the previous step */
-    uint32_t prev_rx_us;        /* [us] plant_rx_us as it stood at the previous step */
-    bool prev_heard;            /* plant_heard as it stood at the previous step */
-    bool in_fault;              /* the supervisor was in FAULT after the previous step */
-    uint32_t clears_refused;    /* the supervisor's clear_refused after the previous step */
-    uint32_t sensor_timeout_us; /* [us] stale timeout of the 1 kHz sensor frames */
+    int fatal;                   /* -errno of a CAN failure that ends the run */
+    uint32_t prev_sensor_age_us; /* [us] sensor_age_us at the previous step */
+    bool in_fault;               /* the supervisor was in FAULT after the previous step */
+    uint32_t clears_refused;     /* the supervisor's clear_refused after the previous step */
+    uint32_t sensor_timeout_us;  /* [us] stale timeout of the 1 kHz sensor frames */
 } board_t;
 
 #define PROG           "rig_ctrl"
@@ -255,36 +251,53 @@ static int tx_hook(void *user, uint32_t id, const uint8_t *data, uint8_t dlc)
     return rc;
 }
 
+/* [us] Age of the older of the two 1 kHz sensor channels (PLANT_ENC_PROBE, PLANT_ACCEL) at
+ * now_us: since the last frame the node accepted on it, the quantity its sensor timeout
+ * judges; 0 before both have been heard. */
+static uint32_t sensor_age_us(const board_t *b, uint32_t now_us)
+{
+    static const uint32_t ids[] = {RIG_ID_PLANT_ENC_PROBE, RIG_ID_PLANT_ACCEL};
+    const rig_e2e_rx_t *rx = &b->node.rx;
+    uint32_t age_us = 0u;
+    for (size_t i = 0; i < sizeof ids / sizeof ids[0]; i++) {
+        const int idx = rig_e2e_rx_find(rx, ids[i]);
+        if (idx < 0 || rx->chan[idx].accepted == 0u) {
+            return 0u;
+        }
+        const uint32_t a = now_us - rx->chan[idx].last_rx_us;
+        age_us = a > age_us ? a : age_us;
+    }
+    return age_us;
+}
+
 /* After each step: on the step that enters FAULT, one line with what the firmware decided in
- * its own clock and steps (how long the plant had been silent at this step and at the one
- * before, against the sensor timeout), so a test can tell that decision from the delays the
- * machine added before the step ran; on a step that refused CLEAR_FAULTS, one line with the
- * causes that were present. */
+ * its own clock and steps (the age of the sensor frames at this step and at the one before,
+ * against the sensor timeout), so a test can tell that decision from the delays the machine
+ * added before the step ran; on a step that refused CLEAR_FAULTS, one line with the causes
+ * that were present. */
 static void note_fault(board_t *b, uint32_t now_us, uint64_t steps)
 {
     const supervisor_t *sup = &b->node.ctrl.sup;
     const bool fault = sup->state == CTRL_STATE_FAULT;
+    const uint32_t age_us = sensor_age_us(b, now_us);
     if (fault && !b->in_fault) {
         fprintf(stderr,
-                "rig_ctrl: FAULT 0x%04x at step %llu: plant silent %u us at this step, %u us at "
-                "the step before (sensor timeout %u us)\n",
-                (unsigned)sup->faults, (unsigned long long)steps,
-                b->plant_heard ? now_us - b->plant_rx_us : 0u,
-                b->prev_heard ? b->prev_step_us - b->prev_rx_us : 0u, b->sensor_timeout_us);
+                "rig_ctrl: FAULT 0x%04x at step %llu: plant sensor frames %u us old at this "
+                "step, %u us at the step before (sensor timeout %u us)\n",
+                (unsigned)sup->faults, (unsigned long long)steps, age_us, b->prev_sensor_age_us,
+                b->sensor_timeout_us);
     }
     if (sup->clear_refused != b->clears_refused) {
         const uint32_t mask = b->node.ctrl.cal.fault_mask | CTRL_F_ESTOP; /* as the supervisor */
         fprintf(stderr,
                 "rig_ctrl: CLEAR_FAULTS refused at step %llu: causes 0x%08x present (fault mask "
-                "0x%08x); plant silent %u us\n",
+                "0x%08x); plant sensor frames %u us old\n",
                 (unsigned long long)steps, (unsigned)(b->node.ctrl.causes & mask), (unsigned)mask,
-                b->plant_heard ? now_us - b->plant_rx_us : 0u);
+                age_us);
         b->clears_refused = sup->clear_refused;
     }
     b->in_fault = fault;
-    b->prev_step_us = now_us;
-    b->prev_rx_us = b->plant_rx_us;
-    b->prev_heard = b->plant_heard;
+    b->prev_sensor_age_us = age_us;
 }
 
 /* Drain the socket into the node; in lockstep, step on each closing frame. */
@@ -321,10 +334,6 @@ static void drain(board_t *b, uint32_t *now_us, bool lockstep, uint64_t *steps)
             rig_node_set_host_clock(&b->node, (uint32_t)(rt_mono_ns() / 1000));
         }
         const int r = rig_node_rx(&b->node, f.id, f.data, f.dlc, *now_us);
-        if (f.id == RIG_ID_PLANT_STATUS || (f.id & 0x7F0u) == 0x110u) {
-            b->plant_rx_us = *now_us;
-            b->plant_heard = true;
-        }
         if (r == RIG_NODE_TICK && lockstep) {
             const int64_t t0 = rt_mono_ns();
             *now_us = rig_node_tick_time_us(&b->node);

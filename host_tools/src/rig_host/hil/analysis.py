@@ -181,15 +181,16 @@ def ctrl_summary(log: Path) -> dict[str, int]:
 
 
 _FAULT_EVENT = re.compile(
-    r"rig_ctrl: FAULT 0x([0-9a-f]+) at step (\d+): plant silent (\d+) us at this step, (\d+) us "
-    r"at the step before \(sensor timeout (\d+) us\)"
+    r"rig_ctrl: FAULT 0x([0-9a-f]+) at step (\d+): plant sensor frames (\d+) us old at this "
+    r"step, (\d+) us at the step before \(sensor timeout (\d+) us\)"
 )
 
 
 def ctrl_fault_events(log: Path) -> list[dict[str, int]]:
     """Every entry into FAULT that rig_ctrl logged, in its own clock and steps: faults, step,
-    silent_us (plant silence at that step), before_us (at the step before), timeout_us."""
-    keys = ("faults", "step", "silent_us", "before_us", "timeout_us")
+    age_us (the age of the older 1 kHz sensor frame at that step, what the sensor timeout
+    judges), before_us (at the step before), timeout_us."""
+    keys = ("faults", "step", "age_us", "before_us", "timeout_us")
     return [
         {k: int(v, 16) if k == "faults" else int(v) for k, v in zip(keys, m, strict=True)}
         for m in _FAULT_EVENT.findall(log.read_text(errors="replace"))
@@ -198,16 +199,19 @@ def ctrl_fault_events(log: Path) -> list[dict[str, int]]:
 
 _PLANT_LOST = re.compile(
     r"hil_plant: controller lost at tick (\d+) \(wall (\d+\.\d+)\): safe state, motor 0 V, "
-    r"heaters off; (\d+) us after the last accepted command, the wait that found the miss "
-    r"woke (-?\d+) us late"
+    r"heaters off; (\d+) us after the last accepted command \((\d+) us at the tick before\), "
+    r"the wait that found the miss woke (-?\d+) us late, the last command waited (-?\d+) us "
+    r"unread"
 )
 
 
 def plant_lost_events(log: Path) -> list[dict[str, float]]:
     """Every time the plant node declared the controller lost, in its own terms: tick, wall_s
     (the wall clock when it applied the safe state), since_us (since the last accepted
-    command, its clock), late_us (how late the wake-up that found the miss came)."""
-    keys = ("tick", "wall_s", "since_us", "late_us")
+    command, its clock, at the deciding tick) and before_us (at the tick before), late_us (how
+    late the wake-up that found the miss came), unread_us (how long the last accepted command
+    waited in the socket before the plant read it; -1 unknown)."""
+    keys = ("tick", "wall_s", "since_us", "before_us", "late_us", "unread_us")
     return [
         {k: float(v) if k == "wall_s" else int(v) for k, v in zip(keys, m, strict=True)}
         for m in _PLANT_LOST.findall(log.read_text(errors="replace"))
@@ -216,14 +220,14 @@ def plant_lost_events(log: Path) -> list[dict[str, float]]:
 
 _CLEAR_REFUSED = re.compile(
     r"rig_ctrl: CLEAR_FAULTS refused at step (\d+): causes 0x([0-9a-f]+) present \(fault mask "
-    r"0x([0-9a-f]+)\); plant silent (\d+) us"
+    r"0x([0-9a-f]+)\); plant sensor frames (\d+) us old"
 )
 
 
 def ctrl_refused_clears(log: Path) -> list[dict[str, int]]:
     """Every CLEAR_FAULTS that rig_ctrl refused: step, causes (the masked causes present at
-    that step, which refused it), mask, silent_us (plant silence at that step)."""
-    keys = ("step", "causes", "mask", "silent_us")
+    that step, which refused it), mask, age_us (the older 1 kHz sensor frame's age)."""
+    keys = ("step", "causes", "mask", "age_us")
     return [
         {k: int(v, 16) if k in ("causes", "mask") else int(v) for k, v in zip(keys, m, strict=True)}
         for m in _CLEAR_REFUSED.findall(log.read_text(errors="replace"))
