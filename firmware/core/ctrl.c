@@ -294,25 +294,31 @@ static void derive_cfgs(ctrl_t *c)
     c->sched_cfg = ctrl_sched_cfg(&c->cal);
 }
 
-int ctrl_set_calib(ctrl_t *c, const ctrl_calib_t *cal)
+/* Take a calibration that passes ctrl_calib_check; leave c->cal as it is otherwise. */
+static int take_calib(ctrl_t *c, const ctrl_calib_t *cal)
 {
     if (cal == NULL || ctrl_calib_check(cal) != 0) {
         return -RIG_EINVAL;
     }
     c->cal = *cal;
-    derive_cfgs(c);
     return 0;
+}
+
+int ctrl_set_calib(ctrl_t *c, const ctrl_calib_t *cal)
+{
+    const int rc = take_calib(c, cal);
+    if (rc == 0) {
+        derive_cfgs(c);
+    }
+    return rc;
 }
 
 int ctrl_init(ctrl_t *c, const ctrl_calib_t *cal)
 {
     *c = (ctrl_t){0};
-    int rc = 0;
-    if (cal != NULL && ctrl_calib_check(cal) == 0) {
-        c->cal = *cal;
-    } else {
+    const int rc = take_calib(c, cal);
+    if (rc != 0) { /* a controller that runs safe defaults, and says so */
         ctrl_calib_default(&c->cal);
-        rc = -RIG_EINVAL;
     }
     derive_cfgs(c);
     supervisor_init(&c->sup);
