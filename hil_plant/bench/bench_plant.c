@@ -4,7 +4,8 @@
  *       -> "steps_per_cpu_s rt_factor_cpu cpu_s rt_factor_wall"
  *   bench_plant state CONFIG TEMP_C SPEED_HZ MS    -> final q, qd, z (one per line)
  *
- * CONFIG: steel, sma, linear (steel with the lumped eq.-18 springs).
+ * CONFIG: steel, sma, linear (steel with the lumped eq.-18 springs); for state also
+ *         NAME:FILE, a config file on top of the builtin set NAME (e.g. the twin).
  * SCENARIO: open  = prescribed 10 Hz speed and 30 degC air (the paper's simulations);
  *           full  = DC motor at 10 V, both heaters at 30 % duty with transport delay,
  *                   sensors with noise sampled every ms (what a HIL run exercises).
@@ -25,6 +26,22 @@ static double clock_s(clockid_t id)
 
 static int setup(plant_params_t *p, const char *config)
 {
+    const char *file = strchr(config, ':');
+    if (file != NULL) {
+        char name[16];
+        char err[256];
+        const size_t n = (size_t)(file - config);
+        if (n >= sizeof name) {
+            return PLANT_EINVAL;
+        }
+        memcpy(name, config, n);
+        name[n] = '\0';
+        int rc = plant_params_builtin(p, name);
+        if (rc == 0 && (rc = plant_params_load_file(p, file + 1, err, sizeof err)) != 0) {
+            fprintf(stderr, "bench_plant: %s\n", err);
+        }
+        return rc;
+    }
     if (strcmp(config, "linear") == 0) {
         (void)plant_params_builtin(p, "steel");
         p->spring_model = PLANT_SPRING_LINEAR;

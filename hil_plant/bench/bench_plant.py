@@ -183,29 +183,36 @@ def main() -> int:
     )
 
     print("== C vs plain NumPy (same equations, same step; SMA 30 degC, 10 Hz open loop)")
-    p = load_params(sim, "sma")
-    npl = NumpyPlant(p, 30.0, 10.0)
-    n = round(args.numpy_ms * 1e-3 / npl.dt)
-    t0 = time.perf_counter()
-    for _ in range(n):
-        npl.step()
-    np_rate = n / (time.perf_counter() - t0)
-    out = subprocess.run(
-        [str(bench), "state", "sma", "30", "10", str(args.numpy_ms)],
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout.split()
-    c_state = np.array([float(v) for v in out])
-    np_state = np.concatenate([npl.x[:8], npl.x[10:18]])
-    scale = np.maximum(np.abs(c_state), 1e-12)
-    agree = float(np.max(np.abs(c_state - np_state) / scale))
-    c_rate = res[("sma", "open")][0]
-    print(f"  NumPy: {np_rate:,.0f} physics steps/s ({np_rate * 1e-4:.3f} x real time)")
-    print(f"  C:     {c_rate:,.0f} physics steps/s")
-    print(f"  speed ratio C / NumPy: {c_rate / np_rate:,.0f} x")
-    print(f"  state after {args.numpy_ms} ms agrees to {agree:.1e} (largest relative difference)")
-    if agree > 1e-6:
+    twin = HERE.parent / "configs" / "sma_rig.cfg"
+    worst = 0.0
+    for label, params_file in (("the paper's model", None), ("the rig's twin", twin)):
+        p = load_params(sim, "sma", params_file)
+        npl = NumpyPlant(p, 30.0, 10.0)
+        n = round(args.numpy_ms * 1e-3 / npl.dt)
+        t0 = time.perf_counter()
+        for _ in range(n):
+            npl.step()
+        np_rate = n / (time.perf_counter() - t0)
+        config = "sma" if params_file is None else f"sma:{params_file}"
+        out = subprocess.run(
+            [str(bench), "state", config, "30", "10", str(args.numpy_ms)],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.split()
+        c_state = np.array([float(v) for v in out])
+        np_state = np.concatenate([npl.x[:8], npl.x[10:18]])
+        scale = np.maximum(np.abs(c_state), 1e-12)
+        agree = float(np.max(np.abs(c_state - np_state) / scale))
+        worst = max(worst, agree)
+        print(f"  {label}: state after {args.numpy_ms} ms agrees to {agree:.1e} (largest relative")
+        print("    difference)")
+        if params_file is None:
+            c_rate = res[("sma", "open")][0]
+            print(f"  NumPy: {np_rate:,.0f} physics steps/s ({np_rate * 1e-4:.3f} x real time)")
+            print(f"  C:     {c_rate:,.0f} physics steps/s")
+            print(f"  speed ratio C / NumPy: {c_rate / np_rate:,.0f} x")
+    if worst > 1e-6:
         print("  WARNING: the NumPy reference and the C plant disagree")
         return 1
     return 0

@@ -21,10 +21,11 @@ FACE_A = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
 FACE_L = np.array([[0.0, 1.0], [0.0, 1.0], [1.0, 0.0], [1.0, 0.0]])
 
 
-def load_params(sim: Path, config: str) -> dict[str, float]:
-    out = subprocess.run(
-        [str(sim), "--config", config, "--dump-params"], capture_output=True, text=True, check=True
-    ).stdout
+def load_params(sim: Path, config: str, params_file: Path | None = None) -> dict[str, float]:
+    cmd = [str(sim), "--config", config, "--dump-params"]
+    if params_file is not None:
+        cmd += ["--params", str(params_file)]
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
     params: dict[str, float] = {}
     for line in out.splitlines():
         line = line.split("#", 1)[0].strip()
@@ -73,7 +74,7 @@ class NumpyPlant:
             ]
         )
 
-    def _sma_coef(self, T: float) -> tuple[float, float, float, float, float]:
+    def _sma_coef(self, T: float) -> tuple[float, float, float, float, float, float]:
         p = self.p
         nodes = [p["sma_T_lo_degc"], p["sma_T_mid_degc"], p["sma_T_hi_degc"]]
 
@@ -83,19 +84,27 @@ class NumpyPlant:
 
         F0, kb = at("F0", "N"), at("kb", "N_m")
         kh, zs, zs2 = at("kh", "N_m"), at("zs", "N"), at("zs2", "N")
+        ksoft = at("ksoft", "N_m")
         u0, lam = p["sma_u0_m"], p["sma_lambda_m"]
         E = np.exp(-u0 / lam)
         D = (F0 - kb * u0) / ((1 - E) - u0 * E / lam)
-        return kb - D * E / lam, D, kh, zs, zs2
+        return kb - D * E / lam, D, kh, zs, zs2, ksoft
+
+    def _soft(self, ksoft: float, u: np.ndarray) -> np.ndarray:
+        """Lossless softening about u0: ksoft d / sqrt(1 + (d / usoft)^2), d = u - u0."""
+        if ksoft == 0.0:
+            return np.zeros_like(u)
+        d = u - self.p["sma_u0_m"]
+        return ksoft * d / np.sqrt(1.0 + (d / self.p["sma_usoft_m"]) ** 2)
 
     def _lateral_stiffness(self) -> float:
         p = self.p
         hp, u = p["spring_hp_m"], p["spring_hp_m"] - p["spring_h0_m"]
         if self.sma:
-            kinf, D, kh, _, zs2 = self.coef
+            kinf, D, kh, _, zs2, ksoft = self.coef
             lam = p["sma_lambda_m"]
-            F0 = kinf * u + D * (1 - np.exp(-u / lam))
-            K = kinf + D / lam * np.exp(-u / lam) + kh + zs2 / p["sma_uy2_m"]
+            F0 = kinf * u + D * (1 - np.exp(-u / lam))  # u = u0: no softening force at rest
+            K = kinf + D / lam * np.exp(-u / lam) + kh + zs2 / p["sma_uy2_m"] + ksoft
         else:
             F0 = p["steel_Ft0_N"] + p["steel_Kt_N_m"] * u
             K = p["steel_Kt_N_m"]
@@ -171,10 +180,10 @@ class NumpyPlant:
         zdot = np.zeros(4)
         y2dot = np.zeros(4)
         if self.sma:
-            kinf, D, kh, zs, zs2 = self.coef
+            kinf, D, kh, zs, zs2, ksoft = self.coef
             lam = p["sma_lambda_m"]
             N = np.where(u < 0, (kinf + D / lam) * u, kinf * u + D * (1 - np.exp(-u / lam)))
-            N = N + z + zs2 * y2
+            N = N + self._soft(ksoft, u) + z + zs2 * y2
             rn = (np.abs(z) / zs) ** p["sma_bw_n"]
             beta = p["sma_bw_beta"]
             zdot = kh * hd * (1 - rn * (beta * np.sign(z * hd) + 1 - beta))

@@ -182,8 +182,8 @@ static inline double sp_sma_backbone_arg(const sp_sma_k_t *k, double u_m)
  * elements cannot give (they soften only by yielding). */
 static inline double sp_sma_soft(const sp_sma_k_t *k, const plant_sma_coef_t *c, double u_m)
 {
-    const double r = (u_m - k->u0) * k->inv_usoft;
-    return c->ksoft_N_m * (u_m - k->u0) / sqrt(1.0 + r * r);
+    const double d = u_m - k->u0, r = d * k->inv_usoft;
+    return c->ksoft_N_m * d / sqrt(1.0 + r * r);
 }
 
 /* Backbone Nb(u) given E = exp(sp_sma_backbone_arg(u)) (unused for u < 0) */
