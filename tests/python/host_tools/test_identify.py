@@ -60,6 +60,38 @@ def test_cli_errors_are_one_line_and_exit_2(tmp_path: Path, capsys: pytest.Captu
         rig_main(["identify", "--peaks", str(p), "--fit", "nonsense", "--out", str(tmp_path)]) == 2
     )
     assert "unknown parameter" in capsys.readouterr().err
+    doc = tmp_path / "doc.md"
+    doc.write_text("# no markers\n")
+    args = ["identify", "--peaks", str(p), "--markdown", str(doc), "--out", str(tmp_path)]
+    assert rig_main(args) == 2  # refused before the fit, the document untouched
+    assert "no '<!-- rig identify --markdown: begin -->'" in capsys.readouterr().err
+    assert doc.read_text() == "# no markers\n"
+
+
+def test_markdown_table_is_written_between_the_markers(tmp_path: Path) -> None:
+    from rig_host.identify.markdown import BEGIN, END, write_into
+
+    rows = [
+        {"target": "sma 30 degC mode 3", "fitted": True, "kind": "peak", "within": False,
+         "measured_amp_deg": 0.63, "measured_f_hz": 12.8, "twin_amp_deg": 0.5103,
+         "twin_f_hz": 12.6, "paper_amp_deg": 0.887, "paper_f_hz": 12.76,
+         "amp_tol_pct": 10.0, "f_tol_hz": 0.15},
+        {"target": "sma 50 degC release zeta at 1 deg", "fitted": False, "kind": "release",
+         "quantity": "zeta_pct", "measured": 5.0, "tolerance": 0.75, "twin": 4.49,
+         "paper": None, "within": True},
+    ]  # fmt: skip
+    fit = {"targets": rows, "summary": {"cost": 4.466, "paper_cost": 115.2, "paper_within_goal": 0}}
+    doc = tmp_path / "doc.md"
+    doc.write_text(f"before\n{BEGIN}\nold table\n{END}\nafter\n")
+    write_into(doc, fit)
+    text = doc.read_text()
+    assert text.startswith(f"before\n{BEGIN}\n| target |") and text.endswith(f"{END}\nafter\n")
+    assert "old table" not in text
+    assert "| sma 30 degC mode 3 | 0.63° @ 12.8 Hz | 0.510° @ 12.60 Hz | 0.887° @ 12.76 Hz | " \
+        "no (\u221219.0 %, \u22120.20 Hz) |" in text  # fmt: skip
+    predicted = "| sma 50 degC release zeta at 1 deg (predicted) | 5 % | 4.49 % | no value | yes |"
+    assert predicted in text
+    assert "the twin at 0 of the 1 fitted targets (the paper's model at 0); cost" in text
 
 
 def test_sma_law_between_fitted_temperatures_is_the_linear_law(base: dict) -> None:

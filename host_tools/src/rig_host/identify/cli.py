@@ -96,6 +96,11 @@ def add_parser(sub: Any) -> None:
     i.add_argument("--sim", default=str(REPO_ROOT / "build" / "hil_plant_sim"))
     i.add_argument("--modulus-tool", default=str(REPO_ROOT / "build" / "hil_plant_sma_modulus"))
     i.add_argument("--no-report", action="store_true", help="no report.html (fit.json only)")
+    i.add_argument(
+        "--markdown", metavar="FILE",
+        help="write the target table (twin, experiment, paper model) into FILE between its "
+        "'<!-- rig identify --markdown: begin -->' and '... end -->' lines (docs/TWIN.md)",
+    )  # fmt: skip
     i.add_argument("--list", action="store_true", help="list the parameters and bounds, exit")
     add_engine_arguments(i)
     i.set_defaults(func=cmd_identify)
@@ -114,6 +119,10 @@ def cmd_identify(args: argparse.Namespace) -> int:
     # outputs first: a fit of minutes must not end in a folder that cannot be written
     out = cli_args.out_dir(args.out, "--out")
     cfg_dir = cli_args.out_dir(args.config_dir, "--config-dir") if args.config_dir else out
+    if args.markdown:
+        from rig_host.identify.markdown import check
+
+        check(Path(args.markdown))
     targets: list[PeakTarget | ReleaseTarget] = []
     for path in args.peaks:
         targets += read_peaks(path)
@@ -165,12 +174,26 @@ def cmd_identify(args: argparse.Namespace) -> int:
         written.append(str(path))
     doc = result_json(res, paper)
     doc["configs"] = written
+    if paper is not None:
+        from rig_host.identify.fit import residuals_of
+
+        fitted = [t for t in res.targets if t.fitted]
+        r = [v for t in fitted for v in residuals_of(t, paper[(t.config, t.temp_c)])]
+        doc["summary"]["paper_cost"] = 0.5 * sum(v * v for v in r)
+        doc["summary"]["paper_within_goal"] = sum(
+            all(abs(v) <= 1.0 for v in residuals_of(t, paper[(t.config, t.temp_c)])) for t in fitted
+        )
     (out / "fit.json").write_text(json.dumps(doc, indent=1, default=_json_default))
     if not args.no_report:
         from rig_host.identify.report import write_report
 
         page = write_report(out / "report.html", res, paper, doc)
         print(f"rig identify: wrote {page}", file=sys.stderr)
+    if args.markdown:
+        from rig_host.identify.markdown import write_into
+
+        write_into(Path(args.markdown), doc)
+        print(f"rig identify: wrote the target table into {args.markdown}", file=sys.stderr)
     within = doc["summary"]["within_goal"]
     print(
         f"rig identify: cost {res.cost_start:.4g} -> {res.cost:.4g} in {res.evaluations} "
