@@ -30,17 +30,7 @@ MODULUS = ROOT / "build" / "hil_plant_sma_modulus"
 
 
 # docs/TWIN.md, "The committed twin": the targets the SMA twin misses (and why)
-KNOWN_MISSES = frozenset(
-    {
-        "sma 30 degC mode 1",
-        "sma 30 degC mode 2",
-        "sma 30 degC mode 3",
-        "sma 30 degC mode 4",
-        "sma 70 degC mode 2",
-        "sma 70 degC mode 3",
-        "sma 70 degC mode 4",
-    }
-)
+KNOWN_MISSES = frozenset({"sma 70 degC mode 3"})
 
 
 def _misses(preds: dict, targets: list) -> dict[str, str]:
