@@ -137,3 +137,27 @@ def test_small_identification_on_two_local_workers(base: dict, tmp_path: Path) -
     assert doc["summary"]["within_goal"] == 2
     assert all(PARAMETERS[p["name"]].lo <= p["value"] <= PARAMETERS[p["name"]].hi
                for p in doc["parameters"])  # fmt: skip
+
+
+def test_spring_tension_is_a_one_sided_limit() -> None:
+    """tension_limits adds one per case with a fitted release; its residual is zero above the
+    limit and grows below it, and it is within the goal only at or above it."""
+    import numpy as np
+    from rig_host.identify.fit import residuals_of, within_goal
+    from rig_host.identify.predict import CasePrediction, ReleaseTrend
+    from rig_host.identify.targets import ReleaseTarget, tension_limits
+
+    rel = [ReleaseTarget("sma", 30.0, "zeta_pct", 1.0, 7.0, 1.05),
+           ReleaseTarget("sma", 50.0, "zeta_pct", 1.0, 5.0, 0.75, source="predict: x")]  # fmt: skip
+    (limit,) = tension_limits(rel)  # none for the predicted 50 degC row
+    got = (limit.config, limit.temp_c, limit.quantity, limit.value)
+    assert got == ("sma", 30.0, "min_tension_n", 0.0)
+    # a decay from 2 deg: the tension dips to -0.3 N while above 1 deg, to 0.2 N below it
+    trend = ReleaseTrend(np.empty(0), np.empty(0), np.empty(0))
+    trend.rest_max_deg = np.array([2.0, 1.5, 1.0, 0.6, 0.3])
+    trend.tension_min_n = np.array([-0.3, 0.5, 0.2, 0.9, 1.0])
+    pred = CasePrediction("sma", 30.0, release=trend)
+    assert trend.least_tension_n(1.0) == 0.2
+    assert residuals_of(limit, pred) == [0.0] and within_goal(limit, pred)
+    trend.tension_min_n[3] = -0.05
+    assert residuals_of(limit, pred) == [pytest.approx(-0.5)] and not within_goal(limit, pred)

@@ -4,6 +4,8 @@ the rig measured (hil_plant/configs/experiment), judged with the goal of docs/TW
 from time-domain releases):
 
 * steel meets the goal at every target;
+* the springs stay in tension in every case's release up to 1 deg (the limit rig identify
+  fits with: an extension spring cannot push);
 * every other target is within the goal except the ones docs/TWIN.md names as missed, with
   the reason ("What the reduced SMA law cannot express"): KNOWN_MISSES here, the same list;
   a target that leaves the goal fails the test;
@@ -12,14 +14,13 @@ from time-domain releases):
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import pytest
-from rig_host.identify.fit import Evaluator, predicted
+from rig_host.identify.fit import Evaluator, predicted, within_goal
 from rig_host.identify.model import PARAMETERS, FitSpace, base_params, parse_config
 from rig_host.identify.predict import Tools
-from rig_host.identify.targets import PeakTarget, read_peaks, read_release
+from rig_host.identify.targets import PeakTarget, read_peaks, read_release, tension_limits
 from rig_host.tasks import Engine
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -36,15 +37,14 @@ KNOWN_MISSES = frozenset({"sma 70 degC mode 3"})
 def _misses(preds: dict, targets: list) -> dict[str, str]:
     out = {}
     for t in targets:
-        if not t.fitted:
+        if not t.fitted or within_goal(t, preds[(t.config, t.temp_c)]):
             continue
         v = predicted(t, preds[(t.config, t.temp_c)])
         if isinstance(t, PeakTarget):
             da = (v[0] / t.amp_deg - 1.0) * 100.0
             df = v[1] - t.f_hz
-            if not (abs(da) <= t.amp_tol_pct and abs(df) <= t.f_tol_hz):
-                out[t.label()] = f"{v[0]:.3f} deg @ {v[1]:.2f} Hz ({da:+.1f} %, {df:+.2f} Hz)"
-        elif not abs(v[0] - t.value) <= t.tolerance or not math.isfinite(v[0]):
+            out[t.label()] = f"{v[0]:.3f} deg @ {v[1]:.2f} Hz ({da:+.1f} %, {df:+.2f} Hz)"
+        else:
             out[t.label()] = f"{v[0]:.3g} vs {t.value:g} +- {t.tolerance:g}"
     return out
 
@@ -70,6 +70,7 @@ def test_committed_twin_against_the_rig() -> None:
             elif name in fields and config in p.configs:
                 given[name] = fields[name]
     targets = [*read_peaks(EXPERIMENT / "peaks.csv"), *read_release(EXPERIMENT / "release.csv")]
+    targets += tension_limits(targets)  # as rig identify fits: springs that never push
     tools = Tools(str(SIM), str(MODULUS))
     with Engine(workers=2, progress=False) as eng:
         twin = Evaluator(FitSpace([], base, fixed=given), targets, eng, tools)

@@ -11,7 +11,13 @@ from typing import Any
 
 from rig_host import cli_args
 from rig_host.identify.model import PARAMETERS, REPO_ROOT, FitSpace, IdentifyError, base_params
-from rig_host.identify.targets import PeakTarget, ReleaseTarget, read_peaks, read_release
+from rig_host.identify.targets import (
+    PeakTarget,
+    ReleaseTarget,
+    read_peaks,
+    read_release,
+    tension_limits,
+)
 from rig_host.tasks import Engine, EngineOptions, add_engine_arguments
 
 GROUPS = {
@@ -24,6 +30,8 @@ GROUPS = {
             for node in ("lo", "hi")] + ["sma_uy2_m", "sma_bw2_n", "mag_remanence_coef_1_K"],
     # the law's lossless softening (hil_plant/README.md), which the paper's law lacks
     "sma-soft": ["sma_ksoft_lo_N_m", "sma_ksoft_hi_N_m", "sma_usoft_m"],
+    # the backbone's knee (an assumption of the paper's law): with the springs' tension
+    "sma-knee": ["sma_lambda_m"],
 }  # fmt: skip
 GROUPS["all"] = GROUPS["steel"] + GROUPS["sma"]
 
@@ -36,7 +44,8 @@ def parse_fit(text: str) -> list[str]:
         group = GROUPS.get(item.lstrip("@")) if item.startswith("@") else None
         new = group if group is not None else [item]
         if item.startswith("@") and group is None:
-            raise IdentifyError(f"--fit: unknown group {item!r} (@steel, @sma, @sma-soft, @all)")
+            known = ", ".join(f"@{g}" for g in GROUPS)
+            raise IdentifyError(f"--fit: unknown group {item!r} ({known})")
         names += [n for n in new if n not in names]
     unknown = [n for n in names if n not in PARAMETERS]
     if unknown:
@@ -84,7 +93,8 @@ def add_parser(sub: Any) -> None:
     )  # fmt: skip
     i.add_argument(
         "--fit", default="@all",
-        help="parameters to fit: names and groups @steel, @sma, @sma-soft, @all (default @all)",
+        help="parameters to fit: names and groups @steel, @sma, @sma-soft, @sma-knee, @all "
+        "(default @all)",
     )  # fmt: skip
     i.add_argument(
         "--start", action="append", default=[],
@@ -135,6 +145,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
             targets += targets_from_manifest(Path(path), out / "from_logs")
     if not targets:
         raise IdentifyError("no measurements: give --peaks, --release and/or --logs")
+    targets += tension_limits(targets)
     for tool in (args.sim, args.modulus_tool):
         if not Path(tool).is_file():
             raise IdentifyError(f"{tool} is not built (make)")
@@ -175,13 +186,13 @@ def cmd_identify(args: argparse.Namespace) -> int:
     doc = result_json(res, paper)
     doc["configs"] = written
     if paper is not None:
-        from rig_host.identify.fit import residuals_of
+        from rig_host.identify.fit import residuals_of, within_goal
 
         fitted = [t for t in res.targets if t.fitted]
         r = [v for t in fitted for v in residuals_of(t, paper[(t.config, t.temp_c)])]
         doc["summary"]["paper_cost"] = 0.5 * sum(v * v for v in r)
         doc["summary"]["paper_within_goal"] = sum(
-            all(abs(v) <= 1.0 for v in residuals_of(t, paper[(t.config, t.temp_c)])) for t in fitted
+            within_goal(t, paper[(t.config, t.temp_c)]) for t in fitted
         )
     (out / "fit.json").write_text(json.dumps(doc, indent=1, default=_json_default))
     if not args.no_report:
@@ -214,7 +225,7 @@ def _finite(v: float) -> float | None:
 
 
 def result_json(res: Any, paper: Any) -> dict[str, Any]:
-    from rig_host.identify.fit import predicted
+    from rig_host.identify.fit import predicted, within_goal
     from rig_host.identify.logs import RampTarget
 
     rows = []
@@ -224,11 +235,8 @@ def result_json(res: Any, paper: Any) -> dict[str, Any]:
         twin = predicted(t, pred)
         model = predicted(t, paper[(t.config, t.temp_c)]) if paper else None
         row: dict[str, Any] = {"target": t.label(), "fitted": t.fitted, "source": t.source}
+        ok = within_goal(t, pred)
         if isinstance(t, PeakTarget | RampTarget):
-            ok = (
-                abs(twin[0] / t.amp_deg - 1.0) * 100.0 <= t.amp_tol_pct
-                and abs(twin[1] - t.f_hz) <= t.f_tol_hz
-            )
             row.update(
                 kind="peak", measured_amp_deg=t.amp_deg, measured_f_hz=t.f_hz,
                 twin_amp_deg=_finite(twin[0]), twin_f_hz=_finite(twin[1]),
@@ -238,7 +246,6 @@ def result_json(res: Any, paper: Any) -> dict[str, Any]:
                 sweep=getattr(t, "sweep", "ramp"),
             )  # fmt: skip
         else:
-            ok = abs(twin[0] - t.value) <= t.tolerance
             row.update(
                 kind="release", quantity=t.quantity, measured=t.value, tolerance=t.tolerance,
                 twin=_finite(twin[0]), paper=_finite(model[0]) if model else None,

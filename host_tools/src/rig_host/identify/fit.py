@@ -25,7 +25,7 @@ import numpy as np
 from rig_host.identify.logs import RampTarget
 from rig_host.identify.model import PARAMETERS, FitSpace, IdentifyError, config_text
 from rig_host.identify.predict import CasePrediction, CaseRequest, Tools, predict_case
-from rig_host.identify.targets import PeakTarget, ReleaseTarget
+from rig_host.identify.targets import LOWER_LIMITS, PeakTarget, ReleaseTarget
 from rig_host.tasks import Engine
 
 FD_STEP = 0.01  # forward-difference step in the scaled [0, 1] coordinates
@@ -70,6 +70,8 @@ def predicted(t: Target, pred: CasePrediction) -> tuple[float, ...]:
     tr = pred.release
     if tr is None:
         return (math.nan,)
+    if t.quantity == "min_tension_n":
+        return (tr.least_tension_n(t.amp_deg),)
     if t.quantity == "zeta_pct":
         return (100.0 * tr.at(t.amp_deg, "zeta"),)
     if t.quantity == "f_hz":
@@ -82,9 +84,25 @@ def residuals_of(t: Target, pred: CasePrediction) -> list[float]:
     if isinstance(t, PeakTarget | RampTarget):
         a, f = vals
         r = [(a / t.amp_deg - 1.0) * 100.0 / t.amp_tol_pct, (f - t.f_hz) / t.f_tol_hz]
+    elif t.quantity in LOWER_LIMITS:  # one-sided: nothing while the value is above its limit
+        r = [min(0.0, vals[0] - t.value) / t.tolerance]
     else:
         r = [(vals[0] - t.value) / t.tolerance]
     return [v if math.isfinite(v) else MISSING_RESIDUAL for v in r]
+
+
+def within_goal(t: Target, pred: CasePrediction) -> bool:
+    """The target meets the twin's goal: peaks within both tolerances, release values within
+    theirs, lower limits not below."""
+    vals = predicted(t, pred)
+    if not all(math.isfinite(v) for v in vals):
+        return False
+    if isinstance(t, PeakTarget | RampTarget):
+        a, f = vals
+        return abs(a / t.amp_deg - 1.0) * 100.0 <= t.amp_tol_pct and abs(f - t.f_hz) <= t.f_tol_hz
+    if t.quantity in LOWER_LIMITS:
+        return vals[0] >= t.value
+    return abs(vals[0] - t.value) <= t.tolerance
 
 
 @dataclass

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from rig_host.identify.model import IdentifyError
+from rig_host.identify.targets import LOWER_LIMITS
 
 BEGIN = "<!-- rig identify --markdown: begin -->"
 END = "<!-- rig identify --markdown: end -->"
@@ -35,7 +36,7 @@ def _value(v: float | None, fmt: str, unit: str) -> str:
 
 
 def _unit(quantity: str) -> str:
-    return "%" if quantity == "zeta_pct" else "Hz"
+    return {"zeta_pct": "%", "min_tension_n": "N"}.get(quantity, "Hz")
 
 
 def _verdict(row: dict[str, Any]) -> str:
@@ -72,7 +73,8 @@ def table(doc: dict[str, Any]) -> str:
             ]
         else:
             u = _unit(row["quantity"])
-            cells = [_value(row["measured"], "g", u), _value(row["twin"], ".2f", u)]
+            limit = "≥ " if row["quantity"] in LOWER_LIMITS else ""
+            cells = [limit + _value(row["measured"], "g", u), _value(row["twin"], ".2f", u)]
             cells.append(_value(row["paper"], ".2f", u))
         lines.append(f"| {label} | {' | '.join(cells)} | {_verdict(row)} |")
     s = doc["summary"]

@@ -120,6 +120,11 @@ PARAMETERS: dict[str, Parameter] = {
              "lossless softening stiffness at u0, 30 degC: stiffness in small motions that "
              "large ones lose without loss (up to the rig's ~1.1 N/mm between 0.2 and 2 mm)"),
         _sma("ksoft", "hi", 0.0, 2000.0, "lossless softening stiffness at u0, 70 degC"),
+        Parameter("sma_lambda_m", 0.5e-3, 6e-3, "m",
+                  "backbone knee length (one for all temperatures): how soon the force turns "
+                  "from the steep first stretch into the flat transformation plateau (the "
+                  "model's 3 mm is an assumption; a short knee gives a flat plateau at u0)",
+                  ("sma",)),
         Parameter("sma_usoft_m", 0.1e-3, 3e-3, "m",
                   "lossless softening width (one for all temperatures): the deflection over "
                   "which the small-motion stiffness fades (the rig's between 0.2 and 2 mm)",

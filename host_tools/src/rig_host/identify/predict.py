@@ -59,6 +59,15 @@ class ReleaseTrend:
     amp_deg: np.ndarray  # amplitude of each eq.-39 fit [deg]
     zeta: np.ndarray  # damping ratio [-]
     f_hz: np.ndarray  # undamped frequency [Hz]
+    # per sample of the decay: the largest |alpha| from there to the end [deg] and the least
+    # of the four spring tensions [N] (empty for a measured release: no tensions in a log)
+    rest_max_deg: np.ndarray = field(default_factory=lambda: np.empty(0))
+    tension_min_n: np.ndarray = field(default_factory=lambda: np.empty(0))
+
+    def least_tension_n(self, amp_deg: float) -> float:
+        """The least spring tension [N] once the decay stays at or below amp_deg."""
+        sel = self.rest_max_deg <= amp_deg
+        return float(np.min(self.tension_min_n[sel])) if np.any(sel) else math.nan
 
     def at(self, amp_deg: float, what: str) -> float:
         """Smoothed trend at amp_deg: least-squares quadratic in amplitude through the local
@@ -239,12 +248,16 @@ def _release_once(
     if proc.returncode != 0:
         raise IdentifyError(f"{' '.join(cmd)}: {proc.stderr.strip()}")
     header = proc.stdout.split("\n", 1)[0].split(",")
+    tensions = [f"spring_{s}_tension_N" for s in ("neg_x", "pos_x", "neg_y", "pos_y")]
     try:
-        cols = [header.index("t_s"), header.index("alpha_rad")]
+        cols = [header.index(c) for c in ("t_s", "alpha_rad", *tensions)]
     except ValueError:
-        raise IdentifyError(f"{cmd[0]}: CSV without t_s/alpha_rad") from None
+        raise IdentifyError(f"{cmd[0]}: CSV without t_s, alpha_rad and the tensions") from None
     d = np.loadtxt(io.StringIO(proc.stdout), delimiter=",", skiprows=1, usecols=cols)
-    return trend_of(analysis.release_fit(d[:, 0], d[:, 1]))
+    trend = trend_of(analysis.release_fit(d[:, 0], d[:, 1]))
+    trend.rest_max_deg = np.maximum.accumulate(np.abs(d[::-1, 1]))[::-1] / DEG
+    trend.tension_min_n = np.min(d[:, 2:], axis=1)
+    return trend
 
 
 def ramp_run(req: CaseRequest, cfg: Path, ramp: tuple[float, float, float]) -> dict:

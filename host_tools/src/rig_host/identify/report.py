@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from rig_host.identify.targets import PeakTarget, ReleaseTarget, case_name
+from rig_host.identify.targets import LOWER_LIMITS, PeakTarget, ReleaseTarget, case_name
 
 CSS = (
     "body{font-family:sans-serif;margin:2em;max-width:75em}table{border-collapse:collapse;"
@@ -167,11 +167,13 @@ def write_report(path: Path, res: Any, paper: Any, doc: dict[str, Any]) -> Path:
             pap = f"{_f(row['paper_amp_deg'], '.3f')}&deg; @ {_f(row['paper_f_hz'], '.2f')} Hz"
             tol = f"&plusmn;{row['amp_tol_pct']:g} %, &plusmn;{row['f_tol_hz']:g} Hz"
         else:
-            unit = "%" if row["quantity"] == "zeta_pct" else "Hz"
-            meas = f"{row['measured']:.3g} {unit}"
+            unit = {"zeta_pct": "%", "min_tension_n": "N"}.get(row["quantity"], "Hz")
+            limit = row["quantity"] in LOWER_LIMITS
+            meas = f"{'&ge; ' if limit else ''}{row['measured']:.3g} {unit}"
             twin = f"{_f(row['twin'], '.3g')} {unit}"
             pap = f"{_f(row['paper'], '.3g')} {unit}"
-            tol = f"&plusmn;{row['tolerance']:g} {unit}"
+            tol = f"residual per {row['tolerance']:g} {unit} below" if limit else (
+                f"&plusmn;{row['tolerance']:g} {unit}")  # fmt: skip
         parts.append(
             f"<tr class='{cls}'><td class='l'>{html.escape(row['target'])}"
             f"{'' if row['fitted'] else ' (predicted, not fitted)'}</td><td>{meas}</td>"

@@ -15,6 +15,10 @@ quantity `zeta_pct` (damping ratio [%] at amplitude amp_deg [deg]), `f_hz` (freq
 amp_deg) or `f_drop_hz` (frequency at amp_ref_deg minus frequency at amp_deg: how much it
 falls from the small amplitude amp_ref_deg to amp_deg).
 
+Beside the measurements, `tension_limits` adds a physical limit per case with a release:
+`min_tension_n`, the least spring tension once the twin's decay stays at or below 1 deg
+(the rig's releases reach ~1 deg), must be at least 0 N: an extension spring cannot push.
+
 Lines starting with '#' are comments.  A target marked `predict` in its source column (for
 example `predict: not fitted`) is predicted and reported but not fitted.
 """
@@ -32,6 +36,10 @@ from rig_host.scenario import RIG_TEMP_RANGE_DEGC
 AMP_TOL_PCT = 10.0  # the twin's goal per peak amplitude [%]
 F_TOL_HZ = 0.15  # the twin's goal per peak frequency [Hz]
 QUANTITIES = ("zeta_pct", "f_hz", "f_drop_hz")
+LOWER_LIMITS = ("min_tension_n",)  # quantities whose value is a lower limit, not a target
+TENSION_LIMIT_N = 0.0  # [N] an extension spring's tension cannot fall below zero
+TENSION_TOL_N = 0.1  # [N] the residual's unit: 0.1 N below the limit weighs as a missed goal
+TENSION_AMP_DEG = 1.0  # [deg] up to the rig's release amplitudes
 TEMP_RANGE_DEGC = RIG_TEMP_RANGE_DEGC  # [degC] what the runners take (--temp-degc)
 
 
@@ -72,6 +80,8 @@ class ReleaseTarget:
 
     def label(self) -> str:
         name = case_name(self.config, self.temp_c)
+        if self.quantity == "min_tension_n":
+            return f"{name} release springs in tension up to {self.amp_deg:g} deg"
         if self.quantity == "f_drop_hz":
             return f"{name} release f drop {self.amp_ref_deg:g}->{self.amp_deg:g} deg"
         what = "zeta" if self.quantity == "zeta_pct" else "f"
@@ -190,6 +200,18 @@ def read_release(path: str | Path) -> list[ReleaseTarget]:
             )
         )  # fmt: skip
     return out
+
+
+def tension_limits(targets: list) -> list[ReleaseTarget]:
+    """One lower limit per (configuration, temperature) with a fitted release target: the
+    springs stay in tension in the twin's release up to TENSION_AMP_DEG."""
+    cases = sorted({(t.config, t.temp_c) for t in targets
+                    if isinstance(t, ReleaseTarget) and t.fitted})  # fmt: skip
+    return [
+        ReleaseTarget(config, temp, "min_tension_n", TENSION_AMP_DEG, TENSION_LIMIT_N,
+                      TENSION_TOL_N, source="physics: an extension spring cannot push")
+        for config, temp in cases
+    ]  # fmt: skip
 
 
 def write_peaks(path: Path, peaks: list[PeakTarget]) -> None:
