@@ -1,4 +1,5 @@
-"""Test drivers for the HIL tests: a scripted stand-in for the controller's side of the bus.
+"""Test drivers for the HIL tests: a scripted stand-in for the controller's side of the bus,
+and the host's usual start of a run (start_running).
 
 Used to test the plant node on its own (its rejection counters, lockstep timeouts, safe
 state) with exactly known traffic. It is a test driver, not a controller: it sends whatever
@@ -16,6 +17,7 @@ from pathlib import Path
 import can
 import protocol_check
 from rig_host import protocol
+from rig_host.hil.session import Host
 from rig_host.socketcan_adapter import RigSocketcanBus
 
 ROOT = Path(__file__).resolve().parent.parent.parent
@@ -23,6 +25,14 @@ ROOT = Path(__file__).resolve().parent.parent.parent
 # process. A shared out/hil-local/ let the logs of two runs pile up in one test folder,
 # and the log readers then saw every tick twice.
 LOCAL_RUN_DIR = ROOT / "out" / f"hil-local-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}"
+
+
+def start_running(host: Host, tref_degc: float, target_hz: float, ramp_hz_s: float) -> None:
+    """Set-points, then RUN once the controller is IDLE (it boots first)."""
+    host.setpoints(tref_degc, tref_degc)
+    host.wait_state({"IDLE"}, timeout_s=60)
+    host.command("RUN", target_hz, ramp_hz_s)
+    host.wait_state({"RUN"}, timeout_s=30)
 
 
 def out_dir_for(name: str) -> Path:

@@ -10,6 +10,7 @@ import json
 from pathlib import Path
 
 import pytest
+from hil_drivers import start_running
 from rig_host.cli import main as rig_main
 from rig_host.hil.session import Host, Rig
 
@@ -37,10 +38,7 @@ def test_identify_recovers_the_imbalance_from_a_hil_candump_log(run_dir: Path) -
         with_bridge=False,
         plant_args=("--params", str(params)),
     ) as rig:
-        host.setpoints(30.0, 30.0)
-        host.wait_state({"IDLE"}, timeout_s=60)
-        host.command("RUN", TOP_HZ, RAMP_HZ_S)
-        host.wait_state({"RUN"}, timeout_s=30)
+        start_running(host, 30.0, TOP_HZ, RAMP_HZ_S)
         assert rig.wait("plant", 600) == 0
     host.close()
     assert not rig.failed_nodes(), rig.failed_nodes()

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hil_drivers import out_dir_for
+from hil_drivers import out_dir_for, start_running
 from rig_host import checkcan
 from rig_host.hil import analysis as ha
 from rig_host.hil.session import Host, Rig
@@ -31,14 +31,6 @@ CHECK_CAN_KIND = {
     "unknown_id": checkcan.UNKNOWN_ID,
     "repeated": checkcan.REPEAT,
 }
-
-
-def start_running(host: Host, tref_degc: float, target_hz: float, ramp_hz_s: float) -> None:
-    """Set-points, then RUN once the controller is IDLE (it boots first)."""
-    host.setpoints(tref_degc, tref_degc)
-    host.wait_state({"IDLE"}, timeout_s=60)
-    host.command("RUN", target_hz, ramp_hz_s)
-    host.wait_state({"RUN"}, timeout_s=30)
 
 
 def telemetry(can: ha.CanLog) -> dict[str, np.ndarray]:
