@@ -6,10 +6,14 @@ LCM (PLANT_FAULT_CMD), detected by rig_ctrl over the real bus, judged from the C
 - a thermocouple that falls off chamber A at 60 degC (row tc_detached_a),
 - a host that stops its heartbeat while the rotor runs (row host_lost).
 
-Plant and controller run in lockstep, so every time is plant time: the onset is the plant's
-PLANT_FAULT record (tick), the reaction the first CTRL_MOTOR with the drive off or the first
-state frame with the row's state, both at the plant tick the controller computed them from
-(rig_host.hil.analysis.closing_ticks), and the consequence the plant's PLANT_TRUTH after the onset.
+Plant and controller run in lockstep, so a plant fault is timed in plant time: the onset is
+the plant's PLANT_FAULT record (tick), the reaction the first CTRL_MOTOR with the drive off or
+the first state frame with the row's state, both at the plant tick the controller computed them
+from (rig_host.hil.analysis.closing_ticks), and the consequence the plant's PLANT_TRUTH after
+the onset. A host fault is timed on the wall clock, which the host's heartbeat and the
+controller's host timeout run on (lockstep plant time runs at 0.1-1.5 x of it, with the load):
+from the host's last frame to the first state frame with the row's state, both by the CAN
+log's stamps.
 The bounds and the accepted detections are the SIL matrix's (rig_host.faults.ROWS). A row that
 is still open there (its detection is not in the firmware) must still fail here too: the test
 then checks that and says so, and turns red once the row passes, so that its `open` mark goes.
@@ -69,18 +73,27 @@ class Verdict:
     failures: list[str]
 
 
+HOST_IDS = (0x010, 0x040, 0x200, 0x201, 0x202, 0x203)  # every frame a host sends
+
+
 def judge(
-    rig: Rig, row: faults.Row, setpoint_degc: float | None, onset_tick: int | None = None
+    rig: Rig, row: faults.Row, setpoint_degc: float | None, host_fault: bool = False
 ) -> Verdict:
-    """onset_tick: the plant tick of a host fault; plant faults take the plant's record."""
-    what = "host silent"
-    if onset_tick is None:
+    """host_fault: the host fell silent (its last frame on the bus is the onset, the reaction
+    is timed on the wall clock); otherwise the plant's PLANT_FAULT record is the onset."""
+    can = ha.read_can(rig.can_log)
+    if host_fault:
+        host = np.flatnonzero(np.isin(can.can_id, HOST_IDS))
+        assert host.size, "no host frame in the CAN log"
+        onset_tick = int(ha.closing_ticks(can, host[-1:])[0])
+        onset_wall_s = float(can.t[host[-1]])
+        what = "host silent"
+    else:
         recs = onsets(rig.lcm_log)
         assert recs, "the plant recorded no fault onset (PLANT_FAULT)"
         assert recs[0].action == lcmtypes.rig().plant_fault_t.ACTION_ONSET, recs[0].spec
         onset_tick = int(recs[0].tick)
         what = recs[0].spec
-    can = ha.read_can(rig.can_log)
     tr = ha.read_truth(rig.lcm_log)
     after = tr["tick"] >= onset_tick
     assert np.any(after), "no PLANT_TRUTH after the onset"
@@ -101,12 +114,16 @@ def judge(
     bits_after = can.field(st, 16, 32)[st_tick >= onset_tick]
     bits = int(np.bitwise_or.reduce(bits_after)) if bits_after.size else 0
     det_tick = int(s_tick[hit_state[0]]) if hit_state.size else None
+    det_ms: float | None = None if det_tick is None else float(det_tick - onset_tick)
+    if host_fault and det_tick is not None:
+        det_ms = (float(can.t[si[hit_state[0]]]) - onset_wall_s) * 1e3
     figures: dict[str, Any] = {
         "row": row.id,
         "fault": what,
         "onset_tick": onset_tick,
         "state_tick": det_tick,
-        "state_after_ms": None if det_tick is None else det_tick - onset_tick,
+        "state_after_ms": det_ms,
+        "state_after_clock": "wall (CAN log stamps)" if host_fault else "plant ticks",
         "drive_off_after_state_ms": None,
         "heaters_off_after_state_ms": None,
         "faults_reported": faults.fault_names(bits),
@@ -130,7 +147,7 @@ def judge(
     want = faults.fault_names(int(sum(int(faults.CtrlFBit[n]) for n in row.detect)))
     if not set(want) & set(figures["faults_reported"]):
         failures.append(f"none of {want} reported (got {figures['faults_reported']})")
-    if det_tick is None or det_tick - onset_tick > row.bound_ms:
+    if det_ms is None or det_ms > row.bound_ms:
         failures.append(f"{row.reaction} not within {row.bound_ms:g} ms: {figures}")
     if setpoint_degc is not None:
         limit = min(faults.AIR_MAX_DEGC, setpoint_degc + faults.AIR_OVER_SETPOINT_K)
@@ -234,8 +251,7 @@ def test_host_lost(run_dir: Path) -> None:
         spurious = arm(host, 30.0, 12.0, 4.0)
         host.wait_speed(12.0, 0.25, timeout_s=180)
         host.silence()  # the host dies: no heartbeat, no command from now on
-        t0 = host.sim_s  # the plant time of its last thermocouple frame before the silence
-        host.wait_plant_s(t0 + 3.0, wall_limit_s=200)
+        host.wait_plant_s(host.sim_s + 3.0, wall_limit_s=200)
     host.close()
-    v = judge(rig, row, None, onset_tick=round(t0 * 1e3))
+    v = judge(rig, row, None, host_fault=True)
     conclude(run_dir, row, v, min(faults.OVERSPEED_TRIP_HZ, 12.0 + 1.0), spurious)
