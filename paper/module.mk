@@ -88,14 +88,14 @@ PAPER_STRICT ?= 0
 PAPER_HIL_BINS := $(if $(filter 1,$(PAPER_HIL)),$(B)/hil_plant $(B)/rig_ctrl)
 .PHONY: paper paper-quick
 ## paper: the paper's figures on the rig, judged against it -> out/paper/report.html
-paper: paper-hb paper-schedule $(B)/hil_plant_sim $(B)/rig_sil $(PAPER_HIL_BINS) | $(BOOTSTRAP_STAMP)
+paper: paper-hb paper-schedule $(B)/hil_plant_sim $(B)/hil_plant_sma_modulus $(B)/rig_sil $(PAPER_HIL_BINS) | $(BOOTSTRAP_STAMP)
 	@$(PYTHON) paper/scripts/campaign.py --sim $(B)/hil_plant_sim --sil $(B)/rig_sil \
 	    --hb-dir $(PAPER_HB_OUT) --schedule-dir $(PAPER_SCHED_OUT) --twin-dir $(TWIN_CONFIGS) \
 	    --out $(PAPER_OUT) $(PAPER_ENGINE) \
 	    $(if $(filter 1,$(PAPER_HIL)),--hil) $(if $(filter 1,$(PAPER_STRICT)),--strict)
 
 ## paper-quick: the campaign's pipeline on tiny durations (seconds; what the pytest runs)
-paper-quick: $(B)/hil_plant_sim $(B)/rig_sil | $(BOOTSTRAP_STAMP)
+paper-quick: $(B)/hil_plant_sim $(B)/hil_plant_sma_modulus $(B)/rig_sil | $(BOOTSTRAP_STAMP)
 	@$(PYTHON) paper/scripts/campaign.py --sim $(B)/hil_plant_sim --sil $(B)/rig_sil \
 	    --out $(PAPER_OUT)-quick --quick $(PAPER_ENGINE)
 

@@ -16,7 +16,6 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import numpy as np
 from campaign_runs import Run, load
 from rig_host import analysis
 
@@ -53,29 +52,20 @@ class TwinAgainstExperiment(Figure):
         return path if path is not None and path.is_file() else None
 
     def _release_args(self, config: str, temp: float, cfg: Path | None) -> list[str]:
-        """A first-mode release (housing displaced by the linear mode's x/alpha ratio)."""
-        from rig_host.identify.model import base_params, mode1_shape, parse_config
-        from rig_host.identify.predict import RELEASE_S, RELEASE_START_DEG, release_from_reach
-        from rig_host.rig_params import sma_lateral_transverse_stiffness_n_m
+        """The first-mode release `rig identify` fits the twin on (rig_host.identify.predict
+        .release_start: the housing displaced by the linear mode's x/alpha ratio, released
+        from where its local fits reach 1 deg), for the twin and the paper's model alike."""
+        from rig_host.identify.model import base_params, parse_config
+        from rig_host.identify.predict import RELEASE_S, RELEASE_START_DEG, Tools, release_start
 
-        plant = base_params(config, self.setup.root / "build" / "hil_plant_sim")
+        build = self.setup.root / "build"
+        plant = base_params(config, build / "hil_plant_sim")
         if cfg is not None:
             plant.update(parse_config(cfg.read_text(), str(cfg)))
-        if config == "steel":
-            from rig_host.rig_params import steel_lateral_stiffness
-
-            spring = steel_lateral_stiffness(plant["steel_Kt_N_m"], plant["steel_Ft0_N"])
-        else:  # the backbone at this temperature (linear between the law's nodes)
-            nodes = [plant[f"sma_T_{n}_degc"] for n in ("lo", "mid", "hi")]
-            kb = np.interp(temp, nodes, [plant[f"sma_kb_{n}_N_m"] for n in ("lo", "mid", "hi")])
-            f0 = np.interp(temp, nodes, [plant[f"sma_F0_{n}_N"] for n in ("lo", "mid", "hi")])
-            spring = 2.0 * float(kb) + sma_lateral_transverse_stiffness_n_m(float(f0))
-        per_deg = math.pi / 180.0 * mode1_shape(plant, spring)[2] * 1e3
+        tools = Tools(str(build / "hil_plant_sim"), str(build / "hil_plant_sma_modulus"))
+        start, per_deg = release_start(tools, config, temp, plant, cfg)
         if self.setup.profile.quick:
             start = RELEASE_START_DEG
-        else:  # from where `rig identify` releases it: its local fits reach 1 deg
-            sim = str(self.setup.root / "build" / "hil_plant_sim")
-            start = release_from_reach(sim, config, temp, cfg, per_deg)[0]
         dur = 3.0 if self.setup.profile.quick else RELEASE_S
         args = ["--config", config, "--temp-degc", f"{temp:g}", "--release-alpha-deg",
                 f"{start:.4f}", "--release-housing-mm", f"{start * per_deg:.5f}:0",

@@ -205,8 +205,9 @@ def hb_peaks(req: CaseRequest, modulus: object | None) -> tuple[dict, dict[str, 
     return out, branch
 
 
-def release_trend(req: CaseRequest, cfg: Path, modulus: object | None) -> ReleaseTrend:
-    """Release in the first mode's shape at standstill; eq.-39 fits of the free decay."""
+def release_x_mm_per_deg(req: CaseRequest, modulus: object | None) -> float:
+    """The housing's displacement [mm] per degree of tilt in the first undamped mode's shape at
+    standstill, the springs at their storage stiffness at 2 mm (SMA: the modulus table)."""
     from rig_host.rig_params import sma_lateral_transverse_stiffness_n_m
 
     if req.config == "steel":
@@ -214,8 +215,32 @@ def release_trend(req: CaseRequest, cfg: Path, modulus: object | None) -> Releas
     else:
         fs0, ks, _ = modulus.lookup(req.temp_c, np.array([2e-3]), np.array([10.0]))  # type: ignore[attr-defined]
         spring = float(2.0 * ks[0] + sma_lateral_transverse_stiffness_n_m(float(fs0[0])))
-    shape = mode1_shape(req.plant, spring)
-    return release_from_reach(req.tools.sim, req.config, req.temp_c, cfg, shape[2] * DEG * 1e3)[1]
+    return float(mode1_shape(req.plant, spring)[2] * DEG * 1e3)
+
+
+def release_trend(req: CaseRequest, cfg: Path, modulus: object | None) -> ReleaseTrend:
+    """Release in the first mode's shape at standstill; eq.-39 fits of the free decay."""
+    per_deg = release_x_mm_per_deg(req, modulus)
+    return release_from_reach(req.tools.sim, req.config, req.temp_c, cfg, per_deg)[1]
+
+
+def release_start(
+    tools: Tools, config: str, temp_c: float, plant: dict[str, float], cfg: Path | None
+) -> tuple[float, float]:
+    """(start tilt [deg], housing displacement [mm] per degree) of the release `rig identify`
+    runs for this case: the one the twin is fitted on, for others to repeat (`make paper`).
+    plant: every field of the case (builtin set + cfg); cfg None: the builtin set."""
+    with tempfile.TemporaryDirectory(prefix="rig_release_") as tmp:
+        scratch = Path(tmp)
+        text = "".join(f"{k} = {v!r}\n" for k, v in plant.items())
+        path = cfg if cfg is not None else scratch / "plant.cfg"
+        if cfg is None:
+            path.write_text(f"base = {config}\n{text}")
+        req = CaseRequest(config, temp_c, plant, path.read_text(), tools, peaks=False)
+        modulus = _modulus_table(req, path, scratch) if config == "sma" else None
+        per_deg = release_x_mm_per_deg(req, modulus)
+        start = release_from_reach(tools.sim, config, temp_c, cfg, per_deg)[0]
+    return start, per_deg
 
 
 def release_from_reach(
