@@ -161,6 +161,18 @@ bool rig_e2e_rx_fresh(const rig_e2e_rx_t *rx, size_t idx);
 /** Index of can_id in the table, or -RIG_ENOENT. */
 int rig_e2e_rx_find(const rig_e2e_rx_t *rx, uint32_t can_id);
 
+/** Channel idx's age at now_us: since its last accepted frame [us], what its timeout judges;
+ * false (and *age_us untouched) before it accepted one. */
+static inline bool rig_e2e_rx_age_us(const rig_e2e_rx_t *rx, size_t idx, uint32_t now_us,
+                                     uint32_t *age_us)
+{
+    if (rx->chan[idx].accepted == 0u) {
+        return false;
+    }
+    *age_us = now_us - rx->chan[idx].last_rx_us;
+    return true;
+}
+
 /** Zero the counters (explicit clear only); channel states are kept. */
 void rig_e2e_rx_clear_counters(rig_e2e_rx_t *rx);
 

@@ -94,6 +94,7 @@ typedef struct {
     uint32_t error_frames;
     bool bus_off;
     int fatal;                   /* -errno of a CAN failure that ends the run */
+    size_t sensor_chan[2];       /* receive channels of PLANT_ENC_PROBE and PLANT_ACCEL */
     uint32_t prev_sensor_age_us; /* [us] sensor_age_us at the previous step */
     bool in_fault;               /* the supervisor was in FAULT after the previous step */
     uint32_t clears_refused;     /* the supervisor's clear_refused after the previous step */
@@ -256,15 +257,12 @@ static int tx_hook(void *user, uint32_t id, const uint8_t *data, uint8_t dlc)
  * judges; 0 before both have been heard. */
 static uint32_t sensor_age_us(const board_t *b, uint32_t now_us)
 {
-    static const uint32_t ids[] = {RIG_ID_PLANT_ENC_PROBE, RIG_ID_PLANT_ACCEL};
-    const rig_e2e_rx_t *rx = &b->node.rx;
     uint32_t age_us = 0u;
-    for (size_t i = 0; i < sizeof ids / sizeof ids[0]; i++) {
-        const int idx = rig_e2e_rx_find(rx, ids[i]);
-        if (idx < 0 || rx->chan[idx].accepted == 0u) {
+    for (size_t i = 0; i < 2u; i++) {
+        uint32_t a;
+        if (!rig_e2e_rx_age_us(&b->node.rx, b->sensor_chan[i], now_us, &a)) {
             return 0u;
         }
-        const uint32_t a = now_us - rx->chan[idx].last_rx_us;
         age_us = a > age_us ? a : age_us;
     }
     return age_us;
@@ -562,6 +560,14 @@ int main(int argc, char **argv)
         fprintf(stderr, "rig_ctrl: controller init failed\n");
         return RIG_EXIT_RUNTIME;
     }
+    const int enc = rig_e2e_rx_find(&b.node.rx, RIG_ID_PLANT_ENC_PROBE);
+    const int accel = rig_e2e_rx_find(&b.node.rx, RIG_ID_PLANT_ACCEL);
+    if (enc < 0 || accel < 0) {
+        fprintf(stderr, "rig_ctrl: the node receives no PLANT_ENC_PROBE or PLANT_ACCEL\n");
+        return RIG_EXIT_RUNTIME;
+    }
+    b.sensor_chan[0] = (size_t)enc;
+    b.sensor_chan[1] = (size_t)accel;
     b.sensor_timeout_us = RIG_NODE_SENSOR_TMO_US;
     if (a.sensor_timeout_ms > 0.0) {
         const uint32_t us = (uint32_t)(a.sensor_timeout_ms * 1000.0);

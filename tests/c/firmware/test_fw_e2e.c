@@ -165,6 +165,29 @@ static void test_rejects_and_counts_each_bad_kind(void)
     TEST_ASSERT_EQUAL_INT64(3, rx.chan[0].accepted);
 }
 
+/* The age the stale decision judges: since the last accepted frame, none before the first,
+ * and a rejected frame does not renew it. */
+static void test_age_is_since_the_last_accepted_frame(void)
+{
+    rig_e2e_rx_t rx;
+    TEST_ASSERT_EQUAL_INT64(0, rig_e2e_rx_init(&rx, SPEC, 2));
+    uint32_t age = 12345u;
+    TEST_ASSERT_FALSE(rig_e2e_rx_age_us(&rx, 0, 1000, &age));
+    TEST_ASSERT_EQUAL_UINT32(12345u, age);
+    uint8_t alive = 0u;
+    uint8_t p[8];
+    frame(ID_A, p, &alive, 0);
+    TEST_ASSERT_EQUAL_INT64(0, rig_e2e_rx_accept(&rx, ID_A, p, 8, 1000));
+    TEST_ASSERT_TRUE(rig_e2e_rx_age_us(&rx, 0, 5999, &age));
+    TEST_ASSERT_EQUAL_UINT32(4999u, age);
+    frame(ID_A, p, &alive, 0);
+    p[0] ^= 0xFFu; /* bad CRC: rejected */
+    TEST_ASSERT_NOT_EQUAL(0, rig_e2e_rx_accept(&rx, ID_A, p, 8, 5000));
+    TEST_ASSERT_TRUE(rig_e2e_rx_age_us(&rx, 0, 6001, &age));
+    TEST_ASSERT_EQUAL_UINT32(5001u, age); /* what rig_e2e_rx_poll finds stale at 6001 */
+    TEST_ASSERT_EQUAL_INT64(2, rig_e2e_rx_poll(&rx, 6001));
+}
+
 static void test_stale_and_resync(void)
 {
     rig_e2e_rx_t rx;
@@ -227,6 +250,7 @@ int main(void)
     RUN_TEST(test_init_rejects_bad_tables);
     RUN_TEST(test_accepts_good_sequence);
     RUN_TEST(test_rejects_and_counts_each_bad_kind);
+    RUN_TEST(test_age_is_since_the_last_accepted_frame);
     RUN_TEST(test_stale_and_resync);
     RUN_TEST(test_counters_saturate);
     return UNITY_END();
