@@ -29,7 +29,7 @@ from typing import Any
 
 import lcm
 import numpy as np
-from rig_host import faults, lcmtypes
+from rig_host import faults, lcmtypes, protocol
 from rig_host.hil import analysis as ha
 from rig_host.hil.session import Host, Rig, lcm_url_for
 from rig_host.logio import read_lcm_log
@@ -73,7 +73,7 @@ class Verdict:
     failures: list[str]
 
 
-HOST_IDS = (0x010, 0x040, 0x200, 0x201, 0x202, 0x203)  # every frame a host sends
+HOST_IDS = [m.frame_id for m in protocol.load_dbc().messages if "HOST" in m.senders]
 
 
 def judge(

@@ -52,20 +52,24 @@ class TwinAgainstExperiment(Figure):
         return path if path is not None and path.is_file() else None
 
     def _release_args(self, config: str, temp: float, cfg: Path | None) -> list[str]:
-        """The first-mode release `rig identify` fits the twin on (rig_host.identify.predict
-        .release_start: the housing displaced by the linear mode's x/alpha ratio, released
-        from where its local fits reach 1 deg), for the twin and the paper's model alike."""
-        from rig_host.identify.model import base_params, parse_config
-        from rig_host.identify.predict import RELEASE_S, RELEASE_START_DEG, Tools, release_start
+        """The first-mode release `rig identify` fits the twin on, for the twin and the
+        paper's model alike: the housing displaced by the linear mode's x/alpha ratio
+        (release_shape_mm_per_deg), released from where its local fits reach 1 deg."""
+        from rig_host.identify.predict import (
+            RELEASE_S,
+            RELEASE_START_DEG,
+            Tools,
+            release_from_reach,
+            release_shape_mm_per_deg,
+        )
 
         build = self.setup.root / "build"
-        plant = base_params(config, build / "hil_plant_sim")
-        if cfg is not None:
-            plant.update(parse_config(cfg.read_text(), str(cfg)))
         tools = Tools(str(build / "hil_plant_sim"), str(build / "hil_plant_sma_modulus"))
-        start, per_deg = release_start(tools, config, temp, plant, cfg)
+        per_deg = release_shape_mm_per_deg(tools, config, temp, cfg)
         if self.setup.profile.quick:
             start = RELEASE_START_DEG
+        else:
+            start = release_from_reach(tools.sim, config, temp, cfg, per_deg)[0]
         dur = 3.0 if self.setup.profile.quick else RELEASE_S
         args = ["--config", config, "--temp-degc", f"{temp:g}", "--release-alpha-deg",
                 f"{start:.4f}", "--release-housing-mm", f"{start * per_deg:.5f}:0",

@@ -185,15 +185,6 @@ def cmd_identify(args: argparse.Namespace) -> int:
         written.append(str(path))
     doc = result_json(res, paper)
     doc["configs"] = written
-    if paper is not None:
-        from rig_host.identify.fit import residuals_of, within_goal
-
-        fitted = [t for t in res.targets if t.fitted]
-        r = [v for t in fitted for v in residuals_of(t, paper[(t.config, t.temp_c)])]
-        doc["summary"]["paper_cost"] = 0.5 * sum(v * v for v in r)
-        doc["summary"]["paper_within_goal"] = sum(
-            within_goal(t, paper[(t.config, t.temp_c)]) for t in fitted
-        )
     (out / "fit.json").write_text(json.dumps(doc, indent=1, default=_json_default))
     if not args.no_report:
         from rig_host.identify.report import write_report
@@ -225,7 +216,7 @@ def _finite(v: float) -> float | None:
 
 
 def result_json(res: Any, paper: Any) -> dict[str, Any]:
-    from rig_host.identify.fit import predicted, within_goal
+    from rig_host.identify.fit import predicted, residuals_of, within_goal
     from rig_host.identify.logs import RampTarget
 
     rows = []
@@ -263,19 +254,24 @@ def result_json(res: Any, paper: Any) -> dict[str, Any]:
                 "unit": p.unit, "builtin": res.space.default(name), "why": p.why,
             }
         )  # fmt: skip
+    summary: dict[str, Any] = {
+        "targets": len(rows),
+        "within_goal": within,
+        "cost_start": res.cost_start,
+        "cost": res.cost,
+        "evaluations": res.evaluations,
+        "tasks": res.tasks,
+        "seconds": res.seconds,
+        "message": res.message,
+    }
+    if paper:  # the paper's model on the same fitted targets, for the comparison
+        fitted = [(t, paper[(t.config, t.temp_c)]) for t in res.targets if t.fitted]
+        summary["paper_cost"] = 0.5 * sum(r * r for t, p in fitted for r in residuals_of(t, p))
+        summary["paper_within_goal"] = sum(within_goal(t, p) for t, p in fitted)
     return {
         "tool": "rig identify",
         "reference": "S. Enemark and I. F. Santos, J. Sound Vib. 369 (2016) 29-49",
-        "summary": {
-            "targets": len(rows),
-            "within_goal": within,
-            "cost_start": res.cost_start,
-            "cost": res.cost,
-            "evaluations": res.evaluations,
-            "tasks": res.tasks,
-            "seconds": res.seconds,
-            "message": res.message,
-        },
+        "summary": summary,
         "parameters": params,
         "values": res.values(),
         "targets": rows,

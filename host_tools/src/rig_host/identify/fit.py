@@ -92,17 +92,12 @@ def residuals_of(t: Target, pred: CasePrediction) -> list[float]:
 
 
 def within_goal(t: Target, pred: CasePrediction) -> bool:
-    """The target meets the twin's goal: peaks within both tolerances, release values within
-    theirs, lower limits not below."""
-    vals = predicted(t, pred)
-    if not all(math.isfinite(v) for v in vals):
-        return False
-    if isinstance(t, PeakTarget | RampTarget):
-        a, f = vals
-        return abs(a / t.amp_deg - 1.0) * 100.0 <= t.amp_tol_pct and abs(f - t.f_hz) <= t.f_tol_hz
-    if t.quantity in LOWER_LIMITS:
-        return vals[0] >= t.value
-    return abs(vals[0] - t.value) <= t.tolerance
+    """The target meets the twin's goal: every residual within its tolerance (|r| <= 1; a
+    value the model cannot produce is MISSING_RESIDUAL), a lower limit not undershot at all."""
+    if isinstance(t, ReleaseTarget) and t.quantity in LOWER_LIMITS:
+        v = predicted(t, pred)[0]
+        return math.isfinite(v) and v >= t.value
+    return all(abs(r) <= 1.0 for r in residuals_of(t, pred))
 
 
 @dataclass

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from rig_host.identify.model import IdentifyError
-from rig_host.identify.targets import LOWER_LIMITS
+from rig_host.identify.targets import LOWER_LIMITS, unit_of
 
 BEGIN = "<!-- rig identify --markdown: begin -->"
 END = "<!-- rig identify --markdown: end -->"
@@ -33,10 +33,6 @@ def _peak(amp: float | None, f: float | None, amp_fmt: str = ".3f", f_fmt: str =
 
 def _value(v: float | None, fmt: str, unit: str) -> str:
     return "no value" if v is None or not math.isfinite(v) else f"{_num(v, fmt)} {unit}"
-
-
-def _unit(quantity: str) -> str:
-    return {"zeta_pct": "%", "min_tension_n": "N"}.get(quantity, "Hz")
 
 
 def _verdict(row: dict[str, Any]) -> str:
@@ -72,7 +68,7 @@ def table(doc: dict[str, Any]) -> str:
                 _peak(row["paper_amp_deg"], row["paper_f_hz"]),
             ]
         else:
-            u = _unit(row["quantity"])
+            u = unit_of(row["quantity"])
             limit = "≥ " if row["quantity"] in LOWER_LIMITS else ""
             cells = [limit + _value(row["measured"], "g", u), _value(row["twin"], ".2f", u)]
             cells.append(_value(row["paper"], ".2f", u))

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rig_host.identify.model import DEG, IdentifyError, mode1_shape, rig_params_of
+from rig_host.identify.model import DEG, IdentifyError, config_text, mode1_shape, rig_params_of
 
 # The modulus grid the harmonic balance interpolates (spring amplitude [mm]); the law is
 # rate independent (hil_plant/README.md), so one frequency serves.
@@ -224,23 +224,21 @@ def release_trend(req: CaseRequest, cfg: Path, modulus: object | None) -> Releas
     return release_from_reach(req.tools.sim, req.config, req.temp_c, cfg, per_deg)[1]
 
 
-def release_start(
-    tools: Tools, config: str, temp_c: float, plant: dict[str, float], cfg: Path | None
-) -> tuple[float, float]:
-    """(start tilt [deg], housing displacement [mm] per degree) of the release `rig identify`
-    runs for this case: the one the twin is fitted on, for others to repeat (`make paper`).
-    plant: every field of the case (builtin set + cfg); cfg None: the builtin set."""
+def release_shape_mm_per_deg(tools: Tools, config: str, temp_c: float, cfg: Path | None) -> float:
+    """release_x_mm_per_deg of a case given by its configuration file (None: the builtin set):
+    the release `rig identify` fits the twin on, for others to repeat (`make paper`)."""
+    from rig_host.identify.model import base_params, parse_config
+
+    plant = base_params(config, Path(tools.sim))
     with tempfile.TemporaryDirectory(prefix="rig_release_") as tmp:
-        scratch = Path(tmp)
-        text = "".join(f"{k} = {v!r}\n" for k, v in plant.items())
-        path = cfg if cfg is not None else scratch / "plant.cfg"
+        path = cfg if cfg is not None else Path(tmp) / "plant.cfg"
         if cfg is None:
-            path.write_text(f"base = {config}\n{text}")
-        req = CaseRequest(config, temp_c, plant, path.read_text(), tools, peaks=False)
-        modulus = _modulus_table(req, path, scratch) if config == "sma" else None
-        per_deg = release_x_mm_per_deg(req, modulus)
-        start = release_from_reach(tools.sim, config, temp_c, cfg, per_deg)[0]
-    return start, per_deg
+            path.write_text(config_text(config, {}, []))
+        text = path.read_text()
+        plant.update(parse_config(text, str(path)))
+        req = CaseRequest(config, temp_c, plant, text, tools, peaks=False)
+        modulus = _modulus_table(req, path, Path(tmp)) if config == "sma" else None
+        return release_x_mm_per_deg(req, modulus)
 
 
 def release_from_reach(

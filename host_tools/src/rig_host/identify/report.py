@@ -12,7 +12,13 @@ from typing import Any
 
 import numpy as np
 
-from rig_host.identify.targets import LOWER_LIMITS, PeakTarget, ReleaseTarget, case_name
+from rig_host.identify.targets import (
+    LOWER_LIMITS,
+    PeakTarget,
+    ReleaseTarget,
+    case_name,
+    unit_of,
+)
 
 CSS = (
     "body{font-family:sans-serif;margin:2em;max-width:75em}table{border-collapse:collapse;"
@@ -167,7 +173,7 @@ def write_report(path: Path, res: Any, paper: Any, doc: dict[str, Any]) -> Path:
             pap = f"{_f(row['paper_amp_deg'], '.3f')}&deg; @ {_f(row['paper_f_hz'], '.2f')} Hz"
             tol = f"&plusmn;{row['amp_tol_pct']:g} %, &plusmn;{row['f_tol_hz']:g} Hz"
         else:
-            unit = {"zeta_pct": "%", "min_tension_n": "N"}.get(row["quantity"], "Hz")
+            unit = unit_of(row["quantity"])
             limit = row["quantity"] in LOWER_LIMITS
             meas = f"{'&ge; ' if limit else ''}{row['measured']:.3g} {unit}"
             twin = f"{_f(row['twin'], '.3g')} {unit}"

@@ -43,6 +43,11 @@ TENSION_AMP_DEG = 1.0  # [deg] up to the rig's release amplitudes
 TEMP_RANGE_DEGC = RIG_TEMP_RANGE_DEGC  # [degC] what the runners take (--temp-degc)
 
 
+def unit_of(quantity: str) -> str:
+    """The unit a release quantity is given in."""
+    return {"zeta_pct": "%", "min_tension_n": "N"}.get(quantity, "Hz")
+
+
 @dataclass(frozen=True)
 class PeakTarget:
     config: str
