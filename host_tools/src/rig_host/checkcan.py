@@ -22,8 +22,13 @@ least one tick on the plant clock for cycles above 1 ms) is: a burst if g < P - 
 P + tol < g < 2P - tol, and round(g/P) - 1 missing frames beyond that.
 
 Bus load: each frame's exact length on the wire (its stuff bits computed from its own bits
-and CRC-15) at `--bitrate`, summed over windows of the log clock; a window above
-`--max-load-pct` (the DBC budget: 50 %) is a finding.
+and CRC-15) at `--bitrate`, summed over windows of the clock the cycles are judged on; a
+window above `--max-load-pct` (the DBC budget: 50 %) is a finding. On the plant clock every
+frame (rejected ones too: the wire carried them) is placed on the plant's time by its log
+time stamp, interpolated between the closing frames' ticks: the load the run puts on a bus
+that carries it at the rig's own pace. A lockstep run faster than the wall clock would read
+above its real load on the log clock, a slow one below it. Across a plant restart and
+outside the closing frames' span the log clock runs on.
 """
 
 from __future__ import annotations
@@ -125,6 +130,7 @@ class Report:
             "bus_load": {
                 "bitrate_bit_s": self.bitrate,
                 "window_s": self.load_window_s,
+                "clock": self.clock,
                 "limit_pct": self.max_load_pct,
                 "max_pct": float(self.load_pct.max()) if len(self.load_pct) else 0.0,
                 "mean_pct": float(self.load_pct.mean()) if len(self.load_pct) else 0.0,
@@ -365,8 +371,11 @@ def check(
             continue
         st.add(f.findings[-1])
 
-    # 4. bus load on the log clock
+    # 4. bus load on the clock of the cycles
     t = np.asarray([f.t_s for f in frames])
+    if use_plant:
+        assert closing is not None
+        t = _on_plant_time(t, [f for f in accepted if f.can_id == closing.frame_id])
     bits = np.asarray([wire_bits(f.can_id, f.data, r[3]) for f, r in zip(frames, raw, strict=True)])
     span = float(t.max() - t.min())
     n_win = max(1, math.ceil(span / load_window_s))
@@ -437,6 +446,29 @@ def _stamp_plant_ticks(
             f.tick, f.epoch = ticks[k], epochs[k]
 
 
+def _on_plant_time(t_log_s: np.ndarray, closing_frames: list[Frame]) -> np.ndarray:
+    """Log time stamps mapped onto the plant's time: linear between the closing frames'
+    ticks within a plant session; across a restart and outside the closing frames' span the
+    log clock's own steps."""
+    ticked = [f for f in closing_frames if f.tick is not None]
+    if not ticked:
+        return t_log_s
+    knots_log = np.maximum.accumulate(np.asarray([f.t_s for f in ticked]))
+    knots_rig = np.empty(len(ticked))
+    knots_rig[0] = knots_log[0]
+    for k in range(1, len(ticked)):
+        prev, cur = ticked[k - 1], ticked[k]
+        assert prev.tick is not None and cur.tick is not None
+        same_session = cur.epoch == prev.epoch
+        step_s = (cur.tick - prev.tick) * TICK_S if same_session else cur.t_s - prev.t_s
+        knots_rig[k] = knots_rig[k - 1] + max(step_s, 0.0)
+    out = np.interp(t_log_s, knots_log, knots_rig)
+    before, after = t_log_s < knots_log[0], t_log_s > knots_log[-1]
+    out[before] = knots_rig[0] + (t_log_s[before] - knots_log[0])
+    out[after] = knots_rig[-1] + (t_log_s[after] - knots_log[-1])
+    return out
+
+
 # Frames of one tick sent before its closing frame at most (thermo, status, accel, and the
 # controller's answers to the previous tick), and how long after the last closing frame of a
 # plant session its clock still counts (the answers to that tick, in a slow VM).
@@ -487,7 +519,8 @@ def summary_text(report: Report) -> str:
     tot = d["findings"]
     found = ", ".join(f"{v} {k}" for k, v in tot.items() if v) or "no findings"
     lines = [
-        f"bus load at {report.bitrate} bit/s in {report.load_window_s * 1e3:g} ms windows: "
+        f"bus load at {report.bitrate} bit/s in {report.load_window_s * 1e3:g} ms windows "
+        f"of the {report.clock} clock: "
         f"max {load['max_pct']:.1f} %, mean {load['mean_pct']:.1f} %, "
         f"{load['windows_over_limit']} window(s) over {report.max_load_pct:g} %",
     ]

@@ -29,7 +29,10 @@ class Traffic:
         a = self.alive.get(name, 0)
         self.alive[name] = (a + 1) % 16
         can_id, data = protocol.encode(DB, name, {k: float(v) for k, v in signals.items()}, a)
-        self.frames.append((self.t0 + tick * self.tick_s + sub_s, can_id, data))
+        # within the tick: sub_s as in a 10 ms tick, scaled to this one
+        self.frames.append(
+            (self.t0 + tick * self.tick_s + sub_s * self.tick_s / 0.010, can_id, data)
+        )
         return len(self.frames) - 1
 
     def tick(self, n: int, skip: set[str] = frozenset()) -> None:
@@ -159,16 +162,37 @@ def test_every_injected_fault_is_found_on_its_frame(tmp_path):
 def test_bus_load_windows_over_the_limit_are_found(tmp_path):
     tr = clean_run(300)
     t_flood = tr.t0 + 1.0
-    for k in range(5000):  # 5000 frames in 0.25 s: ~ 2.6 Mbit/s at ~130 bit per frame
-        tr.frames.append((t_flood + k * 5e-5, 0x20F, bytes(range(8))))
+    for k in range(5000):  # 5000 frames in 250 ticks: ~ 2.6 Mbit/s at ~130 bit per frame
+        tr.frames.append((t_flood + k * 5e-4, 0x20F, bytes(range(8))))
     rep = checkcan.check(tr.write(tmp_path / "flood.log"))
     d = rep.as_dict()
     assert d["bus_load"]["windows_over_limit"] >= 2
     assert d["bus_load"]["max_pct"] > 100.0
     assert rep.totals()[checkcan.UNKNOWN_ID] == 5000
-    # the clean part alone stays low: 3 frames of ~130 bit per 10 ms tick
+    # the clean part alone is the rig's own load at its pace: ~3.4 frames of ~125 bit per
+    # 1 ms tick on the plant clock (the DBC's budget, firmware/README.md: 39.8-48.5 %), ten
+    # times less on the log clock of this 10x slow lockstep
     clean = checkcan.check(clean_run(300).write(tmp_path / "clean.log"))
-    assert clean.as_dict()["bus_load"]["max_pct"] < 10.0
+    assert clean.as_dict()["bus_load"]["clock"] == "plant"
+    assert 30.0 < clean.as_dict()["bus_load"]["max_pct"] < 50.0
+    slow = checkcan.check(tmp_path / "clean.log", clock="log").as_dict()["bus_load"]
+    assert slow["clock"] == "log" and slow["max_pct"] < 6.0
+
+
+def test_bus_load_of_a_lockstep_run_faster_than_the_wall_clock_is_its_load_at_its_pace(
+    tmp_path,
+):
+    # 0.4 ms of log time per 1 ms tick: on the log clock 2.5x the load the run puts on a bus
+    # at the rig's pace (a false BUS_LOAD finding in every window), on the plant clock as slow
+    tr = Traffic(tick_s=0.0004)
+    for n in range(2000):
+        tr.tick(n)
+    fast = checkcan.check(tr.write(tmp_path / "fast.log"))
+    assert fast.ok, fast.totals()
+    on_log = checkcan.check(tmp_path / "fast.log", clock="log")
+    assert on_log.totals()[checkcan.BUS_LOAD] >= 7
+    ratio = on_log.as_dict()["bus_load"]["mean_pct"] / fast.as_dict()["bus_load"]["mean_pct"]
+    assert 2.3 < ratio < 2.7, ratio
 
 
 def test_wire_bits_match_the_can_frame_format():
