@@ -79,6 +79,10 @@ def test_markdown_table_is_written_between_the_markers(tmp_path: Path) -> None:
         {"target": "sma 50 degC release zeta at 1 deg", "fitted": False, "kind": "release",
          "quantity": "zeta_pct", "measured": 5.0, "tolerance": 0.75, "twin": 4.49,
          "paper": None, "within": True},
+        {"target": "sma 70 degC mode 3", "fitted": True, "kind": "peak", "within": True,
+         "measured_amp_deg": 0.52, "measured_f_hz": 13.3, "twin_amp_deg": 0.5,
+         "twin_f_hz": 13.26, "paper_amp_deg": None, "paper_f_hz": None,
+         "amp_tol_pct": 10.0, "f_tol_hz": 0.15},
     ]  # fmt: skip
     fit = {"targets": rows, "summary": {"cost": 4.466, "paper_cost": 115.2, "paper_within_goal": 0}}
     doc = tmp_path / "doc.md"
@@ -91,7 +95,8 @@ def test_markdown_table_is_written_between_the_markers(tmp_path: Path) -> None:
         "no (\u221219.0 %, \u22120.20 Hz) |" in text  # fmt: skip
     predicted = "| sma 50 degC release zeta at 1 deg (predicted) | 5 % | 4.49 % | no value | yes |"
     assert predicted in text
-    assert "the twin at 0 of the 1 fitted targets (the paper's model at 0); cost" in text
+    assert "| sma 70 degC mode 3 | 0.52° @ 13.3 Hz | 0.500° @ 13.26 Hz | no peak | yes |" in text
+    assert "the twin at 1 of the 2 fitted targets (the paper's model at 0); cost" in text
 
 
 def test_sma_law_between_fitted_temperatures_is_the_linear_law(base: dict) -> None:

@@ -166,10 +166,11 @@ def cmd_identify(args: argparse.Namespace) -> int:
         res = fit(space, targets, engine, tools, start=start,
                   max_evaluations=args.max_evaluations, log=log)  # fmt: skip
         paper = None
-        if not args.no_report:
+        if not args.no_report or args.markdown:
             from rig_host.identify.fit import Evaluator
 
             # the paper's model (builtin sets) on the same targets, for the comparison
+            # (the report's and the Markdown table's column)
             ev = Evaluator(FitSpace([], base), targets, engine, tools)
             paper = ev.predict(ev.space.start())
     header = [

@@ -28,6 +28,8 @@ def _signed(v: float, fmt: str) -> str:
 
 
 def _peak(amp: float | None, f: float | None, amp_fmt: str = ".3f", f_fmt: str = ".2f") -> str:
+    if amp is None or f is None or not (math.isfinite(amp) and math.isfinite(f)):
+        return "no peak"
     return f"{_num(amp, amp_fmt)}° @ {_num(f, f_fmt)} Hz"
 
 
