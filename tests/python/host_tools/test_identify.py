@@ -60,6 +60,10 @@ def test_cli_errors_are_one_line_and_exit_2(tmp_path: Path, capsys: pytest.Captu
         rig_main(["identify", "--peaks", str(p), "--fit", "nonsense", "--out", str(tmp_path)]) == 2
     )
     assert "unknown parameter" in capsys.readouterr().err
+    for bad in ("1", "nan", "17"):
+        args = ["identify", "--peaks", str(p), "--goal-norm", bad, "--out", str(tmp_path)]
+        assert rig_main(args) == 2
+        assert "--goal-norm must be a number in 2..16" in capsys.readouterr().err
     doc = tmp_path / "doc.md"
     doc.write_text("# no markers\n")
     args = ["identify", "--peaks", str(p), "--markdown", str(doc), "--out", str(tmp_path)]
@@ -166,3 +170,25 @@ def test_spring_tension_is_a_one_sided_limit() -> None:
     assert residuals_of(limit, pred) == [0.0] and within_goal(limit, pred)
     trend.tension_min_n[3] = -0.05
     assert residuals_of(limit, pred) == [pytest.approx(-0.5)] and not within_goal(limit, pred)
+
+
+@pytest.mark.parametrize("norm_p", [2.0, 4.0, 8.0])
+def test_goal_norm_residuals_sum_to_the_norm_and_carry_their_jacobian(norm_p: float) -> None:
+    import numpy as np
+    from rig_host.identify.fit import goal_norm_residuals
+
+    a = np.array([[1.0, -0.5], [0.3, 2.0], [-1.2, 0.1], [0.0, 0.0]])
+    b = np.array([0.9, -1.3, 0.2, 0.0])  # a one-sided limit at 0: r = 0
+
+    def r_of(u: np.ndarray) -> np.ndarray:
+        return a @ u + b
+
+    u = np.array([0.2, -0.1])
+    g, dg = goal_norm_residuals(r_of(u), a, norm_p)
+    assert float(g @ g) == pytest.approx(float(np.sum(np.abs(r_of(u)) ** norm_p)))
+    h = 1e-6
+    for j in range(2):
+        step = np.eye(2)[j] * h
+        fd = (goal_norm_residuals(r_of(u + step), a, norm_p)[0] - g) / h
+        assert dg[:, j] == pytest.approx(fd, rel=1e-4, abs=1e-6)
+    assert np.all(np.isfinite(dg))  # the zero residual has a zero, finite derivative

@@ -103,6 +103,15 @@ def add_parser(sub: Any) -> None:
     i.add_argument("--out", default="out/identify", help="output folder")
     i.add_argument("--config-dir", help="where <config>_rig.cfg go (default: --out)")
     i.add_argument("--max-evaluations", type=int, default=25, help="least-squares budget")
+    i.add_argument(
+        "--goal-norm",
+        type=float,
+        default=2.0,
+        metavar="P",
+        help="minimise sum |r|^P of the residuals in units of their tolerance (2..16, "
+        "default 2: least squares; larger P pulls the targets furthest outside their "
+        "tolerance in first, toward 'every target within its tolerance')",
+    )
     i.add_argument("--sim", default=str(REPO_ROOT / "build" / "hil_plant_sim"))
     i.add_argument("--modulus-tool", default=str(REPO_ROOT / "build" / "hil_plant_sma_modulus"))
     i.add_argument("--no-report", action="store_true", help="no report.html (fit.json only)")
@@ -126,6 +135,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
         return 0
     if not 1 <= args.max_evaluations <= 500:
         raise IdentifyError("--max-evaluations must be 1..500")
+    if not (math.isfinite(args.goal_norm) and 2.0 <= args.goal_norm <= 16.0):
+        raise IdentifyError(f"--goal-norm must be a number in 2..16, not {args.goal_norm}")
     # outputs first: a fit of minutes must not end in a folder that cannot be written
     out = cli_args.out_dir(args.out, "--out")
     cfg_dir = cli_args.out_dir(args.config_dir, "--config-dir") if args.config_dir else out
@@ -164,7 +175,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
 
     with Engine(EngineOptions.from_args(args)) as engine:
         res = fit(space, targets, engine, tools, start=start,
-                  max_evaluations=args.max_evaluations, log=log)  # fmt: skip
+                  max_evaluations=args.max_evaluations, norm_p=args.goal_norm,
+                  log=log)  # fmt: skip
         paper = None
         if not args.no_report or args.markdown:
             from rig_host.identify.fit import Evaluator
@@ -176,7 +188,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
     header = [
         "The rig's twin: fitted by `rig identify` (docs/TWIN.md) to",
         *(f"  {p}" for p in [*args.peaks, *args.release, *args.logs]),
-        f"fitted: {', '.join(names) or '(none)'}",
+        f"fitted: {', '.join(names) or '(none)'}"
+        + (f" (minimising sum |r|^{args.goal_norm:g})" if args.goal_norm != 2.0 else ""),
         "on top of the builtin set named by `base` (the paper's model).",
     ]
     written = []
@@ -186,6 +199,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
         written.append(str(path))
     doc = result_json(res, paper)
     doc["configs"] = written
+    doc["goal_norm"] = args.goal_norm
     (out / "fit.json").write_text(json.dumps(doc, indent=1, default=_json_default))
     if not args.no_report:
         from rig_host.identify.report import write_report

@@ -239,10 +239,27 @@ class Evaluator:
         self.log(f"identify: at {vals}")
         self.log(
             f"identify: evaluation {self.calls}: cost {0.5 * float(r0 @ r0):.4g}, "
+            f"largest |r| {float(np.max(np.abs(r0))) if len(r0) else 0.0:.3g}, "
             f"{len(jobs)} tasks, {time.perf_counter() - t0:.1f} s"
             + (f" ({'; '.join(notes)})" if notes else "")
         )
         return r0, jac
+
+
+def goal_norm_residuals(
+    r: np.ndarray, jac: np.ndarray, norm_p: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Residuals g = sign(r) |r|^(p/2) and their Jacobian (p/2) |r|^(p/2 - 1) dr/du, so that
+    least squares on g minimises sum |r|^p. p = 2 is plain least squares; a larger p weighs
+    the targets furthest outside their tolerance most (p -> infinity: the largest |r|), which
+    is what "every target within its tolerance" asks for."""
+    if norm_p == 2.0:
+        return r, jac
+    half = 0.5 * norm_p
+    a = np.abs(r)
+    g = np.sign(r) * a**half
+    dg = half * a ** (half - 1.0)
+    return g, jac * dg[:, None]
 
 
 def fit(
@@ -253,9 +270,12 @@ def fit(
     *,
     start: np.ndarray | None = None,
     max_evaluations: int = 30,
+    norm_p: float = 2.0,
     log: Callable[[str], None] = lambda s: None,
 ) -> FitResult:
-    """Fit space.names to the targets; start at `start` (physical) or the space's start."""
+    """Fit space.names to the targets; start at `start` (physical) or the space's start;
+    minimise sum |r|^norm_p (goal_norm_residuals). The result's cost, sigma and
+    sensitivities are those of the plain residuals r."""
     from scipy.optimize import least_squares
 
     if not any(t.fitted for t in targets):
@@ -268,9 +288,9 @@ def fit(
     if space.names:
         r_start, _ = ev.evaluate(u0)
         sol = least_squares(
-            lambda u: ev.evaluate(u)[0],
+            lambda u: goal_norm_residuals(*ev.evaluate(u), norm_p)[0],
             u0,
-            jac=lambda u: ev.evaluate(u)[1],
+            jac=lambda u: goal_norm_residuals(*ev.evaluate(u), norm_p)[1],
             bounds=(0.0, 1.0),
             method="trf",
             x_scale=1.0,
