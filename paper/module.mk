@@ -57,12 +57,16 @@ bench-identify: $(B)/hil_plant_sim $(B)/hil_plant_sma_modulus | $(BOOTSTRAP_STAM
 
 TWIN_EXPERIMENT := hil_plant/configs/experiment
 TWIN_CONFIGS    := hil_plant/configs
-## twin: refit the rig's twin to the paper's rig -> hil_plant/configs/*_rig.cfg (minutes)
-twin: $(B)/hil_plant_sim $(B)/hil_plant_sma_modulus | $(BOOTSTRAP_STAMP)
-	@nice -n 10 .venv/bin/rig identify --peaks $(TWIN_EXPERIMENT)/peaks.csv \
-	    --release $(TWIN_EXPERIMENT)/release.csv --fit @all \
+TWIN_FIT = .venv/bin/rig identify --peaks $(TWIN_EXPERIMENT)/peaks.csv \
+	    --release $(TWIN_EXPERIMENT)/release.csv \
 	    --start $(TWIN_CONFIGS)/steel_rig.cfg --start $(TWIN_CONFIGS)/sma_rig.cfg \
-	    --config-dir $(TWIN_CONFIGS) --out out/identify $(PAPER_ENGINE)
+	    --config-dir $(TWIN_CONFIGS) $(PAPER_ENGINE)
+## twin: refit the rig's twin to the paper's rig from the committed one (the configs' last two
+##       stages) -> hil_plant/configs/*_rig.cfg, out/identify/report.html (minutes)
+twin: $(B)/hil_plant_sim $(B)/hil_plant_sma_modulus | $(BOOTSTRAP_STAMP)
+	@nice -n 10 $(TWIN_FIT) --fit @all,@sma-soft,@sma-knee --goal-norm 8 --out out/identify/all
+	@nice -n 10 $(TWIN_FIT) --fit steel_Kt_N_m,steel_Ft0_N --goal-norm 12 --out out/identify \
+	    --markdown docs/TWIN.md
 
 ## bench-hb: speed-up of continuation over time simulation (not a test)
 bench-hb: $(B)/hil_plant_sim $(B)/hil_plant_sma_modulus | $(BOOTSTRAP_STAMP)

@@ -84,6 +84,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="tiny durations (pipeline test)")
     ap.add_argument("--hil", action="store_true", help="also one ramp-up over HIL")
     ap.add_argument("--strict", action="store_true", help="exit 1 if a check failed")
+    keys = [f.key for f in FIGURES]
+    ap.add_argument(
+        "--only",
+        action="append",
+        choices=keys,
+        metavar="KEY",
+        help=f"run and judge only these sections (repeatable): {', '.join(keys)}",
+    )
     args = ap.parse_args(argv)
     t_start = time.perf_counter()
     out = Path(args.out)
@@ -106,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
 
     setup = Setup(profile, ROOT, hb_dir, sched_dir, sil_has_schedule, args.hil, hil_run_dir,
                   Path(args.twin_dir) if args.twin_dir else None)  # fmt: skip
-    figures = [fig(setup) for fig in FIGURES]
+    figures = [fig(setup) for fig in FIGURES if not args.only or fig.key in args.only]
     planned = [r for f in figures for r in f.runs()]
     hil_runs = [r for r in planned if r.tool == "cmd"]
     runs: list[Run] = [r for r in planned if r.tool != "cmd"]

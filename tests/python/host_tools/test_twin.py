@@ -6,9 +6,8 @@ from time-domain releases):
 * steel meets the goal at every target;
 * the springs stay in tension in every case's release up to 1 deg (the limit rig identify
   fits with: an extension spring cannot push);
-* every other target is within the goal except the ones docs/TWIN.md names as missed, with
-  the reason ("What the reduced SMA law cannot express"): KNOWN_MISSES here, the same list;
-  a target that leaves the goal fails the test;
+* every fitted SMA target is within the goal too: a target that leaves it fails the test
+  (the predicted 50 degC release damping is reported, not judged: it is not fitted);
 * over all targets the twin is at least twice as close to the rig as the paper's model (the
   builtin sets) in the fit's cost and meets the goal at more targets than the model."""
 
@@ -28,10 +27,6 @@ CONFIGS = ROOT / "hil_plant" / "configs"
 EXPERIMENT = CONFIGS / "experiment"
 SIM = ROOT / "build" / "hil_plant_sim"
 MODULUS = ROOT / "build" / "hil_plant_sma_modulus"
-
-
-# docs/TWIN.md, "The committed twin": the targets the SMA twin misses (and why)
-KNOWN_MISSES = frozenset({"sma 70 degC mode 3"})
 
 
 def _misses(preds: dict, targets: list) -> dict[str, str]:
@@ -86,8 +81,7 @@ def test_committed_twin_against_the_rig() -> None:
     missed = _misses(preds, targets)
     for label, what in missed.items():
         print(f"outside the goal: {label}: {what}")
-    new = {k: v for k, v in missed.items() if k not in KNOWN_MISSES}
-    assert not new, f"outside the goal and not in docs/TWIN.md: {new}"
+    assert not missed, f"outside the goal: {missed}"
     twin_cost, paper_cost = _cost(preds, targets), _cost(paper_preds, targets)
     print(f"cost: twin {twin_cost:.3g}, paper model {paper_cost:.3g}")
     assert twin_cost < 0.5 * paper_cost
