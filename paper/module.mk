@@ -61,11 +61,10 @@ TWIN_FIT = .venv/bin/rig identify --peaks $(TWIN_EXPERIMENT)/peaks.csv \
 	    --release $(TWIN_EXPERIMENT)/release.csv \
 	    --start $(TWIN_CONFIGS)/steel_rig.cfg --start $(TWIN_CONFIGS)/sma_rig.cfg \
 	    --config-dir $(TWIN_CONFIGS) $(PAPER_ENGINE)
-## twin: refit the rig's twin to the paper's rig from the committed one (the configs' last two
-##       stages) -> hil_plant/configs/*_rig.cfg, out/identify/report.html (minutes)
+## twin: refit the rig's twin to the paper's rig from the committed one (the configs' last
+##       stage) -> hil_plant/configs/*_rig.cfg, out/identify/report.html (minutes)
 twin: $(B)/hil_plant_sim $(B)/hil_plant_sma_modulus | $(BOOTSTRAP_STAMP)
-	@nice -n 10 $(TWIN_FIT) --fit @all,@sma-soft,@sma-knee --goal-norm 8 --out out/identify/all
-	@nice -n 10 $(TWIN_FIT) --fit steel_Kt_N_m,steel_Ft0_N --goal-norm 12 --out out/identify \
+	@nice -n 10 $(TWIN_FIT) --fit @all,@sma-soft,@sma-knee --goal-norm 8 --out out/identify \
 	    --markdown docs/TWIN.md
 
 ## bench-hb: speed-up of continuation over time simulation (not a test)

@@ -192,3 +192,30 @@ def test_goal_norm_residuals_sum_to_the_norm_and_carry_their_jacobian(norm_p: fl
         fd = (goal_norm_residuals(r_of(u + step), a, norm_p)[0] - g) / h
         assert dg[:, j] == pytest.approx(fd, rel=1e-4, abs=1e-6)
     assert np.all(np.isfinite(dg))  # the zero residual has a zero, finite derivative
+
+
+@pytest.mark.parametrize("twin", [False, True], ids=["model", "twin"])
+def test_harmonic_balance_peaks_move_smoothly_with_the_parameters(base: dict, twin: bool) -> None:
+    """Steel, up and down sweeps: a relative change of 1e-7 in the damping moves no peak by
+    more than 1e-4 (deg, Hz). A peak at a jump is at the fold's speed (where the sweep lands
+    on the other branch), not at whichever branch point the continuation placed after it
+    (which moved a twin's mode 4 by 0.01 Hz and 0.007 deg for -1e-7 in cm_1_s)."""
+    from rig_host.identify.model import parse_config
+    from rig_host.identify.predict import hb_peaks
+
+    plant = dict(base["steel"])
+    if twin:
+        cfg = ROOT / "hil_plant" / "configs" / "steel_rig.cfg"
+        plant.update(parse_config(cfg.read_text(), str(cfg)))
+    tools = Tools(str(SIM), str(MODULUS))
+    peaks = []
+    for rel in (0.0, 1e-7, -1e-7):
+        p = {**plant, "cm_1_s": plant["cm_1_s"] * (1.0 + rel)}
+        req = CaseRequest("steel", 25.0, p, config_text("steel", {}, []), tools, peaks=True)
+        peaks.append(hb_peaks(req, None)[0])
+    for sweep in ("up", "down"):
+        assert set(peaks[0][sweep]) >= {1, 2, 4}
+        for mode, (a0, f0) in peaks[0][sweep].items():
+            for other in peaks[1:]:
+                a1, f1 = other[sweep][mode]
+                assert abs(a1 - a0) < 1e-4 and abs(f1 - f0) < 1e-4, (sweep, mode, a0, f0, a1, f1)

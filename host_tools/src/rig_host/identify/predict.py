@@ -133,46 +133,107 @@ GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
 PEAK_TOL_HZ = 0.004  # golden-section refinement of an interior peak [Hz]
 
 
+def _fold_at(res: object, i: int, step: int) -> np.ndarray | None:
+    """The fold (z, speed) between branch points i and i + step, if one lies there."""
+    lo = min(i, i + step)
+    for fold in res.branch.folds:  # type: ignore[attr-defined]
+        if fold.index == lo:
+            return np.asarray(fold.y, dtype=float)
+    return None
+
+
+@dataclass
+class _Stretch:
+    """The quasi-static path on one side of a sweep point: it runs along the branch toward
+    branch point `toward` up to speed `end_hz`; `end_y` is the branch's own solution there
+    when the path ends at a fold it jumps from (else None: solve for it)."""
+
+    end_hz: float
+    toward: int
+    end_y: np.ndarray | None = None
+
+
+def _stretch(res: object, idx: np.ndarray, j: int, side: int) -> _Stretch | None:
+    """The path on one side (-1: before, +1: after) of sweep point j: up to the next visited
+    point when that is the branch neighbour of idx[j]; after a jump that landed at j, back to
+    the speed of the jump (the fold the sweep left), on the branch j is on; before a jump, on
+    to the fold it jumps at. None at the sweep's ends."""
+    if not 0 <= j + side < len(idx):
+        return None
+    step = 1 if idx[-1] > idx[0] else -1  # the sweep walks the branch this way
+    i = int(idx[j])
+    nb = i + side * step
+    f = res.f_hz  # type: ignore[attr-defined]
+    if not 0 <= nb < len(f):
+        return None
+    if int(idx[j + side]) == nb:
+        return _Stretch(float(f[nb]), nb)
+    if side > 0:  # the path goes on to the fold right after j and jumps there
+        fold = _fold_at(res, i, step)
+        return None if fold is None else _Stretch(float(fold[-1]), nb, fold)
+    fold = _fold_at(res, int(idx[j - 1]), step)  # the fold the sweep jumped from
+    if fold is None or not min(f[i], f[nb]) <= fold[-1] <= max(f[i], f[nb]):
+        return None
+    return _Stretch(float(fold[-1]), nb)
+
+
 def _refine(model: object, res: object, idx: np.ndarray, key: str, j: int) -> tuple[float, float]:
-    """A peak inside a monotone stretch of the sweep: golden-section search on the amplitude
-    of Newton solutions at fixed speed between the neighbouring branch points (the branch's
-    own points are up to 0.15 Hz apart, a 1 %-damped peak is 0.14 Hz wide); a peak at a
-    jump (fold) stays the branch point."""
+    """The sweep's peak near its largest branch point j: the maximum of the amplitude along
+    the quasi-static path through j (golden-section search on Newton solutions at fixed speed,
+    seeded from the branch j is on). The branch's own points are up to 0.15 Hz apart and a
+    1 %-damped peak is 0.14 Hz wide; near a jump the path ends at the fold's speed (refined by
+    the continuation), not at the last branch point before it, so the peak moves smoothly
+    with the parameters."""
     from rig_host.continuation import ContinuationError, newton_fixed_lam
     from rig_host.harmonic_balance import RAD2DEG, SCALE
 
-    f = res.f_hz[idx]  # type: ignore[attr-defined]
-    y = res.branch.y[idx]  # type: ignore[attr-defined]
-    amp = res.amplitudes()[key][idx]  # type: ignore[attr-defined]
-    if not (0 < j < len(f) - 1 and (f[j - 1] - f[j]) * (f[j + 1] - f[j]) < 0):
-        return float(amp[j]), float(f[j])
+    f_all = res.f_hz  # type: ignore[attr-defined]
+    y_all = res.branch.y  # type: ignore[attr-defined]
+    i0 = int(idx[j])
+    f0 = float(f_all[i0])
     k = 0 if key == "alpha_deg" else 1
 
-    def amp_at(fq: float) -> float:
-        i = j - 1 if (fq - f[j]) * (f[j - 1] - f[j]) > 0 else j + 1
-        w = (fq - f[j]) / (f[i] - f[j])
-        guess = y[j] + w * (y[i] - y[j])
-        guess[8] = fq
-        sol, _ = newton_fixed_lam(model.residual, guess)  # type: ignore[attr-defined]
-        z = sol[:8] / SCALE
+    def amp_of(y: np.ndarray) -> float:
+        z = y[:8] / SCALE
         return math.hypot(z[k], z[k + 4]) * RAD2DEG
 
-    a, b = sorted((float(f[j - 1]), float(f[j + 1])))
-    try:
-        c, d = b - GOLDEN * (b - a), a + GOLDEN * (b - a)
-        fc, fd = amp_at(c), amp_at(d)
-        while b - a > PEAK_TOL_HZ:
-            if fc > fd:
-                b, d, fd = d, c, fc
-                c = b - GOLDEN * (b - a)
-                fc = amp_at(c)
-            else:
-                a, c, fc = c, d, fd
-                d = a + GOLDEN * (b - a)
-                fd = amp_at(d)
-    except (ContinuationError, np.linalg.LinAlgError):
-        return float(amp[j]), float(f[j])
-    best = max((fc, c), (fd, d), (float(amp[j]), float(f[j])))
+    amp0 = amp_of(y_all[i0])
+    sides = [st for st in (_stretch(res, idx, j, -1), _stretch(res, idx, j, +1)) if st]
+    if not sides:
+        return amp0, f0
+
+    def amp_at(fq: float) -> float:
+        st = next((st for st in sides if (fq - f0) * (st.end_hz - f0) > 0), None)
+        if st is None:
+            return amp0
+        if st.end_y is not None and fq == st.end_hz:
+            return amp_of(st.end_y)
+        other = y_all[st.toward] if st.end_y is None else st.end_y
+        w = (fq - f0) / (float(other[-1]) - f0)
+        guess = y_all[i0] + w * (other - y_all[i0])
+        guess[8] = fq
+        try:
+            sol, _ = newton_fixed_lam(model.residual, guess)  # type: ignore[attr-defined]
+        except (ContinuationError, np.linalg.LinAlgError):
+            return -math.inf  # no solution found there (at a fold's singular Jacobian)
+        return amp_of(sol)
+
+    cands = [(amp0, f0)] + [(amp_at(st.end_hz), st.end_hz) for st in sides]
+    ends = [st.end_hz for st in sides]
+    a, b = min(min(ends), f0), max(max(ends), f0)
+    c, d = b - GOLDEN * (b - a), a + GOLDEN * (b - a)
+    fc, fd = amp_at(c), amp_at(d)
+    while b - a > PEAK_TOL_HZ:
+        if fc > fd:
+            b, d, fd = d, c, fc
+            c = b - GOLDEN * (b - a)
+            fc = amp_at(c)
+        else:
+            a, c, fc = c, d, fd
+            d = a + GOLDEN * (b - a)
+            fd = amp_at(d)
+    cands += [(fc, c), (fd, d)]
+    best = max(cands)
     return best[0], best[1]
 
 
