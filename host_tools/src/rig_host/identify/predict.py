@@ -145,8 +145,9 @@ def _fold_at(res: object, i: int, step: int) -> np.ndarray | None:
 @dataclass
 class _Stretch:
     """The quasi-static path on one side of a sweep point: it runs along the branch toward
-    branch point `toward` up to speed `end_hz`; `end_y` is the branch's own solution there
-    when the path ends at a fold it jumps from (else None: solve for it)."""
+    branch point `toward` up to speed `end_hz`; `end_y` is the solution there when it is
+    known (the neighbour itself, or the fold the path jumps from), None where the path lands
+    after a jump (solved for)."""
 
     end_hz: float
     toward: int
@@ -167,7 +168,7 @@ def _stretch(res: object, idx: np.ndarray, j: int, side: int) -> _Stretch | None
     if not 0 <= nb < len(f):
         return None
     if int(idx[j + side]) == nb:
-        return _Stretch(float(f[nb]), nb)
+        return _Stretch(float(f[nb]), nb, res.branch.y[nb])  # type: ignore[attr-defined]
     if side > 0:  # the path goes on to the fold right after j and jumps there
         fold = _fold_at(res, i, step)
         return None if fold is None else _Stretch(float(fold[-1]), nb, fold)
