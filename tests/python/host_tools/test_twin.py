@@ -16,8 +16,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from rig_host.identify.cli import start_values
 from rig_host.identify.fit import Evaluator, predicted, within_goal
-from rig_host.identify.model import PARAMETERS, FitSpace, base_params, parse_config
+from rig_host.identify.model import FitSpace, base_params
 from rig_host.identify.predict import Tools
 from rig_host.identify.targets import PeakTarget, read_peaks, read_release, tension_limits
 from rig_host.tasks import Engine
@@ -56,14 +57,9 @@ def test_committed_twin_against_the_rig() -> None:
         if not b.exists():
             pytest.fail(f"{b} not built")
     base = {c: base_params(c, SIM) for c in ("steel", "sma")}
-    given: dict[str, float] = {}
-    for config in ("steel", "sma"):
-        fields = parse_config((CONFIGS / f"{config}_rig.cfg").read_text(), config)
-        for name, p in PARAMETERS.items():
-            if p.scale_fields and p.scale_fields[0] in fields:
-                given[name] = fields[p.scale_fields[0]] / base[config][p.scale_fields[0]]
-            elif name in fields and config in p.configs:
-                given[name] = fields[name]
+    # the committed configs as `rig identify --start` reads them
+    configs = [str(CONFIGS / f"{config}_rig.cfg") for config in ("steel", "sma")]
+    given = start_values(configs, FitSpace([], base))
     targets = [*read_peaks(EXPERIMENT / "peaks.csv"), *read_release(EXPERIMENT / "release.csv")]
     targets += tension_limits(targets)  # as rig identify fits: springs that never push
     tools = Tools(str(SIM), str(MODULUS))
